@@ -1,0 +1,60 @@
+"""Checks of user input, shared by the constructors and setters of the public API."""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+from .exceptions import InvalidParameter, InvalidShape, NonFiniteValue
+
+
+def finite_array(value: npt.ArrayLike, name: str, shape: tuple[int, ...]) -> np.ndarray:
+    """Return ``value`` as a new float array of ``shape``, rejecting NaN and infinity."""
+    try:
+        array = np.array(value, dtype=float)
+    except (TypeError, ValueError) as error:
+        raise InvalidShape(f"{name} must be numeric with shape {shape}, got {value!r}") from error
+    if array.shape != shape:
+        raise InvalidShape(f"{name} must have shape {shape}, got shape {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise NonFiniteValue(f"{name} must be finite, got {array}")
+    return array
+
+
+def cost_vector(value: npt.ArrayLike, name: str, size: int) -> np.ndarray:
+    """Return a cost given as a scalar or ``size`` values, as a non-negative ``(size,)`` array."""
+    values: npt.ArrayLike = np.full(size, value) if np.ndim(value) == 0 else value
+    array = finite_array(values, name, (size,))
+    if np.any(array < 0.0):
+        raise InvalidParameter(f"{name} must be >= 0, got {array}")
+    return array
+
+
+def positive(value: float, name: str, *, allow_zero: bool = False) -> float:
+    """Return ``value`` as a float after checking it is finite and > 0 (or >= 0)."""
+    number = scalar(value, name)
+    if number < 0.0 or (number == 0.0 and not allow_zero):
+        bound = ">= 0" if allow_zero else "> 0"
+        raise InvalidParameter(f"{name} must be {bound}, got {number}")
+    return number
+
+
+def gain(value: float, name: str = "gain") -> float:
+    """Return a task or limit gain after checking it lies in (0, 1]."""
+    number = scalar(value, name)
+    if not 0.0 < number <= 1.0:
+        raise InvalidParameter(f"{name} must be in (0, 1], got {number}")
+    return number
+
+
+def scalar(value: float, name: str) -> float:
+    """Return ``value`` as a finite float."""
+    if isinstance(value, bool):
+        raise InvalidParameter(f"{name} must be a number, got {value!r}")
+    try:
+        number = float(value)
+    except (TypeError, ValueError) as error:
+        raise InvalidParameter(f"{name} must be a number, got {value!r}") from error
+    if not np.isfinite(number):
+        raise NonFiniteValue(f"{name} must be finite, got {number}")
+    return number

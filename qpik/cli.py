@@ -1,0 +1,58 @@
+"""The ``qpik`` command: ``qpik run SCENARIO.toml``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from .exceptions import QpikError
+from .methods import METHODS
+from .scenario import Scenario, Summary, load_scenario, summarize
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; returns the exit code (0 done, 1 failed while running, 2 bad input)."""
+    parser = argparse.ArgumentParser(prog="qpik", description="Differential IK on MuJoCo.")
+    commands = parser.add_subparsers(dest="command", required=True)
+    run = commands.add_parser("run", help="run a scenario file and print a summary")
+    run.add_argument("scenario", help="path to a scenario file (TOML)")
+    run.add_argument("--method", choices=METHODS, help="override the scenario's method")
+    args = parser.parse_args(argv)
+    try:
+        scenario = load_scenario(args.scenario)
+    except QpikError as error:
+        print(f"qpik: error: {error}", file=sys.stderr)
+        return 2
+    try:
+        result = scenario.run(args.method)
+    except QpikError as error:
+        print(f"qpik: run failed: {error}", file=sys.stderr)
+        return 1
+    print(report(scenario, args.method or scenario.method, summarize(scenario, result)))
+    return 0
+
+
+def report(scenario: Scenario, method: str, summary: Summary) -> str:
+    """The summary ``qpik run`` prints."""
+    solver = f", solver {scenario.solver}" if method == "qp" else " (limits ignored)"
+    violation = max(summary.position_violation, summary.velocity_violation)
+    lines = [
+        f"scenario:        {scenario.path} (robot {scenario.robot}, method {method}{solver})",
+        f"converged:       {'yes' if summary.converged else 'no'} "
+        f"(tolerance {scenario.tol:g}, at most {scenario.steps} steps)",
+        f"iterations:      {summary.iterations}",
+        f"position error:  {summary.position_error:.3e} m",
+        f"orientation err: {summary.orientation_error:.3e} rad",
+        f"limit violation: {violation:.3e} (range {summary.position_violation:.3e} rad/m, "
+        f"speed {summary.velocity_violation:.3e} rad/m per step)",
+        f"step time:       {summary.mean_step_time * 1e6:.0f} us mean, "
+        f"{summary.median_step_time * 1e6:.0f} us median",
+    ]
+    if scenario.description:
+        lines.insert(0, scenario.description)
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,104 @@
+"""Configuration: a MuJoCo model with its state, kinematics, frame poses and Jacobians."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import mujoco
+import numpy as np
+import numpy.typing as npt
+
+from ._validate import finite_array
+from .exceptions import InvalidFrame, InvalidParameter
+
+FrameKind = Literal["body", "site", "geom"]
+
+_OBJECT_TYPES: dict[str, mujoco.mjtObj] = {
+    "body": mujoco.mjtObj.mjOBJ_BODY,
+    "site": mujoco.mjtObj.mjOBJ_SITE,
+    "geom": mujoco.mjtObj.mjOBJ_GEOM,
+}
+
+_JACOBIANS = {"body": mujoco.mj_jacBody, "site": mujoco.mj_jacSite, "geom": mujoco.mj_jacGeom}
+
+
+def frame_id(model: mujoco.MjModel, name: str, kind: str) -> int:
+    """Index of the frame ``name`` of ``kind`` in ``model``.
+
+    Raises:
+        InvalidParameter: if ``kind`` is not "body", "site" or "geom".
+        InvalidFrame: if the model has no such frame; the message lists those it has.
+    """
+    if kind not in _OBJECT_TYPES:
+        raise InvalidParameter(f"frame kind must be one of {sorted(_OBJECT_TYPES)}, got {kind!r}")
+    index = mujoco.mj_name2id(model, _OBJECT_TYPES[kind], name) if isinstance(name, str) else -1
+    if index < 0:
+        count = {"body": model.nbody, "site": model.nsite, "geom": model.ngeom}[kind]
+        names = (mujoco.mj_id2name(model, _OBJECT_TYPES[kind], i) for i in range(count))
+        raise InvalidFrame(str(name), kind, (n for n in names if n))
+    return int(index)
+
+
+class Configuration:
+    """A robot configuration ``q`` with its forward kinematics.
+
+    Args:
+        model: The MuJoCo model.
+        q: Initial configuration ``(nq,)``; by default the keyframe "home" if the model has one,
+            else ``model.qpos0``.
+    """
+
+    def __init__(self, model: mujoco.MjModel, q: npt.ArrayLike | None = None) -> None:
+        self.model = model
+        self.data = mujoco.MjData(model)
+        self._jacobian = np.zeros((6, model.nv))
+        self._frame_ids: dict[tuple[str, str], int] = {}
+        home = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home")
+        self.update(model.key_qpos[home] if q is None and home >= 0 else q)
+
+    @property
+    def q(self) -> np.ndarray:
+        """A copy of the configuration ``(nq,)``."""
+        return self.data.qpos.copy()
+
+    def update(self, q: npt.ArrayLike | None = None) -> None:
+        """Set the configuration to ``q`` ``(nq,)`` (``model.qpos0`` if None) and run kinematics."""
+        if q is None:
+            q = self.model.qpos0
+        self.data.qpos[:] = finite_array(q, "q", (self.model.nq,))
+        mujoco.mj_kinematics(self.model, self.data)
+        mujoco.mj_comPos(self.model, self.data)
+
+    def integrate(self, dq: npt.ArrayLike) -> None:
+        r"""Move by the tangent displacement ``dq`` ``(nv,)``: :math:`q \gets q \oplus \Delta q`."""
+        displacement = finite_array(dq, "dq", (self.model.nv,))
+        mujoco.mj_integratePos(self.model, self.data.qpos, displacement, 1.0)
+        self.update(self.data.qpos)
+
+    def frame_id(self, name: str, kind: FrameKind) -> int:
+        """Index of a frame in the model, looked up once and cached (see :func:`frame_id`)."""
+        key = (name, kind)
+        if key not in self._frame_ids:
+            self._frame_ids[key] = frame_id(self.model, name, kind)
+        return self._frame_ids[key]
+
+    def frame_pose(self, name: str, kind: FrameKind = "site") -> np.ndarray:
+        """Pose of a frame in the world: the 4x4 transform ``transform_frame_to_world``."""
+        index = self.frame_id(name, kind)
+        data = self.data
+        position, rotation = {
+            "body": (data.xpos, data.xmat),
+            "site": (data.site_xpos, data.site_xmat),
+            "geom": (data.geom_xpos, data.geom_xmat),
+        }[kind]
+        pose = np.eye(4)
+        pose[:3, :3] = rotation[index].reshape(3, 3)
+        pose[:3, 3] = position[index]
+        return pose
+
+    def frame_jacobian(self, name: str, kind: FrameKind = "site") -> np.ndarray:
+        """World-frame Jacobian ``(6, nv)`` of a frame: linear velocity rows, then angular rows."""
+        index = self.frame_id(name, kind)
+        jacobian = self._jacobian
+        _JACOBIANS[kind](self.model, self.data, jacobian[:3], jacobian[3:], index)
+        return jacobian.copy()

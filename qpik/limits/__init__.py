@@ -1,0 +1,1 @@
+"""Limits: constraints every step must respect."""

@@ -1,0 +1,50 @@
+"""JointPositionLimit: keep hinge and slide joints inside their ranges."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from .._validate import gain as validate_gain
+from ..configuration import Configuration
+from .limit import Bounds, Limit, scalar_joints
+
+
+class JointPositionLimit(Limit):
+    r"""Bound each limited hinge and slide joint to its range.
+
+    .. math::
+
+        \min(0,\ g (q_{min} - q)) \le \Delta q \le \max(0,\ g (q_{max} - q))
+
+    Inside the range this is :math:`g(q_{min} - q) \le \Delta q \le g(q_{max} - q)`; a joint
+    already outside its range may move back in but not further out, so this limit alone never
+    makes the QP infeasible.
+
+    Args:
+        model: The MuJoCo model; joints whose range is set (``limited``) are bounded.
+        gain: Fraction of the distance to a bound allowed in one step, in (0, 1].
+    """
+
+    def __init__(self, model: mujoco.MjModel, gain: float = 1.0) -> None:
+        self.gain = validate_gain(gain)
+        joints = [j for j in scalar_joints(model) if model.jnt_limited[j]]
+        self.joints = np.array(joints, dtype=int)
+        self._qpos = model.jnt_qposadr[self.joints]
+        self._range = model.jnt_range[self.joints]
+        self._bounds = Bounds(
+            model.jnt_dofadr[self.joints], np.empty(len(joints)), np.empty(len(joints))
+        )
+
+    def bounds(self, config: Configuration, dt: float) -> Bounds:
+        q = config.data.qpos[self._qpos]
+        lower, upper = self._bounds.lower, self._bounds.upper
+        np.minimum(self.gain * (self._range[:, 0] - q), 0.0, out=lower)
+        np.maximum(self.gain * (self._range[:, 1] - q), 0.0, out=upper)
+        return self._bounds
+
+    def violation(self, q: np.ndarray) -> float:
+        """How far ``q`` ``(nq,)`` lies outside the ranges [rad or m]; 0 inside."""
+        values = q[self._qpos]
+        outside = np.maximum(self._range[:, 0] - values, values - self._range[:, 1])
+        return float(np.max(outside, initial=0.0))

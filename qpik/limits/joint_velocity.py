@@ -1,0 +1,77 @@
+"""JointVelocityLimit: cap the speed of hinge and slide joints."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import mujoco
+import numpy as np
+
+from .._validate import positive
+from ..configuration import Configuration
+from ..exceptions import InvalidParameter, MissingLimits
+from .limit import Bounds, Limit, joint_index, scalar_joints
+
+CUSTOM_PREFIX = "max_velocity:"
+"""A model carries a joint's speed limit [rad/s, m/s] as ``<numeric name="max_velocity:JOINT">``."""
+
+
+class JointVelocityLimit(Limit):
+    r"""Bound each hinge and slide joint's step by its speed: :math:`|\Delta q| \le v_{max}\,dt`.
+
+    Args:
+        model: The MuJoCo model.
+        max_velocity: [rad/s or m/s]: a scalar for every hinge and slide joint, a mapping from
+            joint name to limit for some of them, or None to use the limits the model carries
+            as ``<custom><numeric name="max_velocity:JOINT" data="..."/></custom>``.
+
+    Raises:
+        MissingLimits: if ``max_velocity`` is None and the model carries no velocity limits.
+        InvalidJoint: if a mapping names a joint that is not a hinge or slide joint of the model.
+        InvalidParameter: if a limit is negative or not a number.
+    """
+
+    def __init__(
+        self, model: mujoco.MjModel, max_velocity: float | Mapping[str, float] | None = None
+    ) -> None:
+        if max_velocity is None:
+            limits = _model_velocity_limits(model)
+        elif isinstance(max_velocity, Mapping):
+            limits = {
+                joint_index(model, name): positive(v, f"max_velocity[{name!r}]", allow_zero=True)
+                for name, v in max_velocity.items()
+            }
+        elif isinstance(max_velocity, int | float) and not isinstance(max_velocity, bool):
+            v = positive(max_velocity, "max_velocity", allow_zero=True)
+            limits = dict.fromkeys(scalar_joints(model), v)
+        else:
+            raise InvalidParameter(
+                f"max_velocity must be a number, a mapping of joint names to numbers, or None; "
+                f"got {max_velocity!r}"
+            )
+        self.joints = np.array(sorted(limits), dtype=int)
+        self.max_velocity = np.array([limits[j] for j in self.joints])
+        self._dofs = model.jnt_dofadr[self.joints]
+
+    def bounds(self, config: Configuration, dt: float) -> Bounds:
+        upper = self.max_velocity * dt
+        return Bounds(self._dofs, -upper, upper)
+
+    def violation(self, dq: np.ndarray, dt: float) -> float:
+        """How far a step ``dq`` ``(nv,)`` over ``dt`` [s] passes ``v_max dt`` [rad, m], or 0."""
+        return float(np.max(np.abs(dq[self._dofs]) - self.max_velocity * dt, initial=0.0))
+
+
+def _model_velocity_limits(model: mujoco.MjModel) -> dict[int, float]:
+    limits = {}
+    for i in range(model.nnumeric):
+        name = model.numeric(i).name
+        if name.startswith(CUSTOM_PREFIX):
+            joint = joint_index(model, name.removeprefix(CUSTOM_PREFIX))
+            limits[joint] = positive(float(model.numeric(i).data[0]), name, allow_zero=True)
+    if not limits:
+        raise MissingLimits(
+            "the model carries no velocity limits (custom numeric 'max_velocity:JOINT'); "
+            "pass max_velocity as a number or a mapping of joint names to numbers"
+        )
+    return limits

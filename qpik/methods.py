@@ -1,0 +1,112 @@
+"""Ways to compute a step from a Problem: the QP and the unconstrained textbook methods."""
+
+from __future__ import annotations
+
+import warnings
+from typing import Any
+
+import numpy as np
+import qpsolvers
+import scipy.sparse
+
+from .exceptions import InvalidParameter, NoSolutionFound
+from .problem import Problem
+
+METHODS = ("qp", "dls", "pinv", "transpose")
+"""Method names accepted by :func:`qpik.step`."""
+
+SOLVER_OPTIONS: dict[str, dict[str, Any]] = {
+    "daqp": {},
+    "quadprog": {},
+    "osqp": {"eps_abs": 1e-12, "eps_rel": 1e-12, "polish": True, "max_iter": 100_000},
+    "clarabel": {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12},
+    "proxqp": {"eps_abs": 1e-12, "eps_rel": 0.0},
+}
+"""Tolerances under which every backend gives the same step (to 1e-6 or better)."""
+
+SPARSE_SOLVERS = ("osqp", "clarabel")
+
+
+def check_solver(solver: str) -> None:
+    """Raise :class:`InvalidParameter` unless ``solver`` is a QP backend installed here."""
+    if solver not in qpsolvers.available_solvers:
+        raise InvalidParameter(
+            f"QP solver {solver!r} is not installed; "
+            f"available: {sorted(qpsolvers.available_solvers)}"
+        )
+
+
+def qp(problem: Problem, solver: str = "daqp") -> np.ndarray:
+    """Solve the QP with a backend through qpsolvers; the result is clipped into the bounds.
+
+    The clip only removes a backend's tolerance-level overshoot (below 1e-9 with
+    :data:`SOLVER_OPTIONS`), so that limits hold exactly after integration.
+
+    Raises:
+        NoSolutionFound: if the backend reports no solution or a non-finite one.
+    """
+    check_solver(solver)
+    hessian = problem.hessian
+    bounded = problem.bounded
+    qp_problem = qpsolvers.Problem(
+        scipy.sparse.csc_matrix(hessian) if solver in SPARSE_SOLVERS else hessian,
+        problem.linear,
+        lb=problem.lower if bounded else None,
+        ub=problem.upper if bounded else None,
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        solution = qpsolvers.solve_problem(qp_problem, solver=solver, **SOLVER_OPTIONS[solver])
+    if not solution.found or solution.x is None or not np.all(np.isfinite(solution.x)):
+        raise NoSolutionFound(problem, solver, _status(solution))
+    return np.clip(solution.x, problem.lower, problem.upper)
+
+
+def dls(problem: Problem) -> np.ndarray:
+    r"""Closed-form DLS :math:`A^\top (A A^\top + \lambda^2 I)^{-1} b`, limits ignored.
+
+    Solved in the smaller of the task space and the joint space (the same step when
+    :math:`\lambda > 0`).
+    """
+    jacobian, target, damping = problem.jacobian, problem.target, problem.damping
+    m, nv = jacobian.shape
+    if m <= nv:
+        gram = jacobian @ jacobian.T + damping**2 * np.eye(m)
+        return jacobian.T @ _solve_symmetric(gram, target)
+    return _solve_symmetric(problem.hessian, -problem.linear)
+
+
+def pinv(problem: Problem) -> np.ndarray:
+    r"""Pseudoinverse step :math:`A^+ b` (minimum-norm least squares by SVD), limits ignored."""
+    return np.linalg.lstsq(problem.jacobian, problem.target, rcond=None)[0]
+
+
+def transpose(problem: Problem, gamma: float | None = None) -> np.ndarray:
+    r"""Jacobian-transpose step :math:`\gamma A^\top b`, limits ignored.
+
+    With ``gamma=None`` it takes the step length that best reduces the linearised error,
+    :math:`\gamma = \langle b, A A^\top b\rangle / \|A A^\top b\|^2` (Buss, 2004).
+    """
+    direction = problem.jacobian.T @ problem.target
+    if gamma is None:
+        image = problem.jacobian @ direction
+        norm = float(image @ image)
+        gamma = float(problem.target @ image) / norm if norm > 0.0 else 0.0
+    return gamma * direction
+
+
+def _solve_symmetric(matrix: np.ndarray, vector: np.ndarray) -> np.ndarray:
+    try:
+        return np.linalg.solve(matrix, vector)
+    except np.linalg.LinAlgError as error:
+        raise InvalidParameter(
+            "the DLS system is singular: use damping > 0 (or method='pinv')"
+        ) from error
+
+
+def _status(solution: qpsolvers.Solution) -> str:
+    extras = solution.extras or {}
+    for key in ("status", "info"):
+        if key in extras:
+            return str(getattr(extras[key], "status", extras[key]))
+    return "no solution" if not solution.found else "non-finite solution"

@@ -1,0 +1,88 @@
+"""Problem: the tasks and limits of one step, assembled into one regularized least-squares QP."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import numpy as np
+
+from .configuration import Configuration
+from .exceptions import InvalidParameter
+from .limits.limit import Limit
+from .tasks.task import Task
+
+
+class Problem(NamedTuple):
+    r"""One differential-IK step as a QP.
+
+    .. math::
+
+        \min_{\Delta q}\ \tfrac12 \|A \Delta q - b\|^2 + \tfrac12 \lambda^2 \|\Delta q\|^2
+        \quad \text{s.t.} \quad lower \le \Delta q \le upper,
+
+    that is :math:`\tfrac12 \Delta q^\top H \Delta q + c^\top \Delta q` (plus a constant) with
+    :math:`H = A^\top A + \lambda^2 I` and :math:`c = -A^\top b`.
+
+    Attributes:
+        jacobian: :math:`A`, the tasks' weighted Jacobians stacked ``(m, nv)``.
+        target: :math:`b`, their weighted, gained errors stacked ``(m,)``.
+        damping: :math:`\lambda` (its square enters the cost).
+        lower: ``(nv,)``, ``-inf`` where no limit bounds a degree of freedom.
+        upper: ``(nv,)``, ``+inf`` where unbounded.
+        lower_limit: ``(nv,)`` index into the limits of the one that set ``lower``, -1 if none.
+        upper_limit: ``(nv,)`` likewise for ``upper``.
+    """
+
+    jacobian: np.ndarray
+    target: np.ndarray
+    damping: float
+    lower: np.ndarray
+    upper: np.ndarray
+    lower_limit: np.ndarray
+    upper_limit: np.ndarray
+
+    @property
+    def hessian(self) -> np.ndarray:
+        r""":math:`H = A^\top A + \lambda^2 I` ``(nv, nv)``."""
+        hessian = self.jacobian.T @ self.jacobian
+        hessian[np.diag_indices_from(hessian)] += self.damping**2
+        return hessian
+
+    @property
+    def linear(self) -> np.ndarray:
+        r""":math:`c = -A^\top b` ``(nv,)``."""
+        return -(self.jacobian.T @ self.target)
+
+    @property
+    def bounded(self) -> bool:
+        """Whether any degree of freedom has a finite bound."""
+        return bool(np.any(self.lower_limit >= 0) or np.any(self.upper_limit >= 0))
+
+
+def build_problem(
+    config: Configuration,
+    tasks: Sequence[Task],
+    limits: Sequence[Limit],
+    dt: float,
+    damping: float,
+) -> tuple[Problem, tuple[np.ndarray, ...]]:
+    """Assemble the step's QP from ``config``; also return each task's unweighted error."""
+    if not tasks:
+        raise InvalidParameter("a step needs at least one task")
+    residuals = [task.residual(config) for task in tasks]
+    jacobian = np.vstack([r.jacobian for r in residuals])
+    target = np.concatenate([r.target for r in residuals])
+    nv = config.model.nv
+    lower, upper = np.full(nv, -np.inf), np.full(nv, np.inf)
+    lower_limit, upper_limit = np.full(nv, -1), np.full(nv, -1)
+    for index, limit in enumerate(limits):
+        dofs, low, high = limit.bounds(config, dt)
+        tighter = low > lower[dofs]
+        lower[dofs[tighter]] = low[tighter]
+        lower_limit[dofs[tighter]] = index
+        tighter = high < upper[dofs]
+        upper[dofs[tighter]] = high[tighter]
+        upper_limit[dofs[tighter]] = index
+    problem = Problem(jacobian, target, damping, lower, upper, lower_limit, upper_limit)
+    return problem, tuple(r.error for r in residuals)

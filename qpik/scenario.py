@@ -1,0 +1,280 @@
+"""Scenario files: a constrained IK run described as data (TOML), and the summary of a run."""
+
+from __future__ import annotations
+
+import difflib
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import mujoco
+import numpy as np
+
+from . import se3
+from ._validate import positive
+from .configuration import Configuration
+from .exceptions import QpikError, ScenarioError
+from .limits.joint_position import JointPositionLimit
+from .limits.joint_velocity import JointVelocityLimit
+from .limits.limit import Limit
+from .methods import METHODS, check_solver
+from .robots import load_robot
+from .step import Method, SolveResult, solve
+from .tasks.pose import PoseTask
+from .tasks.posture import PostureTask
+from .tasks.task import Task
+
+TOP_KEYS: dict[str, Any] = {
+    "description": str,
+    "robot": str,
+    "start": list,
+    "dt": float,
+    "steps": int,
+    "damping": float,
+    "method": str,
+    "solver": str,
+    "gamma": float,
+    "tol": float,
+    "tasks": list,
+    "limits": list,
+}
+TASK_KEYS: dict[str, dict[str, Any]] = {
+    "pose": {
+        "type": str,
+        "frame": str,
+        "kind": str,
+        "position_cost": (float, list),
+        "orientation_cost": (float, list),
+        "gain": float,
+        "position": list,
+        "quaternion": list,
+    },
+    "posture": {"type": str, "cost": (float, list), "gain": float, "target": list},
+}
+LIMIT_KEYS: dict[str, dict[str, Any]] = {
+    "joint_position": {"type": str, "gain": float},
+    "joint_velocity": {"type": str, "max_velocity": (float, dict)},
+}
+DEFAULTS: dict[str, Any] = {
+    "description": "",
+    "dt": 0.01,
+    "steps": 1000,
+    "damping": 1e-2,
+    "method": "qp",
+    "solver": "daqp",
+    "gamma": None,
+    "tol": 1e-4,
+    "limits": [],
+}
+
+
+@dataclass
+class Scenario:
+    """A run read from a scenario file; see the README for the format."""
+
+    path: Path
+    description: str
+    robot: str
+    model: mujoco.MjModel
+    start: np.ndarray
+    tasks: list[Task]
+    limits: list[Limit]
+    dt: float
+    steps: int
+    damping: float
+    method: Method
+    solver: str
+    gamma: float | None
+    tol: float
+
+    def run(self, method: Method | None = None) -> SolveResult:
+        """Run from the start with the scenario's method, or with ``method``, until converged."""
+        return solve(
+            Configuration(self.model, self.start),
+            self.tasks,
+            self.limits,
+            dt=self.dt,
+            damping=self.damping,
+            method=self.method if method is None else method,
+            solver=self.solver,
+            tol=self.tol,
+            max_iters=self.steps,
+            gamma=self.gamma,
+        )
+
+
+class Summary(NamedTuple):
+    """The figures ``qpik run`` prints for one run.
+
+    Attributes:
+        converged: Whether the pose tasks met the tolerance.
+        iterations: Steps taken.
+        position_error: Final largest position error [m].
+        orientation_error: Final largest orientation error [rad].
+        position_violation: Largest distance outside a joint range on the way [rad or m].
+        velocity_violation: Largest excess of a step over ``v_max dt`` [rad or m].
+        mean_step_time: Mean wall time of one step [s].
+        median_step_time: Median wall time of one step [s].
+    """
+
+    converged: bool
+    iterations: int
+    position_error: float
+    orientation_error: float
+    position_violation: float
+    velocity_violation: float
+    mean_step_time: float
+    median_step_time: float
+
+
+def summarize(scenario: Scenario, result: SolveResult) -> Summary:
+    """Measure a run against all of the scenario's limits, whether its method saw them or not."""
+    position_limits = [lim for lim in scenario.limits if isinstance(lim, JointPositionLimit)]
+    velocity_limits = [lim for lim in scenario.limits if isinstance(lim, JointVelocityLimit)]
+    position_violation = max(
+        (lim.violation(q) for lim in position_limits for q in result.trajectory), default=0.0
+    )
+    velocity_violation = max(
+        (lim.violation(dq, scenario.dt) for lim in velocity_limits for dq in result.displacements),
+        default=0.0,
+    )
+    return Summary(
+        converged=result.converged,
+        iterations=result.iterations,
+        position_error=float(result.error_history[-1, 0]),
+        orientation_error=float(result.error_history[-1, 1]),
+        position_violation=position_violation,
+        velocity_violation=velocity_violation,
+        mean_step_time=float(np.mean(result.step_times)) if result.iterations else 0.0,
+        median_step_time=float(np.median(result.step_times)) if result.iterations else 0.0,
+    )
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and check a scenario file.
+
+    Raises:
+        ScenarioError: naming the file and the bad key or value, and what would be valid.
+    """
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except OSError as error:
+        raise ScenarioError(f"{path}: cannot read the file ({error.strerror})") from error
+    except tomllib.TOMLDecodeError as error:
+        raise ScenarioError(f"{path}: not valid TOML: {error}") from error
+    try:
+        return _build(path, data)
+    except ScenarioError:
+        raise
+    except QpikError as error:
+        raise ScenarioError(f"{path}: {error}") from error
+
+
+def _build(path: Path, data: dict[str, Any]) -> Scenario:
+    _check_keys(path, "", data, TOP_KEYS)
+    for key in ("robot", "tasks"):
+        if key not in data:
+            raise ScenarioError(f"{path}: missing required key {key!r}")
+    values = DEFAULTS | data
+    positive(values["dt"], "dt")
+    positive(values["damping"], "damping", allow_zero=True)
+    positive(values["tol"], "tol")
+    if values["gamma"] is not None:
+        positive(values["gamma"], "gamma")
+    if values["steps"] < 0:
+        raise ScenarioError(f"{path}: steps must be >= 0, got {values['steps']}")
+    if values["method"] not in METHODS:
+        raise ScenarioError(f"{path}: method must be one of {METHODS}, got {values['method']!r}")
+    check_solver(values["solver"])
+    model = load_robot(values["robot"])
+    start = Configuration(model, values.get("start")).q
+    config = Configuration(model, start)
+    tasks = [
+        _task(path, f"tasks[{i}]", entry, model, config) for i, entry in enumerate(values["tasks"])
+    ]
+    limits = [
+        _limit(path, f"limits[{i}]", entry, model) for i, entry in enumerate(values["limits"])
+    ]
+    return Scenario(
+        path=path,
+        description=values["description"],
+        robot=values["robot"],
+        model=model,
+        start=start,
+        tasks=tasks,
+        limits=limits,
+        dt=values["dt"],
+        steps=values["steps"],
+        damping=values["damping"],
+        method=values["method"],
+        solver=values["solver"],
+        gamma=values["gamma"],
+        tol=values["tol"],
+    )
+
+
+def _task(path: Path, where: str, entry: Any, model: mujoco.MjModel, config: Configuration) -> Task:
+    kind = _entry_type(path, where, entry, TASK_KEYS)
+    _check_keys(path, where, entry, TASK_KEYS[kind])
+    if kind == "posture":
+        posture = PostureTask(model, entry.get("cost", 1e-2), entry.get("gain", 1.0))
+        if "target" in entry:
+            posture.set_target(entry["target"])
+        return posture
+    for key in ("frame", "position"):
+        if key not in entry:
+            raise ScenarioError(f"{path}: {where} (pose) needs {key!r}")
+    pose = PoseTask(
+        entry["frame"],
+        entry.get("kind", "site"),
+        entry.get("position_cost", 1.0),
+        entry.get("orientation_cost", 1.0),
+        entry.get("gain", 1.0),
+    )
+    target = config.frame_pose(pose.frame, pose.kind)
+    target[:3, 3] = entry["position"]
+    if "quaternion" in entry:
+        target[:3, :3] = se3.quaternion_to_rotation(entry["quaternion"], f"{where}.quaternion")
+    pose.set_target(target)
+    return pose
+
+
+def _limit(path: Path, where: str, entry: Any, model: mujoco.MjModel) -> Limit:
+    kind = _entry_type(path, where, entry, LIMIT_KEYS)
+    _check_keys(path, where, entry, LIMIT_KEYS[kind])
+    if kind == "joint_position":
+        return JointPositionLimit(model, entry.get("gain", 1.0))
+    return JointVelocityLimit(model, entry.get("max_velocity"))
+
+
+def _entry_type(path: Path, where: str, entry: Any, kinds: dict[str, Any]) -> str:
+    if not isinstance(entry, dict):
+        raise ScenarioError(f"{path}: {where} must be a table, got {entry!r}")
+    kind = entry.get("type")
+    if kind not in kinds:
+        raise ScenarioError(
+            f"{path}: {where}.type must be one of {sorted(kinds)}, got {kind!r}{_hint(kind, kinds)}"
+        )
+    return str(kind)
+
+
+def _check_keys(path: Path, where: str, table: dict[str, Any], schema: dict[str, Any]) -> None:
+    prefix = f"{where}." if where else ""
+    for key, value in table.items():
+        if key not in schema:
+            raise ScenarioError(
+                f"{path}: unknown key {prefix}{key!r}{_hint(key, schema)}; "
+                f"valid keys: {sorted(schema)}"
+            )
+        expected = schema[key] if isinstance(schema[key], tuple) else (schema[key],)
+        accepted = expected + ((int,) if float in expected else ())
+        if isinstance(value, bool) or not isinstance(value, accepted):
+            names = " or ".join(t.__name__ for t in expected)
+            raise ScenarioError(f"{path}: {prefix}{key} must be a {names}, got {value!r}")
+
+
+def _hint(word: Any, choices: dict[str, Any]) -> str:
+    close = difflib.get_close_matches(str(word), list(choices), n=1)
+    return f" (did you mean {close[0]!r}?)" if close else ""

@@ -1,0 +1,91 @@
+"""The few SO(3)/SE(3) operations qpik needs, on MuJoCo's ``mju_*`` functions where possible."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import numpy.typing as npt
+
+from ._validate import finite_array
+from .exceptions import InvalidTarget
+
+ORTHONORMAL_TOLERANCE = 1e-6
+
+
+def transform(value: npt.ArrayLike, name: str = "transform") -> np.ndarray:
+    """Return a validated copy of a 4x4 homogeneous transform.
+
+    Raises:
+        InvalidShape: if it is not 4x4.
+        NonFiniteValue: if it holds NaN or infinity.
+        InvalidTarget: if its last row is not ``[0, 0, 0, 1]`` or its rotation block is not a
+            proper rotation (orthonormal to 1e-6, determinant +1).
+    """
+    matrix = finite_array(value, name, (4, 4))
+    if not np.array_equal(matrix[3], [0.0, 0.0, 0.0, 1.0]):
+        raise InvalidTarget(f"{name} must have last row [0, 0, 0, 1], got {matrix[3]}")
+    rotation(matrix[:3, :3], f"rotation block of {name}")
+    return matrix
+
+
+def rotation(value: npt.ArrayLike, name: str = "rotation") -> np.ndarray:
+    """Return a validated copy of a 3x3 rotation matrix (orthonormal to 1e-6, determinant +1)."""
+    matrix = finite_array(value, name, (3, 3))
+    if (
+        np.abs(matrix.T @ matrix - np.eye(3)).max() > ORTHONORMAL_TOLERANCE
+        or np.linalg.det(matrix) < 0.0
+    ):
+        raise InvalidTarget(f"{name} must be a rotation matrix (orthonormal, det +1), got {matrix}")
+    return matrix
+
+
+def quaternion_to_rotation(quat: npt.ArrayLike, name: str = "quaternion") -> np.ndarray:
+    """Rotation matrix of a quaternion ``[w, x, y, z]`` (MuJoCo's order); it is normalised first."""
+    q = finite_array(quat, name, (4,))
+    norm = np.linalg.norm(q)
+    if norm < 1e-9:
+        raise InvalidTarget(f"{name} must be non-zero, got {q}")
+    matrix = np.empty(9)
+    mujoco.mju_quat2Mat(matrix, q / norm)
+    return matrix.reshape(3, 3)
+
+
+def log_rotation(matrix: np.ndarray) -> np.ndarray:
+    r"""Rotation vector :math:`\phi` of :math:`R = \exp([\phi]_\times)`, with norm at most pi."""
+    quat = np.empty(4)
+    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(matrix).reshape(9))
+    phi = np.empty(3)
+    mujoco.mju_quat2Vel(phi, quat, 1.0)
+    return phi
+
+
+def orientation_error(rotation_target: np.ndarray, rotation_current: np.ndarray) -> np.ndarray:
+    r"""World-frame orientation error :math:`\log(R_{target} R_{current}^\top)`."""
+    return log_rotation(rotation_target @ rotation_current.T)
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    r"""The matrix :math:`[v]_\times` with :math:`[v]_\times w = v \times w`."""
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def right_jacobian_inverse(phi: np.ndarray) -> np.ndarray:
+    r"""Inverse right Jacobian of SO(3).
+
+    It gives :math:`\log(\exp(\phi)\exp(x)) \approx \phi + J_r^{-1}(\phi)\,x` for small :math:`x`:
+
+    .. math::
+
+        J_r^{-1}(\phi) = I + \tfrac12 [\phi]_\times
+            + \left(\frac{1}{\theta^2} - \frac{\cot(\theta/2)}{2\theta}\right) [\phi]_\times^2,
+        \qquad \theta = \|\phi\|,
+
+    with the coefficient's series :math:`1/12 + \theta^2/720` near :math:`\theta = 0`.
+    """
+    theta = float(np.linalg.norm(phi))
+    if theta < 1e-4:
+        coefficient = 1.0 / 12.0 + theta * theta / 720.0
+    else:
+        coefficient = 1.0 / theta**2 - 1.0 / (2.0 * theta * np.tan(0.5 * theta))
+    hat = skew(phi)
+    return np.eye(3) + 0.5 * hat + coefficient * (hat @ hat)

@@ -1,0 +1,51 @@
+"""PostureTask: pull the whole configuration toward a reference posture."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import numpy.typing as npt
+
+from .._validate import finite_array
+from ..configuration import Configuration
+from .task import Task
+
+
+class PostureTask(Task):
+    r"""Drive every degree of freedom toward a target configuration.
+
+    .. math::
+
+        e = q_{target} \ominus q \quad (\texttt{mj\_differentiatePos}), \qquad J = I_{nv},
+
+    exact for hinge and slide joints (the Jacobian of ball and free joints is identity to first
+    order in the error).
+
+    Args:
+        model: The MuJoCo model.
+        cost: Weight per degree of freedom, scalar or ``(nv,)``.
+        gain: Fraction of the error asked for in one step, in (0, 1].
+
+    The target starts at the model's keyframe "home" if it has one, else ``model.qpos0``.
+    """
+
+    def __init__(
+        self, model: mujoco.MjModel, cost: npt.ArrayLike = 1e-2, gain: float = 1.0
+    ) -> None:
+        super().__init__(cost, gain, model.nv)
+        self.model = model
+        self._identity = np.eye(model.nv)
+        home = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home")
+        self.set_target(model.key_qpos[home] if home >= 0 else model.qpos0)
+
+    def set_target(self, q: npt.ArrayLike) -> None:
+        """Set the target configuration ``(nq,)`` (copied and validated)."""
+        self.target = finite_array(q, "posture target", (self.model.nq,))
+
+    def error(self, config: Configuration) -> np.ndarray:
+        error = np.empty(self.model.nv)
+        mujoco.mj_differentiatePos(self.model, error, 1.0, config.data.qpos, self.target)
+        return error
+
+    def jacobian(self, config: Configuration) -> np.ndarray:
+        return self._identity

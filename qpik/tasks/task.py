@@ -1,0 +1,61 @@
+"""Base class of all tasks: an error, its Jacobian, and the least-squares term they make."""
+
+from __future__ import annotations
+
+import abc
+from typing import NamedTuple
+
+import numpy as np
+import numpy.typing as npt
+
+from .._validate import cost_vector
+from .._validate import gain as validate_gain
+from ..configuration import Configuration
+
+
+class Residual(NamedTuple):
+    r"""One task's share of the step objective :math:`\tfrac12 \|A \Delta q - b\|^2`.
+
+    Attributes:
+        jacobian: :math:`A = W J` ``(k, nv)``, rows of zero cost dropped.
+        target: :math:`b = W g e` ``(k,)``.
+        error: The task's unweighted error :math:`e` (all rows), desired minus current.
+    """
+
+    jacobian: np.ndarray
+    target: np.ndarray
+    error: np.ndarray
+
+
+class Task(abc.ABC):
+    r"""A task with error :math:`e(q)` (desired − current) and Jacobian :math:`J(q)`, with
+    :math:`J \Delta q \approx e` to first order.
+
+    Its term of the step objective is :math:`\tfrac12 \|W (J \Delta q - g e)\|^2` with
+    :math:`W = \mathrm{diag}(\text{cost})` and gain :math:`g`.
+
+    Args:
+        cost: Weights of the error's rows, a scalar or ``(k,)``, each >= 0.
+        gain: Fraction :math:`g \in (0, 1]` of the error asked for in one step.
+    """
+
+    def __init__(self, cost: npt.ArrayLike, gain: float, size: int, name: str = "cost") -> None:
+        self.cost = cost_vector(cost, name, size)
+        self.gain = validate_gain(gain)
+        self._rows = np.flatnonzero(self.cost > 0.0)
+        self._weights = self.cost[self._rows]
+
+    @abc.abstractmethod
+    def error(self, config: Configuration) -> np.ndarray:
+        """Error ``(k,)``, desired minus current."""
+
+    @abc.abstractmethod
+    def jacobian(self, config: Configuration) -> np.ndarray:
+        r"""Jacobian ``(k, nv)`` with :math:`e(q \oplus \epsilon v) \approx e(q) - \epsilon J v`."""
+
+    def residual(self, config: Configuration) -> Residual:
+        """This task's weighted rows of the step's least-squares objective."""
+        error = self.error(config)
+        rows, weights = self._rows, self._weights
+        jacobian = self.jacobian(config)[rows] * weights[:, None]
+        return Residual(jacobian, weights * (self.gain * error[rows]), error)
