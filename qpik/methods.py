@@ -47,12 +47,11 @@ def qp(problem: Problem, solver: str = "daqp") -> np.ndarray:
     """
     check_solver(solver)
     hessian = problem.hessian
-    bounded = problem.bounded
     qp_problem = qpsolvers.Problem(
         scipy.sparse.csc_matrix(hessian) if solver in SPARSE_SOLVERS else hessian,
         problem.linear,
-        lb=problem.lower if bounded else None,
-        ub=problem.upper if bounded else None,
+        lb=problem.lower,
+        ub=problem.upper,
     )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

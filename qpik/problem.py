@@ -54,11 +54,6 @@ class Problem(NamedTuple):
         r""":math:`c = -A^\top b` ``(nv,)``."""
         return -(self.jacobian.T @ self.target)
 
-    @property
-    def bounded(self) -> bool:
-        """Whether any degree of freedom has a finite bound."""
-        return bool(np.any(self.lower_limit >= 0) or np.any(self.upper_limit >= 0))
-
 
 def build_problem(
     config: Configuration,

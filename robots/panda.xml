@@ -47,7 +47,7 @@
                     <joint name="joint7" range="-2.8973 2.8973"/>
                     <geom fromto="0 0 0 0 0 0.107" size="0.04"/>
                     <body name="hand" pos="0 0 0.107" euler="0 0 -0.7853981633974483">
-                      <geom type="box" size="0.02 0.1 0.03" pos="0 0 0.03"/>
+                      <geom name="hand" type="box" size="0.02 0.1 0.03" pos="0 0 0.03"/>
                       <site name="ee" pos="0 0 0.1034" size="0.01" rgba="1 0 0 1"/>
                     </body>
                   </body>

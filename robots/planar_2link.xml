@@ -17,7 +17,7 @@
       <geom fromto="0 0 0 2.0 0 0"/>
       <body name="link2" pos="2.0 0 0">
         <joint name="joint2" range="-3.141593 3.141593"/>
-        <geom fromto="0 0 0 2.5 0 0" size="0.06"/>
+        <geom name="link2" fromto="0 0 0 2.5 0 0" size="0.06"/>
         <site name="ee" pos="2.5 0 0" size="0.1" rgba="1 0 0 1"/>
       </body>
     </body>

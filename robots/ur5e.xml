@@ -39,7 +39,7 @@
                 <geom fromto="0 0 0 0 0 0.0997" size="0.035"/>
                 <body name="wrist_3_link" pos="0 0 0.0997" euler="-1.5707963267948966 0 0">
                   <joint name="wrist_3_joint"/>
-                  <geom fromto="0 0 0 0 0 0.0996" size="0.03"/>
+                  <geom name="wrist_3" fromto="0 0 0 0 0 0.0996" size="0.03"/>
                   <site name="ee" pos="0 0 0.0996" size="0.01" rgba="1 0 0 1"/>
                 </body>
               </body>

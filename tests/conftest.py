@@ -1,0 +1,52 @@
+"""Shared helpers: random configurations, the QP backends to run each test with."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+import qpsolvers
+
+import qpik
+
+ROBOTS = ("planar_2link", "panda", "ur5e")
+SOLVERS = ("daqp", "osqp", "clarabel", "proxqp", "quadprog")
+
+
+def solver_params() -> list[object]:
+    """Each backend qpik tests, skipped with a reason where it is not installed."""
+    return [
+        pytest.param(
+            name,
+            marks=pytest.mark.skipif(
+                name not in qpsolvers.available_solvers,
+                reason=f"QP backend {name} is not installed (pip install the 'dev' extra)",
+            ),
+        )
+        for name in SOLVERS
+    ]
+
+
+def random_q(model: mujoco.MjModel, rng: np.random.Generator, margin: float = 0.0) -> np.ndarray:
+    """A configuration drawn uniformly inside the joint ranges, ``margin`` [rad] from each end."""
+    q = model.qpos0.copy()
+    for joint in range(model.njnt):
+        low, high = model.jnt_range[joint]
+        if model.jnt_limited[joint]:
+            q[model.jnt_qposadr[joint]] = rng.uniform(low + margin, high - margin)
+    return q
+
+
+@pytest.fixture(params=ROBOTS)
+def robot(request: pytest.FixtureRequest) -> str:
+    return str(request.param)
+
+
+@pytest.fixture
+def panda() -> mujoco.MjModel:
+    return qpik.load_robot("panda")
+
+
+@pytest.fixture
+def ur5e() -> mujoco.MjModel:
+    return qpik.load_robot("ur5e")
