@@ -55,7 +55,10 @@ def qp(problem: Problem, solver: str = "daqp") -> np.ndarray:
     )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        solution = qpsolvers.solve_problem(qp_problem, solver=solver, **SOLVER_OPTIONS[solver])
+        try:
+            solution = qpsolvers.solve_problem(qp_problem, solver=solver, **SOLVER_OPTIONS[solver])
+        except qpsolvers.QPError as error:
+            raise NoSolutionFound(problem, solver, f"{type(error).__name__}: {error}") from error
     if not solution.found or solution.x is None or not np.all(np.isfinite(solution.x)):
         raise NoSolutionFound(problem, solver, _status(solution))
     return np.clip(solution.x, problem.lower, problem.upper)

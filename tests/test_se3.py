@@ -21,11 +21,7 @@ def exp_rotation(phi: np.ndarray) -> np.ndarray:
     hat = se3.skew(phi)
     if theta < 1e-12:
         return np.eye(3) + hat
-    return (
-        np.eye(3)
-        + np.sin(theta) / theta * hat
-        + (1 - np.cos(theta)) / theta**2 * hat @ hat
-    )
+    return np.eye(3) + np.sin(theta) / theta * hat + (1 - np.cos(theta)) / theta**2 * hat @ hat
 
 
 @given(vectors)
