@@ -1,4 +1,4 @@
-"""Limits hold after every integration, on every robot and backend; they never make the QP infeasible."""
+"""Limits hold after every integration, on every robot and backend; the QP stays feasible."""
 
 from __future__ import annotations
 
