@@ -11,7 +11,8 @@ import mujoco
 from .exceptions import UnknownRobot
 
 _PACKAGE = Path(__file__).resolve().parent
-ROBOTS_DIR = _PACKAGE / "robots" if (_PACKAGE / "robots").is_dir() else _PACKAGE.parent / "robots"
+_WHEEL_ROBOTS = _PACKAGE / "data" / "robots"
+ROBOTS_DIR = _WHEEL_ROBOTS if _WHEEL_ROBOTS.is_dir() else _PACKAGE.parent / "robots"
 """Bundled models: inside the installed wheel, or the source tree's ``robots/`` when editable."""
 
 

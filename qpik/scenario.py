@@ -12,7 +12,7 @@ import mujoco
 import numpy as np
 
 from . import se3
-from ._validate import positive
+from ._validate import finite_array, positive
 from .configuration import Configuration
 from .exceptions import QpikError, ScenarioError
 from .limits.joint_position import JointPositionLimit
@@ -194,6 +194,10 @@ def _build(path: Path, data: dict[str, Any]) -> Scenario:
     tasks = [
         _task(path, f"tasks[{i}]", entry, model, config) for i, entry in enumerate(values["tasks"])
     ]
+    if not any(isinstance(task, PoseTask) for task in tasks):
+        raise ScenarioError(
+            f"{path}: tasks must include a pose task, whose error judges convergence"
+        )
     limits = [
         _limit(path, f"limits[{i}]", entry, model) for i, entry in enumerate(values["limits"])
     ]
@@ -234,7 +238,7 @@ def _task(path: Path, where: str, entry: Any, model: mujoco.MjModel, config: Con
         entry.get("gain", 1.0),
     )
     target = config.frame_pose(pose.frame, pose.kind)
-    target[:3, 3] = entry["position"]
+    target[:3, 3] = finite_array(entry["position"], f"{where}.position", (3,))
     if "quaternion" in entry:
         target[:3, :3] = se3.quaternion_to_rotation(entry["quaternion"], f"{where}.quaternion")
     pose.set_target(target)

@@ -1,0 +1,109 @@
+"""The qpik command: the main job, and one-line errors (exit code 2) for bad scenario files."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import qpik
+from qpik.cli import main
+from qpik.scenario import load_scenario, summarize
+
+ROOT = Path(__file__).resolve().parents[1]
+MAIN_JOB = ROOT / "tasks" / "panda_reach.toml"
+
+
+def test_main_job_converges_within_limits(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["run", str(MAIN_JOB)]) == 0
+    out = capsys.readouterr().out
+    assert "converged:       yes" in out
+    assert "limit violation: 0.000e+00" in out
+    assert "method qp, solver daqp" in out
+
+
+def test_method_override_reports_ignored_limits(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["run", str(MAIN_JOB), "--method", "pinv"]) == 0
+    out = capsys.readouterr().out
+    assert "(limits ignored)" in out
+    violation = float(out.split("limit violation: ")[1].split()[0])
+    assert violation > 0.01, "pinv's first step outruns the Panda's speed limits"
+
+
+def test_summary_figures_come_from_the_run() -> None:
+    scenario = load_scenario(MAIN_JOB)
+    result = scenario.run()
+    summary = summarize(scenario, result)
+    final = scenario.tasks[0].error(qpik.Configuration(scenario.model, result.q))
+    assert summary.position_error == pytest.approx(np.linalg.norm(final[:3]), abs=1e-15)
+    assert summary.orientation_error == pytest.approx(np.linalg.norm(final[3:]), abs=1e-15)
+    assert summary.iterations == len(result.displacements)
+    assert summary.mean_step_time == pytest.approx(np.mean(result.step_times))
+
+
+def test_console_script_is_installed() -> None:
+    qpik = shutil.which("qpik")
+    if qpik is None:
+        pytest.skip("the qpik console script is not on PATH (install the package with pip)")
+    done = subprocess.run([qpik, "run", str(MAIN_JOB)], capture_output=True, text=True, check=False)
+    assert done.returncode == 0, done.stderr
+    assert "converged:       yes" in done.stdout
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("robot = 'panda'\ntasks = [", "not valid TOML"),
+        ("tasks = []", "missing required key 'robot'"),
+        ("robot = 'panda'\ntasks = []", "tasks must include a pose task"),
+        ("robot = 'pand'\ntasks = []", "no bundled robot 'pand'"),
+        ("robot = 'panda'\nstpes = 10\ntasks = []", "unknown key 'stpes' (did you mean 'steps'?)"),
+        ("robot = 'panda'\ndt = 'fast'\ntasks = []", "dt must be a float"),
+        ("robot = 'panda'\ndt = -1.0\ntasks = []", "dt must be > 0"),
+        ("robot = 'panda'\nmethod = 'newton'\ntasks = []", "method must be one of"),
+        ("robot = 'panda'\nsolver = 'gurobi'\ntasks = []", "'gurobi' is not installed"),
+        (
+            "robot = 'panda'\n[[tasks]]\ntype = 'pos'\nframe = 'ee'\nposition = [0, 0, 0]",
+            "tasks[0].type must be one of ['pose', 'posture'], got 'pos' (did you mean 'pose'?)",
+        ),
+        (
+            "robot = 'panda'\n[[tasks]]\ntype = 'pose'\nframe = 'tool'\nposition = [0, 0, 0]",
+            "no site named 'tool'; its sites are: 'ee'",
+        ),
+        (
+            "robot = 'panda'\n[[tasks]]\ntype = 'pose'\nframe = 'ee'\nposition = [0, 0]",
+            "shape (3,)",
+        ),
+        (
+            "robot = 'panda'\n[[tasks]]\ntype = 'pose'\nframe = 'ee'\nposition = [0, 0, 0]\n"
+            "gian = 1.0",
+            "unknown key tasks[0].'gian' (did you mean 'gain'?)",
+        ),
+        (
+            "robot = 'panda'\n[[tasks]]\ntype = 'pose'\nframe = 'ee'\nposition = [0, 0, 0]\n"
+            "[[limits]]\ntype = 'joint_velocity'\n"
+            "max_velocity = {elbow = 1.0}",
+            "no hinge or slide joint named 'elbow'",
+        ),
+    ],
+)
+def test_bad_scenarios_exit_2_with_a_message(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str, message: str
+) -> None:
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    assert main(["run", str(path)]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    assert message in captured.err
+    assert str(path) in captured.err
+    assert "Traceback" not in captured.err
+    assert captured.err.count("\n") == 1
+
+
+def test_missing_scenario_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["run", str(tmp_path / "nowhere.toml")]) == 2
+    assert "cannot read the file" in capsys.readouterr().err
