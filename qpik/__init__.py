@@ -1,6 +1,7 @@
 """qpik: differential inverse kinematics on MuJoCo, as damped least squares in a QP."""
 
 from .configuration import Configuration as Configuration
+from .damping import AdaptiveDamping as AdaptiveDamping
 from .exceptions import InvalidFrame as InvalidFrame
 from .exceptions import InvalidJoint as InvalidJoint
 from .exceptions import InvalidParameter as InvalidParameter

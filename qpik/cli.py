@@ -1,14 +1,16 @@
-"""The ``qpik`` command: ``qpik run SCENARIO.toml``."""
+"""The ``qpik`` command: ``qpik run SCENARIO.toml`` and ``qpik compare SCENARIO.toml``."""
 
 from __future__ import annotations
 
 import argparse
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
+from .compare import DEFAULT_ROWS, RunSummary, compare, parse_rows, summarize
 from .exceptions import QpikError
 from .methods import METHODS
-from .scenario import Scenario, Summary, load_scenario, summarize
+from .scenario import Scenario, load_scenario
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -18,23 +20,48 @@ def main(argv: Sequence[str] | None = None) -> int:
     run = commands.add_parser("run", help="run a scenario file and print a summary")
     run.add_argument("scenario", help="path to a scenario file (TOML)")
     run.add_argument("--method", choices=METHODS, help="override the scenario's method")
+    versus = commands.add_parser("compare", help="run a scenario through several methods")
+    versus.add_argument("scenario", help="path to a scenario file (TOML)")
+    versus.add_argument(
+        "--methods",
+        default=",".join(DEFAULT_ROWS),
+        help="comma-separated rows: qp, dls, pinv, transpose, qp+adaptive, dls+adaptive",
+    )
+    versus.add_argument("--plot", type=Path, help="write a PNG of the runs (needs qpik[plot])")
+    versus.add_argument("--csv", type=Path, help="write the table as CSV")
     args = parser.parse_args(argv)
     try:
         scenario = load_scenario(args.scenario)
+        labels = args.methods.split(",") if args.command == "compare" else []
+        parse_rows(labels)
     except QpikError as error:
         print(f"qpik: error: {error}", file=sys.stderr)
         return 2
     try:
-        result = scenario.run(args.method)
+        if args.command == "run":
+            result = scenario.run(args.method)
+            method = args.method or scenario.method
+            print(report(scenario, summarize(scenario, result, method)))
+            return 0
+        comparison = compare(scenario, labels)
+        if scenario.description:
+            print(scenario.description)
+        print(comparison.table())
+        if args.csv:
+            comparison.to_csv(args.csv)
+        if args.plot:
+            from .plot import plot_comparison
+
+            plot_comparison(comparison, args.plot)
     except QpikError as error:
-        print(f"qpik: run failed: {error}", file=sys.stderr)
+        print(f"qpik: {args.command} failed: {error}", file=sys.stderr)
         return 1
-    print(report(scenario, args.method or scenario.method, summarize(scenario, result)))
     return 0
 
 
-def report(scenario: Scenario, method: str, summary: Summary) -> str:
+def report(scenario: Scenario, summary: RunSummary) -> str:
     """The summary ``qpik run`` prints."""
+    method = summary.method
     solver = f", solver {scenario.solver}" if method == "qp" else " (limits ignored)"
     violation = max(summary.position_violation, summary.velocity_violation)
     lines = [

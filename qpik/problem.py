@@ -8,9 +8,10 @@ from typing import NamedTuple
 import numpy as np
 
 from .configuration import Configuration
+from .damping import AdaptiveDamping
 from .exceptions import InvalidParameter
 from .limits.limit import Limit
-from .tasks.task import Task
+from .tasks.task import Residual, Task
 
 
 class Problem(NamedTuple):
@@ -60,15 +61,18 @@ def build_problem(
     tasks: Sequence[Task],
     limits: Sequence[Limit],
     dt: float,
-    damping: float,
+    damping: float | AdaptiveDamping,
 ) -> tuple[Problem, tuple[np.ndarray, ...]]:
-    """Assemble the step's QP from ``config``; also return each task's unweighted error."""
+    """Assemble the step's QP from ``config``; also return each task's unweighted error.
+
+    An :class:`AdaptiveDamping` is evaluated on the stacked Jacobian to give this step's λ.
+    """
     if not tasks:
         raise InvalidParameter("a step needs at least one task")
     residuals = [task.residual(config) for task in tasks]
+    nv = config.model.nv
     jacobian = np.vstack([r.jacobian for r in residuals])
     target = np.concatenate([r.target for r in residuals])
-    nv = config.model.nv
     lower, upper = np.full(nv, -np.inf), np.full(nv, np.inf)
     lower_limit, upper_limit = np.full(nv, -1), np.full(nv, -1)
     for index, limit in enumerate(limits):
@@ -79,5 +83,13 @@ def build_problem(
         tighter = high < upper[dofs]
         upper[dofs[tighter]] = high[tighter]
         upper_limit[dofs[tighter]] = index
+    if isinstance(damping, AdaptiveDamping):
+        damping = damping(goal_jacobian(tasks, residuals, nv))
     problem = Problem(jacobian, target, damping, lower, upper, lower_limit, upper_limit)
     return problem, tuple(r.error for r in residuals)
+
+
+def goal_jacobian(tasks: Sequence[Task], residuals: Sequence[Residual], nv: int) -> np.ndarray:
+    """The weighted Jacobian rows ``(k, nv)`` of the tasks that are not regularizers."""
+    rows = [r.jacobian for task, r in zip(tasks, residuals, strict=True) if not task.regularizer]
+    return np.vstack(rows) if rows else np.zeros((0, nv))

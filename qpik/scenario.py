@@ -6,7 +6,7 @@ import difflib
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -14,6 +14,7 @@ import numpy as np
 from . import se3
 from ._validate import finite_array, positive
 from .configuration import Configuration
+from .damping import AdaptiveDamping
 from .exceptions import QpikError, ScenarioError
 from .limits.joint_position import JointPositionLimit
 from .limits.joint_velocity import JointVelocityLimit
@@ -88,67 +89,22 @@ class Scenario:
     gamma: float | None
     tol: float
 
-    def run(self, method: Method | None = None) -> SolveResult:
-        """Run from the start with the scenario's method, or with ``method``, until converged."""
+    def run(
+        self, method: Method | None = None, damping: float | AdaptiveDamping | None = None
+    ) -> SolveResult:
+        """Run from the start until converged, with the scenario's method and damping or these."""
         return solve(
             Configuration(self.model, self.start),
             self.tasks,
             self.limits,
             dt=self.dt,
-            damping=self.damping,
+            damping=self.damping if damping is None else damping,
             method=self.method if method is None else method,
             solver=self.solver,
             tol=self.tol,
             max_iters=self.steps,
             gamma=self.gamma,
         )
-
-
-class Summary(NamedTuple):
-    """The figures ``qpik run`` prints for one run.
-
-    Attributes:
-        converged: Whether the pose tasks met the tolerance.
-        iterations: Steps taken.
-        position_error: Final largest position error [m].
-        orientation_error: Final largest orientation error [rad].
-        position_violation: Largest distance outside a joint range on the way [rad or m].
-        velocity_violation: Largest excess of a step over ``v_max dt`` [rad or m].
-        mean_step_time: Mean wall time of one step [s].
-        median_step_time: Median wall time of one step [s].
-    """
-
-    converged: bool
-    iterations: int
-    position_error: float
-    orientation_error: float
-    position_violation: float
-    velocity_violation: float
-    mean_step_time: float
-    median_step_time: float
-
-
-def summarize(scenario: Scenario, result: SolveResult) -> Summary:
-    """Measure a run against all of the scenario's limits, whether its method saw them or not."""
-    position_limits = [lim for lim in scenario.limits if isinstance(lim, JointPositionLimit)]
-    velocity_limits = [lim for lim in scenario.limits if isinstance(lim, JointVelocityLimit)]
-    position_violation = max(
-        (lim.violation(q) for lim in position_limits for q in result.trajectory), default=0.0
-    )
-    velocity_violation = max(
-        (lim.violation(dq, scenario.dt) for lim in velocity_limits for dq in result.displacements),
-        default=0.0,
-    )
-    return Summary(
-        converged=result.converged,
-        iterations=result.iterations,
-        position_error=float(result.error_history[-1, 0]),
-        orientation_error=float(result.error_history[-1, 1]),
-        position_violation=position_violation,
-        velocity_violation=velocity_violation,
-        mean_step_time=float(np.mean(result.step_times)) if result.iterations else 0.0,
-        median_step_time=float(np.median(result.step_times)) if result.iterations else 0.0,
-    )
 
 
 def load_scenario(path: str | Path) -> Scenario:

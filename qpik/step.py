@@ -11,6 +11,7 @@ import numpy as np
 from . import methods
 from ._validate import positive
 from .configuration import Configuration
+from .damping import AdaptiveDamping, resolve_damping
 from .exceptions import InvalidParameter, NoSolutionFound
 from .limits.limit import Limit
 from .problem import Problem, build_problem
@@ -76,6 +77,7 @@ class SolveResult(NamedTuple):
             error [rad] over the pose tasks, before each step and after the last.
         trajectory: ``(iterations + 1, nq)`` configurations visited, the start first.
         displacements: ``(iterations, nv)`` the steps ``dq`` taken.
+        steps: The :class:`StepResult` of each step, with its problem and binding limits.
         step_times: ``(iterations,)`` wall time of each :func:`step` call [s].
     """
 
@@ -85,6 +87,7 @@ class SolveResult(NamedTuple):
     error_history: np.ndarray
     trajectory: np.ndarray
     displacements: np.ndarray
+    steps: tuple[StepResult, ...]
     step_times: np.ndarray
 
 
@@ -93,7 +96,7 @@ def step(
     tasks: Sequence[Task],
     dt: float,
     limits: Sequence[Limit] = (),
-    damping: float = 1e-2,
+    damping: float | Literal["adaptive"] | AdaptiveDamping = 1e-2,
     method: Method = "qp",
     solver: str = "daqp",
     gamma: float | None = None,
@@ -110,7 +113,9 @@ def step(
         tasks: Tasks to achieve, at least one.
         dt: Timestep [s], > 0; velocity limits allow :math:`v_{max}\,dt` per step.
         limits: Limits the "qp" method respects; the others ignore them and say so.
-        damping: :math:`\lambda \ge 0`; used by "qp" and "dls".
+        damping: :math:`\lambda \ge 0`, used by "qp" and "dls"; or "adaptive" (an
+            :class:`AdaptiveDamping` with its defaults), or an :class:`AdaptiveDamping`, which
+            raises :math:`\lambda` near singularities. ``result.problem.damping`` is the λ used.
         method: "qp", "dls", "pinv" or "transpose".
         solver: QP backend for "qp", by its qpsolvers name.
         gamma: Step length of "transpose"; None picks the best one along :math:`A^\top b`.
@@ -120,12 +125,12 @@ def step(
         NoSolutionFound: if the QP backend finds no solution.
     """
     dt = positive(dt, "dt")
-    damping = positive(damping, "damping", allow_zero=True)
+    resolved = resolve_damping(damping)
     if method not in methods.METHODS:
         raise InvalidParameter(f"method must be one of {methods.METHODS}, got {method!r}")
     _check_items(tasks, Task, "tasks")
     _check_items(limits, Limit, "limits")
-    problem, errors = build_problem(config, tasks, limits, dt, damping)
+    problem, errors = build_problem(config, tasks, limits, dt, resolved)
     if method == "qp":
         dq = methods.qp(problem, solver)
         active = _active_limits(config, problem, limits, dq)
@@ -157,7 +162,7 @@ def solve(
     tasks: Sequence[Task],
     limits: Sequence[Limit] = (),
     dt: float = 0.01,
-    damping: float = 1e-2,
+    damping: float | Literal["adaptive"] | AdaptiveDamping = 1e-2,
     method: Method = "qp",
     solver: str = "daqp",
     tol: float = 1e-5,
@@ -193,14 +198,14 @@ def solve(
         raise InvalidParameter(f"max_iters must be an int >= 0, got {max_iters!r}")
     history = [goal_errors(config, goals)]
     trajectory = [config.q]
-    displacements: list[np.ndarray] = []
+    steps: list[StepResult] = []
     step_times: list[float] = []
     while not np.all(history[-1] <= tolerance) and len(step_times) < max_iters:
         start = time.perf_counter()
         result = step(config, tasks, dt, limits, damping, method, solver, gamma)
         step_times.append(time.perf_counter() - start)
         config.integrate(result.dq)
-        displacements.append(result.dq)
+        steps.append(result)
         history.append(goal_errors(config, goals))
         trajectory.append(config.q)
     return SolveResult(
@@ -209,7 +214,8 @@ def solve(
         iterations=len(step_times),
         error_history=np.array(history),
         trajectory=np.array(trajectory),
-        displacements=np.array(displacements).reshape(-1, config.model.nv),
+        displacements=np.array([s.dq for s in steps]).reshape(-1, config.model.nv),
+        steps=tuple(steps),
         step_times=np.array(step_times),
     )
 

@@ -11,7 +11,8 @@ import pytest
 
 import qpik
 from qpik.cli import main
-from qpik.scenario import load_scenario, summarize
+from qpik.compare import summarize
+from qpik.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 MAIN_JOB = ROOT / "tasks" / "panda_reach.toml"

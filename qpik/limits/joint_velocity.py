@@ -51,15 +51,15 @@ class JointVelocityLimit(Limit):
             )
         self.joints = np.array(sorted(limits), dtype=int)
         self.max_velocity = np.array([limits[j] for j in self.joints])
-        self._dofs = model.jnt_dofadr[self.joints]
+        self.dofs = model.jnt_dofadr[self.joints]
 
     def bounds(self, config: Configuration, dt: float) -> Bounds:
         upper = self.max_velocity * dt
-        return Bounds(self._dofs, -upper, upper)
+        return Bounds(self.dofs, -upper, upper)
 
     def violation(self, dq: np.ndarray, dt: float) -> float:
         """How far a step ``dq`` ``(nv,)`` over ``dt`` [s] passes ``v_max dt`` [rad, m], or 0."""
-        return float(np.max(np.abs(dq[self._dofs]) - self.max_velocity * dt, initial=0.0))
+        return float(np.max(np.abs(dq[self.dofs]) - self.max_velocity * dt, initial=0.0))
 
 
 def _model_velocity_limits(model: mujoco.MjModel) -> dict[int, float]:

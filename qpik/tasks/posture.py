@@ -29,6 +29,8 @@ class PostureTask(Task):
     The target starts at the model's keyframe "home" if it has one, else ``model.qpos0``.
     """
 
+    regularizer = True
+
     def __init__(
         self, model: mujoco.MjModel, cost: npt.ArrayLike = 1e-2, gain: float = 1.0
     ) -> None:

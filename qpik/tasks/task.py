@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import abc
-from typing import NamedTuple
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -38,6 +38,10 @@ class Task(abc.ABC):
         cost: Weights of the error's rows, a scalar or ``(k,)``, each >= 0.
         gain: Fraction :math:`g \in (0, 1]` of the error asked for in one step.
     """
+
+    regularizer: ClassVar[bool] = False
+    """True for tasks that regularize the step (posture) rather than set a goal; their rows are
+    left out when judging how close the goal tasks are to a singularity."""
 
     def __init__(self, cost: npt.ArrayLike, gain: float, size: int, name: str = "cost") -> None:
         self.cost = cost_vector(cost, name, size)

@@ -1,0 +1,217 @@
+"""Run one scenario through several methods and measure each run the same way."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+from .configuration import Configuration
+from .damping import AdaptiveDamping, smallest_singular_value
+from .exceptions import InvalidParameter
+from .limits.joint_position import JointPositionLimit
+from .limits.joint_velocity import JointVelocityLimit
+from .methods import METHODS
+from .problem import goal_jacobian
+from .scenario import Scenario, load_scenario
+from .step import Method, SolveResult
+
+ADAPTIVE = "+adaptive"
+"""Suffix of a row label that runs its method with :class:`AdaptiveDamping`, e.g. "qp+adaptive"."""
+
+DEFAULT_ROWS = ("qp", "dls", "pinv", "transpose")
+
+
+class RunSummary(NamedTuple):
+    """How one run went, measured against the scenario's limits whether the method saw them or not.
+
+    Position violations are measured against the scenario's :class:`JointPositionLimit` (or the
+    model's joint ranges if it has none), speeds against its :class:`JointVelocityLimit` (NaN
+    without one: a scenario without speed limits asks for none).
+
+    Attributes:
+        method: Row label: a method, or a method with "+adaptive".
+        converged: Whether the pose tasks met the tolerance.
+        iterations: Steps taken.
+        position_error: Final largest position error [m].
+        orientation_error: Final largest orientation error [rad].
+        position_violation: Largest distance outside a joint range on the way [rad or m].
+        velocity_violation: Largest excess of a step over ``v_max dt`` [rad or m].
+        speed_ratio: Largest joint speed over its limit (1 is at the limit).
+        max_step_norm: Largest ``|dq|`` of a step [rad or m].
+        min_singular_value: Smallest singular value of the goal tasks' weighted Jacobian on
+            the way (posture and other regularizers left out).
+        binding_limits: Bounds that held back some step, as "joint side (limit)", e.g.
+            "joint6 lower (position)".
+        mean_step_time: Mean wall time of one step [s].
+        median_step_time: Median wall time of one step [s].
+    """
+
+    method: str
+    converged: bool
+    iterations: int
+    position_error: float
+    orientation_error: float
+    position_violation: float
+    velocity_violation: float
+    speed_ratio: float
+    max_step_norm: float
+    min_singular_value: float
+    binding_limits: tuple[str, ...]
+    mean_step_time: float
+    median_step_time: float
+
+
+def summarize(scenario: Scenario, result: SolveResult, method: str | None = None) -> RunSummary:
+    """Measure a run of ``scenario`` from its recorded trajectory and steps."""
+    position = next(
+        (lim for lim in scenario.limits if isinstance(lim, JointPositionLimit)),
+        JointPositionLimit(scenario.model),
+    )
+    velocity = next((lim for lim in scenario.limits if isinstance(lim, JointVelocityLimit)), None)
+    dt = scenario.dt
+    speed_ratio, velocity_violation = float("nan"), 0.0
+    if velocity is not None and result.iterations:
+        moved = np.abs(result.displacements[:, velocity.dofs])
+        allowed = velocity.max_velocity * dt
+        velocity_violation = float(np.max(moved - allowed, initial=0.0))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratios = np.where(allowed > 0, moved / allowed, np.where(moved > 0, np.inf, 0.0))
+        speed_ratio = float(ratios.max())
+    binding = sorted(
+        {f"{a.joint} {a.side} ({_kind(a.limit)})" for s in result.steps for a in s.active}
+    )
+    times = result.step_times
+    return RunSummary(
+        method=method or scenario.method,
+        converged=result.converged,
+        iterations=result.iterations,
+        position_error=float(result.error_history[-1, 0]),
+        orientation_error=float(result.error_history[-1, 1]),
+        position_violation=max(position.violation(q) for q in result.trajectory),
+        velocity_violation=velocity_violation,
+        speed_ratio=speed_ratio,
+        max_step_norm=float(np.linalg.norm(result.displacements, axis=1).max(initial=0.0)),
+        min_singular_value=min(
+            (_goal_singular_value(scenario, q) for q in result.trajectory[:-1]), default=np.nan
+        ),
+        binding_limits=tuple(binding),
+        mean_step_time=float(np.mean(times)) if len(times) else 0.0,
+        median_step_time=float(np.median(times)) if len(times) else 0.0,
+    )
+
+
+def _kind(limit: str) -> str:
+    """ "JointPositionLimit" -> "position"."""
+    return limit.removeprefix("Joint").removesuffix("Limit").lower()
+
+
+def _goal_singular_value(scenario: Scenario, q: np.ndarray) -> float:
+    config = Configuration(scenario.model, q)
+    residuals = [task.residual(config) for task in scenario.tasks]
+    return smallest_singular_value(goal_jacobian(scenario.tasks, residuals, scenario.model.nv))
+
+
+class Comparison(NamedTuple):
+    """The same scenario run through several methods.
+
+    Attributes:
+        scenario: The scenario.
+        rows: One :class:`RunSummary` per method, in the order asked for.
+        runs: The :class:`SolveResult` of each row, in the same order.
+    """
+
+    scenario: Scenario
+    rows: tuple[RunSummary, ...]
+    runs: tuple[SolveResult, ...]
+
+    def as_dicts(self) -> list[dict[str, object]]:
+        """The rows as plain dictionaries (JSON- and CSV-ready)."""
+        return [
+            row._asdict() | {"binding_limits": " ".join(row.binding_limits)} for row in self.rows
+        ]
+
+    def to_json(self) -> str:
+        """The rows as a JSON array (NaN written as null)."""
+        rows = [
+            {k: None if isinstance(v, float) and np.isnan(v) else v for k, v in row.items()}
+            for row in self.as_dicts()
+        ]
+        return json.dumps(rows, indent=2)
+
+    def to_csv(self, path: str | Path | None = None) -> str:
+        """The rows as CSV text, also written to ``path`` if given."""
+        buffer = io.StringIO()
+        writer = csv.DictWriter(buffer, fieldnames=list(RunSummary._fields))
+        writer.writeheader()
+        writer.writerows(self.as_dicts())
+        if path is not None:
+            Path(path).write_text(buffer.getvalue())
+        return buffer.getvalue()
+
+    def table(self) -> str:
+        """A fixed-width text table, a row per method."""
+        header = (
+            f"{'method':<13} {'conv':>4} {'iters':>5} {'pos err':>9} {'ori err':>9} "
+            f"{'range viol':>10} {'speed/lim':>9} {'max |dq|':>9} {'min sigma':>9} "
+            f"{'step':>7}"
+        )
+        units = (
+            f"{'':<13} {'':>4} {'':>5} {'[m]':>9} {'[rad]':>9} {'[rad]':>10} {'':>9} "
+            f"{'[rad]':>9} {'':>9} {'[us]':>7}"
+        )
+        lines = [header, units]
+        for row in self.rows:
+            lines.append(
+                f"{row.method:<13} {'yes' if row.converged else 'no':>4} {row.iterations:>5} "
+                f"{row.position_error:>9.2e} {row.orientation_error:>9.2e} "
+                f"{row.position_violation:>10.3g} "
+                f"{'-' if np.isnan(row.speed_ratio) else format(row.speed_ratio, '.3g'):>9} "
+                f"{row.max_step_norm:>9.3g} {row.min_singular_value:>9.3g} "
+                f"{row.median_step_time * 1e6:>7.0f}"
+            )
+        binding = [f"{row.method}: {', '.join(row.binding_limits)}" for row in self.rows]
+        lines += [f"binding limits  {b}" for b in binding if not b.endswith(": ")]
+        return "\n".join(lines)
+
+
+def parse_rows(labels: Sequence[str]) -> list[tuple[Method, bool]]:
+    """Check row labels ("qp", "dls+adaptive", ...) and split them into (method, adaptive)."""
+    rows = []
+    for label in labels:
+        method = label.removesuffix(ADAPTIVE)
+        adaptive = label.endswith(ADAPTIVE)
+        if method not in METHODS or (adaptive and method not in ("qp", "dls")):
+            valid = [*METHODS, "qp" + ADAPTIVE, "dls" + ADAPTIVE]
+            raise InvalidParameter(f"unknown method {label!r}; valid: {', '.join(valid)}")
+        rows.append((method, adaptive))
+    return rows  # type: ignore[return-value]
+
+
+def compare(
+    scenario: Scenario | str | Path,
+    methods: Sequence[str] = DEFAULT_ROWS,
+    adaptive: AdaptiveDamping | None = None,
+) -> Comparison:
+    """Run ``scenario`` from its start through each method and summarize every run.
+
+    Args:
+        scenario: A :class:`Scenario` or the path of a scenario file.
+        methods: Row labels: "qp", "dls", "pinv", "transpose", and "qp+adaptive" or
+            "dls+adaptive" for those methods with :class:`AdaptiveDamping`.
+        adaptive: The adaptive damping law of the "+adaptive" rows (default: its defaults).
+    """
+    if not isinstance(scenario, Scenario):
+        scenario = load_scenario(scenario)
+    law = adaptive or AdaptiveDamping()
+    rows, runs = [], []
+    for label, (method, is_adaptive) in zip(methods, parse_rows(methods), strict=True):
+        run = scenario.run(method, law if is_adaptive else None)
+        rows.append(summarize(scenario, run, label))
+        runs.append(run)
+    return Comparison(scenario, tuple(rows), tuple(runs))
