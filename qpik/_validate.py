@@ -16,7 +16,7 @@ def finite_array(value: npt.ArrayLike, name: str, shape: tuple[int, ...]) -> np.
         raise InvalidShape(f"{name} must be numeric with shape {shape}, got {value!r}") from error
     if array.shape != shape:
         raise InvalidShape(f"{name} must have shape {shape}, got shape {array.shape}")
-    if not np.all(np.isfinite(array)):
+    if not np.isfinite(array).all():
         raise NonFiniteValue(f"{name} must be finite, got {array}")
     return array
 

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from collections.abc import Callable
+from typing import Literal, NamedTuple
 
 import mujoco
 import numpy as np
@@ -20,6 +21,22 @@ _OBJECT_TYPES: dict[str, mujoco.mjtObj] = {
 }
 
 _JACOBIANS = {"body": mujoco.mj_jacBody, "site": mujoco.mj_jacSite, "geom": mujoco.mj_jacGeom}
+
+
+class Frame(NamedTuple):
+    """A frame of a configuration: its index and live views of its world pose.
+
+    Attributes:
+        id: Index of the body, site or geom in the model.
+        position: View ``(3,)`` of its world position, kept current by the configuration.
+        rotation: View ``(9,)`` of its world rotation matrix, row-major.
+        jacobian: MuJoCo's ``mj_jacBody``, ``mj_jacSite`` or ``mj_jacGeom``.
+    """
+
+    id: int
+    position: np.ndarray
+    rotation: np.ndarray
+    jacobian: Callable[..., None]
 
 
 def frame_id(model: mujoco.MjModel, name: str, kind: str) -> int:
@@ -51,8 +68,7 @@ class Configuration:
     def __init__(self, model: mujoco.MjModel, q: npt.ArrayLike | None = None) -> None:
         self.model = model
         self.data = mujoco.MjData(model)
-        self._jacobian = np.zeros((6, model.nv))
-        self._frame_ids: dict[tuple[str, str], int] = {}
+        self._frames: dict[tuple[str, str], Frame] = {}
         home = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home")
         self.update(model.key_qpos[home] if q is None and home >= 0 else q)
 
@@ -66,6 +82,9 @@ class Configuration:
         if q is None:
             q = self.model.qpos0
         self.data.qpos[:] = finite_array(q, "q", (self.model.nq,))
+        self._kinematics()
+
+    def _kinematics(self) -> None:
         mujoco.mj_kinematics(self.model, self.data)
         mujoco.mj_comPos(self.model, self.data)
 
@@ -73,32 +92,40 @@ class Configuration:
         r"""Move by the tangent displacement ``dq`` ``(nv,)``: :math:`q \gets q \oplus \Delta q`."""
         displacement = finite_array(dq, "dq", (self.model.nv,))
         mujoco.mj_integratePos(self.model, self.data.qpos, displacement, 1.0)
-        self.update(self.data.qpos)
+        self._kinematics()
 
-    def frame_id(self, name: str, kind: FrameKind) -> int:
-        """Index of a frame in the model, looked up once and cached (see :func:`frame_id`)."""
+    def frame(self, name: str, kind: FrameKind) -> Frame:
+        """A frame's index and live views of its pose, looked up once and cached.
+
+        Raises:
+            InvalidParameter: if ``kind`` is not "body", "site" or "geom".
+            InvalidFrame: if the model has no such frame; the message lists those it has.
+        """
         key = (name, kind)
-        if key not in self._frame_ids:
-            self._frame_ids[key] = frame_id(self.model, name, kind)
-        return self._frame_ids[key]
+        if key not in self._frames:
+            index = frame_id(self.model, name, kind)
+            position, rotation = {
+                "body": (self.data.xpos, self.data.xmat),
+                "site": (self.data.site_xpos, self.data.site_xmat),
+                "geom": (self.data.geom_xpos, self.data.geom_xmat),
+            }[kind]
+            self._frames[key] = Frame(index, position[index], rotation[index], _JACOBIANS[kind])
+        return self._frames[key]
 
     def frame_pose(self, name: str, kind: FrameKind = "site") -> np.ndarray:
         """Pose of a frame in the world: the 4x4 transform ``transform_frame_to_world``."""
-        index = self.frame_id(name, kind)
-        data = self.data
-        position, rotation = {
-            "body": (data.xpos, data.xmat),
-            "site": (data.site_xpos, data.site_xmat),
-            "geom": (data.geom_xpos, data.geom_xmat),
-        }[kind]
+        frame = self.frame(name, kind)
         pose = np.eye(4)
-        pose[:3, :3] = rotation[index].reshape(3, 3)
-        pose[:3, 3] = position[index]
+        pose[:3, :3] = frame.rotation.reshape(3, 3)
+        pose[:3, 3] = frame.position
         return pose
 
     def frame_jacobian(self, name: str, kind: FrameKind = "site") -> np.ndarray:
         """World-frame Jacobian ``(6, nv)`` of a frame: linear velocity rows, then angular rows."""
-        index = self.frame_id(name, kind)
-        jacobian = self._jacobian
-        _JACOBIANS[kind](self.model, self.data, jacobian[:3], jacobian[3:], index)
-        return jacobian.copy()
+        jacobian = np.empty((6, self.model.nv))
+        self.frame_jacobian_into(self.frame(name, kind), jacobian)
+        return jacobian
+
+    def frame_jacobian_into(self, frame: Frame, jacobian: np.ndarray) -> None:
+        """Write a frame's world Jacobian into ``jacobian`` ``(6, nv)``, linear rows first."""
+        frame.jacobian(self.model, self.data, jacobian[:3], jacobian[3:], frame.id)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import warnings
 from typing import Any
 
+import daqp
 import numpy as np
 import qpsolvers
 import scipy.sparse
@@ -37,19 +38,78 @@ def check_solver(solver: str) -> None:
 
 
 def qp(problem: Problem, solver: str = "daqp") -> np.ndarray:
-    """Solve the QP with a backend through qpsolvers; the result is clipped into the bounds.
+    """Solve the QP: daqp directly for "daqp" (:func:`qp_daqp`), any other backend through
+    qpsolvers (:func:`qp_qpsolvers`). Both give the same step.
 
-    The clip only removes a backend's tolerance-level overshoot (below 1e-9 with
-    :data:`SOLVER_OPTIONS`), so that limits hold exactly after integration.
+    The solution is clipped into the bounds. The clip only removes a backend's round-off or
+    tolerance-level overshoot (below 1e-9 with :data:`SOLVER_OPTIONS`), so that limits hold
+    exactly after integration.
 
     Raises:
+        InvalidParameter: if ``solver`` is not installed.
         NoSolutionFound: if the backend reports no solution or a non-finite one.
     """
+    x = qp_daqp(problem) if solver == "daqp" else qp_qpsolvers(problem, solver)
+    np.maximum(x, problem.lower, out=x)
+    np.minimum(x, problem.upper, out=x)
+    return x
+
+
+def qp_daqp(problem: Problem) -> np.ndarray:
+    """Solve the QP with one direct call to daqp, bounds passed as daqp's simple bounds."""
+    nv = problem.lower.size
+    upper, lower, sense = problem.upper, problem.lower, _SENSES.get(nv)
+    if sense is None:
+        sense = _SENSES[nv] = np.zeros(nv, dtype=np.intc)
+    rows = _EMPTY.get(nv)
+    if rows is None:
+        rows = _EMPTY[nv] = np.zeros((0, nv))
+    equality, inequality = problem.equality, problem.inequality
+    if equality is not None or inequality is not None:
+        blocks = [b for b in (equality, inequality) if b is not None]
+        rows = np.concatenate([b.matrix for b in blocks])
+        upper = np.concatenate([upper, *(b.vector for b in blocks)])
+        below = [] if equality is None else [equality.vector]
+        if inequality is not None:
+            below.append(np.full(inequality.vector.size, -np.inf))
+        lower = np.concatenate([lower, *below])
+        equal = [] if equality is None else [np.full(equality.vector.size, 5, dtype=np.intc)]
+        sense = np.concatenate(
+            [sense, *equal, np.zeros(0 if inequality is None else inequality.vector.size, np.intc)]
+        )
+    x, _, exitflag, _ = daqp.solve(problem.hessian, problem.linear, rows, upper, lower, sense)
+    if exitflag < 1 or not np.isfinite(x).all():
+        raise NoSolutionFound(problem, "daqp", _DAQP_STATUS.get(exitflag, f"exit flag {exitflag}"))
+    return x
+
+
+_SENSES: dict[int, np.ndarray] = {}
+_EMPTY: dict[int, np.ndarray] = {}
+_DAQP_STATUS = {
+    -1: "infeasible",
+    -2: "cycling detected",
+    -3: "unbounded",
+    -4: "iteration limit reached",
+    -5: "non-convex problem",
+    -6: "initial working set overdetermined",
+}
+
+
+def qp_qpsolvers(problem: Problem, solver: str) -> np.ndarray:
+    """Solve the QP with a backend through qpsolvers.
+
+    The limits' equality and inequality rows go to the backend as its ``A, b`` and ``G, h``.
+    """
     check_solver(solver)
-    hessian = problem.hessian
+    matrix = scipy.sparse.csc_matrix if solver in SPARSE_SOLVERS else np.asarray
+    equality, inequality = problem.equality, problem.inequality
     qp_problem = qpsolvers.Problem(
-        scipy.sparse.csc_matrix(hessian) if solver in SPARSE_SOLVERS else hessian,
+        matrix(problem.hessian),
         problem.linear,
+        G=None if inequality is None else matrix(inequality.matrix),
+        h=None if inequality is None else inequality.vector,
+        A=None if equality is None else matrix(equality.matrix),
+        b=None if equality is None else equality.vector,
         lb=problem.lower,
         ub=problem.upper,
     )
@@ -61,7 +121,7 @@ def qp(problem: Problem, solver: str = "daqp") -> np.ndarray:
             raise NoSolutionFound(problem, solver, f"{type(error).__name__}: {error}") from error
     if not solution.found or solution.x is None or not np.all(np.isfinite(solution.x)):
         raise NoSolutionFound(problem, solver, _status(solution))
-    return np.clip(solution.x, problem.lower, problem.upper)
+    return np.array(solution.x, dtype=float)
 
 
 def dls(problem: Problem) -> np.ndarray:

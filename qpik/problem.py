@@ -3,36 +3,40 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import NamedTuple
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from .configuration import Configuration
 from .damping import AdaptiveDamping
 from .exceptions import InvalidParameter
-from .limits.limit import Limit
+from .limits.limit import Bounds, Equality, Inequality, Limit
 from .tasks.task import Residual, Task
 
 
-class Problem(NamedTuple):
+@dataclass(eq=False)
+class Problem:
     r"""One differential-IK step as a QP.
 
     .. math::
 
         \min_{\Delta q}\ \tfrac12 \|A \Delta q - b\|^2 + \tfrac12 \lambda^2 \|\Delta q\|^2
-        \quad \text{s.t.} \quad lower \le \Delta q \le upper,
+        \quad \text{s.t.} \quad lower \le \Delta q \le upper,\quad
+        M_{eq} \Delta q = v_{eq},\quad M_{in} \Delta q \le v_{in},
 
-    that is :math:`\tfrac12 \Delta q^\top H \Delta q + c^\top \Delta q` (plus a constant) with
-    :math:`H = A^\top A + \lambda^2 I` and :math:`c = -A^\top b`.
+    with :math:`M, v` the ``matrix`` and ``vector`` of ``equality`` and ``inequality`` (each
+    left out when None). The objective is :math:`\tfrac12 \Delta q^\top H \Delta q + c^\top
+    \Delta q` (plus a constant) with :math:`H = A^\top A + \lambda^2 I` and :math:`c = -A^\top b`.
 
     Attributes:
         jacobian: :math:`A`, the tasks' weighted Jacobians stacked ``(m, nv)``.
         target: :math:`b`, their weighted, gained errors stacked ``(m,)``.
         damping: :math:`\lambda` (its square enters the cost).
-        lower: ``(nv,)``, ``-inf`` where no limit bounds a degree of freedom.
-        upper: ``(nv,)``, ``+inf`` where unbounded.
-        lower_limit: ``(nv,)`` index into the limits of the one that set ``lower``, -1 if none.
-        upper_limit: ``(nv,)`` likewise for ``upper``.
+        lower: ``(nv,)``, the tightest lower bound of all limits, ``-inf`` where none.
+        upper: ``(nv,)``, likewise, ``+inf`` where none.
+        bounds: Each limit's own bounds (None for a limit without any), in the limits' order.
+        equality: The limits' equality rows stacked, or None if no limit gives any.
+        inequality: The limits' inequality rows stacked, or None if no limit gives any.
     """
 
     jacobian: np.ndarray
@@ -40,20 +44,29 @@ class Problem(NamedTuple):
     damping: float
     lower: np.ndarray
     upper: np.ndarray
-    lower_limit: np.ndarray
-    upper_limit: np.ndarray
+    bounds: tuple[Bounds | None, ...] = ()
+    equality: Equality | None = None
+    inequality: Inequality | None = None
+    _hessian: np.ndarray | None = field(default=None, init=False, repr=False)
+    _linear: np.ndarray | None = field(default=None, init=False, repr=False)
 
     @property
     def hessian(self) -> np.ndarray:
-        r""":math:`H = A^\top A + \lambda^2 I` ``(nv, nv)``."""
-        hessian = self.jacobian.T @ self.jacobian
-        hessian[np.diag_indices_from(hessian)] += self.damping**2
-        return hessian
+        r""":math:`H = A^\top A + \lambda^2 I` ``(nv, nv)``, computed once."""
+        if self._hessian is None:
+            hessian = self.jacobian.T @ self.jacobian
+            hessian.flat[:: hessian.shape[0] + 1] += self.damping * self.damping
+            self._hessian = hessian
+        return self._hessian
 
     @property
     def linear(self) -> np.ndarray:
-        r""":math:`c = -A^\top b` ``(nv,)``."""
-        return -(self.jacobian.T @ self.target)
+        r""":math:`c = -A^\top b` ``(nv,)``, computed once."""
+        if self._linear is None:
+            linear = self.target @ self.jacobian
+            np.negative(linear, out=linear)
+            self._linear = linear
+        return self._linear
 
 
 def build_problem(
@@ -65,31 +78,56 @@ def build_problem(
 ) -> tuple[Problem, tuple[np.ndarray, ...]]:
     """Assemble the step's QP from ``config``; also return each task's unweighted error.
 
-    An :class:`AdaptiveDamping` is evaluated on the stacked Jacobian to give this step's λ.
+    An :class:`AdaptiveDamping` is evaluated on the goal tasks' Jacobian to give this step's λ.
     """
     if not tasks:
         raise InvalidParameter("a step needs at least one task")
     residuals = [task.residual(config) for task in tasks]
     nv = config.model.nv
-    jacobian = np.vstack([r.jacobian for r in residuals])
-    target = np.concatenate([r.target for r in residuals])
-    lower, upper = np.full(nv, -np.inf), np.full(nv, np.inf)
-    lower_limit, upper_limit = np.full(nv, -1), np.full(nv, -1)
-    for index, limit in enumerate(limits):
-        dofs, low, high = limit.bounds(config, dt)
-        tighter = low > lower[dofs]
-        lower[dofs[tighter]] = low[tighter]
-        lower_limit[dofs[tighter]] = index
-        tighter = high < upper[dofs]
-        upper[dofs[tighter]] = high[tighter]
-        upper_limit[dofs[tighter]] = index
+    if len(residuals) == 1:
+        jacobian, target = residuals[0].jacobian, residuals[0].target
+    else:
+        jacobian = np.concatenate([r.jacobian for r in residuals])
+        target = np.concatenate([r.target for r in residuals])
     if isinstance(damping, AdaptiveDamping):
         damping = damping(goal_jacobian(tasks, residuals, nv))
-    problem = Problem(jacobian, target, damping, lower, upper, lower_limit, upper_limit)
+    lower, upper = np.full(nv, -np.inf), np.full(nv, np.inf)
+    bounds, equalities, inequalities = [], [], []
+    for limit in limits:
+        box = limit.bounds(config, dt)
+        if box is not None:
+            dofs = box.dofs
+            if isinstance(dofs, slice):
+                np.maximum(lower[dofs], box.lower, out=lower[dofs])
+                np.minimum(upper[dofs], box.upper, out=upper[dofs])
+            else:
+                lower[dofs] = np.maximum(lower[dofs], box.lower)
+                upper[dofs] = np.minimum(upper[dofs], box.upper)
+        bounds.append(box)
+        equality = limit.equality(config, dt)
+        if equality is not None and len(equality.vector):
+            equalities.append(equality)
+        inequality = limit.inequality(config, dt)
+        if inequality is not None and len(inequality.vector):
+            inequalities.append(inequality)
+    problem = Problem(
+        jacobian,
+        target,
+        damping,
+        lower,
+        upper,
+        tuple(bounds),
+        Equality(*_stack(equalities)) if equalities else None,
+        Inequality(*_stack(inequalities)) if inequalities else None,
+    )
     return problem, tuple(r.error for r in residuals)
 
 
 def goal_jacobian(tasks: Sequence[Task], residuals: Sequence[Residual], nv: int) -> np.ndarray:
     """The weighted Jacobian rows ``(k, nv)`` of the tasks that are not regularizers."""
     rows = [r.jacobian for task, r in zip(tasks, residuals, strict=True) if not task.regularizer]
-    return np.vstack(rows) if rows else np.zeros((0, nv))
+    return np.concatenate(rows) if rows else np.zeros((0, nv))
+
+
+def _stack(rows: Sequence[Equality | Inequality]) -> tuple[np.ndarray, np.ndarray]:
+    return np.concatenate([r.matrix for r in rows]), np.concatenate([r.vector for r in rows])

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 import numpy.typing as npt
@@ -22,20 +24,19 @@ def transform(value: npt.ArrayLike, name: str = "transform") -> np.ndarray:
             proper rotation (orthonormal to 1e-6, determinant +1).
     """
     matrix = finite_array(value, name, (4, 4))
-    if not np.array_equal(matrix[3], [0.0, 0.0, 0.0, 1.0]):
+    rows = matrix.tolist()
+    if rows[3] != [0.0, 0.0, 0.0, 1.0]:
         raise InvalidTarget(f"{name} must have last row [0, 0, 0, 1], got {matrix[3]}")
-    rotation(matrix[:3, :3], f"rotation block of {name}")
-    return matrix
-
-
-def rotation(value: npt.ArrayLike, name: str = "rotation") -> np.ndarray:
-    """Return a validated copy of a 3x3 rotation matrix (orthonormal to 1e-6, determinant +1)."""
-    matrix = finite_array(value, name, (3, 3))
-    if (
-        np.abs(matrix.T @ matrix - np.eye(3)).max() > ORTHONORMAL_TOLERANCE
-        or np.linalg.det(matrix) < 0.0
-    ):
-        raise InvalidTarget(f"{name} must be a rotation matrix (orthonormal, det +1), got {matrix}")
+    (a, b, c), (d, e, f), (g, h, i) = rows[0][:3], rows[1][:3], rows[2][:3]
+    determinant = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+    block = matrix[:3, :3]
+    gram = block.T @ block
+    gram.flat[::4] -= 1.0
+    if determinant <= 0.0 or np.abs(gram).max() > ORTHONORMAL_TOLERANCE:
+        raise InvalidTarget(
+            f"the rotation block of {name} must be a rotation matrix (orthonormal to "
+            f"{ORTHONORMAL_TOLERANCE:g}, det +1), got {block}"
+        )
     return matrix
 
 
@@ -82,10 +83,20 @@ def right_jacobian_inverse(phi: np.ndarray) -> np.ndarray:
 
     with the coefficient's series :math:`1/12 + \theta^2/720` near :math:`\theta = 0`.
     """
-    theta = float(np.linalg.norm(phi))
+    x, y, z = float(phi[0]), float(phi[1]), float(phi[2])
+    squared = x * x + y * y + z * z
+    theta = math.sqrt(squared)
     if theta < 1e-4:
-        coefficient = 1.0 / 12.0 + theta * theta / 720.0
+        coefficient = 1.0 / 12.0 + squared / 720.0
     else:
-        coefficient = 1.0 / theta**2 - 1.0 / (2.0 * theta * np.tan(0.5 * theta))
-    hat = skew(phi)
-    return np.eye(3) + 0.5 * hat + coefficient * (hat @ hat)
+        coefficient = 1.0 / squared - 1.0 / (2.0 * theta * math.tan(0.5 * theta))
+    # [phi]x^2 = phi phi^T - |phi|^2 I
+    diagonal = 1.0 - coefficient * squared
+    xy, xz, yz = coefficient * x * y, coefficient * x * z, coefficient * y * z
+    return np.array(
+        [
+            [diagonal + coefficient * x * x, xy - 0.5 * z, xz + 0.5 * y],
+            [xy + 0.5 * z, diagonal + coefficient * y * y, yz - 0.5 * x],
+            [xz - 0.5 * y, yz + 0.5 * x, diagonal + coefficient * z * z],
+        ]
+    )

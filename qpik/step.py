@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import cached_property
 from typing import Literal, NamedTuple
 
+import mujoco
 import numpy as np
 
 from . import methods
@@ -40,30 +43,47 @@ class ActiveLimit(NamedTuple):
     bound: float
 
 
-class StepResult(NamedTuple):
+@dataclass(eq=False)
+class StepResult:
     """What one step computed.
 
     Attributes:
         dq: Displacement ``(nv,)`` to integrate, e.g. with :meth:`Configuration.integrate`.
-        velocity: ``dq / dt`` ``(nv,)`` [rad/s or m/s].
+        dt: The timestep [s].
         method: The method used.
         solver: The QP backend, or None for the unconstrained methods.
         status: "optimal" for the QP, "closed form" for the others.
-        active: The bounds that bind at the solution (always empty when limits are ignored).
         task_errors: Each task's unweighted error before the step, in the order given.
         limits_ignored: True for the unconstrained methods, which never see the limits.
         problem: The assembled :class:`Problem`.
+        limits: The limits given to the step.
+        model: The model stepped.
     """
 
     dq: np.ndarray
-    velocity: np.ndarray
+    dt: float
     method: str
     solver: str | None
     status: str
-    active: tuple[ActiveLimit, ...]
     task_errors: tuple[np.ndarray, ...]
     limits_ignored: bool
     problem: Problem
+    limits: Sequence[Limit]
+    model: mujoco.MjModel
+
+    @cached_property
+    def velocity(self) -> np.ndarray:
+        """``dq / dt`` ``(nv,)`` [rad/s or m/s]."""
+        return self.dq / self.dt
+
+    @cached_property
+    def active(self) -> tuple[ActiveLimit, ...]:
+        """The bounds that bind at the solution: the step stops at the bound and the tasks
+        push against it (the objective's gradient points out of the box there). Always empty
+        when the limits were ignored."""
+        if self.limits_ignored:
+            return ()
+        return _active_limits(self.model, self.problem, self.limits, self.dq)
 
 
 class SolveResult(NamedTuple):
@@ -133,7 +153,6 @@ def step(
     problem, errors = build_problem(config, tasks, limits, dt, resolved)
     if method == "qp":
         dq = methods.qp(problem, solver)
-        active = _active_limits(config, problem, limits, dq)
     else:
         if method == "dls":
             dq = methods.dls(problem)
@@ -141,19 +160,19 @@ def step(
             dq = methods.pinv(problem)
         else:
             dq = methods.transpose(problem, None if gamma is None else positive(gamma, "gamma"))
-        active = ()
         if not np.all(np.isfinite(dq)):
             raise NoSolutionFound(problem, method, "non-finite step")
     return StepResult(
         dq=dq,
-        velocity=dq / dt,
+        dt=dt,
         method=method,
         solver=solver if method == "qp" else None,
         status="optimal" if method == "qp" else "closed form",
-        active=active,
         task_errors=errors,
         limits_ignored=method != "qp",
         problem=problem,
+        limits=limits,
+        model=config.model,
     )
 
 
@@ -233,7 +252,9 @@ def goal_errors(config: Configuration, goals: Sequence[PoseTask]) -> np.ndarray:
 
 
 def _check_items(items: Sequence[object], kind: type, name: str) -> None:
-    if isinstance(items, str | bytes) or not isinstance(items, Sequence):
+    if not isinstance(items, list | tuple) and (
+        isinstance(items, str | bytes) or not isinstance(items, Sequence)
+    ):
         raise InvalidParameter(f"{name} must be a list of {kind.__name__}s, got {items!r}")
     for item in items:
         if not isinstance(item, kind):
@@ -241,25 +262,28 @@ def _check_items(items: Sequence[object], kind: type, name: str) -> None:
 
 
 def _active_limits(
-    config: Configuration, problem: Problem, limits: Sequence[Limit], dq: np.ndarray
+    model: mujoco.MjModel, problem: Problem, limits: Sequence[Limit], dq: np.ndarray
 ) -> tuple[ActiveLimit, ...]:
-    """Bounds that hold the step: at the bound, with the objective's gradient pushing into it."""
     gradient = problem.hessian @ dq + problem.linear
     push = BOUND_TOLERANCE * max(1.0, float(np.abs(problem.linear).max(initial=0.0)))
-    model = config.model
+    every_dof = np.arange(model.nv)
     active = []
-    for side, bound, source, pushing in (
-        ("lower", problem.lower, problem.lower_limit, gradient > push),
-        ("upper", problem.upper, problem.upper_limit, gradient < -push),
-    ):
-        at_bound = np.abs(dq - bound) <= BOUND_TOLERANCE * np.maximum(1.0, np.abs(bound))
-        for dof in np.flatnonzero(at_bound & pushing & (source >= 0)):
-            active.append(
-                ActiveLimit(
-                    joint=model.joint(model.dof_jntid[dof]).name,
-                    side=side,  # type: ignore[arg-type]
-                    limit=type(limits[source[dof]]).__name__,
-                    bound=float(bound[dof]),
+    for limit, box in zip(limits, problem.bounds, strict=True):
+        if box is None:
+            continue
+        dofs = every_dof[box.dofs]
+        for side, own, final, pushing in (
+            ("lower", box.lower, problem.lower[dofs], gradient[dofs] > push),
+            ("upper", box.upper, problem.upper[dofs], gradient[dofs] < -push),
+        ):
+            at_bound = np.abs(dq[dofs] - final) <= BOUND_TOLERANCE * np.maximum(1.0, np.abs(final))
+            for k in np.flatnonzero((own == final) & at_bound & pushing):
+                active.append(
+                    ActiveLimit(
+                        joint=model.joint(model.dof_jntid[dofs[k]]).name,
+                        side=side,  # type: ignore[arg-type]
+                        limit=type(limit).__name__,
+                        bound=float(final[k]),
+                    )
                 )
-            )
     return tuple(active)

@@ -92,9 +92,9 @@ def test_velocity_limits_from_scalar_mapping_and_model(panda: mujoco.MjModel) ->
     config = qpik.Configuration(panda)
     everywhere = qpik.JointVelocityLimit(panda, 1.5).bounds(config, 0.1)
     np.testing.assert_allclose(everywhere.upper, 0.15)
-    np.testing.assert_array_equal(everywhere.dofs, np.arange(7))
+    np.testing.assert_array_equal(np.arange(7)[everywhere.dofs], np.arange(7))
     some = qpik.JointVelocityLimit(panda, {"joint2": 1.0, "joint7": 2.0}).bounds(config, 0.1)
-    np.testing.assert_array_equal(some.dofs, [1, 6])
+    np.testing.assert_array_equal(np.arange(7)[some.dofs], [1, 6])
     np.testing.assert_allclose(some.lower, [-0.1, -0.2])
     published = qpik.JointVelocityLimit(panda).max_velocity
     np.testing.assert_allclose(published, [2.175] * 4 + [2.61] * 3)

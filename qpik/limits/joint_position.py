@@ -7,7 +7,7 @@ import numpy as np
 
 from .._validate import gain as validate_gain
 from ..configuration import Configuration
-from .limit import Bounds, Limit, scalar_joints
+from .limit import Bounds, Limit, compact_index, scalar_joints
 
 
 class JointPositionLimit(Limit):
@@ -30,18 +30,22 @@ class JointPositionLimit(Limit):
         self.gain = validate_gain(gain)
         joints = [j for j in scalar_joints(model) if model.jnt_limited[j]]
         self.joints = np.array(joints, dtype=int)
-        self._qpos = model.jnt_qposadr[self.joints]
+        self._qpos = compact_index(model.jnt_qposadr[self.joints])
+        self._dofs = compact_index(model.jnt_dofadr[self.joints])
+        self._low = model.jnt_range[self.joints, 0].copy()
+        self._high = model.jnt_range[self.joints, 1].copy()
         self._range = model.jnt_range[self.joints]
-        self._bounds = Bounds(
-            model.jnt_dofadr[self.joints], np.empty(len(joints)), np.empty(len(joints))
-        )
 
     def bounds(self, config: Configuration, dt: float) -> Bounds:
         q = config.data.qpos[self._qpos]
-        lower, upper = self._bounds.lower, self._bounds.upper
-        np.minimum(self.gain * (self._range[:, 0] - q), 0.0, out=lower)
-        np.maximum(self.gain * (self._range[:, 1] - q), 0.0, out=upper)
-        return self._bounds
+        lower = np.subtract(self._low, q)
+        upper = np.subtract(self._high, q)
+        if self.gain != 1.0:
+            lower *= self.gain
+            upper *= self.gain
+        np.minimum(lower, 0.0, out=lower)
+        np.maximum(upper, 0.0, out=upper)
+        return Bounds(self._dofs, lower, upper)
 
     def violation(self, q: np.ndarray) -> float:
         """How far ``q`` ``(nq,)`` lies outside the ranges [rad or m]; 0 inside."""

@@ -10,7 +10,7 @@ import numpy as np
 from .._validate import positive
 from ..configuration import Configuration
 from ..exceptions import InvalidParameter, MissingLimits
-from .limit import Bounds, Limit, joint_index, scalar_joints
+from .limit import Bounds, Limit, compact_index, joint_index, scalar_joints
 
 CUSTOM_PREFIX = "max_velocity:"
 """A model carries a joint's speed limit [rad/s, m/s] as ``<numeric name="max_velocity:JOINT">``."""
@@ -51,11 +51,18 @@ class JointVelocityLimit(Limit):
             )
         self.joints = np.array(sorted(limits), dtype=int)
         self.max_velocity = np.array([limits[j] for j in self.joints])
+        self.max_velocity.flags.writeable = False
         self.dofs = model.jnt_dofadr[self.joints]
+        self._dofs = compact_index(self.dofs)
+        self._bounds: tuple[float, Bounds] | None = None
 
     def bounds(self, config: Configuration, dt: float) -> Bounds:
-        upper = self.max_velocity * dt
-        return Bounds(self.dofs, -upper, upper)
+        if self._bounds is None or self._bounds[0] != dt:
+            upper = self.max_velocity * dt
+            lower = -upper
+            upper.flags.writeable = lower.flags.writeable = False
+            self._bounds = (dt, Bounds(self._dofs, lower, upper))
+        return self._bounds[1]
 
     def violation(self, dq: np.ndarray, dt: float) -> float:
         """How far a step ``dq`` ``(nv,)`` over ``dt`` [s] passes ``v_max dt`` [rad, m], or 0."""

@@ -2,14 +2,15 @@
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import numpy.typing as npt
 
 from .. import se3
 from .._validate import cost_vector
-from ..configuration import Configuration, FrameKind, frame_id
+from ..configuration import Configuration, Frame, FrameKind
 from ..exceptions import InvalidParameter, InvalidTarget
-from .task import Task
+from .task import Residual, Task
 
 
 class PoseTask(Task):
@@ -54,33 +55,55 @@ class PoseTask(Task):
         super().__init__(np.concatenate([position, orientation]), gain, 6)
         self.has_orientation = bool(np.any(self.cost[3:] > 0.0))
         self.transform_target_to_world: np.ndarray | None = None
+        self._quaternion = np.empty(4)
+        self._angular = np.empty((3, 0))
 
     def set_target(self, transform_target_to_world: npt.ArrayLike) -> None:
         """Set the target pose, a 4x4 homogeneous transform (copied and validated)."""
-        self.transform_target_to_world = se3.transform(transform_target_to_world, "target")
+        target = se3.transform(transform_target_to_world, "target")
+        self.transform_target_to_world = target
+        self._target_position = target[:3, 3].copy()
+        self._target_quaternion = np.empty(4)
+        mujoco.mju_mat2Quat(self._target_quaternion, target[:3, :3].flatten())
 
     def set_target_from_configuration(self, config: Configuration) -> None:
         """Set the target to the frame's current pose in ``config``."""
         self.set_target(config.frame_pose(self.frame, self.kind))
 
-    def _target(self, config: Configuration) -> np.ndarray:
+    def error(self, config: Configuration) -> np.ndarray:
+        return self._error(config, config.frame(self.frame, self.kind))
+
+    def jacobian(self, config: Configuration) -> np.ndarray:
+        frame = config.frame(self.frame, self.kind)
+        return self._jacobian(config, frame, self._error(config, frame))
+
+    def residual(self, config: Configuration) -> Residual:
+        frame = config.frame(self.frame, self.kind)
+        error = self._error(config, frame)
+        return self._weigh(self._jacobian(config, frame, error), error)
+
+    def _error(self, config: Configuration, frame: Frame) -> np.ndarray:
         if self.transform_target_to_world is None:
-            frame_id(config.model, self.frame, self.kind)
             raise InvalidTarget(
                 f"PoseTask on {self.kind} {self.frame!r} has no target: call set_target"
             )
-        return self.transform_target_to_world
+        error = np.empty(6)
+        np.subtract(self._target_position, frame.position, out=error[:3])
+        quaternion = self._quaternion
+        mujoco.mju_mat2Quat(quaternion, frame.rotation)
+        mujoco.mju_negQuat(quaternion, quaternion)
+        mujoco.mju_mulQuat(quaternion, self._target_quaternion, quaternion)
+        mujoco.mju_quat2Vel(error[3:], quaternion, 1.0)
+        return error
 
-    def error(self, config: Configuration) -> np.ndarray:
-        target = self._target(config)
-        pose = config.frame_pose(self.frame, self.kind)
-        return np.concatenate(
-            [target[:3, 3] - pose[:3, 3], se3.orientation_error(target[:3, :3], pose[:3, :3])]
-        )
-
-    def jacobian(self, config: Configuration) -> np.ndarray:
-        jacobian = config.frame_jacobian(self.frame, self.kind)
-        if self.has_orientation:
-            error = self.error(config)
-            jacobian[3:] = se3.right_jacobian_inverse(error[3:]) @ jacobian[3:]
+    def _jacobian(self, config: Configuration, frame: Frame, error: np.ndarray) -> np.ndarray:
+        nv = config.model.nv
+        jacobian = np.empty((6, nv))
+        if not self.has_orientation:
+            config.frame_jacobian_into(frame, jacobian)
+            return jacobian
+        if self._angular.shape[1] != nv:
+            self._angular = np.empty((3, nv))
+        frame.jacobian(config.model, config.data, jacobian[:3], self._angular, frame.id)
+        np.matmul(se3.right_jacobian_inverse(error[3:]), self._angular, out=jacobian[3:])
         return jacobian

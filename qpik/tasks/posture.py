@@ -8,7 +8,7 @@ import numpy.typing as npt
 
 from .._validate import finite_array
 from ..configuration import Configuration
-from .task import Task
+from .task import Residual, Task
 
 
 class PostureTask(Task):
@@ -37,6 +37,9 @@ class PostureTask(Task):
         super().__init__(cost, gain, model.nv)
         self.model = model
         self._identity = np.eye(model.nv)
+        self._identity.flags.writeable = False
+        self._weighted_identity = self._identity[self._rows] * self._weights[:, None]
+        self._weighted_identity.flags.writeable = False
         home = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home")
         self.set_target(model.key_qpos[home] if home >= 0 else model.qpos0)
 
@@ -51,3 +54,8 @@ class PostureTask(Task):
 
     def jacobian(self, config: Configuration) -> np.ndarray:
         return self._identity
+
+    def residual(self, config: Configuration) -> Residual:
+        error = self.error(config)
+        target = self._gained * (error if self._all_rows else error[self._rows])
+        return Residual(self._weighted_identity, target, error)

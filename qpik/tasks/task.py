@@ -47,7 +47,10 @@ class Task(abc.ABC):
         self.cost = cost_vector(cost, name, size)
         self.gain = validate_gain(gain)
         self._rows = np.flatnonzero(self.cost > 0.0)
+        self._all_rows = len(self._rows) == size
         self._weights = self.cost[self._rows]
+        self._gained = self.gain * self._weights
+        self._unweighted = self._all_rows and self.gain == 1.0 and bool(np.all(self.cost == 1.0))
 
     @abc.abstractmethod
     def error(self, config: Configuration) -> np.ndarray:
@@ -59,7 +62,12 @@ class Task(abc.ABC):
 
     def residual(self, config: Configuration) -> Residual:
         """This task's weighted rows of the step's least-squares objective."""
-        error = self.error(config)
-        rows, weights = self._rows, self._weights
-        jacobian = self.jacobian(config)[rows] * weights[:, None]
-        return Residual(jacobian, weights * (self.gain * error[rows]), error)
+        return self._weigh(self.jacobian(config), self.error(config))
+
+    def _weigh(self, jacobian: np.ndarray, error: np.ndarray) -> Residual:
+        if self._unweighted:
+            return Residual(jacobian, error, error)
+        if self._all_rows:
+            return Residual(jacobian * self._weights[:, None], self._gained * error, error)
+        rows = self._rows
+        return Residual(jacobian[rows] * self._weights[:, None], self._gained * error[rows], error)

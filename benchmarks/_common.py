@@ -1,0 +1,33 @@
+"""What the benchmarks share: the machine line and a median-of-repeats timer."""
+
+from __future__ import annotations
+
+import datetime
+import os
+import platform
+import statistics
+import time
+from collections.abc import Callable
+
+
+def machine() -> str:
+    """One line naming the machine, Python and date, printed above every benchmark table."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as info:
+            cpu = next(line.split(":", 1)[1].strip() for line in info if "model name" in line)
+    except (OSError, StopIteration):
+        pass
+    today = datetime.date.today().isoformat()
+    return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, {today}"
+
+
+def per_call_us(run: Callable[[int], None], calls: int) -> float:
+    """Wall time of ``run(calls)`` divided by ``calls``, in microseconds."""
+    start = time.perf_counter()
+    run(calls)
+    return (time.perf_counter() - start) / calls * 1e6
+
+
+def median(values: list[float]) -> float:
+    return statistics.median(values)
