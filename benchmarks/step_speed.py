@@ -17,6 +17,7 @@ import cProfile
 import pstats
 from collections.abc import Callable
 from dataclasses import dataclass
+from importlib.metadata import version
 
 import mink
 import mujoco
@@ -73,7 +74,9 @@ def targets(config: qpik.Configuration, frames: list[tuple[str, str, float]], n:
 
 def speed_limits(model: mujoco.MjModel) -> dict[str, float]:
     limit = qpik.JointVelocityLimit(model)
-    return {model.joint(j).name: float(v) for j, v in zip(limit.joints, limit.max_velocity)}
+    return {
+        model.joint(j).name: float(v) for j, v in zip(limit.joints, limit.max_velocity, strict=True)
+    }
 
 
 def qpik_loop(case: Case, poses: list) -> Callable[[int], None]:
@@ -89,7 +92,7 @@ def qpik_loop(case: Case, poses: list) -> Callable[[int], None]:
 
     def run(calls: int) -> None:
         for _ in range(calls):
-            for task, pose in zip(tasks, poses[state["k"] % len(poses)]):
+            for task, pose in zip(tasks, poses[state["k"] % len(poses)], strict=False):
                 task.set_target(pose)  # type: ignore[attr-defined]
             result = qpik.step(config, tasks, DT, limits=limits, damping=DAMPING)
             config.integrate(result.dq)
@@ -114,7 +117,7 @@ def mink_loop(case: Case, poses: list) -> Callable[[int], None]:
 
     def run(calls: int) -> None:
         for _ in range(calls):
-            for task, pose in zip(tasks, se3[state["k"] % len(se3)]):
+            for task, pose in zip(tasks, se3[state["k"] % len(se3)], strict=True):
                 task.set_target(pose)
             velocity = mink.solve_ik(
                 config, [*tasks, posture], DT, "daqp", damping=DAMPING**2, limits=limits
@@ -154,11 +157,10 @@ def main() -> None:
         return
     repeats, calls = (3, 100) if args.quick else (15, 500)
     print(f"step + integrate, median of {repeats} repeats of {calls} steps; {machine()}")
-    print(
-        f"qpik {qpik.__version__}, mink {mink.__version__ if hasattr(mink, '__version__') else ''}, mujoco {mujoco.__version__}, daqp in both"
-    )
+    versions = f"qpik {qpik.__version__}, mink {version('mink')}, mujoco {mujoco.__version__}"
+    print(f"{versions}, daqp {version('daqp')} in both")
     print()
-    print(f"| problem | qpik [us] | mink [us] | qpik/mink |")
+    print("| problem | qpik [us] | mink [us] | qpik/mink |")
     print("|---|---:|---:|---:|")
     for case in CASES:
         ours, theirs = measure(case, repeats, calls)
