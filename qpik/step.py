@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -16,7 +17,7 @@ from ._validate import positive
 from .configuration import Configuration
 from .damping import AdaptiveDamping, resolve_damping
 from .exceptions import InvalidParameter, NoSolutionFound
-from .limits.limit import Limit
+from .limits.limit import Limit, scalar_joints
 from .problem import Problem, build_problem
 from .tasks.pose import PoseTask
 from .tasks.task import Task
@@ -188,17 +189,30 @@ def solve(
     position_tol: float | None = None,
     orientation_tol: float | None = None,
     max_iters: int = 1000,
+    max_time: float | None = None,
+    restarts: int = 0,
+    seed: int | None = None,
     gamma: float | None = None,
 ) -> SolveResult:
     """Iterate :func:`step` and :meth:`Configuration.integrate` until the pose tasks converge.
 
-    ``config`` is moved along and ends at the returned configuration.
+    The first attempt starts from ``config``; each restart from a configuration drawn
+    uniformly inside the joint ranges by ``np.random.default_rng(seed)``. With restarts, an
+    attempt that stalls (its error, relative to the tolerance, falls by less than a factor
+    :data:`STALL_FACTOR` over :data:`STALL_ITERS` steps) gives way to the next one. The best
+    attempt is returned, with ``converged=False`` when none met the tolerances; ``config``
+    ends at its configuration. Under the QP with a :class:`JointPositionLimit`, every
+    configuration visited, and so the one returned, is within the joint ranges.
 
     Args:
         tol: Tolerance on the position [m] and orientation [rad] errors of every pose task.
         position_tol: Position tolerance [m], overriding ``tol``.
         orientation_tol: Orientation tolerance [rad], overriding ``tol``.
-        max_iters: Most steps to take.
+        max_iters: Most steps to take in all attempts together.
+        max_time: Wall-time budget [s] for all attempts together, or None. Results then
+            depend on the machine's speed; with ``max_iters`` alone they are repeatable.
+        restarts: Most restarts from random configurations after the first attempt.
+        seed: Seed of the random restarts.
 
     The other arguments are those of :func:`step`. Convergence is judged on the
     :class:`PoseTask` s among ``tasks``, on the parts they weigh (a position-only task has no
@@ -207,48 +221,119 @@ def solve(
     goals = [task for task in tasks if isinstance(task, PoseTask)]
     if not goals:
         raise InvalidParameter("solve needs at least one PoseTask to judge convergence")
-    tolerance = np.array(
-        [
-            positive(tol if position_tol is None else position_tol, "position_tol"),
-            positive(tol if orientation_tol is None else orientation_tol, "orientation_tol"),
-        ]
+    tolerance = (
+        positive(tol if position_tol is None else position_tol, "position_tol"),
+        positive(tol if orientation_tol is None else orientation_tol, "orientation_tol"),
     )
-    if isinstance(max_iters, bool) or not isinstance(max_iters, int) or max_iters < 0:
-        raise InvalidParameter(f"max_iters must be an int >= 0, got {max_iters!r}")
+    for name, count in (("max_iters", max_iters), ("restarts", restarts)):
+        if isinstance(count, bool) or not isinstance(count, int) or count < 0:
+            raise InvalidParameter(f"{name} must be an int >= 0, got {count!r}")
+    deadline = np.inf if max_time is None else time.perf_counter() + positive(max_time, "max_time")
+    rng = np.random.default_rng(seed)
+    best: _Attempt | None = None
+    budget = max_iters
+    for attempt in range(restarts + 1):
+        if attempt:
+            config.update(random_configuration(config.model, rng))
+        run = _attempt(
+            config,
+            tasks,
+            limits,
+            goals,
+            tolerance,
+            budget,
+            deadline,
+            restarts > attempt,
+            (dt, damping, method, solver, gamma),
+        )
+        budget -= len(run.steps)
+        if best is None or run.score < best.score:
+            best = run
+        if best.score <= 1.0 or budget <= 0 or time.perf_counter() >= deadline:
+            break
+    assert best is not None
+    config.update(best.trajectory[-1])
+    return SolveResult(
+        q=config.q,
+        converged=best.score <= 1.0,
+        iterations=max_iters - budget,
+        error_history=np.array(best.history),
+        trajectory=np.array(best.trajectory),
+        displacements=np.array([s.dq for s in best.steps]).reshape(-1, config.model.nv),
+        steps=tuple(best.steps),
+        step_times=np.array(best.times),
+    )
+
+
+STALL_ITERS = 20
+"""Window [steps] over which a restartable attempt must make progress."""
+
+STALL_FACTOR = 2.0
+"""Least factor by which its error must fall over :data:`STALL_ITERS` steps."""
+
+
+class _Attempt(NamedTuple):
+    score: float
+    history: list[tuple[float, float]]
+    trajectory: list[np.ndarray]
+    steps: list[StepResult]
+    times: list[float]
+
+
+def _attempt(
+    config: Configuration,
+    tasks: Sequence[Task],
+    limits: Sequence[Limit],
+    goals: list[PoseTask],
+    tolerance: tuple[float, float],
+    budget: int,
+    deadline: float,
+    may_stall: bool,
+    options: tuple[float, object, Method, str, float | None],
+) -> _Attempt:
+    """Descend from ``config`` until converged, out of budget or time, or stalled."""
+    dt, damping, method, solver, gamma = options
     history = [goal_errors(config, goals)]
+    position_tol, orientation_tol = tolerance
     trajectory = [config.q]
     steps: list[StepResult] = []
-    step_times: list[float] = []
-    while not np.all(history[-1] <= tolerance) and len(step_times) < max_iters:
+    times: list[float] = []
+    scores = [max(history[-1][0] / position_tol, history[-1][1] / orientation_tol)]
+    while scores[-1] > 1.0 and len(steps) < budget and time.perf_counter() < deadline:
+        if may_stall and len(scores) > STALL_ITERS:
+            if scores[-1] * STALL_FACTOR > scores[-1 - STALL_ITERS]:
+                break
         start = time.perf_counter()
-        result = step(config, tasks, dt, limits, damping, method, solver, gamma)
-        step_times.append(time.perf_counter() - start)
+        result = step(config, tasks, dt, limits, damping, method, solver, gamma)  # type: ignore[arg-type]
+        times.append(time.perf_counter() - start)
         config.integrate(result.dq)
         steps.append(result)
         history.append(goal_errors(config, goals))
         trajectory.append(config.q)
-    return SolveResult(
-        q=config.q,
-        converged=bool(np.all(history[-1] <= tolerance)),
-        iterations=len(step_times),
-        error_history=np.array(history),
-        trajectory=np.array(trajectory),
-        displacements=np.array([s.dq for s in steps]).reshape(-1, config.model.nv),
-        steps=tuple(steps),
-        step_times=np.array(step_times),
-    )
+        scores.append(max(history[-1][0] / position_tol, history[-1][1] / orientation_tol))
+    return _Attempt(scores[-1], history, trajectory, steps, times)
 
 
-def goal_errors(config: Configuration, goals: Sequence[PoseTask]) -> np.ndarray:
+def random_configuration(model: mujoco.MjModel, rng: np.random.Generator) -> np.ndarray:
+    """``model.qpos0`` with every limited hinge and slide joint drawn uniformly in its range."""
+    q = model.qpos0.copy()
+    for joint in scalar_joints(model):
+        if model.jnt_limited[joint]:
+            low, high = model.jnt_range[joint]
+            q[model.jnt_qposadr[joint]] = rng.uniform(low, high)
+    return q
+
+
+def goal_errors(config: Configuration, goals: Sequence[PoseTask]) -> tuple[float, float]:
     """Largest position [m] and orientation [rad] error over pose tasks, on the parts they weigh."""
-    worst = np.zeros(2)
+    position = orientation = 0.0
     for goal in goals:
-        error = goal.error(config)
-        if np.any(goal.cost[:3] > 0.0):
-            worst[0] = max(worst[0], float(np.linalg.norm(error[:3])))
+        ex, ey, ez, rx, ry, rz = goal.error(config).tolist()
+        if goal.has_position:
+            position = max(position, math.hypot(ex, ey, ez))
         if goal.has_orientation:
-            worst[1] = max(worst[1], float(np.linalg.norm(error[3:])))
-    return worst
+            orientation = max(orientation, math.hypot(rx, ry, rz))
+    return position, orientation
 
 
 def _check_items(items: Sequence[object], kind: type, name: str) -> None:

@@ -7,6 +7,8 @@ import numpy as np
 import pytest
 
 import qpik
+from qpik import methods
+from qpik.step import random_configuration
 
 SEED_START = np.array([0.3, -0.5])
 SEED_TARGET = np.array([3.5, 1.0, 0.0])
@@ -84,3 +86,86 @@ def test_separate_tolerances_and_budget(panda: mujoco.MjModel) -> None:
         qpik.solve(qpik.Configuration(panda), [task], max_iters=-1)
     with pytest.raises(qpik.InvalidParameter, match="position_tol"):
         qpik.solve(qpik.Configuration(panda), [task], position_tol=0.0)
+
+
+def test_lean_daqp_path_equals_the_qpsolvers_path(panda: mujoco.MjModel) -> None:
+    rng = np.random.default_rng(11)
+    limits = [qpik.JointPositionLimit(panda), qpik.JointVelocityLimit(panda)]
+    bound = 0
+    for _ in range(20):
+        config = qpik.Configuration(panda, random_configuration(panda, rng))
+        task = qpik.PoseTask("ee")
+        task.set_target_from_configuration(
+            qpik.Configuration(panda, random_configuration(panda, rng))
+        )
+        posture = qpik.PostureTask(panda, cost=0.05)
+        for given in ((), limits):
+            problem = qpik.step(config, [task, posture], dt=0.01, limits=given).problem
+            lean, generic = methods.qp_daqp(problem), methods.qp_qpsolvers(problem, "daqp")
+            np.testing.assert_allclose(lean, generic, atol=1e-9)
+            bound += bool(given) and bool(np.any((lean <= problem.lower) | (lean >= problem.upper)))
+    assert bound >= 10, "the limited problems must bind"
+
+
+def random_targets(model: mujoco.MjModel, count: int) -> list[np.ndarray]:
+    rng = np.random.default_rng(12)
+    config = qpik.Configuration(model)
+    targets = []
+    for _ in range(count):
+        config.update(random_configuration(model, rng))
+        targets.append(config.frame_pose("ee", "site"))
+    return targets
+
+
+@pytest.mark.parametrize("name", ["panda", "ur5e"])
+def test_restarted_solve_meets_both_tolerances_within_limits(name: str) -> None:
+    model = qpik.load_robot(name)
+    limits = [qpik.JointPositionLimit(model)]
+    seed_q = model.jnt_range.mean(axis=1)
+    task = qpik.PoseTask("ee")
+    converged = 0
+    for index, target in enumerate(random_targets(model, 15)):
+        task.set_target(target)
+        config = qpik.Configuration(model, seed_q)
+        result = qpik.solve(
+            config,
+            [task],
+            limits,
+            damping=1e-3,
+            position_tol=1e-5,
+            orientation_tol=1e-4,
+            max_iters=600,
+            restarts=20,
+            seed=index,
+        )
+        assert limits[0].violation(result.q) == 0.0
+        np.testing.assert_array_equal(config.q, result.q)
+        error = task.error(qpik.Configuration(model, result.q))
+        if result.converged:
+            converged += 1
+            assert np.linalg.norm(error[:3]) <= 1e-5 and np.linalg.norm(error[3:]) <= 1e-4
+        else:
+            assert np.linalg.norm(error[:3]) > 1e-5 or np.linalg.norm(error[3:]) > 1e-4
+    assert converged >= 12
+
+
+def test_same_seed_same_result_and_the_best_when_out_of_budget(panda: mujoco.MjModel) -> None:
+    limits = [qpik.JointPositionLimit(panda)]
+    task = qpik.PoseTask("ee")
+    task.set_target(random_targets(panda, 1)[0])
+    runs = [
+        qpik.solve(qpik.Configuration(panda), [task], limits, max_iters=120, restarts=5, seed=3)
+        for _ in range(2)
+    ]
+    np.testing.assert_array_equal(runs[0].q, runs[1].q)
+    assert runs[0].iterations == runs[1].iterations
+    short = qpik.solve(qpik.Configuration(panda), [task], limits, max_iters=2, restarts=3, seed=3)
+    assert not short.converged and short.iterations == 2
+    start = qpik.solve(qpik.Configuration(panda), [task], limits, max_iters=0)
+    assert short.error_history[-1].max() < start.error_history[-1].max()
+    timed = qpik.solve(qpik.Configuration(panda), [task], limits, max_time=1e-6, restarts=9)
+    assert not timed.converged and timed.iterations <= 1
+    with pytest.raises(qpik.InvalidParameter, match="restarts"):
+        qpik.solve(qpik.Configuration(panda), [task], restarts=-1)
+    with pytest.raises(qpik.InvalidParameter, match="max_time"):
+        qpik.solve(qpik.Configuration(panda), [task], max_time=0.0)

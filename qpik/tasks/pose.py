@@ -53,6 +53,7 @@ class PoseTask(Task):
         position = cost_vector(position_cost, "position_cost", 3)
         orientation = cost_vector(orientation_cost, "orientation_cost", 3)
         super().__init__(np.concatenate([position, orientation]), gain, 6)
+        self.has_position = bool(np.any(self.cost[:3] > 0.0))
         self.has_orientation = bool(np.any(self.cost[3:] > 0.0))
         self.transform_target_to_world: np.ndarray | None = None
         self._quaternion = np.empty(4)
