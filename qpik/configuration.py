@@ -102,7 +102,7 @@ class Configuration:
             InvalidFrame: if the model has no such frame; the message lists those it has.
         """
         key = (name, kind)
-        if key not in self._frames:
+        if not isinstance(name, str) or not isinstance(kind, str) or key not in self._frames:
             index = frame_id(self.model, name, kind)
             position, rotation = {
                 "body": (self.data.xpos, self.data.xmat),

@@ -65,9 +65,9 @@ def resolve_damping(damping: object) -> float | AdaptiveDamping:
     """Check a ``damping`` argument: a number >= 0, "adaptive", or an :class:`AdaptiveDamping`."""
     if isinstance(damping, AdaptiveDamping):
         return damping
-    if damping == "adaptive":
-        return AdaptiveDamping()
     if isinstance(damping, str):
+        if damping == "adaptive":
+            return AdaptiveDamping()
         raise InvalidParameter(
             f"damping must be a number >= 0, 'adaptive' or an AdaptiveDamping, got {damping!r}"
         )

@@ -52,16 +52,16 @@ class ScenarioError(QpikError):
 
 
 class NoSolutionFound(QpikError):
-    """The QP backend returned no solution.
+    """The QP backend (or the closed-form DLS solve) returned no solution.
 
     Attributes:
         problem: The :class:`qpik.Problem` that was sent to the backend.
-        solver: Name of the backend.
+        solver: Name of the backend, or of the method.
         status: What the backend reported.
     """
 
     def __init__(self, problem: Any, solver: str, status: str) -> None:
-        super().__init__(f"QP solver {solver!r} found no solution (status: {status})")
+        super().__init__(f"{solver!r} found no solution (status: {status})")
         self.problem = problem
         self.solver = solver
         self.status = status

@@ -11,6 +11,7 @@ import qpsolvers
 import scipy.sparse
 
 from .exceptions import InvalidParameter, NoSolutionFound
+from .limits.limit import Equality, Inequality
 from .problem import Problem
 
 METHODS = ("qp", "dls", "pinv", "transpose")
@@ -41,6 +42,9 @@ def qp(problem: Problem, solver: str = "daqp") -> np.ndarray:
     """Solve the QP: daqp directly for "daqp" (:func:`qp_daqp`), any other backend through
     qpsolvers (:func:`qp_qpsolvers`). Both give the same step.
 
+    Degrees of freedom whose bounds meet (a zero speed limit, a joint at its range's end
+    asked to move out) are fixed and eliminated first, which some backends need.
+
     The solution is clipped into the bounds. The clip only removes a backend's round-off or
     tolerance-level overshoot (below 1e-9 with :data:`SOLVER_OPTIONS`), so that limits hold
     exactly after integration.
@@ -49,6 +53,9 @@ def qp(problem: Problem, solver: str = "daqp") -> np.ndarray:
         InvalidParameter: if ``solver`` is not installed.
         NoSolutionFound: if the backend reports no solution or a non-finite one.
     """
+    fixed = problem.lower == problem.upper
+    if fixed.any():
+        return _qp_with_fixed_dofs(problem, solver, fixed)
     x = qp_daqp(problem) if solver == "daqp" else qp_qpsolvers(problem, solver)
     np.maximum(x, problem.lower, out=x)
     np.minimum(x, problem.upper, out=x)
@@ -80,6 +87,36 @@ def qp_daqp(problem: Problem) -> np.ndarray:
     x, _, exitflag, _ = daqp.solve(problem.hessian, problem.linear, rows, upper, lower, sense)
     if exitflag < 1 or not np.isfinite(x).all():
         raise NoSolutionFound(problem, "daqp", _DAQP_STATUS.get(exitflag, f"exit flag {exitflag}"))
+    return x
+
+
+def _qp_with_fixed_dofs(problem: Problem, solver: str, fixed: np.ndarray) -> np.ndarray:
+    """Solve for the free degrees of freedom with the fixed ones moved to the right-hand sides."""
+    x = problem.lower.copy()
+    free = ~fixed
+    if not free.any():
+        return x
+    jacobian, pinned = problem.jacobian[:, free], problem.jacobian[:, fixed] @ x[fixed]
+
+    def shifted(rows: Equality | Inequality | None) -> tuple[np.ndarray, np.ndarray] | None:
+        if rows is None:
+            return None
+        return rows.matrix[:, free], rows.vector - rows.matrix[:, fixed] @ x[fixed]
+
+    equality, inequality = shifted(problem.equality), shifted(problem.inequality)
+    reduced = Problem(
+        jacobian,
+        problem.target - pinned,
+        problem.damping,
+        problem.lower[free],
+        problem.upper[free],
+        equality=None if equality is None else Equality(*equality),
+        inequality=None if inequality is None else Inequality(*inequality),
+    )
+    try:
+        x[free] = qp(reduced, solver)
+    except NoSolutionFound as error:
+        raise NoSolutionFound(problem, error.solver, error.status) from error
     return x
 
 
@@ -134,8 +171,8 @@ def dls(problem: Problem) -> np.ndarray:
     m, nv = jacobian.shape
     if m <= nv:
         gram = jacobian @ jacobian.T + damping**2 * np.eye(m)
-        return jacobian.T @ _solve_symmetric(gram, target)
-    return _solve_symmetric(problem.hessian, -problem.linear)
+        return jacobian.T @ _solve_symmetric(problem, gram, target)
+    return _solve_symmetric(problem, problem.hessian, -problem.linear)
 
 
 def pinv(problem: Problem) -> np.ndarray:
@@ -157,13 +194,12 @@ def transpose(problem: Problem, gamma: float | None = None) -> np.ndarray:
     return gamma * direction
 
 
-def _solve_symmetric(matrix: np.ndarray, vector: np.ndarray) -> np.ndarray:
+def _solve_symmetric(problem: Problem, matrix: np.ndarray, vector: np.ndarray) -> np.ndarray:
     try:
         return np.linalg.solve(matrix, vector)
     except np.linalg.LinAlgError as error:
-        raise InvalidParameter(
-            "the DLS system is singular: use damping > 0 (or method='pinv')"
-        ) from error
+        status = "singular system: use damping > 0 (or method='pinv')"
+        raise NoSolutionFound(problem, "dls", status) from error
 
 
 def _status(solution: qpsolvers.Solution) -> str:
