@@ -7,6 +7,9 @@ import numpy.typing as npt
 
 from .exceptions import InvalidParameter, InvalidShape, NonFiniteValue
 
+LARGEST = 1e100
+"""Largest magnitude accepted for any number: beyond it squares overflow and nothing is physical."""
+
 
 def finite_array(value: npt.ArrayLike, name: str, shape: tuple[int, ...]) -> np.ndarray:
     """Return ``value`` as a new float array of ``shape``, rejecting NaN and infinity."""
@@ -18,6 +21,8 @@ def finite_array(value: npt.ArrayLike, name: str, shape: tuple[int, ...]) -> np.
         raise InvalidShape(f"{name} must have shape {shape}, got shape {array.shape}")
     if not np.isfinite(array).all():
         raise NonFiniteValue(f"{name} must be finite, got {array}")
+    if array.size and np.abs(array).max() > LARGEST:
+        raise NonFiniteValue(f"{name} must be at most {LARGEST:g} in magnitude, got {array}")
     return array
 
 
@@ -57,4 +62,6 @@ def scalar(value: float, name: str) -> float:
         raise InvalidParameter(f"{name} must be a number, got {value!r}") from error
     if not np.isfinite(number):
         raise NonFiniteValue(f"{name} must be finite, got {number}")
+    if abs(number) > LARGEST:
+        raise NonFiniteValue(f"{name} must be at most {LARGEST:g} in magnitude, got {number}")
     return number

@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
 import mujoco
 import numpy as np
 import pytest
 import qpsolvers
 
 import qpik
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))  # soak, reliability
 
 ROBOTS = ("planar_2link", "panda", "ur5e")
 SOLVERS = ("daqp", "osqp", "clarabel", "proxqp", "quadprog")
