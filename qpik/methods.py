@@ -16,13 +16,19 @@ METHODS = ("qp", "dls", "pinv", "transpose")
 """Method names accepted by :func:`qpik.step`."""
 
 SOLVER_OPTIONS: dict[str, dict[str, Any]] = {
-    "daqp": {},
+    "daqp": {"primal_tol": 1e-12},
     "quadprog": {},
     "osqp": {"eps_abs": 1e-12, "eps_rel": 1e-12, "polish": True, "max_iter": 100_000},
     "clarabel": {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12},
-    "proxqp": {"eps_abs": 1e-12, "eps_rel": 0.0},
+    "proxqp": {"eps_abs": 1e-12, "eps_rel": 0.0, "mu_in": 1e-3},
 }
-"""Tolerances under which every backend gives the same step (to 1e-6 or better)."""
+"""Tolerances under which every backend gives the same step (to 1e-6 or better).
+
+daqp's primal tolerance is tightened from 1e-6 so that clipping its answer into the bounds cannot
+break an equality row by more than roundoff; proxqp's ``mu_in`` is lowered from 0.1 because with
+it proxqp called feasible no-slip steps (a base's step at a corner of its speed box) primal
+infeasible.
+"""
 
 SPARSE_SOLVERS = ("osqp", "clarabel")
 
@@ -39,6 +45,7 @@ def check_solver(solver: str) -> None:
 def qp(problem: Problem, solver: str = "daqp") -> np.ndarray:
     """Solve the QP with a backend through qpsolvers; the result is clipped into the bounds.
 
+    The limits' equality and inequality rows go to the backend as its ``A, b`` and ``G, h``.
     The clip only removes a backend's tolerance-level overshoot (below 1e-9 with
     :data:`SOLVER_OPTIONS`), so that limits hold exactly after integration.
 
@@ -46,10 +53,15 @@ def qp(problem: Problem, solver: str = "daqp") -> np.ndarray:
         NoSolutionFound: if the backend reports no solution or a non-finite one.
     """
     check_solver(solver)
-    hessian = problem.hessian
+    matrix = scipy.sparse.csc_matrix if solver in SPARSE_SOLVERS else np.asarray
+    equality, inequality = problem.equality, problem.inequality
     qp_problem = qpsolvers.Problem(
-        scipy.sparse.csc_matrix(hessian) if solver in SPARSE_SOLVERS else hessian,
+        matrix(problem.hessian),
         problem.linear,
+        G=None if inequality is None else matrix(inequality.matrix),
+        h=None if inequality is None else inequality.vector,
+        A=None if equality is None else matrix(equality.matrix),
+        b=None if equality is None else equality.vector,
         lb=problem.lower,
         ub=problem.upper,
     )

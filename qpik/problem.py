@@ -9,7 +9,7 @@ import numpy as np
 
 from .configuration import Configuration
 from .exceptions import InvalidParameter
-from .limits.limit import Limit
+from .limits.limit import Equality, Inequality, Limit
 from .tasks.task import Task
 
 
@@ -19,10 +19,12 @@ class Problem(NamedTuple):
     .. math::
 
         \min_{\Delta q}\ \tfrac12 \|A \Delta q - b\|^2 + \tfrac12 \lambda^2 \|\Delta q\|^2
-        \quad \text{s.t.} \quad lower \le \Delta q \le upper,
+        \quad \text{s.t.} \quad lower \le \Delta q \le upper,\quad
+        M_{eq} \Delta q = v_{eq},\quad M_{in} \Delta q \le v_{in},
 
-    that is :math:`\tfrac12 \Delta q^\top H \Delta q + c^\top \Delta q` (plus a constant) with
-    :math:`H = A^\top A + \lambda^2 I` and :math:`c = -A^\top b`.
+    with :math:`M, v` the ``matrix`` and ``vector`` of ``equality`` and ``inequality`` (each
+    left out when None). The objective is :math:`\tfrac12 \Delta q^\top H \Delta q + c^\top
+    \Delta q` (plus a constant) with :math:`H = A^\top A + \lambda^2 I` and :math:`c = -A^\top b`.
 
     Attributes:
         jacobian: :math:`A`, the tasks' weighted Jacobians stacked ``(m, nv)``.
@@ -32,6 +34,8 @@ class Problem(NamedTuple):
         upper: ``(nv,)``, ``+inf`` where unbounded.
         lower_limit: ``(nv,)`` index into the limits of the one that set ``lower``, -1 if none.
         upper_limit: ``(nv,)`` likewise for ``upper``.
+        equality: The limits' equality rows stacked, or None if no limit gives any.
+        inequality: The limits' inequality rows stacked, or None if no limit gives any.
     """
 
     jacobian: np.ndarray
@@ -41,6 +45,8 @@ class Problem(NamedTuple):
     upper: np.ndarray
     lower_limit: np.ndarray
     upper_limit: np.ndarray
+    equality: Equality | None = None
+    inequality: Inequality | None = None
 
     @property
     def hessian(self) -> np.ndarray:
@@ -71,13 +77,36 @@ def build_problem(
     nv = config.model.nv
     lower, upper = np.full(nv, -np.inf), np.full(nv, np.inf)
     lower_limit, upper_limit = np.full(nv, -1), np.full(nv, -1)
+    equalities, inequalities = [], []
     for index, limit in enumerate(limits):
-        dofs, low, high = limit.bounds(config, dt)
-        tighter = low > lower[dofs]
-        lower[dofs[tighter]] = low[tighter]
-        lower_limit[dofs[tighter]] = index
-        tighter = high < upper[dofs]
-        upper[dofs[tighter]] = high[tighter]
-        upper_limit[dofs[tighter]] = index
-    problem = Problem(jacobian, target, damping, lower, upper, lower_limit, upper_limit)
+        bounds = limit.bounds(config, dt)
+        if bounds is not None:
+            dofs, low, high = bounds
+            tighter = low > lower[dofs]
+            lower[dofs[tighter]] = low[tighter]
+            lower_limit[dofs[tighter]] = index
+            tighter = high < upper[dofs]
+            upper[dofs[tighter]] = high[tighter]
+            upper_limit[dofs[tighter]] = index
+        equality = limit.equality(config, dt)
+        if equality is not None and len(equality.vector):
+            equalities.append(equality)
+        inequality = limit.inequality(config, dt)
+        if inequality is not None and len(inequality.vector):
+            inequalities.append(inequality)
+    problem = Problem(
+        jacobian,
+        target,
+        damping,
+        lower,
+        upper,
+        lower_limit,
+        upper_limit,
+        Equality(*_stack(equalities)) if equalities else None,
+        Inequality(*_stack(inequalities)) if inequalities else None,
+    )
     return problem, tuple(r.error for r in residuals)
+
+
+def _stack(rows: Sequence[Equality | Inequality]) -> tuple[np.ndarray, np.ndarray]:
+    return np.vstack([r.matrix for r in rows]), np.concatenate([r.vector for r in rows])

@@ -1,8 +1,7 @@
-"""Base class of limits that bound each degree of freedom of a step."""
+"""Base class of limits: bounds on degrees of freedom, and linear rows on the whole step."""
 
 from __future__ import annotations
 
-import abc
 from typing import NamedTuple
 
 import mujoco
@@ -26,12 +25,48 @@ class Bounds(NamedTuple):
     upper: np.ndarray
 
 
-class Limit(abc.ABC):
-    """A limit that bounds the step of some degrees of freedom."""
+class Equality(NamedTuple):
+    r"""Rows :math:`M \Delta q = v` that every step must satisfy exactly.
 
-    @abc.abstractmethod
-    def bounds(self, config: Configuration, dt: float) -> Bounds:
-        """Bounds on the step from ``config`` over a timestep ``dt`` [s]."""
+    Attributes:
+        matrix: :math:`M` ``(k, nv)``.
+        vector: :math:`v` ``(k,)``.
+    """
+
+    matrix: np.ndarray
+    vector: np.ndarray
+
+
+class Inequality(NamedTuple):
+    r"""Rows :math:`M \Delta q \le v` that every step must satisfy.
+
+    Attributes:
+        matrix: :math:`M` ``(k, nv)``.
+        vector: :math:`v` ``(k,)``, each >= 0 so that :math:`\Delta q = 0` is always allowed.
+    """
+
+    matrix: np.ndarray
+    vector: np.ndarray
+
+
+class Limit:
+    """A constraint on the step: bounds on some degrees of freedom, equality rows, inequality rows.
+
+    A limit implements the kinds it contributes; each of the others gives None, and adds nothing
+    to the QP.
+    """
+
+    def bounds(self, config: Configuration, dt: float) -> Bounds | None:
+        """Bounds on the step from ``config`` over a timestep ``dt`` [s], or None."""
+        return None
+
+    def equality(self, config: Configuration, dt: float) -> Equality | None:
+        """Equality rows on the step from ``config`` over a timestep ``dt`` [s], or None."""
+        return None
+
+    def inequality(self, config: Configuration, dt: float) -> Inequality | None:
+        """Inequality rows on the step from ``config`` over a timestep ``dt`` [s], or None."""
+        return None
 
 
 def scalar_joints(model: mujoco.MjModel) -> list[int]:
