@@ -7,6 +7,7 @@ import sys
 from collections.abc import Sequence
 
 from .exceptions import QpikError
+from .limits.diff_drive import DiffDriveBase
 from .methods import METHODS
 from .scenario import Scenario, Summary, load_scenario, summarize
 
@@ -49,6 +50,12 @@ def report(scenario: Scenario, method: str, summary: Summary) -> str:
         f"step time:       {summary.mean_step_time * 1e6:.0f} us mean, "
         f"{summary.median_step_time * 1e6:.0f} us median",
     ]
+    if any(isinstance(limit, DiffDriveBase) for limit in scenario.limits):
+        lines.insert(
+            -1,
+            f"base:            lateral slip {summary.lateral_slip:.3e} m per step, "
+            f"wheel speed excess {summary.wheel_speed_violation:.3e} rad/s",
+        )
     if scenario.description:
         lines.insert(0, scenario.description)
     return "\n".join(lines)

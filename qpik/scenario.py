@@ -15,12 +15,14 @@ from . import se3
 from ._validate import finite_array, positive
 from .configuration import Configuration
 from .exceptions import QpikError, ScenarioError
+from .limits.diff_drive import DiffDriveBase
 from .limits.joint_position import JointPositionLimit
 from .limits.joint_velocity import JointVelocityLimit
 from .limits.limit import Limit
 from .methods import METHODS, check_solver
 from .robots import load_robot
 from .step import Method, SolveResult, solve
+from .tasks.base_heading import BaseHeadingTask
 from .tasks.pose import PoseTask
 from .tasks.posture import PostureTask
 from .tasks.task import Task
@@ -51,10 +53,30 @@ TASK_KEYS: dict[str, dict[str, Any]] = {
         "quaternion": list,
     },
     "posture": {"type": str, "cost": (float, list), "gain": float, "target": list},
+    "base_heading": {
+        "type": str,
+        "x": str,
+        "y": str,
+        "yaw": str,
+        "cost": float,
+        "bearing_gain": float,
+        "heading_gain": float,
+        "blend_radius": float,
+        "goal": list,
+    },
 }
 LIMIT_KEYS: dict[str, dict[str, Any]] = {
     "joint_position": {"type": str, "gain": float},
     "joint_velocity": {"type": str, "max_velocity": (float, dict)},
+    "diff_drive": {
+        "type": str,
+        "x": str,
+        "y": str,
+        "yaw": str,
+        "wheel_radius": float,
+        "track_width": float,
+        "max_wheel_speed": float,
+    },
 }
 DEFAULTS: dict[str, Any] = {
     "description": "",
@@ -116,6 +138,8 @@ class Summary(NamedTuple):
         velocity_violation: Largest excess of a step over ``v_max dt`` [rad or m].
         mean_step_time: Mean wall time of one step [s].
         median_step_time: Median wall time of one step [s].
+        lateral_slip: Largest sideways move of a differential-drive base in one step [m].
+        wheel_speed_violation: Largest excess of a wheel's speed over its limit [rad/s].
     """
 
     converged: bool
@@ -126,6 +150,8 @@ class Summary(NamedTuple):
     velocity_violation: float
     mean_step_time: float
     median_step_time: float
+    lateral_slip: float
+    wheel_speed_violation: float
 
 
 def summarize(scenario: Scenario, result: SolveResult) -> Summary:
@@ -139,6 +165,13 @@ def summarize(scenario: Scenario, result: SolveResult) -> Summary:
         (lim.violation(dq, scenario.dt) for lim in velocity_limits for dq in result.displacements),
         default=0.0,
     )
+    bases = [lim for lim in scenario.limits if isinstance(lim, DiffDriveBase)]
+    steps = list(zip(result.trajectory[:-1], result.displacements, strict=True))
+    lateral_slip = max((base.slip(q, dq) for base in bases for q, dq in steps), default=0.0)
+    wheel_speed_violation = max(
+        (base.wheel_speed_violation(q, dq, scenario.dt) for base in bases for q, dq in steps),
+        default=0.0,
+    )
     return Summary(
         converged=result.converged,
         iterations=result.iterations,
@@ -148,6 +181,8 @@ def summarize(scenario: Scenario, result: SolveResult) -> Summary:
         velocity_violation=velocity_violation,
         mean_step_time=float(np.mean(result.step_times)) if result.iterations else 0.0,
         median_step_time=float(np.median(result.step_times)) if result.iterations else 0.0,
+        lateral_slip=lateral_slip,
+        wheel_speed_violation=wheel_speed_violation,
     )
 
 
@@ -227,6 +262,13 @@ def _task(path: Path, where: str, entry: Any, model: mujoco.MjModel, config: Con
         if "target" in entry:
             posture.set_target(entry["target"])
         return posture
+    if kind == "base_heading":
+        if "goal" not in entry:
+            raise ScenarioError(f"{path}: {where} (base_heading) needs 'goal'")
+        options = {key: value for key, value in entry.items() if key not in ("type", "goal")}
+        heading = BaseHeadingTask(model, **options)
+        heading.set_goal(*finite_array(entry["goal"], f"{where}.goal", (3,)))
+        return heading
     for key in ("frame", "position"):
         if key not in entry:
             raise ScenarioError(f"{path}: {where} (pose) needs {key!r}")
@@ -250,6 +292,8 @@ def _limit(path: Path, where: str, entry: Any, model: mujoco.MjModel) -> Limit:
     _check_keys(path, where, entry, LIMIT_KEYS[kind])
     if kind == "joint_position":
         return JointPositionLimit(model, entry.get("gain", 1.0))
+    if kind == "diff_drive":
+        return DiffDriveBase(model, **{key: value for key, value in entry.items() if key != "type"})
     return JointVelocityLimit(model, entry.get("max_velocity"))
 
 

@@ -14,6 +14,7 @@ from .configuration import Configuration
 from .exceptions import InvalidParameter, NoSolutionFound
 from .limits.limit import Limit
 from .problem import Problem, build_problem
+from .tasks.base_heading import BaseHeadingTask
 from .tasks.pose import PoseTask
 from .tasks.task import Task
 
@@ -70,10 +71,11 @@ class SolveResult(NamedTuple):
 
     Attributes:
         q: Final configuration ``(nq,)``.
-        converged: Whether every pose task met its tolerances.
+        converged: Whether every pose task (and base heading task) met its tolerances.
         iterations: Steps taken.
         error_history: ``(iterations + 1, 2)``: the largest position error [m] and orientation
-            error [rad] over the pose tasks, before each step and after the last.
+            error [rad] over the pose tasks (and base heading tasks), before each step and after
+            the last.
         trajectory: ``(iterations + 1, nq)`` configurations visited, the start first.
         displacements: ``(iterations, nv)`` the steps ``dq`` taken.
         step_times: ``(iterations,)`` wall time of each :func:`step` call [s].
@@ -178,10 +180,11 @@ def solve(
 
     The other arguments are those of :func:`step`. Convergence is judged on the
     :class:`PoseTask` s among ``tasks``, on the parts they weigh (a position-only task has no
-    orientation error); other tasks shape the path but are not goals.
+    orientation error), and on the heading error of the :class:`BaseHeadingTask` s, as an
+    orientation error; other tasks shape the path but are not goals.
     """
-    goals = [task for task in tasks if isinstance(task, PoseTask)]
-    if not goals:
+    goals = [task for task in tasks if isinstance(task, PoseTask | BaseHeadingTask)]
+    if not any(isinstance(task, PoseTask) for task in goals):
         raise InvalidParameter("solve needs at least one PoseTask to judge convergence")
     tolerance = np.array(
         [
@@ -214,10 +217,14 @@ def solve(
     )
 
 
-def goal_errors(config: Configuration, goals: Sequence[PoseTask]) -> np.ndarray:
-    """Largest position [m] and orientation [rad] error over pose tasks, on the parts they weigh."""
+def goal_errors(config: Configuration, goals: Sequence[PoseTask | BaseHeadingTask]) -> np.ndarray:
+    """Largest position [m] and orientation [rad] error over pose tasks, on the parts they weigh,
+    and over the heading errors [rad] of base heading tasks."""
     worst = np.zeros(2)
     for goal in goals:
+        if isinstance(goal, BaseHeadingTask):
+            worst[1] = max(worst[1], abs(goal.polar(config).heading_error))
+            continue
         error = goal.error(config)
         if np.any(goal.cost[:3] > 0.0):
             worst[0] = max(worst[0], float(np.linalg.norm(error[:3])))

@@ -1,0 +1,70 @@
+"""Polar coordinates of a planar base relative to its goal: distance, bearing, approach, heading."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import numpy.typing as npt
+
+from ._validate import finite_array
+
+
+def wrap_angle(angle: float) -> float:
+    r"""``angle`` [rad] wrapped into :math:`(-\pi, \pi]`."""
+    return float(np.pi - np.mod(np.pi - angle, 2.0 * np.pi))
+
+
+class PolarCoordinates(NamedTuple):
+    r"""Where the goal :math:`(x_g, y_g, \theta_g)` lies from a base at :math:`(x, y, \theta)`.
+
+    .. math::
+
+        \rho = \|(x_g - x, y_g - y)\|, \qquad
+        \alpha = \operatorname{atan2}(y_g - y, x_g - x) - \theta + k\pi \in (-\pi/2, \pi/2],
+
+        \eta = \theta_g - \theta \in (-\pi, \pi], \qquad \beta = \eta - \alpha \in (-\pi, \pi],
+
+    with the integer :math:`k` that brings :math:`\alpha` into :math:`(-\pi/2, \pi/2]`: the
+    bearing is taken from the base's front, or from its back when the goal lies behind it
+    (``direction`` -1), so that the base backs up to a goal behind it. :math:`\beta` depends on
+    the position only, not on :math:`\theta`. At :math:`\rho = 0` the bearing is taken as
+    :math:`\operatorname{atan2}(0, 0) = 0`.
+
+    Attributes:
+        distance: :math:`\rho` [m].
+        bearing: :math:`\alpha` [rad].
+        approach: :math:`\beta` [rad].
+        heading_error: :math:`\eta` [rad].
+        direction: +1 to drive forward to the goal, -1 to back up to it.
+    """
+
+    distance: float
+    bearing: float
+    approach: float
+    heading_error: float
+    direction: int
+
+
+def polar_coordinates(pose: npt.ArrayLike, goal: npt.ArrayLike) -> PolarCoordinates:
+    """Polar coordinates of ``goal`` ``[x_g, y_g, theta_g]`` seen from ``pose`` ``[x, y, theta]``
+    ([m, m, rad]).
+
+    Raises:
+        InvalidShape: if either is not three numbers.
+        NonFiniteValue: if either holds NaN or infinity.
+    """
+    x, y, theta = finite_array(pose, "pose", (3,))
+    x_goal, y_goal, theta_goal = finite_array(goal, "goal", (3,))
+    dx, dy = x_goal - x, y_goal - y
+    bearing = wrap_angle(float(np.arctan2(dy, dx)) - theta)
+    forward = -0.5 * np.pi < bearing <= 0.5 * np.pi
+    alpha = bearing if forward else wrap_angle(bearing + np.pi)
+    eta = wrap_angle(theta_goal - theta)
+    return PolarCoordinates(
+        distance=float(np.hypot(dx, dy)),
+        bearing=alpha,
+        approach=wrap_angle(eta - alpha),
+        heading_error=eta,
+        direction=1 if forward else -1,
+    )

@@ -1,0 +1,144 @@
+"""BaseHeadingTask: turn a mobile base by the seed's bearing and heading law."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from .._validate import finite_array, positive, scalar
+from .._validate import gain as validate_gain
+from ..configuration import Configuration
+from ..exceptions import InvalidParameter, InvalidTarget
+from ..planar_base import planar_base_joints
+from ..polar import PolarCoordinates, polar_coordinates
+from .task import Task
+
+
+class BaseHeadingTask(Task):
+    r"""Turn a planar base by the seed's law :math:`\omega\,dt = p_2 \alpha + p_3 \eta`.
+
+    :math:`\rho, \alpha, \beta, \eta` are the goal's distance, bearing, approach and heading error
+    seen from the base (:class:`qpik.polar.PolarCoordinates`); the bearing is taken from the
+    base's back when the goal lies behind it, so that the base turns its back to such a goal and
+    backs up to it. The error is one row, an angle [rad]:
+
+    .. math::
+
+        e = s(\rho)\, \bar e + (1 - s(\rho))\, \eta, \qquad
+        \bar e = \alpha + \frac{p_3}{p_2 + p_3} \beta, \qquad
+        s(\rho) = 3 t^2 - 2 t^3,\ t = \min(\rho / R, 1),
+
+    asked for with the task's gain :math:`g = p_2 + p_3`. Beyond the blend radius :math:`R` a
+    step turns the base by :math:`g \bar e = (p_2 + p_3)\alpha + p_3 \beta`, which is the seed's
+    :math:`p_2 \alpha + p_3 \eta` with :math:`\eta = \alpha + \beta`; :math:`\beta` is wrapped
+    instead of :math:`\eta` because it does not change as the base turns, so that the law has no
+    jump that turning alone could reach. The bearing is undefined at the goal, so inside
+    :math:`R` it fades out smoothly (:math:`s` and its slope are continuous, and :math:`s` falls
+    as :math:`\rho^2`): at the goal the base turns on the spot to the goal heading, by
+    :math:`(p_2 + p_3) \eta` per step.
+
+    The gains are per step: the seed's rates [1/s] times the timestep [s] (DESIGN, "Rates
+    versus per-step gains"). In the textbook form :math:`\omega = k_\alpha \alpha + k_\beta
+    \beta`, :math:`k_\alpha = (p_2 + p_3) / dt` and :math:`k_\beta = p_3 / dt`; its local
+    stability conditions ask :math:`k_\beta < 0` (a negative ``heading_gain``) and
+    :math:`k_\alpha > k_\rho`, the position task's rate. With :math:`k_\alpha > 3 k_\rho` and
+    :math:`-k_\beta > k_\alpha - 2 k_\rho` both roots of the linearised loop's
+    :math:`\lambda^2 + (k_\alpha - k_\rho)\lambda - k_\rho k_\beta` lie left of :math:`-k_\rho`:
+    bearing and approach settle faster than the distance, the base arrives head-on, and the
+    smooth hand-over inside :math:`R` leaves little to do. The defaults are :math:`k_\alpha = 5`,
+    :math:`k_\beta = -4` [1/s] at ``dt = 0.01`` s, for a base position task of gain 0.01
+    (:math:`k_\rho = 1`).
+
+    The Jacobian is the exact derivative of :math:`-e`: the unit row of ``yaw`` (:math:`-e`
+    grows by 1 along :math:`\theta`) plus the bearing's and the blend's dependence on
+    :math:`x, y`,
+
+    .. math::
+
+        -\frac{\partial e}{\partial (x, y)} = \frac{s'(\rho)}{\rho} (\bar e - \eta)\,(d_x, d_y)
+            - \frac{s(\rho)\, p_2}{(p_2 + p_3)\,\rho^2} (d_y, -d_x),
+
+    with :math:`(d_x, d_y) = (x_g - x, y_g - y)`; both terms vanish at :math:`\rho = 0`.
+
+    The base's position is not this task's: drive it with a :class:`PoseTask` on the base body
+    with ``orientation_cost=0``, whose gain is the seed's :math:`p_1 dt`, and keep the base from
+    slipping sideways with :class:`DiffDriveBase`.
+
+    Args:
+        model: The MuJoCo model.
+        x: Name of the base's slide joint along the world x axis.
+        y: Name of the base's slide joint along the world y axis.
+        yaw: Name of the base's hinge about the world z axis.
+        cost: Weight of the error [1/rad], a scalar >= 0.
+        bearing_gain: :math:`p_2` per step, > 0.
+        heading_gain: :math:`p_3` per step, with :math:`p_2 + p_3 \in (0, 1]`.
+        blend_radius: :math:`R` [m], > 0.
+
+    Raises:
+        InvalidJoint: if the joints are missing or not a planar base (see :class:`DiffDriveBase`).
+        InvalidParameter: for a cost that is not a scalar >= 0, a bearing gain <= 0, gains whose
+            sum is outside (0, 1], or a blend radius <= 0.
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        x: str = "base_x",
+        y: str = "base_y",
+        yaw: str = "base_yaw",
+        cost: float = 1.0,
+        bearing_gain: float = 0.09,
+        heading_gain: float = -0.04,
+        blend_radius: float = 0.01,
+    ) -> None:
+        if np.ndim(cost) != 0:
+            raise InvalidParameter(f"cost must be a scalar (the task has one row), got {cost!r}")
+        self.bearing_gain = positive(bearing_gain, "bearing_gain")
+        self.heading_gain = scalar(heading_gain, "heading_gain")
+        total = validate_gain(self.bearing_gain + self.heading_gain, "bearing_gain + heading_gain")
+        super().__init__(cost, total, 1)
+        self.blend_radius = positive(blend_radius, "blend_radius")
+        base = planar_base_joints(model, x, y, yaw)
+        self.model = model
+        self.dofs = base.dofs
+        self._qpos = base.qpos
+        self.goal: np.ndarray | None = None
+
+    def set_goal(self, x: float, y: float, theta: float) -> None:
+        """Set the goal position ``x, y`` [m] and heading ``theta`` [rad] of the base."""
+        self.goal = finite_array([x, y, theta], "goal", (3,))
+
+    def polar(self, config: Configuration) -> PolarCoordinates:
+        """The goal's distance, bearing, approach and heading error seen from the base."""
+        return polar_coordinates(config.data.qpos[self._qpos], self._goal())
+
+    def error(self, config: Configuration) -> np.ndarray:
+        polar = self.polar(config)
+        blend, _ = self._blend(polar.distance)
+        return np.array([blend * self._far(polar) + (1.0 - blend) * polar.heading_error])
+
+    def jacobian(self, config: Configuration) -> np.ndarray:
+        polar = self.polar(config)
+        jacobian = np.zeros((1, self.model.nv))
+        jacobian[0, self.dofs[2]] = 1.0
+        rho = polar.distance
+        if rho > 0.0:
+            dx, dy = self._goal()[:2] - config.data.qpos[self._qpos[:2]]
+            blend, slope = self._blend(rho)
+            radial = slope * (self._far(polar) - polar.heading_error) / rho
+            bearing = blend * self.bearing_gain / (self.gain * rho * rho)
+            jacobian[0, self.dofs[:2]] = radial * dx - bearing * dy, radial * dy + bearing * dx
+        return jacobian
+
+    def _goal(self) -> np.ndarray:
+        if self.goal is None:
+            raise InvalidTarget("BaseHeadingTask has no goal: call set_goal")
+        return self.goal
+
+    def _far(self, polar: PolarCoordinates) -> float:
+        return polar.bearing + self.heading_gain / self.gain * polar.approach
+
+    def _blend(self, rho: float) -> tuple[float, float]:
+        r""":math:`s(\rho)` and its slope :math:`s'(\rho)` [1/m]."""
+        t = min(rho / self.blend_radius, 1.0)
+        return t * t * (3.0 - 2.0 * t), 6.0 * t * (1.0 - t) / self.blend_radius
