@@ -1,4 +1,4 @@
-"""Shared helpers: random configurations, the QP backends to run each test with."""
+"""Shared helpers: random configurations, finite differences, the QP backends to run tests with."""
 
 from __future__ import annotations
 
@@ -35,6 +35,19 @@ def random_q(model: mujoco.MjModel, rng: np.random.Generator, margin: float = 0.
         if model.jnt_limited[joint]:
             q[model.jnt_qposadr[joint]] = rng.uniform(low + margin, high - margin)
     return q
+
+
+def finite_difference(task: qpik.Task, config: qpik.Configuration, v: np.ndarray) -> np.ndarray:
+    """Central difference of ``-e`` along ``v``, stepping on the manifold with mj_integratePos."""
+    model, q, eps = config.model, config.q, 1e-6
+    errors = []
+    for sign in (1.0, -1.0):
+        moved = q.copy()
+        mujoco.mj_integratePos(model, moved, v, sign * eps)
+        config.update(moved)
+        errors.append(task.error(config))
+    config.update(q)
+    return -(errors[0] - errors[1]) / (2 * eps)
 
 
 @pytest.fixture(params=ROBOTS)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
-from conftest import ROBOTS, random_q
+from conftest import ROBOTS, finite_difference, random_q
 
 import qpik
 
@@ -14,19 +14,6 @@ FRAMES = {
     "ur5e": [("ee", "site"), ("wrist_2_link", "body"), ("wrist_3", "geom")],
     "planar_2link": [("ee", "site"), ("link2", "body"), ("link2", "geom")],
 }
-
-
-def finite_difference(task: qpik.Task, config: qpik.Configuration, v: np.ndarray) -> np.ndarray:
-    """Central difference of ``-e`` along ``v``, stepping on the manifold with mj_integratePos."""
-    model, q, eps = config.model, config.q, 1e-6
-    errors = []
-    for sign in (1.0, -1.0):
-        moved = q.copy()
-        mujoco.mj_integratePos(model, moved, v, sign * eps)
-        config.update(moved)
-        errors.append(task.error(config))
-    config.update(q)
-    return -(errors[0] - errors[1]) / (2 * eps)
 
 
 @pytest.mark.parametrize("name", ROBOTS)
