@@ -12,7 +12,8 @@ from ._validate import finite_array
 
 def wrap_angle(angle: float) -> float:
     r"""``angle`` [rad] wrapped into :math:`(-\pi, \pi]`."""
-    return float(np.pi - np.mod(np.pi - angle, 2.0 * np.pi))
+    wrapped = float(np.pi - np.mod(np.pi - angle, 2.0 * np.pi))
+    return wrapped if wrapped > -np.pi else np.pi  # np.mod may round up to 2 pi
 
 
 class PolarCoordinates(NamedTuple):
@@ -58,13 +59,16 @@ def polar_coordinates(pose: npt.ArrayLike, goal: npt.ArrayLike) -> PolarCoordina
     x_goal, y_goal, theta_goal = finite_array(goal, "goal", (3,))
     dx, dy = x_goal - x, y_goal - y
     bearing = wrap_angle(float(np.arctan2(dy, dx)) - theta)
-    forward = -0.5 * np.pi < bearing <= 0.5 * np.pi
-    alpha = bearing if forward else wrap_angle(bearing + np.pi)
+    direction = 1
+    if bearing > 0.5 * np.pi:  # behind: both shifts by pi are exact for |bearing| >= pi/2
+        bearing, direction = bearing - np.pi, -1
+    elif bearing <= -0.5 * np.pi:
+        bearing, direction = bearing + np.pi, -1
     eta = wrap_angle(theta_goal - theta)
     return PolarCoordinates(
         distance=float(np.hypot(dx, dy)),
-        bearing=alpha,
-        approach=wrap_angle(eta - alpha),
+        bearing=bearing,
+        approach=wrap_angle(eta - bearing),
         heading_error=eta,
-        direction=1 if forward else -1,
+        direction=direction,
     )
