@@ -14,6 +14,7 @@ import numpy as np
 from .configuration import Configuration
 from .damping import AdaptiveDamping, smallest_singular_value
 from .exceptions import InvalidParameter
+from .limits.diff_drive import DiffDriveBase
 from .limits.joint_position import JointPositionLimit
 from .limits.joint_velocity import JointVelocityLimit
 from .methods import METHODS
@@ -46,6 +47,9 @@ class RunSummary(NamedTuple):
         max_step_norm: Largest ``|dq|`` of a step [rad or m].
         min_singular_value: Smallest singular value of the goal tasks' weighted Jacobian on
             the way (posture and other regularizers left out).
+        lateral_slip: Largest sideways move of a differential-drive base in one step [m]
+            (0 without a :class:`DiffDriveBase` limit).
+        wheel_speed_violation: Largest excess of a wheel's speed over its limit [rad/s].
         binding_limits: Bounds that held back some step, as "joint side (limit)", e.g.
             "joint6 lower (position)".
         mean_step_time: Mean wall time of one step [s].
@@ -62,6 +66,8 @@ class RunSummary(NamedTuple):
     speed_ratio: float
     max_step_norm: float
     min_singular_value: float
+    lateral_slip: float
+    wheel_speed_violation: float
     binding_limits: tuple[str, ...]
     mean_step_time: float
     median_step_time: float
@@ -83,6 +89,8 @@ def summarize(scenario: Scenario, result: SolveResult, method: str | None = None
         with np.errstate(divide="ignore", invalid="ignore"):
             ratios = np.where(allowed > 0, moved / allowed, np.where(moved > 0, np.inf, 0.0))
         speed_ratio = float(ratios.max())
+    bases = [lim for lim in scenario.limits if isinstance(lim, DiffDriveBase)]
+    steps = list(zip(result.trajectory[:-1], result.displacements, strict=True))
     binding = sorted(
         {f"{a.joint} {a.side} ({_kind(a.limit)})" for s in result.steps for a in s.active}
     )
@@ -99,6 +107,11 @@ def summarize(scenario: Scenario, result: SolveResult, method: str | None = None
         max_step_norm=float(np.linalg.norm(result.displacements, axis=1).max(initial=0.0)),
         min_singular_value=min(
             (_goal_singular_value(scenario, q) for q in result.trajectory[:-1]), default=np.nan
+        ),
+        lateral_slip=max((base.slip(q, dq) for base in bases for q, dq in steps), default=0.0),
+        wheel_speed_violation=max(
+            (base.wheel_speed_violation(q, dq, dt) for base in bases for q, dq in steps),
+            default=0.0,
         ),
         binding_limits=tuple(binding),
         mean_step_time=float(np.mean(times)) if len(times) else 0.0,

@@ -18,13 +18,19 @@ METHODS = ("qp", "dls", "pinv", "transpose")
 """Method names accepted by :func:`qpik.step`."""
 
 SOLVER_OPTIONS: dict[str, dict[str, Any]] = {
-    "daqp": {},
+    "daqp": {"primal_tol": 1e-12},
     "quadprog": {},
     "osqp": {"eps_abs": 1e-12, "eps_rel": 1e-12, "polish": True, "max_iter": 100_000},
     "clarabel": {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12},
-    "proxqp": {"eps_abs": 1e-12, "eps_rel": 0.0},
+    "proxqp": {"eps_abs": 1e-12, "eps_rel": 0.0, "mu_in": 1e-3},
 }
-"""Tolerances under which every backend gives the same step (to 1e-6 or better)."""
+"""Tolerances under which every backend gives the same step (to 1e-6 or better).
+
+daqp's primal tolerance is tightened from 1e-6 so that clipping its answer into the bounds cannot
+break an equality row by more than roundoff; proxqp's ``mu_in`` is lowered from 0.1 because with
+it proxqp called feasible no-slip steps (a base's step at a corner of its speed box) primal
+infeasible.
+"""
 
 SPARSE_SOLVERS = ("osqp", "clarabel")
 
@@ -84,7 +90,9 @@ def qp_daqp(problem: Problem) -> np.ndarray:
         sense = np.concatenate(
             [sense, *equal, np.zeros(0 if inequality is None else inequality.vector.size, np.intc)]
         )
-    x, _, exitflag, _ = daqp.solve(problem.hessian, problem.linear, rows, upper, lower, sense)
+    x, _, exitflag, _ = daqp.solve(
+        problem.hessian, problem.linear, rows, upper, lower, sense, **SOLVER_OPTIONS["daqp"]
+    )
     if exitflag < 1 or not np.isfinite(x).all():
         raise NoSolutionFound(problem, "daqp", _DAQP_STATUS.get(exitflag, f"exit flag {exitflag}"))
     return x

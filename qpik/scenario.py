@@ -16,12 +16,14 @@ from ._validate import finite_array, positive
 from .configuration import Configuration
 from .damping import AdaptiveDamping
 from .exceptions import QpikError, ScenarioError
+from .limits.diff_drive import DiffDriveBase
 from .limits.joint_position import JointPositionLimit
 from .limits.joint_velocity import JointVelocityLimit
 from .limits.limit import Limit
 from .methods import METHODS, check_solver
 from .robots import load_robot
 from .step import Method, SolveResult, solve
+from .tasks.base_heading import BaseHeadingTask
 from .tasks.pose import PoseTask
 from .tasks.posture import PostureTask
 from .tasks.task import Task
@@ -52,10 +54,30 @@ TASK_KEYS: dict[str, dict[str, Any]] = {
         "quaternion": list,
     },
     "posture": {"type": str, "cost": (float, list), "gain": float, "target": list},
+    "base_heading": {
+        "type": str,
+        "x": str,
+        "y": str,
+        "yaw": str,
+        "cost": float,
+        "bearing_gain": float,
+        "heading_gain": float,
+        "blend_radius": float,
+        "goal": list,
+    },
 }
 LIMIT_KEYS: dict[str, dict[str, Any]] = {
     "joint_position": {"type": str, "gain": float},
     "joint_velocity": {"type": str, "max_velocity": (float, dict)},
+    "diff_drive": {
+        "type": str,
+        "x": str,
+        "y": str,
+        "yaw": str,
+        "wheel_radius": float,
+        "track_width": float,
+        "max_wheel_speed": float,
+    },
 }
 DEFAULTS: dict[str, Any] = {
     "description": "",
@@ -183,6 +205,13 @@ def _task(path: Path, where: str, entry: Any, model: mujoco.MjModel, config: Con
         if "target" in entry:
             posture.set_target(entry["target"])
         return posture
+    if kind == "base_heading":
+        if "goal" not in entry:
+            raise ScenarioError(f"{path}: {where} (base_heading) needs 'goal'")
+        options = {key: value for key, value in entry.items() if key not in ("type", "goal")}
+        heading = BaseHeadingTask(model, **options)
+        heading.set_goal(*finite_array(entry["goal"], f"{where}.goal", (3,)))
+        return heading
     for key in ("frame", "position"):
         if key not in entry:
             raise ScenarioError(f"{path}: {where} (pose) needs {key!r}")
@@ -206,6 +235,8 @@ def _limit(path: Path, where: str, entry: Any, model: mujoco.MjModel) -> Limit:
     _check_keys(path, where, entry, LIMIT_KEYS[kind])
     if kind == "joint_position":
         return JointPositionLimit(model, entry.get("gain", 1.0))
+    if kind == "diff_drive":
+        return DiffDriveBase(model, **{key: value for key, value in entry.items() if key != "type"})
     return JointVelocityLimit(model, entry.get("max_velocity"))
 
 

@@ -19,10 +19,14 @@ from .damping import AdaptiveDamping, resolve_damping
 from .exceptions import InvalidParameter, NoSolutionFound
 from .limits.limit import Limit, scalar_joints
 from .problem import Problem, build_problem
+from .tasks.base_heading import BaseHeadingTask
 from .tasks.pose import PoseTask
 from .tasks.task import Task
 
 Method = Literal["qp", "dls", "pinv", "transpose"]
+
+SMALLEST_DT = 1e-9
+"""Shortest timestep [s]: below it speeds ``dq / dt`` overflow."""
 
 BOUND_TOLERANCE = 1e-9
 """A degree of freedom within this distance [rad or m] of a bound counts as at the bound."""
@@ -92,10 +96,11 @@ class SolveResult(NamedTuple):
 
     Attributes:
         q: Final configuration ``(nq,)``.
-        converged: Whether every pose task met its tolerances.
+        converged: Whether every pose task (and base heading task) met its tolerances.
         iterations: Steps taken.
         error_history: ``(iterations + 1, 2)``: the largest position error [m] and orientation
-            error [rad] over the pose tasks, before each step and after the last.
+            error [rad] over the pose tasks (and base heading tasks), before each step and after
+            the last.
         trajectory: ``(iterations + 1, nq)`` configurations visited, the start first.
         displacements: ``(iterations, nv)`` the steps ``dq`` taken.
         steps: The :class:`StepResult` of each step, with its problem and binding limits.
@@ -146,6 +151,8 @@ def step(
         NoSolutionFound: if the QP backend finds no solution.
     """
     dt = positive(dt, "dt")
+    if dt < SMALLEST_DT:
+        raise InvalidParameter(f"dt must be >= {SMALLEST_DT:g} s, got {dt}")
     resolved = resolve_damping(damping)
     if method not in methods.METHODS:
         raise InvalidParameter(f"method must be one of {methods.METHODS}, got {method!r}")
@@ -216,10 +223,11 @@ def solve(
 
     The other arguments are those of :func:`step`. Convergence is judged on the
     :class:`PoseTask` s among ``tasks``, on the parts they weigh (a position-only task has no
-    orientation error); other tasks shape the path but are not goals.
+    orientation error), and on the heading error of the :class:`BaseHeadingTask` s, as an
+    orientation error; other tasks shape the path but are not goals.
     """
-    goals = [task for task in tasks if isinstance(task, PoseTask)]
-    if not goals:
+    goals = [task for task in tasks if isinstance(task, PoseTask | BaseHeadingTask)]
+    if not any(isinstance(task, PoseTask) for task in goals):
         raise InvalidParameter("solve needs at least one PoseTask to judge convergence")
     tolerance = (
         positive(tol if position_tol is None else position_tol, "position_tol"),
@@ -284,7 +292,7 @@ def _attempt(
     config: Configuration,
     tasks: Sequence[Task],
     limits: Sequence[Limit],
-    goals: list[PoseTask],
+    goals: list[PoseTask | BaseHeadingTask],
     tolerance: tuple[float, float],
     budget: int,
     deadline: float,
@@ -324,10 +332,16 @@ def random_configuration(model: mujoco.MjModel, rng: np.random.Generator) -> np.
     return q
 
 
-def goal_errors(config: Configuration, goals: Sequence[PoseTask]) -> tuple[float, float]:
-    """Largest position [m] and orientation [rad] error over pose tasks, on the parts they weigh."""
+def goal_errors(
+    config: Configuration, goals: Sequence[PoseTask | BaseHeadingTask]
+) -> tuple[float, float]:
+    """Largest position [m] and orientation [rad] error over pose tasks, on the parts they weigh,
+    and over the heading errors [rad] of base heading tasks."""
     position = orientation = 0.0
     for goal in goals:
+        if isinstance(goal, BaseHeadingTask):
+            orientation = max(orientation, abs(goal.polar(config).heading_error))
+            continue
         ex, ey, ez, rx, ry, rz = goal.error(config).tolist()
         if goal.has_position:
             position = max(position, math.hypot(ex, ey, ez))
