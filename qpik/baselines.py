@@ -57,6 +57,20 @@ def polar_controller(
         InvalidParameter: for gains that break the stability conditions.
         InvalidShape, NonFiniteValue: for a bad pose or goal.
     """
+    k_rho, k_alpha, k_beta = check_polar_gains(k_rho, k_alpha, k_beta)
+    polar = polar_coordinates(pose, goal)
+    return UnicycleCommand(
+        forward=polar.direction * k_rho * polar.distance,
+        yaw_rate=k_alpha * polar.bearing + k_beta * polar.approach,
+    )
+
+
+def check_polar_gains(k_rho: float, k_alpha: float, k_beta: float) -> tuple[float, float, float]:
+    """The polar law's gains [1/s] as floats, after checking k_rho > 0, k_beta < 0, k_alpha > k_rho.
+
+    Raises:
+        InvalidParameter: for gains that break these local stability conditions.
+    """
     k_rho = positive(k_rho, "k_rho")
     k_alpha = scalar(k_alpha, "k_alpha")
     k_beta = scalar(k_beta, "k_beta")
@@ -66,11 +80,7 @@ def polar_controller(
         raise InvalidParameter(
             f"k_alpha must be > k_rho for stability, got k_alpha {k_alpha} <= k_rho {k_rho}"
         )
-    polar = polar_coordinates(pose, goal)
-    return UnicycleCommand(
-        forward=polar.direction * k_rho * polar.distance,
-        yaw_rate=k_alpha * polar.bearing + k_beta * polar.approach,
-    )
+    return k_rho, k_alpha, k_beta
 
 
 def unicycle_step(pose: npt.ArrayLike, command: UnicycleCommand, dt: float) -> np.ndarray:

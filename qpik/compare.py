@@ -5,12 +5,15 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
+import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 
+from .baselines import polar_controller
 from .configuration import Configuration
 from .damping import AdaptiveDamping, smallest_singular_value
 from .exceptions import InvalidParameter
@@ -20,7 +23,9 @@ from .limits.joint_velocity import JointVelocityLimit
 from .methods import METHODS
 from .problem import goal_jacobian
 from .scenario import Scenario, load_scenario
-from .step import Method, SolveResult
+from .step import SolveResult, goal_errors
+from .tasks.base_heading import BaseHeadingTask
+from .tasks.pose import PoseTask
 
 ADAPTIVE = "+adaptive"
 """Suffix of a row label that runs its method with :class:`AdaptiveDamping`, e.g. "qp+adaptive"."""
@@ -178,9 +183,13 @@ class Comparison(NamedTuple):
             f"{'':<13} {'':>4} {'':>5} {'[m]':>9} {'[rad]':>9} {'[rad]':>10} {'':>9} "
             f"{'[rad]':>9} {'':>9} {'[us]':>7}"
         )
+        base = any(isinstance(lim, DiffDriveBase) for lim in self.scenario.limits)
+        if base:
+            header += f" {'slip':>8} {'wheel':>8}"
+            units += f" {'[m]':>8} {'excess':>8}"
         lines = [header, units]
         for row in self.rows:
-            lines.append(
+            line = (
                 f"{row.method:<13} {'yes' if row.converged else 'no':>4} {row.iterations:>5} "
                 f"{row.position_error:>9.2e} {row.orientation_error:>9.2e} "
                 f"{row.position_violation:>10.3g} "
@@ -188,22 +197,33 @@ class Comparison(NamedTuple):
                 f"{row.max_step_norm:>9.3g} {row.min_singular_value:>9.3g} "
                 f"{row.median_step_time * 1e6:>7.0f}"
             )
+            if base:
+                line += f" {row.lateral_slip:>8.2g} {row.wheel_speed_violation:>8.2g}"
+            lines.append(line)
         binding = [f"{row.method}: {', '.join(row.binding_limits)}" for row in self.rows]
         lines += [f"binding limits  {b}" for b in binding if not b.endswith(": ")]
         return "\n".join(lines)
 
 
-def parse_rows(labels: Sequence[str]) -> list[tuple[Method, bool]]:
-    """Check row labels ("qp", "dls+adaptive", ...) and split them into (method, adaptive)."""
+BASE_ROWS = ("holonomic", "polar")
+"""Rows for mobile bases: the QP without its :class:`DiffDriveBase` limit, and the polar
+controller of :func:`qpik.baselines.polar_controller` driving the base alone."""
+
+
+def parse_rows(labels: Sequence[str]) -> list[tuple[str, bool]]:
+    """Check row labels ("qp", "dls+adaptive", "polar", ...): each as (method or base row,
+    adaptive)."""
     rows = []
     for label in labels:
         method = label.removesuffix(ADAPTIVE)
         adaptive = label.endswith(ADAPTIVE)
-        if method not in METHODS or (adaptive and method not in ("qp", "dls")):
-            valid = [*METHODS, "qp" + ADAPTIVE, "dls" + ADAPTIVE]
+        if label not in BASE_ROWS and (
+            method not in METHODS or (adaptive and method not in ("qp", "dls"))
+        ):
+            valid = [*METHODS, "qp" + ADAPTIVE, "dls" + ADAPTIVE, *BASE_ROWS]
             raise InvalidParameter(f"unknown method {label!r}; valid: {', '.join(valid)}")
         rows.append((method, adaptive))
-    return rows  # type: ignore[return-value]
+    return rows
 
 
 def compare(
@@ -215,8 +235,11 @@ def compare(
 
     Args:
         scenario: A :class:`Scenario` or the path of a scenario file.
-        methods: Row labels: "qp", "dls", "pinv", "transpose", and "qp+adaptive" or
-            "dls+adaptive" for those methods with :class:`AdaptiveDamping`.
+        methods: Row labels: "qp", "dls", "pinv", "transpose"; "qp+adaptive" or
+            "dls+adaptive" for those methods with :class:`AdaptiveDamping`; and for a
+            scenario with a differential-drive base, "holonomic" (the QP without its
+            :class:`DiffDriveBase` limit) and "polar" (the polar controller with the scenario's
+            ``[polar]`` gains, driving the base alone to its heading task's goal).
         adaptive: The adaptive damping law of the "+adaptive" rows (default: its defaults).
     """
     if not isinstance(scenario, Scenario):
@@ -224,7 +247,59 @@ def compare(
     law = adaptive or AdaptiveDamping()
     rows, runs = [], []
     for label, (method, is_adaptive) in zip(methods, parse_rows(methods), strict=True):
-        run = scenario.run(method, law if is_adaptive else None)
+        if label == "holonomic":
+            holonomic = [lim for lim in scenario.limits if not isinstance(lim, DiffDriveBase)]
+            run = scenario.run("qp", limits=holonomic)
+        elif label == "polar":
+            run = polar_run(scenario)
+        else:
+            run = scenario.run(method, law if is_adaptive else None)  # type: ignore[arg-type]
         rows.append(summarize(scenario, run, label))
         runs.append(run)
     return Comparison(scenario, tuple(rows), tuple(runs))
+
+
+def polar_run(scenario: Scenario) -> SolveResult:
+    """Drive the scenario's base with the polar controller, from the start to the goal of its
+    :class:`BaseHeadingTask`, other joints held.
+
+    Each step moves ``v dt`` along the heading, then turns by ``ω dt``: the discretization the
+    QP's no-slip row describes, so both are measured alike.
+
+    Raises:
+        InvalidParameter: if the scenario has no base heading task or no ``[polar]`` gains.
+    """
+    heading = next((t for t in scenario.tasks if isinstance(t, BaseHeadingTask)), None)
+    if heading is None or heading.goal is None or scenario.polar is None:
+        raise InvalidParameter(
+            "the polar row needs a base_heading task with a goal and the scenario's [polar] "
+            "gains k_rho, k_alpha, k_beta"
+        )
+    goals = [t for t in scenario.tasks if isinstance(t, PoseTask | BaseHeadingTask)]
+    config = Configuration(scenario.model, scenario.start)
+    tolerance = scenario.tol
+    history, trajectory = [goal_errors(config, goals)], [config.q]
+    displacements: list[np.ndarray] = []
+    times: list[float] = []
+    dq = np.zeros(scenario.model.nv)
+    while max(history[-1]) > tolerance and len(times) < scenario.steps:
+        start = time.perf_counter()
+        pose = config.data.qpos[heading.qpos]
+        command = polar_controller(pose, heading.goal, *scenario.polar)
+        forward, turn = command.forward * scenario.dt, command.yaw_rate * scenario.dt
+        dq[heading.dofs] = [forward * math.cos(pose[2]), forward * math.sin(pose[2]), turn]
+        times.append(time.perf_counter() - start)
+        config.integrate(dq)
+        displacements.append(dq.copy())
+        history.append(goal_errors(config, goals))
+        trajectory.append(config.q)
+    return SolveResult(
+        q=config.q,
+        converged=max(history[-1]) <= tolerance,
+        iterations=len(times),
+        error_history=np.array(history),
+        trajectory=np.array(trajectory),
+        displacements=np.array(displacements).reshape(-1, scenario.model.nv),
+        steps=(),
+        step_times=np.array(times),
+    )

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import difflib
 import tomllib
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -13,6 +14,7 @@ import numpy as np
 
 from . import se3
 from ._validate import finite_array, positive
+from .baselines import check_polar_gains
 from .configuration import Configuration
 from .damping import AdaptiveDamping
 from .exceptions import QpikError, ScenarioError
@@ -41,6 +43,7 @@ TOP_KEYS: dict[str, Any] = {
     "tol": float,
     "tasks": list,
     "limits": list,
+    "polar": dict,
 }
 TASK_KEYS: dict[str, dict[str, Any]] = {
     "pose": {
@@ -110,15 +113,20 @@ class Scenario:
     solver: str
     gamma: float | None
     tol: float
+    polar: tuple[float, float, float] | None = None
 
     def run(
-        self, method: Method | None = None, damping: float | AdaptiveDamping | None = None
+        self,
+        method: Method | None = None,
+        damping: float | AdaptiveDamping | None = None,
+        limits: Sequence[Limit] | None = None,
     ) -> SolveResult:
-        """Run from the start until converged, with the scenario's method and damping or these."""
+        """Run from the start until converged, with the scenario's method, damping and limits,
+        or these."""
         return solve(
             Configuration(self.model, self.start),
             self.tasks,
-            self.limits,
+            self.limits if limits is None else limits,
             dt=self.dt,
             damping=self.damping if damping is None else damping,
             method=self.method if method is None else method,
@@ -194,6 +202,7 @@ def _build(path: Path, data: dict[str, Any]) -> Scenario:
         solver=values["solver"],
         gamma=values["gamma"],
         tol=values["tol"],
+        polar=_polar_gains(path, values.get("polar")),
     )
 
 
@@ -269,3 +278,15 @@ def _check_keys(path: Path, where: str, table: dict[str, Any], schema: dict[str,
 def _hint(word: Any, choices: dict[str, Any]) -> str:
     close = difflib.get_close_matches(str(word), list(choices), n=1)
     return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def _polar_gains(path: Path, table: dict[str, Any] | None) -> tuple[float, float, float] | None:
+    """The ``[polar]`` table's gains [1/s] for the polar-controller baseline row of compare."""
+    if table is None:
+        return None
+    schema = {"k_rho": float, "k_alpha": float, "k_beta": float}
+    _check_keys(path, "polar", table, schema)
+    missing = sorted(set(schema) - set(table))
+    if missing:
+        raise ScenarioError(f"{path}: polar needs {', '.join(repr(k) for k in missing)}")
+    return check_polar_gains(table["k_rho"], table["k_alpha"], table["k_beta"])

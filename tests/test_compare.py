@@ -180,3 +180,19 @@ def test_cli_compare_rejects_bad_methods_and_files(
 def test_every_scenario_file_loads() -> None:
     for path in sorted(TASKS.glob("*.toml")):
         assert load_scenario(path).tasks
+
+
+@pytest.mark.parametrize("name", ["diffdrive_goal_behind", "diffdrive_sideways"])
+def test_base_rows_holonomic_qp_and_polar(name: str) -> None:
+    comparison = compare(TASKS / f"{name}.toml", ["qp", "holonomic", "polar"])
+    by = rows(comparison)
+    assert all(row.converged for row in comparison.rows)
+    assert by["qp"].lateral_slip <= 1e-9 and by["qp"].wheel_speed_violation <= 1e-9
+    assert by["holonomic"].lateral_slip > 1e-3, "without DiffDriveBase the base slides"
+    assert by["polar"].lateral_slip <= 1e-12, "the unicycle never slides"
+    assert "slip" in comparison.table()
+
+
+def test_polar_row_needs_a_heading_goal_and_gains() -> None:
+    with pytest.raises(qpik.InvalidParameter, match="base_heading"):
+        compare(TASKS / "panda_reach.toml", ["polar"])

@@ -101,7 +101,7 @@ class BaseHeadingTask(Task):
         base = planar_base_joints(model, x, y, yaw)
         self.model = model
         self.dofs = base.dofs
-        self._qpos = base.qpos
+        self.qpos = base.qpos
         self.goal: np.ndarray | None = None
 
     def set_goal(self, x: float, y: float, theta: float) -> None:
@@ -110,7 +110,7 @@ class BaseHeadingTask(Task):
 
     def polar(self, config: Configuration) -> PolarCoordinates:
         """The goal's distance, bearing, approach and heading error seen from the base."""
-        return polar_coordinates(config.data.qpos[self._qpos], self._goal())
+        return polar_coordinates(config.data.qpos[self.qpos], self._goal())
 
     def error(self, config: Configuration) -> np.ndarray:
         polar = self.polar(config)
@@ -123,7 +123,7 @@ class BaseHeadingTask(Task):
         jacobian[0, self.dofs[2]] = 1.0
         rho = polar.distance
         if rho > 0.0:
-            dx, dy = self._goal()[:2] - config.data.qpos[self._qpos[:2]]
+            dx, dy = self._goal()[:2] - config.data.qpos[self.qpos[:2]]
             blend, slope = self._blend(rho)
             radial = slope * (self._far(polar) - polar.heading_error) / rho
             bearing = blend * self.bearing_gain / (self.gain * rho * rho)
