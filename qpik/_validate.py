@@ -19,9 +19,9 @@ def finite_array(value: npt.ArrayLike, name: str, shape: tuple[int, ...]) -> np.
         raise InvalidShape(f"{name} must be numeric with shape {shape}, got {value!r}") from error
     if array.shape != shape:
         raise InvalidShape(f"{name} must have shape {shape}, got shape {array.shape}")
-    if not np.isfinite(array).all():
-        raise NonFiniteValue(f"{name} must be finite, got {array}")
-    if array.size and np.abs(array).max() > LARGEST:
+    if array.size and not np.abs(array).max() <= LARGEST:  # also False for NaN
+        if not np.isfinite(array).all():
+            raise NonFiniteValue(f"{name} must be finite, got {array}")
         raise NonFiniteValue(f"{name} must be at most {LARGEST:g} in magnitude, got {array}")
     return array
 

@@ -14,7 +14,7 @@ from .limits.limit import Bounds, Equality, Inequality, Limit
 from .tasks.task import Residual, Task
 
 
-@dataclass(eq=False)
+@dataclass(eq=False, slots=True)
 class Problem:
     r"""One differential-IK step as a QP.
 
@@ -91,7 +91,7 @@ def build_problem(
         target = np.concatenate([r.target for r in residuals])
     if isinstance(damping, AdaptiveDamping):
         damping = damping(goal_jacobian(tasks, residuals, nv))
-    lower, upper = np.full(nv, -np.inf), np.full(nv, np.inf)
+    lower, upper = _unbounded(nv)
     bounds, equalities, inequalities = [], [], []
     for limit in limits:
         box = limit.bounds(config, dt)
@@ -131,3 +131,14 @@ def goal_jacobian(tasks: Sequence[Task], residuals: Sequence[Residual], nv: int)
 
 def _stack(rows: Sequence[Equality | Inequality]) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate([r.matrix for r in rows]), np.concatenate([r.vector for r in rows])
+
+
+_UNBOUNDED: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _unbounded(nv: int) -> tuple[np.ndarray, np.ndarray]:
+    """Fresh ``-inf`` and ``+inf`` vectors ``(nv,)``, copied from a cached pair."""
+    if nv not in _UNBOUNDED:
+        _UNBOUNDED[nv] = (np.full(nv, -np.inf), np.full(nv, np.inf))
+    lower, upper = _UNBOUNDED[nv]
+    return lower.copy(), upper.copy()

@@ -29,13 +29,18 @@ def transform(value: npt.ArrayLike, name: str = "transform") -> np.ndarray:
         raise InvalidTarget(f"{name} must have last row [0, 0, 0, 1], got {matrix[3]}")
     (a, b, c), (d, e, f), (g, h, i) = rows[0][:3], rows[1][:3], rows[2][:3]
     determinant = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
-    block = matrix[:3, :3]
-    gram = block.T @ block
-    gram.flat[::4] -= 1.0
-    if determinant <= 0.0 or np.abs(gram).max() > ORTHONORMAL_TOLERANCE:
+    gram = (  # columns' squared norms minus 1, then their dot products: all ~0 for a rotation
+        a * a + d * d + g * g - 1.0,
+        b * b + e * e + h * h - 1.0,
+        c * c + f * f + i * i - 1.0,
+        a * b + d * e + g * h,
+        a * c + d * f + g * i,
+        b * c + e * f + h * i,
+    )
+    if determinant <= 0.0 or max(map(abs, gram)) > ORTHONORMAL_TOLERANCE:
         raise InvalidTarget(
             f"the rotation block of {name} must be a rotation matrix (orthonormal to "
-            f"{ORTHONORMAL_TOLERANCE:g}, det +1), got {block}"
+            f"{ORTHONORMAL_TOLERANCE:g}, det +1), got {matrix[:3, :3]}"
         )
     return matrix
 

@@ -5,8 +5,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
-from functools import cached_property
+from dataclasses import dataclass, field
 from typing import Literal, NamedTuple
 
 import mujoco
@@ -48,7 +47,7 @@ class ActiveLimit(NamedTuple):
     bound: float
 
 
-@dataclass(eq=False)
+@dataclass(eq=False, slots=True)
 class StepResult:
     """What one step computed.
 
@@ -75,20 +74,25 @@ class StepResult:
     problem: Problem
     limits: Sequence[Limit]
     model: mujoco.MjModel
+    _active: tuple[ActiveLimit, ...] | None = field(default=None, init=False, repr=False)
 
-    @cached_property
+    @property
     def velocity(self) -> np.ndarray:
         """``dq / dt`` ``(nv,)`` [rad/s or m/s]."""
         return self.dq / self.dt
 
-    @cached_property
+    @property
     def active(self) -> tuple[ActiveLimit, ...]:
         """The bounds that bind at the solution: the step stops at the bound and the tasks
         push against it (the objective's gradient points out of the box there). Always empty
-        when the limits were ignored."""
-        if self.limits_ignored:
-            return ()
-        return _active_limits(self.model, self.problem, self.limits, self.dq)
+        when the limits were ignored. Worked out on first access."""
+        if self._active is None:
+            self._active = (
+                ()
+                if self.limits_ignored
+                else _active_limits(self.model, self.problem, self.limits, self.dq)
+            )
+        return self._active
 
 
 class SolveResult(NamedTuple):

@@ -62,8 +62,9 @@ class PoseTask(Task):
     def set_target(self, transform_target_to_world: npt.ArrayLike) -> None:
         """Set the target pose, a 4x4 homogeneous transform (copied and validated)."""
         target = se3.transform(transform_target_to_world, "target")
+        target.flags.writeable = False
         self.transform_target_to_world = target
-        self._target_position = target[:3, 3].copy()
+        self._target_position = target[:3, 3]
         self._target_quaternion = np.empty(4)
         mujoco.mju_mat2Quat(self._target_quaternion, target[:3, :3].flatten())
 
