@@ -5,8 +5,9 @@ forward-kinematics poses as targets, the mid-range configuration as seed, a 1e-5
 (position [m] and orientation [rad]) and a 5 ms budget per target. Success rate and mean wall
 time over all targets, failures included, for each solver on the same targets.
 
-* qpik: ``qpik.solve`` with joint position limits, restarts from random configurations within
-  the limits while the budget lasts.
+* qpik: ``qpik.solve`` (daqp, damping 5e-3) with joint position limits and a trust region of
+  0.5 rad per joint and step (a ``JointVelocityLimit`` of 0.5 rad/s at dt = 1 s), restarting
+  from random configurations within the limits while the budget lasts.
 * TRAC-IK: ``pytracik`` (Speed mode) on robots/NAME.urdf, the same kinematics as the MJCF;
   its own tolerance check is on its twist error, so every answer is re-checked here on the
   MJCF with the same test as the others.
@@ -35,6 +36,7 @@ ROBOTS_DIR = Path(__file__).resolve().parents[1] / "robots"
 TOL = 1e-5
 BUDGET = 5e-3
 ROBOTS = {"panda": "link0", "ur5e": "base"}
+TRUST_RADIUS = 0.5
 
 
 def pose_error(config: qpik.Configuration, q: np.ndarray, target: np.ndarray) -> float:
@@ -57,7 +59,8 @@ def qpik_solver(
     model: mujoco.MjModel, seed_q: np.ndarray
 ) -> Callable[[np.ndarray, int], np.ndarray]:
     task = qpik.PoseTask("ee", "site")
-    limits = [qpik.JointPositionLimit(model)]
+    # A trust region: at most TRUST_RADIUS [rad] per joint and step, as a speed limit over dt.
+    limits = [qpik.JointPositionLimit(model), qpik.JointVelocityLimit(model, TRUST_RADIUS)]
     config = qpik.Configuration(model)
 
     def run(target: np.ndarray, index: int) -> np.ndarray:
@@ -67,7 +70,8 @@ def qpik_solver(
             config,
             [task],
             limits=limits,
-            damping=1e-3,
+            dt=1.0,
+            damping=5e-3,
             tol=TOL,
             max_iters=10_000,
             max_time=BUDGET,

@@ -148,3 +148,36 @@ def test_menagerie_ur5e_reaches_a_target_with_limits_held() -> None:
         assert limits[0].violation(q) <= 1e-9
     for dq in result.displacements:
         assert limits[1].violation(dq, 0.01) <= 1e-9
+
+
+@pytest.mark.parametrize(("name", "last_link"), [("panda", "link7"), ("ur5e", "wrist_3_link")])
+def test_urdf_twins_have_the_same_kinematics(name: str, last_link: str) -> None:
+    mjcf = qpik.load_robot(name)
+    urdf = qpik.load_robot(ROBOTS_DIR / f"{name}.urdf")
+    np.testing.assert_allclose(urdf.jnt_range, mjcf.jnt_range, atol=1e-6)
+    a, b = qpik.Configuration(mjcf), qpik.Configuration(urdf)
+    rng = np.random.default_rng(9)
+    for _ in range(10):
+        q = random_q(mjcf, rng)
+        a.update(q)
+        b.update(q)
+        np.testing.assert_allclose(
+            a.frame_pose(last_link, "body"), b.frame_pose(last_link, "body"), atol=1e-9
+        )
+
+
+@pytest.mark.parametrize(("name", "base"), [("panda", "link0"), ("ur5e", "base")])
+def test_urdf_twins_match_in_trac_ik(name: str, base: str) -> None:
+    pytracik = pytest.importorskip("pytracik", reason="TRAC-IK bindings come with the dev extra")
+    solver = pytracik.TRAC_IK(
+        base, "ee", (ROBOTS_DIR / f"{name}.urdf").read_text(), 0.005, 1e-5, pytracik.SolveType.Speed
+    )
+    model = qpik.load_robot(name)
+    config = qpik.Configuration(model)
+    rng = np.random.default_rng(10)
+    for _ in range(10):
+        q = random_q(model, rng)
+        config.update(q)
+        np.testing.assert_allclose(
+            np.asarray(pytracik.fk(solver, q)), config.frame_pose("ee", "site"), atol=1e-9
+        )
