@@ -67,6 +67,7 @@ TASK_KEYS: dict[str, dict[str, Any]] = {
         "heading_gain": float,
         "blend_radius": float,
         "goal": list,
+        "heading": float,
     },
 }
 LIMIT_KEYS: dict[str, dict[str, Any]] = {
@@ -215,11 +216,17 @@ def _task(path: Path, where: str, entry: Any, model: mujoco.MjModel, config: Con
             posture.set_target(entry["target"])
         return posture
     if kind == "base_heading":
-        if "goal" not in entry:
-            raise ScenarioError(f"{path}: {where} (base_heading) needs 'goal'")
-        options = {key: value for key, value in entry.items() if key not in ("type", "goal")}
+        if ("goal" in entry) == ("heading" in entry):
+            raise ScenarioError(
+                f"{path}: {where} (base_heading) needs either 'goal' [x, y, theta] or 'heading'"
+            )
+        goal_keys = ("type", "goal", "heading")
+        options = {key: value for key, value in entry.items() if key not in goal_keys}
         heading = BaseHeadingTask(model, **options)
-        heading.set_goal(*finite_array(entry["goal"], f"{where}.goal", (3,)))
+        if "goal" in entry:
+            heading.set_goal(*finite_array(entry["goal"], f"{where}.goal", (3,)))
+        else:
+            heading.set_heading(entry["heading"])
         return heading
     for key in ("frame", "position"):
         if key not in entry:

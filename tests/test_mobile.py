@@ -419,7 +419,7 @@ def test_models_that_are_not_a_planar_base_are_rejected() -> None:
     [
         ("[[limits]]\ntype = 'diff_drive'\nwheel_radus = 0.1", "did you mean 'wheel_radius'"),
         ("[[limits]]\ntype = 'diff_drive'\nmax_wheel_speed = -1.0", "max_wheel_speed must be >= 0"),
-        ("[[tasks]]\ntype = 'base_heading'", r"\(base_heading\) needs 'goal'"),
+        ("[[tasks]]\ntype = 'base_heading'", r"\(base_heading\) needs either 'goal'"),
         ("[[tasks]]\ntype = 'base_heading'\ngoal = [1.0, 2.0]", r"goal must have shape \(3,\)"),
         (
             "[[tasks]]\ntype = 'base_heading'\ngoal = [1, 2, 0]\nyaw = 'turn'",
@@ -435,3 +435,20 @@ def test_bad_mobile_scenarios(tmp_path: Path, entry: str, message: str) -> None:
     )
     with pytest.raises(qpik.ScenarioError, match=message):
         load_scenario(path)
+
+
+def test_plain_heading_turns_the_base_on_the_spot() -> None:
+    model = qpik.load_robot("diffdrive_arm")
+    config = qpik.Configuration(model)
+    heading = qpik.BaseHeadingTask(model)
+    heading.set_heading(1.2)
+    start = config.q
+    assert heading.error(config)[0] == pytest.approx(1.2 - start[2])
+    jacobian = heading.jacobian(config)
+    assert jacobian[0, 2] == 1.0 and np.count_nonzero(jacobian) == 1
+    limits = [qpik.DiffDriveBase(model), qpik.JointVelocityLimit(model)]
+    arm = qpik.PostureTask(model, cost=[0, 0, 0] + [1e-2] * 6)
+    for _ in range(1500):
+        config.integrate(qpik.step(config, [heading, arm], 0.01, limits=limits).dq)
+    assert config.q[2] == pytest.approx(1.2, abs=np.radians(1.0))
+    np.testing.assert_allclose(config.q[:2], start[:2], atol=1e-9)

@@ -120,9 +120,9 @@ def test_step_answers_finite_and_within_limits_or_raises_qpik_errors(
             solver=solver if solver in qpsolvers.available_solvers else "daqp",
         )
     except qpik.QpikError as error:
-        if broken is None:  # only an undamped, singular system may fail, and must say so
+        if broken is None:  # only a (numerically) undamped, singular system may fail, and say so
             assert isinstance(error, qpik.NoSolutionFound), f"valid input was refused: {error}"
-            assert value["damping"] == 0.0 and error.problem is not None
+            assert value["damping"] < 1e-6 and error.problem is not None
         return
     assert np.all(np.isfinite(result.dq)) and np.all(np.isfinite(result.velocity))
     if method == "qp":

@@ -103,14 +103,29 @@ class BaseHeadingTask(Task):
         self.dofs = base.dofs
         self.qpos = base.qpos
         self.goal: np.ndarray | None = None
+        self.heading_only = False
 
     def set_goal(self, x: float, y: float, theta: float) -> None:
         """Set the goal position ``x, y`` [m] and heading ``theta`` [rad] of the base."""
         self.goal = finite_array([x, y, theta], "goal", (3,))
+        self.heading_only = False
+
+    def set_heading(self, theta: float) -> None:
+        r"""Set a plain heading ``theta`` [rad]: turn the base to it wherever it stands.
+
+        The goal then moves with the base (:math:`\rho = 0`), so the error is the heading
+        error :math:`\eta` alone, asked for with the gain :math:`p_2 + p_3`.
+        """
+        self.goal = finite_array([0.0, 0.0, theta], "heading", (3,))
+        self.heading_only = True
 
     def polar(self, config: Configuration) -> PolarCoordinates:
         """The goal's distance, bearing, approach and heading error seen from the base."""
-        return polar_coordinates(config.data.qpos[self.qpos], self._goal())
+        pose = config.data.qpos[self.qpos]
+        goal = self._goal()
+        if self.heading_only:
+            goal = np.array([pose[0], pose[1], goal[2]])
+        return polar_coordinates(pose, goal)
 
     def error(self, config: Configuration) -> np.ndarray:
         polar = self.polar(config)
@@ -122,7 +137,7 @@ class BaseHeadingTask(Task):
         jacobian = np.zeros((1, self.model.nv))
         jacobian[0, self.dofs[2]] = 1.0
         rho = polar.distance
-        if rho > 0.0:
+        if rho > 0.0 and not self.heading_only:
             dx, dy = self._goal()[:2] - config.data.qpos[self.qpos[:2]]
             blend, slope = self._blend(rho)
             radial = slope * (self._far(polar) - polar.heading_error) / rho
