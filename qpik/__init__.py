@@ -1,6 +1,9 @@
 """qpik: differential inverse kinematics on MuJoCo, as damped least squares in a QP."""
 
 from . import baselines as baselines
+from .compare import Comparison as Comparison
+from .compare import RunSummary as RunSummary
+from .compare import compare as compare
 from .configuration import Configuration as Configuration
 from .damping import AdaptiveDamping as AdaptiveDamping
 from .exceptions import InvalidFrame as InvalidFrame

@@ -7,7 +7,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from .compare import DEFAULT_ROWS, RunSummary, compare, parse_rows, summarize
+from .compare import DEFAULT_ROWS, RunSummary, check_rows, compare, summarize
 from .exceptions import QpikError
 from .limits.diff_drive import DiffDriveBase
 from .methods import METHODS
@@ -35,7 +35,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         scenario = load_scenario(args.scenario)
         labels = args.methods.split(",") if args.command == "compare" else []
-        parse_rows(labels)
+        check_rows(scenario, labels)
     except QpikError as error:
         print(f"qpik: error: {error}", file=sys.stderr)
         return 2

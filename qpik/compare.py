@@ -226,6 +226,24 @@ def parse_rows(labels: Sequence[str]) -> list[tuple[str, bool]]:
     return rows
 
 
+def check_rows(scenario: Scenario, labels: Sequence[str]) -> None:
+    """Check that ``scenario`` can run every row: "holonomic" needs a :class:`DiffDriveBase`
+    limit, "polar" a base heading task with a goal and ``[polar]`` gains.
+
+    Raises:
+        InvalidParameter: naming the row and what it needs.
+    """
+    parse_rows(labels)
+    if "holonomic" in labels and not any(isinstance(lim, DiffDriveBase) for lim in scenario.limits):
+        raise InvalidParameter("the holonomic row needs a diff_drive limit to leave out")
+    heading = next((t for t in scenario.tasks if isinstance(t, BaseHeadingTask)), None)
+    if "polar" in labels and (heading is None or heading.goal is None or scenario.polar is None):
+        raise InvalidParameter(
+            "the polar row needs a base_heading task with a goal and the scenario's [polar] "
+            "gains k_rho, k_alpha, k_beta"
+        )
+
+
 def compare(
     scenario: Scenario | str | Path,
     methods: Sequence[str] = DEFAULT_ROWS,
@@ -244,6 +262,7 @@ def compare(
     """
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
+    check_rows(scenario, methods)
     law = adaptive or AdaptiveDamping()
     rows, runs = [], []
     for label, (method, is_adaptive) in zip(methods, parse_rows(methods), strict=True):
@@ -269,12 +288,9 @@ def polar_run(scenario: Scenario) -> SolveResult:
     Raises:
         InvalidParameter: if the scenario has no base heading task or no ``[polar]`` gains.
     """
-    heading = next((t for t in scenario.tasks if isinstance(t, BaseHeadingTask)), None)
-    if heading is None or heading.goal is None or scenario.polar is None:
-        raise InvalidParameter(
-            "the polar row needs a base_heading task with a goal and the scenario's [polar] "
-            "gains k_rho, k_alpha, k_beta"
-        )
+    check_rows(scenario, ["polar"])
+    heading = next(t for t in scenario.tasks if isinstance(t, BaseHeadingTask))
+    assert heading.goal is not None and scenario.polar is not None  # check_rows saw to it
     goals = [t for t in scenario.tasks if isinstance(t, PoseTask | BaseHeadingTask)]
     config = Configuration(scenario.model, scenario.start)
     tolerance = scenario.tol

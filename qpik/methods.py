@@ -206,7 +206,10 @@ def _solve_symmetric(problem: Problem, matrix: np.ndarray, vector: np.ndarray) -
     try:
         return np.linalg.solve(matrix, vector)
     except np.linalg.LinAlgError as error:
-        status = "singular system: use damping > 0 (or method='pinv')"
+        status = (
+            f"singular system: damping {problem.damping:g} does not regularize it; "
+            "use a larger damping (or method='pinv')"
+        )
         raise NoSolutionFound(problem, "dls", status) from error
 
 

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import difflib
 import tomllib
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -176,18 +177,20 @@ def _build(path: Path, data: dict[str, Any]) -> Scenario:
         raise ScenarioError(f"{path}: method must be one of {METHODS}, got {values['method']!r}")
     check_solver(values["solver"])
     model = load_robot(values["robot"])
-    start = Configuration(model, values.get("start")).q
+    with _located(path, "start"):
+        start = Configuration(model, values.get("start")).q
     config = Configuration(model, start)
-    tasks = [
-        _task(path, f"tasks[{i}]", entry, model, config) for i, entry in enumerate(values["tasks"])
-    ]
+    tasks, limits = [], []
+    for i, entry in enumerate(values["tasks"]):
+        with _located(path, f"tasks[{i}]"):
+            tasks.append(_task(path, f"tasks[{i}]", entry, model, config))
     if not any(isinstance(task, PoseTask) for task in tasks):
         raise ScenarioError(
             f"{path}: tasks must include a pose task, whose error judges convergence"
         )
-    limits = [
-        _limit(path, f"limits[{i}]", entry, model) for i, entry in enumerate(values["limits"])
-    ]
+    for i, entry in enumerate(values["limits"]):
+        with _located(path, f"limits[{i}]"):
+            limits.append(_limit(path, f"limits[{i}]", entry, model))
     return Scenario(
         path=path,
         description=values["description"],
@@ -205,6 +208,17 @@ def _build(path: Path, data: dict[str, Any]) -> Scenario:
         tol=values["tol"],
         polar=_polar_gains(path, values.get("polar")),
     )
+
+
+@contextmanager
+def _located(path: Path, where: str) -> Iterator[None]:
+    """Tell a QpikError raised inside where in the file it comes from."""
+    try:
+        yield
+    except ScenarioError:
+        raise
+    except QpikError as error:
+        raise ScenarioError(f"{path}: {where}: {error}") from error
 
 
 def _task(path: Path, where: str, entry: Any, model: mujoco.MjModel, config: Configuration) -> Task:

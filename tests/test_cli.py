@@ -109,3 +109,28 @@ def test_bad_scenarios_exit_2_with_a_message(
 def test_missing_scenario_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["run", str(tmp_path / "nowhere.toml")]) == 2
     assert "cannot read the file" in capsys.readouterr().err
+
+
+def test_base_rows_on_a_scenario_without_a_base_exit_2(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["compare", str(MAIN_JOB), "--methods", "qp,polar"]) == 2
+    assert "polar row needs a base_heading task" in capsys.readouterr().err
+    assert main(["compare", str(MAIN_JOB), "--methods", "holonomic"]) == 2
+    assert "holonomic row needs a diff_drive limit" in capsys.readouterr().err
+
+
+def test_errors_inside_a_task_or_limit_name_where_they_are(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "bad.toml"
+    path.write_text(
+        "robot = 'panda'\n[[tasks]]\ntype = 'pose'\nframe = 'ee'\nposition = [0, 0, 0]\n"
+        "position_cost = -1.0"
+    )
+    assert main(["run", str(path)]) == 2
+    assert "tasks[0]: position_cost must be >= 0" in capsys.readouterr().err
+    path.write_text(
+        "robot = 'panda'\nstart = [0, 0]\n"
+        "[[tasks]]\ntype = 'pose'\nframe = 'ee'\nposition = [0, 0, 0]"
+    )
+    assert main(["run", str(path)]) == 2
+    assert "start: q must have shape (7,)" in capsys.readouterr().err

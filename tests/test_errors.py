@@ -86,7 +86,7 @@ def test_singular_dls_without_damping_is_an_error_not_nan() -> None:
     target = np.eye(4)
     target[0, 3] = 5.0
     task.set_target(target)
-    with pytest.raises(qpik.NoSolutionFound, match="damping > 0"):
+    with pytest.raises(qpik.NoSolutionFound, match="use a larger damping"):
         qpik.step(config, [task], dt=0.01, damping=0.0, method="dls")
 
 
