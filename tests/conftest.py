@@ -9,10 +9,15 @@ import mujoco
 import numpy as np
 import pytest
 import qpsolvers
+from hypothesis import settings
 
 import qpik
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))  # soak, reliability
+
+# The suite is deterministic: hypothesis draws the same examples on every run and machine.
+settings.register_profile("deterministic", derandomize=True, database=None)
+settings.load_profile("deterministic")
 
 ROBOTS = ("planar_2link", "panda", "ur5e")
 SOLVERS = ("daqp", "osqp", "clarabel", "proxqp", "quadprog")
