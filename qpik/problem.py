@@ -54,8 +54,9 @@ class Problem:
     def hessian(self) -> np.ndarray:
         r""":math:`H = A^\top A + \lambda^2 I` ``(nv, nv)``, computed once."""
         if self._hessian is None:
-            hessian = self.jacobian.T @ self.jacobian
-            hessian.flat[:: hessian.shape[0] + 1] += self.damping * self.damping
+            hessian = np.dot(self.jacobian.T, self.jacobian)
+            diagonal = hessian.ravel()[:: hessian.shape[0] + 1]  # a view: hessian is contiguous
+            diagonal += self.damping * self.damping
             self._hessian = hessian
         return self._hessian
 

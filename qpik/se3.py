@@ -100,8 +100,8 @@ def right_jacobian_inverse(phi: np.ndarray) -> np.ndarray:
     xy, xz, yz = coefficient * x * y, coefficient * x * z, coefficient * y * z
     return np.array(
         [
-            [diagonal + coefficient * x * x, xy - 0.5 * z, xz + 0.5 * y],
-            [xy + 0.5 * z, diagonal + coefficient * y * y, yz - 0.5 * x],
-            [xz - 0.5 * y, yz + 0.5 * x, diagonal + coefficient * z * z],
+            *(diagonal + coefficient * x * x, xy - 0.5 * z, xz + 0.5 * y),
+            *(xy + 0.5 * z, diagonal + coefficient * y * y, yz - 0.5 * x),
+            *(xz - 0.5 * y, yz + 0.5 * x, diagonal + coefficient * z * z),
         ]
-    )
+    ).reshape(3, 3)

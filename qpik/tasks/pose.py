@@ -107,5 +107,5 @@ class PoseTask(Task):
         if self._angular.shape[1] != nv:
             self._angular = np.empty((3, nv))
         frame.jacobian(config.model, config.data, jacobian[:3], self._angular, frame.id)
-        np.matmul(se3.right_jacobian_inverse(error[3:]), self._angular, out=jacobian[3:])
+        np.dot(se3.right_jacobian_inverse(error[3:]), self._angular, out=jacobian[3:])
         return jacobian
