@@ -15,7 +15,7 @@ def finite_array(value: npt.ArrayLike, name: str, shape: tuple[int, ...]) -> np.
     """Return ``value`` as a new float array of ``shape``, rejecting NaN and infinity."""
     try:
         array = np.array(value, dtype=float)
-    except (TypeError, ValueError) as error:
+    except (TypeError, ValueError, OverflowError) as error:
         raise InvalidShape(f"{name} must be numeric with shape {shape}, got {value!r}") from error
     if array.shape != shape:
         raise InvalidShape(f"{name} must have shape {shape}, got shape {array.shape}")
@@ -58,7 +58,7 @@ def scalar(value: float, name: str) -> float:
         raise InvalidParameter(f"{name} must be a number, got {value!r}")
     try:
         number = float(value)
-    except (TypeError, ValueError) as error:
+    except (TypeError, ValueError, OverflowError) as error:
         raise InvalidParameter(f"{name} must be a number, got {value!r}") from error
     if not np.isfinite(number):
         raise NonFiniteValue(f"{name} must be finite, got {number}")

@@ -93,7 +93,7 @@ def summarize(scenario: Scenario, result: SolveResult, method: str | None = None
         velocity_violation = float(np.max(moved - allowed, initial=0.0))
         with np.errstate(divide="ignore", invalid="ignore"):
             ratios = np.where(allowed > 0, moved / allowed, np.where(moved > 0, np.inf, 0.0))
-        speed_ratio = float(ratios.max())
+        speed_ratio = float(ratios.max(initial=0.0))
     bases = [lim for lim in scenario.limits if isinstance(lim, DiffDriveBase)]
     steps = list(zip(result.trajectory[:-1], result.displacements, strict=True))
     binding = sorted(
@@ -318,4 +318,5 @@ def polar_run(scenario: Scenario) -> SolveResult:
         displacements=np.array(displacements).reshape(-1, scenario.model.nv),
         steps=(),
         step_times=np.array(times),
+        total_iterations=len(times),
     )

@@ -24,7 +24,8 @@ SOLVER_OPTIONS: dict[str, dict[str, Any]] = {
     "clarabel": {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12},
     "proxqp": {"eps_abs": 1e-12, "eps_rel": 0.0, "mu_in": 1e-3},
 }
-"""Tolerances under which every backend gives the same step (to 1e-6 or better).
+"""Tolerances under which every backend gives the same step (to 1e-6 or better); any other
+installed qpsolvers backend runs with its defaults.
 
 daqp's primal tolerance is tightened from 1e-6 so that clipping its answer into the bounds cannot
 break an equality row by more than roundoff; proxqp's ``mu_in`` is lowered from 0.1 because with
@@ -161,7 +162,8 @@ def qp_qpsolvers(problem: Problem, solver: str) -> np.ndarray:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         try:
-            solution = qpsolvers.solve_problem(qp_problem, solver=solver, **SOLVER_OPTIONS[solver])
+            options = SOLVER_OPTIONS.get(solver, {})
+            solution = qpsolvers.solve_problem(qp_problem, solver=solver, **options)
         except qpsolvers.QPError as error:
             raise NoSolutionFound(problem, solver, f"{type(error).__name__}: {error}") from error
     if not solution.found or solution.x is None or not np.all(np.isfinite(solution.x)):

@@ -29,7 +29,8 @@ class PolarCoordinates(NamedTuple):
     with the integer :math:`k` that brings :math:`\alpha` into :math:`(-\pi/2, \pi/2]`: the
     bearing is taken from the base's front, or from its back when the goal lies behind it
     (``direction`` -1), so that the base backs up to a goal behind it. :math:`\beta` depends on
-    the position only, not on :math:`\theta`. At :math:`\rho = 0` the bearing is taken as
+    the position only, not on :math:`\theta`, except where the bearing crosses :math:`\pm\pi/2`
+    and the direction switches: there :math:`\alpha` and :math:`\beta` jump by :math:`\pi`. At :math:`\rho = 0` the bearing is taken as
     :math:`\operatorname{atan2}(0, 0) = 0`.
 
     Attributes:

@@ -14,7 +14,7 @@ from .limits.limit import Bounds, Equality, Inequality, Limit
 from .tasks.task import Residual, Task
 
 
-@dataclass(eq=False, slots=True)
+@dataclass(frozen=True, eq=False, slots=True)
 class Problem:
     r"""One differential-IK step as a QP.
 
@@ -53,21 +53,23 @@ class Problem:
     @property
     def hessian(self) -> np.ndarray:
         r""":math:`H = A^\top A + \lambda^2 I` ``(nv, nv)``, computed once."""
-        if self._hessian is None:
+        hessian = self._hessian
+        if hessian is None:
             hessian = np.dot(self.jacobian.T, self.jacobian)
             diagonal = hessian.ravel()[:: hessian.shape[0] + 1]  # a view: hessian is contiguous
             diagonal += self.damping * self.damping
-            self._hessian = hessian
-        return self._hessian
+            object.__setattr__(self, "_hessian", hessian)  # a cache on a frozen problem
+        return hessian
 
     @property
     def linear(self) -> np.ndarray:
         r""":math:`c = -A^\top b` ``(nv,)``, computed once."""
-        if self._linear is None:
+        linear = self._linear
+        if linear is None:
             linear = self.target @ self.jacobian
             np.negative(linear, out=linear)
-            self._linear = linear
-        return self._linear
+            object.__setattr__(self, "_linear", linear)
+        return linear
 
 
 def build_problem(

@@ -101,7 +101,7 @@ class SolveResult(NamedTuple):
     Attributes:
         q: Final configuration ``(nq,)``.
         converged: Whether every pose task (and base heading task) met its tolerances.
-        iterations: Steps taken.
+        iterations: Steps taken by the returned attempt.
         error_history: ``(iterations + 1, 2)``: the largest position error [m] and orientation
             error [rad] over the pose tasks (and base heading tasks), before each step and after
             the last.
@@ -109,6 +109,10 @@ class SolveResult(NamedTuple):
         displacements: ``(iterations, nv)`` the steps ``dq`` taken.
         steps: The :class:`StepResult` of each step, with its problem and binding limits.
         step_times: ``(iterations,)`` wall time of each :func:`step` call [s].
+        attempts: Attempts made: the first and its restarts.
+        total_iterations: Steps taken by all attempts together (at most ``max_iters``).
+
+    The arrays and ``steps`` hold the returned (best) attempt.
     """
 
     q: np.ndarray
@@ -119,6 +123,8 @@ class SolveResult(NamedTuple):
     displacements: np.ndarray
     steps: tuple[StepResult, ...]
     step_times: np.ndarray
+    attempts: int = 1
+    total_iterations: int = 0
 
 
 def step(
@@ -268,12 +274,14 @@ def solve(
     return SolveResult(
         q=config.q,
         converged=best.score <= 1.0,
-        iterations=max_iters - budget,
+        iterations=len(best.steps),
         error_history=np.array(best.history),
         trajectory=np.array(best.trajectory),
         displacements=np.array([s.dq for s in best.steps]).reshape(-1, config.model.nv),
         steps=tuple(best.steps),
         step_times=np.array(best.times),
+        attempts=attempt + 1,
+        total_iterations=max_iters - budget,
     )
 
 

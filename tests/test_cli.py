@@ -134,3 +134,19 @@ def test_errors_inside_a_task_or_limit_name_where_they_are(
     )
     assert main(["run", str(path)]) == 2
     assert "start: q must have shape (7,)" in capsys.readouterr().err
+
+
+def test_non_utf8_file_and_empty_speed_mapping(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "latin.toml"
+    path.write_bytes(b'robot = "panda"\n# \xff\xfe\n')
+    assert main(["run", str(path)]) == 2
+    assert "not UTF-8" in capsys.readouterr().err
+    path.write_text(
+        MAIN_JOB.read_text().replace(
+            'type = "joint_velocity"', 'type = "joint_velocity"\nmax_velocity = {}'
+        )
+    )
+    assert main(["run", str(path)]) == 0
+    assert "converged:       yes" in capsys.readouterr().out

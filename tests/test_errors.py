@@ -115,3 +115,38 @@ def test_steps_are_finite_and_within_limits(
         moved = config.q
         mujoco.mj_integratePos(PANDA, moved, result.dq, 1.0)
         assert limits[0].violation(moved) <= max(limits[0].violation(q), 1e-9)
+
+
+def test_settings_that_caches_depend_on_are_read_only() -> None:
+    config, task = reaching()
+    posture = qpik.PostureTask(PANDA)
+    speed = qpik.JointVelocityLimit(PANDA, 1.0)
+    for owner, name in (
+        (task, "gain"),
+        (task, "cost"),
+        (task, "transform_target_to_world"),
+        (posture, "target"),
+        (speed, "max_velocity"),
+        (qpik.JointPositionLimit(PANDA), "gain"),
+    ):
+        with pytest.raises(AttributeError):
+            setattr(owner, name, 0.5)
+    for array in (task.cost, task.transform_target_to_world, posture.target, speed.max_velocity):
+        assert array is not None and not array.flags.writeable
+    problem = qpik.step(config, [task], 0.01).problem
+    with pytest.raises(AttributeError):
+        problem.damping = 1.0  # type: ignore[misc]
+
+
+@pytest.mark.parametrize("huge", [10**400, -(10**400)])
+def test_integers_too_large_for_a_float_raise_qpik_errors(huge: int) -> None:
+    config, task = reaching()
+    for call in (
+        lambda: qpik.step(config, [task], dt=huge),
+        lambda: qpik.step(config, [task], 0.01, damping=huge),
+        lambda: config.update([huge] * 7),
+        lambda: qpik.PoseTask("ee", position_cost=huge),
+        lambda: qpik.JointVelocityLimit(PANDA, huge),
+    ):
+        with pytest.raises(qpik.QpikError):
+            call()

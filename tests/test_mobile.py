@@ -452,3 +452,14 @@ def test_plain_heading_turns_the_base_on_the_spot() -> None:
         config.integrate(qpik.step(config, [heading, arm], 0.01, limits=limits).dq)
     assert config.q[2] == pytest.approx(1.2, abs=np.radians(1.0))
     np.testing.assert_allclose(config.q[:2], start[:2], atol=1e-9)
+
+
+def test_heading_jacobian_is_finite_next_to_the_goal() -> None:
+    model = qpik.load_robot("diffdrive_arm")
+    config = qpik.Configuration(model)
+    q = config.q
+    heading = qpik.BaseHeadingTask(model)
+    for offset in (1e-170, 1e-9, 1e-4):
+        heading.set_goal(q[0] + offset, q[1], 0.5)
+        jacobian = heading.jacobian(config)
+        assert np.all(np.isfinite(jacobian)) and jacobian[0, 2] == 1.0

@@ -169,3 +169,23 @@ def test_same_seed_same_result_and_the_best_when_out_of_budget(panda: mujoco.MjM
         qpik.solve(qpik.Configuration(panda), [task], restarts=-1)
     with pytest.raises(qpik.InvalidParameter, match="max_time"):
         qpik.solve(qpik.Configuration(panda), [task], max_time=0.0)
+
+
+def test_restart_counts_and_the_returned_attempt_agree(panda: mujoco.MjModel) -> None:
+    task = qpik.PoseTask("ee")
+    target = np.eye(4)
+    target[:3, 3] = [3.0, 0.0, 0.5]  # out of reach: every attempt stalls
+    task.set_target(target)
+    result = qpik.solve(
+        qpik.Configuration(panda),
+        [task],
+        [qpik.JointPositionLimit(panda)],
+        max_iters=200,
+        restarts=3,
+        seed=1,
+    )
+    assert not result.converged and result.attempts >= 2
+    assert result.total_iterations <= 200 and result.iterations <= result.total_iterations
+    assert result.error_history.shape == (result.iterations + 1, 2)
+    assert result.trajectory.shape == (result.iterations + 1, 7)
+    assert result.displacements.shape == (result.iterations, 7)

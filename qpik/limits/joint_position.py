@@ -27,7 +27,7 @@ class JointPositionLimit(Limit):
     """
 
     def __init__(self, model: mujoco.MjModel, gain: float = 1.0) -> None:
-        self.gain = validate_gain(gain)
+        self._gain = validate_gain(gain)
         joints = [j for j in scalar_joints(model) if model.jnt_limited[j]]
         self.joints = np.array(joints, dtype=int)
         self._qpos = compact_index(model.jnt_qposadr[self.joints])
@@ -35,6 +35,11 @@ class JointPositionLimit(Limit):
         self._low = model.jnt_range[self.joints, 0].copy()
         self._high = model.jnt_range[self.joints, 1].copy()
         self._range = model.jnt_range[self.joints]
+
+    @property
+    def gain(self) -> float:
+        """The gain in (0, 1], read-only: make a new limit to change it."""
+        return self._gain
 
     def bounds(self, config: Configuration, dt: float) -> Bounds:
         q = config.data.qpos[self._qpos]

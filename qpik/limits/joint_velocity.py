@@ -50,11 +50,16 @@ class JointVelocityLimit(Limit):
                 f"got {max_velocity!r}"
             )
         self.joints = np.array(sorted(limits), dtype=int)
-        self.max_velocity = np.array([limits[j] for j in self.joints])
-        self.max_velocity.flags.writeable = False
+        self._max_velocity = np.array([limits[j] for j in self.joints])
+        self._max_velocity.flags.writeable = False
         self.dofs = model.jnt_dofadr[self.joints]
         self._dofs = compact_index(self.dofs)
         self._bounds: tuple[float, Bounds] | None = None
+
+    @property
+    def max_velocity(self) -> np.ndarray:
+        """Speed limits [rad/s or m/s] of ``joints``, read-only: make a new limit to change them."""
+        return self._max_velocity
 
     def bounds(self, config: Configuration, dt: float) -> Bounds:
         if self._bounds is None or self._bounds[0] != dt:

@@ -31,8 +31,11 @@ class BaseHeadingTask(Task):
     asked for with the task's gain :math:`g = p_2 + p_3`. Beyond the blend radius :math:`R` a
     step turns the base by :math:`g \bar e = (p_2 + p_3)\alpha + p_3 \beta`, which is the seed's
     :math:`p_2 \alpha + p_3 \eta` with :math:`\eta = \alpha + \beta`; :math:`\beta` is wrapped
-    instead of :math:`\eta` because it does not change as the base turns, so that the law has no
-    jump that turning alone could reach. The bearing is undefined at the goal, so inside
+    instead of :math:`\eta` because it does not change as the base turns, so that wrapping adds
+    no jump that turning alone could reach. One jump remains: where the goal's bearing crosses
+    :math:`\pm\pi/2` the law switches between driving forward and backing up, and the error
+    jumps there (the switch turns the base away from it, so a step loop does not chatter). The
+    bearing is undefined at the goal, so inside
     :math:`R` it fades out smoothly (:math:`s` and its slope are continuous, and :math:`s` falls
     as :math:`\rho^2`): at the goal the base turns on the spot to the goal heading, by
     :math:`(p_2 + p_3) \eta` per step.
@@ -93,21 +96,42 @@ class BaseHeadingTask(Task):
     ) -> None:
         if np.ndim(cost) != 0:
             raise InvalidParameter(f"cost must be a scalar (the task has one row), got {cost!r}")
-        self.bearing_gain = positive(bearing_gain, "bearing_gain")
-        self.heading_gain = scalar(heading_gain, "heading_gain")
+        self._bearing_gain = positive(bearing_gain, "bearing_gain")
+        self._heading_gain = scalar(heading_gain, "heading_gain")
         total = validate_gain(self.bearing_gain + self.heading_gain, "bearing_gain + heading_gain")
         super().__init__(cost, total, 1)
-        self.blend_radius = positive(blend_radius, "blend_radius")
+        self._blend_radius = positive(blend_radius, "blend_radius")
         base = planar_base_joints(model, x, y, yaw)
         self.model = model
         self.dofs = base.dofs
         self.qpos = base.qpos
-        self.goal: np.ndarray | None = None
+        self._goal_vector: np.ndarray | None = None
         self.heading_only = False
+
+    @property
+    def bearing_gain(self) -> float:
+        """:math:`p_2` per step, read-only: make a new task to change it."""
+        return self._bearing_gain
+
+    @property
+    def heading_gain(self) -> float:
+        """:math:`p_3` per step, read-only: make a new task to change it."""
+        return self._heading_gain
+
+    @property
+    def blend_radius(self) -> float:
+        """:math:`R` [m], read-only."""
+        return self._blend_radius
+
+    @property
+    def goal(self) -> np.ndarray | None:
+        """The goal ``[x, y, theta]`` (a copy), None until set; change it with :meth:`set_goal`
+        or :meth:`set_heading`."""
+        return None if self._goal_vector is None else self._goal_vector.copy()
 
     def set_goal(self, x: float, y: float, theta: float) -> None:
         """Set the goal position ``x, y`` [m] and heading ``theta`` [rad] of the base."""
-        self.goal = finite_array([x, y, theta], "goal", (3,))
+        self._goal_vector = finite_array([x, y, theta], "goal", (3,))
         self.heading_only = False
 
     def set_heading(self, theta: float) -> None:
@@ -116,7 +140,7 @@ class BaseHeadingTask(Task):
         The goal then moves with the base (:math:`\rho = 0`), so the error is the heading
         error :math:`\eta` alone, asked for with the gain :math:`p_2 + p_3`.
         """
-        self.goal = finite_array([0.0, 0.0, theta], "heading", (3,))
+        self._goal_vector = finite_array([0.0, 0.0, theta], "heading", (3,))
         self.heading_only = True
 
     def polar(self, config: Configuration) -> PolarCoordinates:
@@ -129,7 +153,7 @@ class BaseHeadingTask(Task):
 
     def error(self, config: Configuration) -> np.ndarray:
         polar = self.polar(config)
-        blend, _ = self._blend(polar.distance)
+        blend = self._blend(polar.distance)
         return np.array([blend * self._far(polar) + (1.0 - blend) * polar.heading_error])
 
     def jacobian(self, config: Configuration) -> np.ndarray:
@@ -139,21 +163,29 @@ class BaseHeadingTask(Task):
         rho = polar.distance
         if rho > 0.0 and not self.heading_only:
             dx, dy = self._goal()[:2] - config.data.qpos[self.qpos[:2]]
-            blend, slope = self._blend(rho)
-            radial = slope * (self._far(polar) - polar.heading_error) / rho
-            bearing = blend * self.bearing_gain / (self.gain * rho * rho)
+            blend_over_rho2, slope_over_rho = self._blend_ratios(rho)
+            radial = slope_over_rho * (self._far(polar) - polar.heading_error)
+            bearing = blend_over_rho2 * self.bearing_gain / self.gain
             jacobian[0, self.dofs[:2]] = radial * dx - bearing * dy, radial * dy + bearing * dx
         return jacobian
 
     def _goal(self) -> np.ndarray:
-        if self.goal is None:
+        if self._goal_vector is None:
             raise InvalidTarget("BaseHeadingTask has no goal: call set_goal")
-        return self.goal
+        return self._goal_vector
 
     def _far(self, polar: PolarCoordinates) -> float:
         return polar.bearing + self.heading_gain / self.gain * polar.approach
 
-    def _blend(self, rho: float) -> tuple[float, float]:
-        r""":math:`s(\rho)` and its slope :math:`s'(\rho)` [1/m]."""
+    def _blend_ratios(self, rho: float) -> tuple[float, float]:
+        r""":math:`s(\rho)/\rho^2` [1/m²] and :math:`s'(\rho)/\rho` [1/m²], without dividing by a
+        vanishing :math:`\rho`: inside :math:`R`, :math:`(3 - 2t)/R^2` and :math:`6(1 - t)/R^2`."""
+        t = rho / self.blend_radius
+        if t >= 1.0:
+            return 1.0 / (rho * rho), 0.0
+        return (3.0 - 2.0 * t) / self.blend_radius**2, 6.0 * (1.0 - t) / self.blend_radius**2
+
+    def _blend(self, rho: float) -> float:
+        r""":math:`s(\rho) = 3t^2 - 2t^3`, :math:`t = \min(\rho / R, 1)`."""
         t = min(rho / self.blend_radius, 1.0)
-        return t * t * (3.0 - 2.0 * t), 6.0 * t * (1.0 - t) / self.blend_radius
+        return t * t * (3.0 - 2.0 * t)

@@ -55,15 +55,20 @@ class PoseTask(Task):
         super().__init__(np.concatenate([position, orientation]), gain, 6)
         self.has_position = bool(np.any(self.cost[:3] > 0.0))
         self.has_orientation = bool(np.any(self.cost[3:] > 0.0))
-        self.transform_target_to_world: np.ndarray | None = None
+        self._transform_target_to_world: np.ndarray | None = None
         self._quaternion = np.empty(4)
         self._angular = np.empty((3, 0))
+
+    @property
+    def transform_target_to_world(self) -> np.ndarray | None:
+        """The target pose (4x4, read-only), None until :meth:`set_target` is called."""
+        return self._transform_target_to_world
 
     def set_target(self, transform_target_to_world: npt.ArrayLike) -> None:
         """Set the target pose, a 4x4 homogeneous transform (copied and validated)."""
         target = se3.transform(transform_target_to_world, "target")
         target.flags.writeable = False
-        self.transform_target_to_world = target
+        self._transform_target_to_world = target
         self._target_position = target[:3, 3]
         self._target_quaternion = np.empty(4)
         mujoco.mju_mat2Quat(self._target_quaternion, target[:3, :3].flatten())

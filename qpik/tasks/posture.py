@@ -43,9 +43,16 @@ class PostureTask(Task):
         home = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home")
         self.set_target(model.key_qpos[home] if home >= 0 else model.qpos0)
 
+    @property
+    def target(self) -> np.ndarray:
+        """The target configuration ``(nq,)``, read-only: change it with :meth:`set_target`."""
+        return self._target
+
     def set_target(self, q: npt.ArrayLike) -> None:
         """Set the target configuration ``(nq,)`` (copied and validated)."""
-        self.target = finite_array(q, "posture target", (self.model.nq,))
+        target = finite_array(q, "posture target", (self.model.nq,))
+        target.flags.writeable = False
+        self._target = target
 
     def error(self, config: Configuration) -> np.ndarray:
         error = np.empty(self.model.nv)

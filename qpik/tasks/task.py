@@ -44,13 +44,24 @@ class Task(abc.ABC):
     left out when judging how close the goal tasks are to a singularity."""
 
     def __init__(self, cost: npt.ArrayLike, gain: float, size: int, name: str = "cost") -> None:
-        self.cost = cost_vector(cost, name, size)
-        self.gain = validate_gain(gain)
+        self._cost = cost_vector(cost, name, size)
+        self._cost.flags.writeable = False
+        self._gain = validate_gain(gain)
         self._rows = np.flatnonzero(self.cost > 0.0)
         self._all_rows = len(self._rows) == size
         self._weights = self.cost[self._rows]
         self._gained = self.gain * self._weights
         self._unweighted = self._all_rows and self.gain == 1.0 and bool(np.all(self.cost == 1.0))
+
+    @property
+    def cost(self) -> np.ndarray:
+        """Weights of the error's rows ``(k,)``, read-only: make a new task to change them."""
+        return self._cost
+
+    @property
+    def gain(self) -> float:
+        """The gain in (0, 1], read-only: make a new task to change it."""
+        return self._gain
 
     @abc.abstractmethod
     def error(self, config: Configuration) -> np.ndarray:
