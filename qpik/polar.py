@@ -30,8 +30,8 @@ class PolarCoordinates(NamedTuple):
     bearing is taken from the base's front, or from its back when the goal lies behind it
     (``direction`` -1), so that the base backs up to a goal behind it. :math:`\beta` depends on
     the position only, not on :math:`\theta`, except where the bearing crosses :math:`\pm\pi/2`
-    and the direction switches: there :math:`\alpha` and :math:`\beta` jump by :math:`\pi`. At :math:`\rho = 0` the bearing is taken as
-    :math:`\operatorname{atan2}(0, 0) = 0`.
+    and the direction switches: there :math:`\alpha` and :math:`\beta` jump by :math:`\pi`.
+    At :math:`\rho = 0` the bearing is taken as :math:`\operatorname{atan2}(0, 0) = 0`.
 
     Attributes:
         distance: :math:`\rho` [m].
