@@ -6,6 +6,7 @@ import datetime
 import os
 import platform
 import statistics
+import sys
 import time
 from collections.abc import Callable
 
@@ -31,3 +32,10 @@ def per_call_us(run: Callable[[int], None], calls: int) -> float:
 
 def median(values: list[float]) -> float:
     return statistics.median(values)
+
+
+def progress(label: str, done: int, total: int) -> None:
+    """Report progress on stderr every tenth of ``total``, so long runs show they are alive."""
+    step = max(total // 10, 1)
+    if done % step == 0 or done == total:
+        print(f"  {label}: {done}/{total}", file=sys.stderr, flush=True)

@@ -18,7 +18,7 @@ from collections import Counter
 from typing import NamedTuple
 
 import numpy as np
-from _common import machine
+from _common import machine, progress
 
 import qpik
 from qpik.methods import METHODS, SOLVER_OPTIONS
@@ -151,7 +151,7 @@ def trial(
     return int(violated), 0, broken
 
 
-def fuzz(trials: int, seed: int = 0) -> Report:
+def fuzz(trials: int, seed: int = 0, report_progress: bool = False) -> Report:
     rng = np.random.default_rng(seed)
     models = {name: qpik.load_robot(name) for name in ROBOTS}
     outcomes: Counter[str] = Counter()
@@ -162,6 +162,8 @@ def fuzz(trials: int, seed: int = 0) -> Report:
         violations += violated
         non_finite += bad
         broken[which] += 1
+        if report_progress:
+            progress("trials", sum(broken.values()), trials)
     return Report(trials, outcomes, broken, violations, non_finite)
 
 
@@ -169,7 +171,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="1,000 trials")
     args = parser.parse_args()
-    report = fuzz(1_000 if args.quick else 20_000)
+    report = fuzz(1_000 if args.quick else 20_000, report_progress=True)
     print(
         f"{report.trials} trials on {', '.join(ROBOTS)}, methods {', '.join(METHODS)}, "
         f"backends {', '.join(SOLVERS)}; {machine()}"

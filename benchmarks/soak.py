@@ -17,7 +17,7 @@ import time
 from typing import NamedTuple
 
 import numpy as np
-from _common import machine
+from _common import machine, progress
 
 import qpik
 from qpik.step import random_configuration
@@ -43,7 +43,7 @@ def resident_mb() -> float:
     return pages * os.sysconf("SC_PAGE_SIZE") / 1e6
 
 
-def soak(robot: str, steps: int, seed: int = 0) -> SoakReport:
+def soak(robot: str, steps: int, seed: int = 0, report_progress: bool = False) -> SoakReport:
     model = qpik.load_robot(robot)
     rng = np.random.default_rng(seed)
     config = qpik.Configuration(model)
@@ -76,6 +76,8 @@ def soak(robot: str, steps: int, seed: int = 0) -> SoakReport:
         worst_position = max(worst_position, position.violation(config.q))
         if k == min(1000, steps // 2):
             rss_start = resident_mb()
+        if report_progress:
+            progress(robot, k + 1, steps)
     return SoakReport(
         robot,
         steps,
@@ -101,7 +103,7 @@ def main() -> None:
     )
     print("|---|---:|---:|---:|---:|---:|---:|")
     for robot in qpik.bundled_robots():
-        r = soak(robot, steps)
+        r = soak(robot, steps, report_progress=True)
         print(
             f"| {r.robot} | {r.steps} | {r.position_violation:.1e} | {r.velocity_violation:.1e} "
             f"| {r.non_finite} | {r.rss_start_mb:.1f} → {r.rss_end_mb:.1f} | {r.seconds:.1f} |"

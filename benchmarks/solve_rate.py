@@ -27,7 +27,7 @@ from pathlib import Path
 import mink
 import mujoco
 import numpy as np
-from _common import machine
+from _common import machine, progress
 
 import qpik
 from qpik.step import random_configuration
@@ -156,6 +156,7 @@ def main() -> None:
                 start = time.perf_counter()
                 q = run(target, index)
                 elapsed += time.perf_counter() - start
+                progress(f"{name} {label}", index + 1, count)
                 solved += pose_error(check, q, target) <= TOL and within_limits(model, q)
             rows[label] = (solved / count, elapsed / count)
         reference = rows["TRAC-IK"][1]
