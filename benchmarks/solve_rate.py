@@ -6,8 +6,8 @@ forward-kinematics poses as targets, the mid-range configuration as seed, a 1e-5
 time over all targets, failures included, for each solver on the same targets.
 
 * qpik: ``qpik.solve`` (daqp, damping 5e-3) with joint position limits and a trust region of
-  0.5 rad per joint and step (a ``JointVelocityLimit`` of 0.5 rad/s at dt = 1 s), restarting
-  from random configurations within the limits while the budget lasts.
+  0.5 rad per joint and step (``max_step=0.5``), restarting from random configurations within
+  the limits while the budget lasts.
 * TRAC-IK: ``pytracik`` (Speed mode) on robots/NAME.urdf, the same kinematics as the MJCF;
   its own tolerance check is on its twist error, so every answer is re-checked here on the
   MJCF with the same test as the others.
@@ -59,8 +59,7 @@ def qpik_solver(
     model: mujoco.MjModel, seed_q: np.ndarray
 ) -> Callable[[np.ndarray, int], np.ndarray]:
     task = qpik.PoseTask("ee", "site")
-    # A trust region: at most TRUST_RADIUS [rad] per joint and step, as a speed limit over dt.
-    limits = [qpik.JointPositionLimit(model), qpik.JointVelocityLimit(model, TRUST_RADIUS)]
+    limits = [qpik.JointPositionLimit(model)]
     config = qpik.Configuration(model)
 
     def run(target: np.ndarray, index: int) -> np.ndarray:
@@ -70,8 +69,8 @@ def qpik_solver(
             config,
             [task],
             limits=limits,
-            dt=1.0,
             damping=5e-3,
+            max_step=TRUST_RADIUS,
             tol=TOL,
             max_iters=10_000,
             max_time=BUDGET,

@@ -16,6 +16,7 @@ from ._validate import positive
 from .configuration import Configuration
 from .damping import AdaptiveDamping, resolve_damping
 from .exceptions import InvalidParameter, NoSolutionFound
+from .limits.joint_velocity import JointVelocityLimit
 from .limits.limit import Limit, scalar_joints
 from .problem import Problem, build_problem
 from .tasks.base_heading import BaseHeadingTask
@@ -209,6 +210,7 @@ def solve(
     max_time: float | None = None,
     restarts: int = 0,
     seed: int | None = None,
+    max_step: float | None = None,
     gamma: float | None = None,
 ) -> SolveResult:
     """Iterate :func:`step` and :meth:`Configuration.integrate` until the pose tasks converge.
@@ -230,6 +232,10 @@ def solve(
             depend on the machine's speed; with ``max_iters`` alone they are repeatable.
         restarts: Most restarts from random configurations after the first attempt.
         seed: Seed of the random restarts.
+        max_step: A trust region: at most this much [rad or m] per hinge and slide joint and
+            step, on top of ``limits`` (a :class:`JointVelocityLimit` of ``max_step / dt``).
+            Full Newton steps from far seeds wander into joint-limit traps; 0.5 rad suits
+            arms solving for far targets.
 
     The other arguments are those of :func:`step`. Convergence is judged on the
     :class:`PoseTask` s among ``tasks``, on the parts they weigh (a position-only task has no
@@ -246,6 +252,11 @@ def solve(
     for name, count in (("max_iters", max_iters), ("restarts", restarts)):
         if isinstance(count, bool) or not isinstance(count, int) or count < 0:
             raise InvalidParameter(f"{name} must be an int >= 0, got {count!r}")
+    if max_step is not None:
+        trust = JointVelocityLimit(
+            config.model, positive(max_step, "max_step") / positive(dt, "dt")
+        )
+        limits = [*limits, trust]
     deadline = np.inf if max_time is None else time.perf_counter() + positive(max_time, "max_time")
     rng = np.random.default_rng(seed)
     best: _Attempt | None = None

@@ -189,3 +189,15 @@ def test_restart_counts_and_the_returned_attempt_agree(panda: mujoco.MjModel) ->
     assert result.error_history.shape == (result.iterations + 1, 2)
     assert result.trajectory.shape == (result.iterations + 1, 7)
     assert result.displacements.shape == (result.iterations, 7)
+
+
+def test_max_step_is_a_trust_region_on_every_step(panda: mujoco.MjModel) -> None:
+    task = qpik.PoseTask("ee")
+    task.set_target(random_targets(panda, 3)[2])
+    limits = [qpik.JointPositionLimit(panda)]
+    free = qpik.solve(qpik.Configuration(panda), [task], limits, max_iters=50)
+    assert np.abs(free.displacements).max() > 0.3
+    held = qpik.solve(qpik.Configuration(panda), [task], limits, max_iters=50, max_step=0.3)
+    assert np.abs(held.displacements).max() <= 0.3 + 1e-12
+    with pytest.raises(qpik.InvalidParameter, match="max_step"):
+        qpik.solve(qpik.Configuration(panda), [task], max_step=-1.0)
