@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import warnings
-from typing import Any
+from typing import Any, TypeVar
 
 import daqp
 import numpy as np
@@ -78,19 +78,17 @@ def qp_daqp(problem: Problem) -> np.ndarray:
     rows = _EMPTY.get(nv)
     if rows is None:
         rows = _EMPTY[nv] = np.zeros((0, nv))
-    equality, inequality = problem.equality, problem.inequality
-    if equality is not None or inequality is not None:
-        blocks = [b for b in (equality, inequality) if b is not None]
-        rows = np.concatenate([b.matrix for b in blocks])
-        upper = np.concatenate([upper, *(b.vector for b in blocks)])
-        below = [] if equality is None else [equality.vector]
-        if inequality is not None:
-            below.append(np.full(inequality.vector.size, -np.inf))
-        lower = np.concatenate([lower, *below])
-        equal = [] if equality is None else [np.full(equality.vector.size, 5, dtype=np.intc)]
-        sense = np.concatenate(
-            [sense, *equal, np.zeros(0 if inequality is None else inequality.vector.size, np.intc)]
-        )
+    if problem.equality is not None or problem.inequality is not None:
+        matrices, uppers, lowers, senses = [], [upper], [lower], [sense]
+        for block, kind in ((problem.equality, _DAQP_EQUAL), (problem.inequality, 0)):
+            if block is not None:
+                size = block.vector.size
+                matrices.append(block.matrix)
+                uppers.append(block.vector)
+                lowers.append(block.vector if kind == _DAQP_EQUAL else np.full(size, -np.inf))
+                senses.append(np.full(size, kind, dtype=np.intc))
+        rows, upper = np.concatenate(matrices), np.concatenate(uppers)
+        lower, sense = np.concatenate(lowers), np.concatenate(senses)
     x, _, exitflag, _ = daqp.solve(
         problem.hessian, problem.linear, rows, upper, lower, sense, **SOLVER_OPTIONS["daqp"]
     )
@@ -99,28 +97,29 @@ def qp_daqp(problem: Problem) -> np.ndarray:
     return x
 
 
+_Rows = TypeVar("_Rows", Equality, Inequality)
+
+
 def _qp_with_fixed_dofs(problem: Problem, solver: str, fixed: np.ndarray) -> np.ndarray:
     """Solve for the free degrees of freedom with the fixed ones moved to the right-hand sides."""
     x = problem.lower.copy()
     free = ~fixed
     if not free.any():
         return x
-    jacobian, pinned = problem.jacobian[:, free], problem.jacobian[:, fixed] @ x[fixed]
 
-    def shifted(rows: Equality | Inequality | None) -> tuple[np.ndarray, np.ndarray] | None:
+    def shifted(rows: _Rows | None) -> _Rows | None:
         if rows is None:
             return None
-        return rows.matrix[:, free], rows.vector - rows.matrix[:, fixed] @ x[fixed]
+        return type(rows)(rows.matrix[:, free], rows.vector - rows.matrix[:, fixed] @ x[fixed])
 
-    equality, inequality = shifted(problem.equality), shifted(problem.inequality)
     reduced = Problem(
-        jacobian,
-        problem.target - pinned,
+        problem.jacobian[:, free],
+        problem.target - problem.jacobian[:, fixed] @ x[fixed],
         problem.damping,
         problem.lower[free],
         problem.upper[free],
-        equality=None if equality is None else Equality(*equality),
-        inequality=None if inequality is None else Inequality(*inequality),
+        equality=shifted(problem.equality),
+        inequality=shifted(problem.inequality),
     )
     try:
         x[free] = qp(reduced, solver)
@@ -129,6 +128,8 @@ def _qp_with_fixed_dofs(problem: Problem, solver: str, fixed: np.ndarray) -> np.
     return x
 
 
+_DAQP_EQUAL = 5
+"""daqp's ``sense`` flag for an equality row (0 is an inequality)."""
 _SENSES: dict[int, np.ndarray] = {}
 _EMPTY: dict[int, np.ndarray] = {}
 _DAQP_STATUS = {

@@ -34,7 +34,6 @@ class JointPositionLimit(Limit):
         self._dofs = compact_index(model.jnt_dofadr[self.joints])
         self._low = model.jnt_range[self.joints, 0].copy()
         self._high = model.jnt_range[self.joints, 1].copy()
-        self._range = model.jnt_range[self.joints]
 
     @property
     def gain(self) -> float:
@@ -55,5 +54,5 @@ class JointPositionLimit(Limit):
     def violation(self, q: np.ndarray) -> float:
         """How far ``q`` ``(nq,)`` lies outside the ranges [rad or m]; 0 inside."""
         values = q[self._qpos]
-        outside = np.maximum(self._range[:, 0] - values, values - self._range[:, 1])
+        outside = np.maximum(self._low - values, values - self._high)
         return float(np.max(outside, initial=0.0))
