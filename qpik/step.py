@@ -326,10 +326,14 @@ def _attempt(
     dt, damping, method, solver, gamma = options
     history = [goal_errors(config, goals)]
     position_tol, orientation_tol = tolerance
+
+    def score(errors: tuple[float, float]) -> float:
+        return max(errors[0] / position_tol, errors[1] / orientation_tol)
+
     trajectory = [config.q]
     steps: list[StepResult] = []
     times: list[float] = []
-    scores = [max(history[-1][0] / position_tol, history[-1][1] / orientation_tol)]
+    scores = [score(history[-1])]
     while scores[-1] > 1.0 and len(steps) < budget and time.perf_counter() < deadline:
         if may_stall and len(scores) > STALL_ITERS:
             if scores[-1] * STALL_FACTOR > scores[-1 - STALL_ITERS]:
@@ -341,7 +345,7 @@ def _attempt(
         steps.append(result)
         history.append(goal_errors(config, goals))
         trajectory.append(config.q)
-        scores.append(max(history[-1][0] / position_tol, history[-1][1] / orientation_tol))
+        scores.append(score(history[-1]))
     return _Attempt(scores[-1], history, trajectory, steps, times)
 
 
