@@ -144,10 +144,10 @@ def trial(
         return 0, 1, broken
     violated = False
     if method == "qp":
-        before = position.violation(config.q)
-        violated = velocity.violation(result.dq, result.dt) > 1e-9
+        before = position.range_violation(config.q)
+        violated = velocity.speed_violation(result.dq, result.dt) > 1e-9
         config.integrate(result.dq)
-        violated |= position.violation(config.q) > before + 1e-9
+        violated |= position.range_violation(config.q) > before + 1e-9
     return int(violated), 0, broken
 
 

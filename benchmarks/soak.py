@@ -71,9 +71,9 @@ def soak(robot: str, steps: int, seed: int = 0, report_progress: bool = False) -
             task.set_target(goal)  # type: ignore[attr-defined]
         result = qpik.step(config, tasks, DT, limits=limits)
         non_finite += int(not np.isfinite(result.dq).all())
-        worst_velocity = max(worst_velocity, velocity.violation(result.dq, DT))
+        worst_velocity = max(worst_velocity, velocity.speed_violation(result.dq, DT))
         config.integrate(result.dq)
-        worst_position = max(worst_position, position.violation(config.q))
+        worst_position = max(worst_position, position.range_violation(config.q))
         if k == min(1000, steps // 2):
             rss_start = resident_mb()
         if report_progress:

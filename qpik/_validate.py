@@ -65,3 +65,10 @@ def scalar(value: float, name: str) -> float:
     if abs(number) > LARGEST:
         raise NonFiniteValue(f"{name} must be at most {LARGEST:g} in magnitude, got {number}")
     return number
+
+
+def priority(value: int) -> int:
+    """Return a task priority after checking it is an int >= 0."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 0:
+        raise InvalidParameter(f"priority must be an int >= 0, got {value!r}")
+    return int(value)

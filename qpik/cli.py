@@ -9,7 +9,6 @@ from pathlib import Path
 
 from .compare import DEFAULT_ROWS, RunSummary, check_rows, compare, summarize
 from .exceptions import QpikError
-from .limits.diff_drive import DiffDriveBase
 from .methods import METHODS
 from .scenario import Scenario, load_scenario
 
@@ -65,7 +64,6 @@ def report(scenario: Scenario, summary: RunSummary) -> str:
     """The summary ``qpik run`` prints."""
     method = summary.method
     solver = f", solver {scenario.solver}" if method == "qp" else " (limits ignored)"
-    violation = max(summary.position_violation, summary.velocity_violation)
     lines = [
         f"scenario:        {scenario.path} (robot {scenario.robot}, method {method}{solver})",
         f"converged:       {'yes' if summary.converged else 'no'} "
@@ -73,17 +71,10 @@ def report(scenario: Scenario, summary: RunSummary) -> str:
         f"iterations:      {summary.iterations}",
         f"position error:  {summary.position_error:.3e} m",
         f"orientation err: {summary.orientation_error:.3e} rad",
-        f"limit violation: {violation:.3e} (range {summary.position_violation:.3e} rad/m, "
-        f"speed {summary.velocity_violation:.3e} rad/m per step)",
+        *(f"{label + ':':<16} {value:.3e}" for label, value in summary.measures.items()),
         f"step time:       {summary.mean_step_time * 1e6:.0f} us mean, "
         f"{summary.median_step_time * 1e6:.0f} us median",
     ]
-    if any(isinstance(limit, DiffDriveBase) for limit in scenario.limits):
-        lines.insert(
-            -1,
-            f"base:            lateral slip {summary.lateral_slip:.3e} m per step, "
-            f"wheel speed excess {summary.wheel_speed_violation:.3e} rad/s",
-        )
     if scenario.description:
         lines.insert(0, scenario.description)
     return "\n".join(lines)

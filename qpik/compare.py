@@ -19,13 +19,11 @@ from .damping import AdaptiveDamping, smallest_singular_value
 from .exceptions import InvalidParameter
 from .limits.diff_drive import DiffDriveBase
 from .limits.joint_position import JointPositionLimit
-from .limits.joint_velocity import JointVelocityLimit
 from .methods import METHODS
 from .problem import goal_jacobian
 from .scenario import Scenario, load_scenario
 from .step import SolveResult, goal_errors
 from .tasks.base_heading import BaseHeadingTask
-from .tasks.pose import PoseTask
 
 ADAPTIVE = "+adaptive"
 """Suffix of a row label that runs its method with :class:`AdaptiveDamping`, e.g. "qp+adaptive"."""
@@ -36,27 +34,22 @@ DEFAULT_ROWS = ("qp", "dls", "pinv", "transpose")
 class RunSummary(NamedTuple):
     """How one run went, measured against the scenario's limits whether the method saw them or not.
 
-    Position violations are measured against the scenario's :class:`JointPositionLimit` (or the
-    model's joint ranges if it has none), speeds against its :class:`JointVelocityLimit` (NaN
-    without one: a scenario without speed limits asks for none).
+    Each limit declares its own measures (:meth:`Limit.violation`); the model's joint ranges are
+    always measured (``range viol``), with or without a :class:`JointPositionLimit`.
 
     Attributes:
         method: Row label: a method, or a method with "+adaptive".
-        converged: Whether the pose tasks met the tolerance.
+        converged: Whether every goal task met the tolerance.
         iterations: Steps taken.
         position_error: Final largest position error [m].
         orientation_error: Final largest orientation error [rad].
-        position_violation: Largest distance outside a joint range on the way [rad or m].
-        velocity_violation: Largest excess of a step over ``v_max dt`` [rad or m].
-        speed_ratio: Largest joint speed over its limit (1 is at the limit).
         max_step_norm: Largest ``|dq|`` of a step [rad or m].
         min_singular_value: Smallest singular value of the goal tasks' weighted Jacobian on
-            the way (posture and other regularizers left out).
-        lateral_slip: Largest sideways move of a differential-drive base in one step [m]
-            (0 without a :class:`DiffDriveBase` limit).
-        wheel_speed_violation: Largest excess of a wheel's speed over its limit [rad/s].
-        binding_limits: Bounds that held back some step, as "joint side (limit)", e.g.
-            "joint6 lower (position)".
+            the way (posture and other tasks without a goal left out).
+        measures: Each limit measure's worst value over the run, by its label (e.g.
+            ``"range viol [rad]"``, ``"speed/lim"``, ``"slip [m]"``), in the limits' order.
+        binding_limits: Bounds and rows that held back some step, as "limit: what", e.g.
+            "JointPositionLimit: joint6 lower".
         mean_step_time: Mean wall time of one step [s].
         median_step_time: Median wall time of one step [s].
     """
@@ -66,13 +59,9 @@ class RunSummary(NamedTuple):
     iterations: int
     position_error: float
     orientation_error: float
-    position_violation: float
-    velocity_violation: float
-    speed_ratio: float
     max_step_norm: float
     min_singular_value: float
-    lateral_slip: float
-    wheel_speed_violation: float
+    measures: dict[str, float]
     binding_limits: tuple[str, ...]
     mean_step_time: float
     median_step_time: float
@@ -80,25 +69,16 @@ class RunSummary(NamedTuple):
 
 def summarize(scenario: Scenario, result: SolveResult, method: str | None = None) -> RunSummary:
     """Measure a run of ``scenario`` from its recorded trajectory and steps."""
-    position = next(
-        (lim for lim in scenario.limits if isinstance(lim, JointPositionLimit)),
-        JointPositionLimit(scenario.model),
-    )
-    velocity = next((lim for lim in scenario.limits if isinstance(lim, JointVelocityLimit)), None)
     dt = scenario.dt
-    speed_ratio, velocity_violation = float("nan"), 0.0
-    if velocity is not None and result.iterations:
-        moved = np.abs(result.displacements[:, velocity.dofs])
-        allowed = velocity.max_velocity * dt
-        velocity_violation = float(np.max(moved - allowed, initial=0.0))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ratios = np.where(allowed > 0, moved / allowed, np.where(moved > 0, np.inf, 0.0))
-        speed_ratio = float(ratios.max(initial=0.0))
-    bases = [lim for lim in scenario.limits if isinstance(lim, DiffDriveBase)]
-    steps = list(zip(result.trajectory[:-1], result.displacements, strict=True))
-    binding = sorted(
-        {f"{a.joint} {a.side} ({_kind(a.limit)})" for s in result.steps for a in s.active}
-    )
+    measured = [JointPositionLimit(scenario.model), *scenario.limits]
+    final = (result.trajectory[-1], np.zeros(scenario.model.nv))
+    steps = [*zip(result.trajectory[:-1], result.displacements, strict=True), final]
+    measures: dict[str, float] = {}
+    for limit in measured:
+        for q, dq in steps:
+            for label, value in limit.violation(q, dq, dt).items():
+                measures[label] = max(measures.get(label, value), value)
+    binding = sorted({str(a) for s in result.steps for a in s.active})
     times = result.step_times
     return RunSummary(
         method=method or scenario.method,
@@ -106,33 +86,21 @@ def summarize(scenario: Scenario, result: SolveResult, method: str | None = None
         iterations=result.iterations,
         position_error=float(result.error_history[-1, 0]),
         orientation_error=float(result.error_history[-1, 1]),
-        position_violation=max(position.violation(q) for q in result.trajectory),
-        velocity_violation=velocity_violation,
-        speed_ratio=speed_ratio,
         max_step_norm=float(np.linalg.norm(result.displacements, axis=1).max(initial=0.0)),
         min_singular_value=min(
             (_goal_singular_value(scenario, q) for q in result.trajectory[:-1]), default=np.nan
         ),
-        lateral_slip=max((base.slip(q, dq) for base in bases for q, dq in steps), default=0.0),
-        wheel_speed_violation=max(
-            (base.wheel_speed_violation(q, dq, dt) for base in bases for q, dq in steps),
-            default=0.0,
-        ),
+        measures=measures,
         binding_limits=tuple(binding),
         mean_step_time=float(np.mean(times)) if len(times) else 0.0,
         median_step_time=float(np.median(times)) if len(times) else 0.0,
     )
 
 
-def _kind(limit: str) -> str:
-    """ "JointPositionLimit" -> "position"."""
-    return limit.removeprefix("Joint").removesuffix("Limit").lower()
-
-
 def _goal_singular_value(scenario: Scenario, q: np.ndarray) -> float:
     config = Configuration(scenario.model, q)
     residuals = [task.residual(config) for task in scenario.tasks]
-    return smallest_singular_value(goal_jacobian(scenario.tasks, residuals, scenario.model.nv))
+    return smallest_singular_value(goal_jacobian(config, scenario.tasks, residuals))
 
 
 class Comparison(NamedTuple):
@@ -149,10 +117,13 @@ class Comparison(NamedTuple):
     runs: tuple[SolveResult, ...]
 
     def as_dicts(self) -> list[dict[str, object]]:
-        """The rows as plain dictionaries (JSON- and CSV-ready)."""
-        return [
-            row._asdict() | {"binding_limits": " ".join(row.binding_limits)} for row in self.rows
-        ]
+        """The rows as plain dictionaries (JSON- and CSV-ready), a key per limit measure."""
+        rows = []
+        for row in self.rows:
+            fields = row._asdict()
+            measures = fields.pop("measures")
+            rows.append(fields | measures | {"binding_limits": "; ".join(row.binding_limits)})
+        return rows
 
     def to_json(self) -> str:
         """The rows as a JSON array (NaN written as null)."""
@@ -164,41 +135,40 @@ class Comparison(NamedTuple):
 
     def to_csv(self, path: str | Path | None = None) -> str:
         """The rows as CSV text, also written to ``path`` if given."""
+        rows = self.as_dicts()
         buffer = io.StringIO()
-        writer = csv.DictWriter(buffer, fieldnames=list(RunSummary._fields))
+        writer = csv.DictWriter(buffer, fieldnames=list(rows[0]) if rows else [])
         writer.writeheader()
-        writer.writerows(self.as_dicts())
+        writer.writerows(rows)
         if path is not None:
             Path(path).write_text(buffer.getvalue())
         return buffer.getvalue()
 
     def table(self) -> str:
-        """A fixed-width text table, a row per method."""
+        """A fixed-width text table, a row per method, a column per limit measure."""
+        labels = list(dict.fromkeys(label for row in self.rows for label in row.measures))
         header = (
             f"{'method':<13} {'conv':>4} {'iters':>5} {'pos err':>9} {'ori err':>9} "
-            f"{'range viol':>10} {'speed/lim':>9} {'max |dq|':>9} {'min sigma':>9} "
-            f"{'step':>7}"
+            f"{'max |dq|':>9} {'min sigma':>9} {'step':>7}"
         )
-        units = (
-            f"{'':<13} {'':>4} {'':>5} {'[m]':>9} {'[rad]':>9} {'[rad]':>10} {'':>9} "
-            f"{'[rad]':>9} {'':>9} {'[us]':>7}"
-        )
-        base = any(isinstance(lim, DiffDriveBase) for lim in self.scenario.limits)
-        if base:
-            header += f" {'slip':>8} {'wheel':>8}"
-            units += f" {'[m]':>8} {'excess':>8}"
+        units = f"{'':<13} {'':>4} {'':>5} {'[m]':>9} {'[rad]':>9} {'[rad]':>9} {'':>9} {'[us]':>7}"
+        for label in labels:
+            name, _, unit = label.partition(" [")
+            width = max(9, len(name))
+            header += f" {name:>{width}}"
+            units += f" {'[' + unit if unit else '':>{width}}"
         lines = [header, units]
         for row in self.rows:
             line = (
                 f"{row.method:<13} {'yes' if row.converged else 'no':>4} {row.iterations:>5} "
                 f"{row.position_error:>9.2e} {row.orientation_error:>9.2e} "
-                f"{row.position_violation:>10.3g} "
-                f"{'-' if np.isnan(row.speed_ratio) else format(row.speed_ratio, '.3g'):>9} "
                 f"{row.max_step_norm:>9.3g} {row.min_singular_value:>9.3g} "
                 f"{row.median_step_time * 1e6:>7.0f}"
             )
-            if base:
-                line += f" {row.lateral_slip:>8.2g} {row.wheel_speed_violation:>8.2g}"
+            for label in labels:
+                width = max(9, len(label.partition(" [")[0]))
+                value = row.measures.get(label)
+                line += f" {'-' if value is None else format(value, '.3g'):>{width}}"
             lines.append(line)
         binding = [f"{row.method}: {', '.join(row.binding_limits)}" for row in self.rows]
         lines += [f"binding limits  {b}" for b in binding if not b.endswith(": ")]
@@ -291,8 +261,8 @@ def polar_run(scenario: Scenario) -> SolveResult:
     check_rows(scenario, ["polar"])
     heading = next(t for t in scenario.tasks if isinstance(t, BaseHeadingTask))
     assert heading.goal is not None and scenario.polar is not None  # check_rows saw to it
-    goals = [t for t in scenario.tasks if isinstance(t, PoseTask | BaseHeadingTask)]
     config = Configuration(scenario.model, scenario.start)
+    goals = scenario.tasks
     tolerance = scenario.tol
     history, trajectory = [goal_errors(config, goals)], [config.q]
     displacements: list[np.ndarray] = []

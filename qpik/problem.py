@@ -93,7 +93,7 @@ def build_problem(
         jacobian = np.concatenate([r.jacobian for r in residuals])
         target = np.concatenate([r.target for r in residuals])
     if isinstance(damping, AdaptiveDamping):
-        damping = damping(goal_jacobian(tasks, residuals, nv))
+        damping = damping(goal_jacobian(config, tasks, residuals))
     lower, upper = _unbounded(nv)
     bounds, equalities, inequalities = [], [], []
     for limit in limits:
@@ -126,10 +126,16 @@ def build_problem(
     return problem, tuple(r.error for r in residuals)
 
 
-def goal_jacobian(tasks: Sequence[Task], residuals: Sequence[Residual], nv: int) -> np.ndarray:
-    """The weighted Jacobian rows ``(k, nv)`` of the tasks that are not regularizers."""
-    rows = [r.jacobian for task, r in zip(tasks, residuals, strict=True) if not task.regularizer]
-    return np.concatenate(rows) if rows else np.zeros((0, nv))
+def goal_jacobian(
+    config: Configuration, tasks: Sequence[Task], residuals: Sequence[Residual]
+) -> np.ndarray:
+    """The weighted Jacobian rows ``(k, nv)`` of the tasks that set a goal (a ``goal_error``)."""
+    rows = [
+        r.jacobian
+        for task, r in zip(tasks, residuals, strict=True)
+        if task.goal_error(config) is not None
+    ]
+    return np.concatenate(rows) if rows else np.zeros((0, config.model.nv))
 
 
 def _stack(rows: Sequence[Equality | Inequality]) -> tuple[np.ndarray, np.ndarray]:

@@ -188,9 +188,10 @@ def _build(path: Path, data: dict[str, Any]) -> Scenario:
     for i, entry in enumerate(values["tasks"]):
         with _located(path, f"tasks[{i}]"):
             tasks.append(_task(path, f"tasks[{i}]", entry, model, config))
-    if not any(isinstance(task, PoseTask) for task in tasks):
+    if all(task.goal_error(config) is None for task in tasks):
         raise ScenarioError(
-            f"{path}: tasks must include a pose task, whose error judges convergence"
+            f"{path}: tasks must include one with a goal (such as a pose task), whose error "
+            "judges convergence"
         )
     for i, entry in enumerate(values["limits"]):
         with _located(path, f"limits[{i}]"):

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -19,8 +18,6 @@ from .exceptions import InvalidParameter, NoSolutionFound
 from .limits.joint_velocity import JointVelocityLimit
 from .limits.limit import Limit, scalar_joints
 from .problem import Problem, build_problem
-from .tasks.base_heading import BaseHeadingTask
-from .tasks.pose import PoseTask
 from .tasks.task import Task
 
 Method = Literal["qp", "dls", "pinv", "transpose"]
@@ -46,6 +43,9 @@ class ActiveLimit(NamedTuple):
     side: Literal["lower", "upper"]
     limit: str
     bound: float
+
+    def __str__(self) -> str:
+        return f"{self.joint} {self.side} ({self.limit})"
 
 
 @dataclass(eq=False, slots=True)
@@ -242,9 +242,13 @@ def solve(
     orientation error), and on the heading error of the :class:`BaseHeadingTask` s, as an
     orientation error; other tasks shape the path but are not goals.
     """
-    goals = [task for task in tasks if isinstance(task, PoseTask | BaseHeadingTask)]
-    if not any(isinstance(task, PoseTask) for task in goals):
-        raise InvalidParameter("solve needs at least one PoseTask to judge convergence")
+    _check_items(tasks, Task, "tasks")
+    goals = [task for task in tasks if task.goal_error(config) is not None]
+    if not goals:
+        raise InvalidParameter(
+            "solve needs a task with a goal to judge convergence (a task whose goal_error is "
+            "not None, such as a PoseTask)"
+        )
     tolerance = (
         positive(tol if position_tol is None else position_tol, "position_tol"),
         positive(tol if orientation_tol is None else orientation_tol, "orientation_tol"),
@@ -315,7 +319,7 @@ def _attempt(
     config: Configuration,
     tasks: Sequence[Task],
     limits: Sequence[Limit],
-    goals: list[PoseTask | BaseHeadingTask],
+    goals: list[Task],
     tolerance: tuple[float, float],
     budget: int,
     deadline: float,
@@ -359,21 +363,14 @@ def random_configuration(model: mujoco.MjModel, rng: np.random.Generator) -> np.
     return q
 
 
-def goal_errors(
-    config: Configuration, goals: Sequence[PoseTask | BaseHeadingTask]
-) -> tuple[float, float]:
-    """Largest position [m] and orientation [rad] error over pose tasks, on the parts they weigh,
-    and over the heading errors [rad] of base heading tasks."""
+def goal_errors(config: Configuration, goals: Sequence[Task]) -> tuple[float, float]:
+    """Largest position [m] and orientation [rad] goal error over ``goals``
+    (:meth:`Task.goal_error`); tasks without a goal count as 0."""
     position = orientation = 0.0
     for goal in goals:
-        if isinstance(goal, BaseHeadingTask):
-            orientation = max(orientation, abs(goal.polar(config).heading_error))
-            continue
-        ex, ey, ez, rx, ry, rz = goal.error(config).tolist()
-        if goal.has_position:
-            position = max(position, math.hypot(ex, ey, ez))
-        if goal.has_orientation:
-            orientation = max(orientation, math.hypot(rx, ry, rz))
+        errors = goal.goal_error(config)
+        if errors is not None:
+            position, orientation = max(position, errors[0]), max(orientation, errors[1])
     return position, orientation
 
 

@@ -22,7 +22,8 @@ def test_main_job_converges_within_limits(capsys: pytest.CaptureFixture[str]) ->
     assert main(["run", str(MAIN_JOB)]) == 0
     out = capsys.readouterr().out
     assert "converged:       yes" in out
-    assert "limit violation: 0.000e+00" in out
+    assert "range viol [rad]: 0.000e+00" in out
+    assert "speed/lim:       1.000e+00" in out
     assert "method qp, solver daqp" in out
 
 
@@ -30,8 +31,8 @@ def test_method_override_reports_ignored_limits(capsys: pytest.CaptureFixture[st
     assert main(["run", str(MAIN_JOB), "--method", "pinv"]) == 0
     out = capsys.readouterr().out
     assert "(limits ignored)" in out
-    violation = float(out.split("limit violation: ")[1].split()[0])
-    assert violation > 0.01, "pinv's first step outruns the Panda's speed limits"
+    ratio = float(out.split("speed/lim: ")[1].split()[0])
+    assert ratio > 1.01, "pinv's first step outruns the Panda's speed limits"
 
 
 def test_summary_figures_come_from_the_run() -> None:
@@ -59,7 +60,7 @@ def test_console_script_is_installed() -> None:
     [
         ("robot = 'panda'\ntasks = [", "not valid TOML"),
         ("tasks = []", "missing required key 'robot'"),
-        ("robot = 'panda'\ntasks = []", "tasks must include a pose task"),
+        ("robot = 'panda'\ntasks = []", "tasks must include one with a goal"),
         ("robot = 'pand'\ntasks = []", "no bundled robot 'pand'"),
         ("robot = 'panda'\nstpes = 10\ntasks = []", "unknown key 'stpes' (did you mean 'steps'?)"),
         ("robot = 'panda'\ndt = 'fast'\ntasks = []", "dt must be a float"),

@@ -60,17 +60,17 @@ def test_unreachable_pinv_blows_up_while_dls_and_qp_settle(unreachable: Comparis
     for method in ("qp", "dls"):
         assert by[method].position_error == pytest.approx(closest, abs=1e-3)
         assert by["pinv"].max_step_norm >= 10 * by[method].max_step_norm
-    assert by["qp"].position_violation <= 1e-9
+    assert by["qp"].measures["range viol [rad]"] <= 1e-9
     assert not by["pinv"].converged and by["pinv"].position_error > closest + 0.1
 
 
 def test_joint_limit_pinv_leaves_the_ranges_and_the_qp_does_not(joint_limit: Comparison) -> None:
     by = rows(joint_limit)
-    assert by["pinv"].position_violation > 0.05
-    assert by["qp"].position_violation <= 1e-9
-    assert by["qp"].speed_ratio <= 1.0 + 1e-9
+    assert by["pinv"].measures["range viol [rad]"] > 0.05
+    assert by["qp"].measures["range viol [rad]"] <= 1e-9
+    assert by["qp"].measures["speed/lim"] <= 1.0 + 1e-9
     assert by["qp"].converged, "the QP finds another solution inside the ranges"
-    assert "joint6 lower (position)" in by["qp"].binding_limits
+    assert "joint6 lower (JointPositionLimit)" in by["qp"].binding_limits
     assert by["pinv"].binding_limits == ()
 
 
@@ -86,7 +86,7 @@ def test_table_columns_are_measured_from_the_recorded_run(joint_limit: Compariso
     for row, run in zip(joint_limit.rows, joint_limit.runs, strict=True):
         q = run.trajectory
         outside = np.maximum(model.jnt_range[:, 0] - q, q - model.jnt_range[:, 1]).max()
-        assert row.position_violation == pytest.approx(max(outside, 0.0), abs=1e-15)
+        assert row.measures["range viol [rad]"] == pytest.approx(max(outside, 0.0), abs=1e-15)
         step = np.empty(model.nv)
         norms = []
         for before, after in itertools.pairwise(q):
@@ -94,7 +94,7 @@ def test_table_columns_are_measured_from_the_recorded_run(joint_limit: Compariso
             norms.append(np.linalg.norm(step))
         assert row.max_step_norm == pytest.approx(max(norms), rel=1e-9)
         v_max = np.array([model.numeric(f"max_velocity:joint{i}").data[0] for i in range(1, 8)])
-        assert row.speed_ratio == pytest.approx(
+        assert row.measures["speed/lim"] == pytest.approx(
             np.max(np.abs(run.displacements) / (v_max * joint_limit.scenario.dt)), rel=1e-12
         )
         assert row.iterations == run.iterations == len(run.step_times)
@@ -116,7 +116,8 @@ def test_rows_convert_to_csv_and_json(seed: Comparison) -> None:
     assert [r["method"] for r in parsed] == ["qp", "dls", "pinv", "transpose"]
     assert float(parsed[0]["position_error"]) == pytest.approx(seed.rows[0].position_error)
     loaded = json.loads(seed.to_json())
-    assert loaded[0]["speed_ratio"] is None  # the seed scenario has no speed limits
+    assert "speed/lim" not in loaded[0]  # the seed scenario has no speed limits
+    assert loaded[0]["range viol [rad]"] == 0.0
     assert loaded[2]["iterations"] == seed.rows[2].iterations
 
 
@@ -187,9 +188,11 @@ def test_base_rows_holonomic_qp_and_polar(name: str) -> None:
     comparison = compare(TASKS / f"{name}.toml", ["qp", "holonomic", "polar"])
     by = rows(comparison)
     assert all(row.converged for row in comparison.rows)
-    assert by["qp"].lateral_slip <= 1e-9 and by["qp"].wheel_speed_violation <= 1e-9
-    assert by["holonomic"].lateral_slip > 1e-3, "without DiffDriveBase the base slides"
-    assert by["polar"].lateral_slip <= 1e-12, "the unicycle never slides"
+    assert (
+        by["qp"].measures["slip [m]"] <= 1e-9 and by["qp"].measures["wheel excess [rad/s]"] <= 1e-9
+    )
+    assert by["holonomic"].measures["slip [m]"] > 1e-3, "without DiffDriveBase the base slides"
+    assert by["polar"].measures["slip [m]"] <= 1e-12, "the unicycle never slides"
     assert "slip" in comparison.table()
 
 

@@ -114,7 +114,7 @@ def test_steps_are_finite_and_within_limits(
         assert np.all(result.dq >= problem.lower) and np.all(result.dq <= problem.upper)
         moved = config.q
         mujoco.mj_integratePos(PANDA, moved, result.dq, 1.0)
-        assert limits[0].violation(moved) <= max(limits[0].violation(q), 1e-9)
+        assert limits[0].range_violation(moved) <= max(limits[0].range_violation(q), 1e-9)
 
 
 def test_settings_that_caches_depend_on_are_read_only() -> None:

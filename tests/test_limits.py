@@ -67,12 +67,12 @@ def test_out_of_range_start_moves_back_in_monotonically(panda: mujoco.MjModel) -
     config = qpik.Configuration(panda, q)
     posture = qpik.PostureTask(panda, cost=1.0)
     limits = [qpik.JointPositionLimit(panda), qpik.JointVelocityLimit(panda, 0.5)]
-    outside = [limits[0].violation(config.q)]
+    outside = [limits[0].range_violation(config.q)]
     for _ in range(120):
         result = qpik.step(config, [posture], dt=0.01, limits=limits)
         assert result.dq[1] <= 0.0 and result.dq[3] >= 0.0
         config.integrate(result.dq)
-        outside.append(limits[0].violation(config.q))
+        outside.append(limits[0].range_violation(config.q))
     assert np.all(np.diff(outside) <= 0.0)
     assert outside[0] == pytest.approx(0.3) and outside[-1] == 0.0
 

@@ -128,10 +128,10 @@ def test_step_answers_finite_and_within_limits_or_raises_qpik_errors(
     if method == "qp":
         problem = result.problem
         assert np.all(result.dq >= problem.lower) and np.all(result.dq <= problem.upper)
-        assert limits[1].violation(result.dq, result.dt) <= 1e-12
-        before = limits[0].violation(config.q)
+        assert limits[1].speed_violation(result.dq, result.dt) <= 1e-12
+        before = limits[0].range_violation(config.q)
         config.integrate(result.dq)
-        assert limits[0].violation(config.q) <= before + 1e-12
+        assert limits[0].range_violation(config.q) <= before + 1e-12
 
 
 @pytest.mark.parametrize("solver", solver_params())
@@ -150,10 +150,10 @@ def test_every_backend_keeps_limits_from_outside_the_range(
     velocity = qpik.JointVelocityLimit(model, 0.0 if zero_speed else 0.1)
     result = qpik.step(config, [task], 0.01, limits=[position, velocity], solver=solver)
     assert np.all(np.isfinite(result.dq))
-    assert velocity.violation(result.dq, 0.01) <= 1e-9
-    before = position.violation(config.q)
+    assert velocity.speed_violation(result.dq, 0.01) <= 1e-9
+    before = position.range_violation(config.q)
     config.integrate(result.dq)
-    assert position.violation(config.q) <= before + 1e-9
+    assert position.range_violation(config.q) <= before + 1e-9
 
 
 @settings(max_examples=60, deadline=None)

@@ -57,8 +57,8 @@ def test_configurations_far_outside_their_range_come_back(panda: mujoco.MjModel)
     config = qpik.Configuration(panda, q)
     posture = qpik.PostureTask(panda, cost=1.0)
     limits = [qpik.JointPositionLimit(panda), qpik.JointVelocityLimit(panda, 0.3)]
-    outside = [limits[0].violation(config.q)]
+    outside = [limits[0].range_violation(config.q)]
     for _ in range(400):
         config.integrate(qpik.step(config, [posture], 0.01, limits=limits).dq)
-        outside.append(limits[0].violation(config.q))
+        outside.append(limits[0].range_violation(config.q))
     assert np.all(np.diff(outside) <= 1e-15) and outside[-1] == 0.0

@@ -145,9 +145,9 @@ def test_menagerie_ur5e_reaches_a_target_with_limits_held() -> None:
     result = qpik.solve(config, [task], limits=limits, dt=0.01, tol=1e-5, max_iters=500)
     assert result.converged
     for q in result.trajectory:
-        assert limits[0].violation(q) <= 1e-9
+        assert limits[0].range_violation(q) <= 1e-9
     for dq in result.displacements:
-        assert limits[1].violation(dq, 0.01) <= 1e-9
+        assert limits[1].speed_violation(dq, 0.01) <= 1e-9
 
 
 @pytest.mark.parametrize(("name", "last_link"), [("panda", "link7"), ("ur5e", "wrist_3_link")])

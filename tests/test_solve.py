@@ -138,7 +138,7 @@ def test_restarted_solve_meets_both_tolerances_within_limits(name: str) -> None:
             restarts=20,
             seed=index,
         )
-        assert limits[0].violation(result.q) == 0.0
+        assert limits[0].range_violation(result.q) == 0.0
         np.testing.assert_array_equal(config.q, result.q)
         error = task.error(qpik.Configuration(model, result.q))
         if result.converged:

@@ -21,6 +21,10 @@ TRACK_WIDTH = "track_width"
 """A model carries the distance between its wheels [m] as ``<numeric name="track_width">``."""
 
 
+_NO_SLIP = ("no slip",)
+_WHEELS = ("left wheel forward", "right wheel forward", "left wheel back", "right wheel back")
+
+
 class BaseVelocity(NamedTuple):
     r"""A step of the base as velocities in the base's own frame, at its heading before the step.
 
@@ -103,8 +107,9 @@ class DiffDriveBase(Limit):
         track_width: float | None = None,
         max_wheel_speed: float | None = None,
     ) -> None:
+        super().__init__(model)
+        self._nq, self._nv = model.nq, model.nv
         base = planar_base_joints(model, x, y, yaw)
-        self.model = model
         self.joints = base.joints
         self.dofs = base.dofs
         self._yaw_qpos = int(base.qpos[2])
@@ -120,13 +125,13 @@ class DiffDriveBase(Limit):
 
     def heading(self, q: npt.ArrayLike) -> float:
         r"""The base's heading :math:`\theta` [rad] in the configuration ``q`` ``(nq,)``."""
-        return float(finite_array(q, "q", (self.model.nq,))[self._yaw_qpos])
+        return float(finite_array(q, "q", (self._nq,))[self._yaw_qpos])
 
     def equality(self, config: Configuration, dt: float) -> Equality:
         theta = config.data.qpos[self._yaw_qpos]
-        matrix = np.zeros((1, self.model.nv))
+        matrix = np.zeros((1, self._nv))
         matrix[0, self.dofs[:2]] = -np.sin(theta), np.cos(theta)
-        return Equality(matrix, np.zeros(1))
+        return Equality(matrix, np.zeros(1), _NO_SLIP)
 
     def inequality(self, config: Configuration, dt: float) -> Inequality | None:
         if self.max_wheel_speed is None:
@@ -136,9 +141,9 @@ class DiffDriveBase(Limit):
         wheels = np.array(
             [[np.cos(theta), np.sin(theta), side * track / 2.0] for side in (-1.0, 1.0)]
         )
-        matrix = np.zeros((4, self.model.nv))
+        matrix = np.zeros((4, self._nv))
         matrix[:, self.dofs] = np.vstack([wheels, -wheels])
-        return Inequality(matrix, np.full(4, radius * self.max_wheel_speed * dt))
+        return Inequality(matrix, np.full(4, radius * self.max_wheel_speed * dt), _WHEELS)
 
     def velocity(self, q: npt.ArrayLike, dq: npt.ArrayLike, dt: float) -> BaseVelocity:
         r"""The base's velocity in the step ``dq`` ``(nv,)`` from ``q`` ``(nq,)`` over ``dt`` [s].
@@ -152,7 +157,7 @@ class DiffDriveBase(Limit):
         with :math:`\theta` the heading in ``q``.
         """
         theta = self.heading(q)
-        dx, dy, dtheta = finite_array(dq, "dq", (self.model.nv,))[self.dofs]
+        dx, dy, dtheta = finite_array(dq, "dq", (self._nv,))[self.dofs]
         dt = positive(dt, "dt")
         cos, sin = np.cos(theta), np.sin(theta)
         return BaseVelocity(
@@ -189,6 +194,14 @@ class DiffDriveBase(Limit):
             return 0.0
         fastest = max(abs(speed) for speed in self.wheel_speeds(q, dq, dt))
         return max(fastest - self.max_wheel_speed, 0.0)
+
+    def violation(self, q: np.ndarray, dq: np.ndarray, dt: float) -> dict[str, float]:
+        """``slip [m]``: the step's sideways move (:meth:`slip`); ``wheel excess [rad/s]``: how
+        far a wheel passes ``max_wheel_speed`` (:meth:`wheel_speed_violation`)."""
+        return {
+            "slip [m]": self.slip(q, dq),
+            "wheel excess [rad/s]": self.wheel_speed_violation(q, dq, dt),
+        }
 
     def _wheel_data(self) -> tuple[float, float]:
         if self.wheel_radius is None or self.track_width is None:

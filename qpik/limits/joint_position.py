@@ -27,6 +27,7 @@ class JointPositionLimit(Limit):
     """
 
     def __init__(self, model: mujoco.MjModel, gain: float = 1.0) -> None:
+        super().__init__(model)
         self._gain = validate_gain(gain)
         joints = [j for j in scalar_joints(model) if model.jnt_limited[j]]
         self.joints = np.array(joints, dtype=int)
@@ -51,8 +52,15 @@ class JointPositionLimit(Limit):
         np.maximum(upper, 0.0, out=upper)
         return Bounds(self._dofs, lower, upper)
 
-    def violation(self, q: np.ndarray) -> float:
+    def range_violation(self, q: np.ndarray) -> float:
         """How far ``q`` ``(nq,)`` lies outside the ranges [rad or m]; 0 inside."""
         values = q[self._qpos]
         outside = np.maximum(self._low - values, values - self._high)
         return float(np.max(outside, initial=0.0))
+
+    def violation(self, q: np.ndarray, dq: np.ndarray, dt: float) -> dict[str, float]:
+        """``range viol [rad]``: how far ``q`` ``(nq,)`` or the configuration after the step
+        ``dq`` ``(nv,)`` lies outside the ranges [rad or m] (:meth:`range_violation`)."""
+        after = q.copy()
+        after[self._qpos] += dq[self._dofs]
+        return {"range viol [rad]": max(self.range_violation(q), self.range_violation(after))}

@@ -34,6 +34,7 @@ class JointVelocityLimit(Limit):
     def __init__(
         self, model: mujoco.MjModel, max_velocity: float | Mapping[str, float] | None = None
     ) -> None:
+        super().__init__(model)
         if max_velocity is None:
             limits = _model_velocity_limits(model)
         elif isinstance(max_velocity, Mapping):
@@ -69,9 +70,19 @@ class JointVelocityLimit(Limit):
             self._bounds = (dt, Bounds(self._dofs, lower, upper))
         return self._bounds[1]
 
-    def violation(self, dq: np.ndarray, dt: float) -> float:
+    def speed_violation(self, dq: np.ndarray, dt: float) -> float:
         """How far a step ``dq`` ``(nv,)`` over ``dt`` [s] passes ``v_max dt`` [rad, m], or 0."""
         return float(np.max(np.abs(dq[self.dofs]) - self.max_velocity * dt, initial=0.0))
+
+    def violation(self, q: np.ndarray, dq: np.ndarray, dt: float) -> dict[str, float]:
+        """``speed/lim``: the largest joint speed of the step ``dq`` ``(nv,)`` over ``dt`` [s]
+        relative to its limit (1 at the limit, above 1 broken; infinite for a motion against a
+        zero limit)."""
+        moved = np.abs(dq[self.dofs])
+        allowed = self.max_velocity * dt
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratios = np.where(allowed > 0, moved / allowed, np.where(moved > 0, np.inf, 0.0))
+        return {"speed/lim": float(ratios.max(initial=0.0))}
 
 
 def _model_velocity_limits(model: mujoco.MjModel) -> dict[int, float]:

@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 
 from ..configuration import Configuration
-from ..exceptions import InvalidJoint
+from ..exceptions import InvalidJoint, MissingLimits
 
 
 class Bounds(NamedTuple):
@@ -31,10 +31,12 @@ class Equality(NamedTuple):
     Attributes:
         matrix: :math:`M` ``(k, nv)``.
         vector: :math:`v` ``(k,)``.
+        labels: A name per row for the binding-limit report, or None for ``"0"``, ``"1"``, ...
     """
 
     matrix: np.ndarray
     vector: np.ndarray
+    labels: tuple[str, ...] | None = None
 
 
 class Inequality(NamedTuple):
@@ -43,18 +45,66 @@ class Inequality(NamedTuple):
     Attributes:
         matrix: :math:`M` ``(k, nv)``.
         vector: :math:`v` ``(k,)``, each >= 0 so that :math:`\Delta q = 0` is always allowed.
+        labels: A name per row for the binding-limit report, or None for ``"0"``, ``"1"``, ...
     """
 
     matrix: np.ndarray
     vector: np.ndarray
+    labels: tuple[str, ...] | None = None
 
 
 class Limit:
     """A constraint on the step: bounds on some degrees of freedom, equality rows, inequality rows.
 
     A limit implements the kinds it contributes; each of the others gives None, and adds nothing
-    to the QP.
+    to the QP. It is named in the binding-limit report by :attr:`name`, and measures how far a
+    step breaks it with :meth:`violation`.
+
+    Args:
+        model: The MuJoCo model the limit belongs to; :func:`qpik.step` refuses a limit of
+            another model than the configuration's. A subclass that does not call this
+            constructor has none, and is not checked.
     """
+
+    model: mujoco.MjModel | None = None
+
+    def __init__(self, model: mujoco.MjModel | None = None) -> None:
+        self.model = model
+
+    @property
+    def name(self) -> str:
+        """How reports name this limit: its class name unless a subclass says otherwise."""
+        return type(self).__name__
+
+    def violation(self, q: np.ndarray, dq: np.ndarray, dt: float) -> dict[str, float]:
+        """How the step ``dq`` ``(nv,)`` from ``q`` ``(nq,)`` over ``dt`` [s] stands against this
+        limit: each measure's label, with its unit in brackets, and its value.
+
+        This default measures the largest excess of ``dq`` over the limit's own bounds and rows
+        at ``q`` (0 when the step keeps them), labelled by :attr:`name`; the built-in limits
+        report physical measures instead (range, speed, slip, wheel speed).
+        """
+        if self.model is None:
+            raise MissingLimits(
+                f"{self.name} has no model to measure a step against: pass the model to "
+                "Limit.__init__, or override violation()"
+            )
+        config = Configuration(self.model, q)
+        excess = 0.0
+        box = self.bounds(config, dt)
+        if box is not None:
+            step = dq[box.dofs]
+            excess = max(excess, float(np.max(box.lower - step, initial=0.0)))
+            excess = max(excess, float(np.max(step - box.upper, initial=0.0)))
+        equality = self.equality(config, dt)
+        if equality is not None:
+            residual = np.abs(equality.matrix @ dq - equality.vector)
+            excess = max(excess, float(np.max(residual, initial=0.0)))
+        inequality = self.inequality(config, dt)
+        if inequality is not None:
+            residual = inequality.matrix @ dq - inequality.vector
+            excess = max(excess, float(np.max(residual, initial=0.0)))
+        return {self.name: excess}
 
     def bounds(self, config: Configuration, dt: float) -> Bounds | None:
         """Bounds on the step from ``config`` over a timestep ``dt`` [s], or None."""

@@ -76,6 +76,7 @@ class BaseHeadingTask(Task):
         bearing_gain: :math:`p_2` per step, > 0.
         heading_gain: :math:`p_3` per step, with :math:`p_2 + p_3 \in (0, 1]`.
         blend_radius: :math:`R` [m], > 0.
+        priority: Level of the task, an int >= 0, 0 the highest.
 
     Raises:
         InvalidJoint: if the joints are missing or not a planar base (see :class:`DiffDriveBase`).
@@ -93,13 +94,14 @@ class BaseHeadingTask(Task):
         bearing_gain: float = 0.09,
         heading_gain: float = -0.04,
         blend_radius: float = 0.01,
+        priority: int = 0,
     ) -> None:
         if np.ndim(cost) != 0:
             raise InvalidParameter(f"cost must be a scalar (the task has one row), got {cost!r}")
         self._bearing_gain = positive(bearing_gain, "bearing_gain")
         self._heading_gain = scalar(heading_gain, "heading_gain")
         total = validate_gain(self.bearing_gain + self.heading_gain, "bearing_gain + heading_gain")
-        super().__init__(cost, total, 1)
+        super().__init__(cost, total, 1, priority=priority)
         self._blend_radius = positive(blend_radius, "blend_radius")
         base = planar_base_joints(model, x, y, yaw)
         self.model = model
@@ -150,6 +152,11 @@ class BaseHeadingTask(Task):
         if self.heading_only:
             goal = np.array([pose[0], pose[1], goal[2]])
         return polar_coordinates(pose, goal)
+
+    def goal_error(self, config: Configuration) -> tuple[float, float]:
+        """``(0, |η|)``: the heading error [rad] counts as an orientation error; the base's
+        position is its pose task's goal."""
+        return 0.0, abs(self.polar(config).heading_error)
 
     def error(self, config: Configuration) -> np.ndarray:
         polar = self.polar(config)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 import numpy.typing as npt
@@ -34,6 +36,7 @@ class PoseTask(Task):
         orientation_cost: Weight of the orientation error [1/rad], scalar or ``(3,)``; 0 makes a
             position-only task.
         gain: Fraction of the error asked for in one step, in (0, 1].
+        priority: Level of the task, an int >= 0, 0 the highest.
     """
 
     def __init__(
@@ -43,6 +46,7 @@ class PoseTask(Task):
         position_cost: npt.ArrayLike = 1.0,
         orientation_cost: npt.ArrayLike = 1.0,
         gain: float = 1.0,
+        priority: int = 0,
     ) -> None:
         if not isinstance(frame, str):
             raise InvalidParameter(f"frame must be a frame name (str), got {frame!r}")
@@ -52,7 +56,7 @@ class PoseTask(Task):
         self.kind: FrameKind = kind
         position = cost_vector(position_cost, "position_cost", 3)
         orientation = cost_vector(orientation_cost, "orientation_cost", 3)
-        super().__init__(np.concatenate([position, orientation]), gain, 6)
+        super().__init__(np.concatenate([position, orientation]), gain, 6, priority=priority)
         self.has_position = bool(np.any(self.cost[:3] > 0.0))
         self.has_orientation = bool(np.any(self.cost[3:] > 0.0))
         self._transform_target_to_world: np.ndarray | None = None
@@ -79,6 +83,15 @@ class PoseTask(Task):
 
     def error(self, config: Configuration) -> np.ndarray:
         return self._error(config, config.frame(self.frame, self.kind))
+
+    def goal_error(self, config: Configuration) -> tuple[float, float]:
+        """Position [m] and orientation [rad] error norms, on the parts the task weighs (a
+        position-only task has orientation error 0)."""
+        ex, ey, ez, rx, ry, rz = self.error(config).tolist()
+        return (
+            math.hypot(ex, ey, ez) if self.has_position else 0.0,
+            math.hypot(rx, ry, rz) if self.has_orientation else 0.0,
+        )
 
     def jacobian(self, config: Configuration) -> np.ndarray:
         frame = config.frame(self.frame, self.kind)

@@ -25,16 +25,19 @@ class PostureTask(Task):
         model: The MuJoCo model.
         cost: Weight per degree of freedom, scalar or ``(nv,)``.
         gain: Fraction of the error asked for in one step, in (0, 1].
+        priority: Level of the task, an int >= 0, 0 the highest.
 
     The target starts at the model's keyframe "home" if it has one, else ``model.qpos0``.
     """
 
-    regularizer = True
-
     def __init__(
-        self, model: mujoco.MjModel, cost: npt.ArrayLike = 1e-2, gain: float = 1.0
+        self,
+        model: mujoco.MjModel,
+        cost: npt.ArrayLike = 1e-2,
+        gain: float = 1.0,
+        priority: int = 0,
     ) -> None:
-        super().__init__(cost, gain, model.nv)
+        super().__init__(cost, gain, model.nv, priority=priority)
         self.model = model
         self._identity = np.eye(model.nv)
         self._identity.flags.writeable = False

@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import abc
-from typing import ClassVar, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
 
 from .._validate import cost_vector
 from .._validate import gain as validate_gain
+from .._validate import priority as validate_priority
 from ..configuration import Configuration
 
 
@@ -34,16 +35,27 @@ class Task(abc.ABC):
     Its term of the step objective is :math:`\tfrac12 \|W (J \Delta q - g e)\|^2` with
     :math:`W = \mathrm{diag}(\text{cost})` and gain :math:`g`.
 
+    A subclass implements :meth:`error` and :meth:`jacobian`, and :meth:`goal_error` if it sets
+    a goal that :func:`qpik.solve` should converge on; the base class weighs them into the step.
+
     Args:
         cost: Weights of the error's rows, a scalar or ``(k,)``, each >= 0.
         gain: Fraction :math:`g \in (0, 1]` of the error asked for in one step.
+        size: Number of rows :math:`k` of the error.
+        name: How errors name ``cost``.
+        priority: Level of the task, an int >= 0, 0 the highest; tasks of one level are
+            weighted together, levels are solved in order.
     """
 
-    regularizer: ClassVar[bool] = False
-    """True for tasks that regularize the step (posture) rather than set a goal; their rows are
-    left out when judging how close the goal tasks are to a singularity."""
-
-    def __init__(self, cost: npt.ArrayLike, gain: float, size: int, name: str = "cost") -> None:
+    def __init__(
+        self,
+        cost: npt.ArrayLike,
+        gain: float,
+        size: int,
+        name: str = "cost",
+        priority: int = 0,
+    ) -> None:
+        self._priority = validate_priority(priority)
         self._cost = cost_vector(cost, name, size)
         self._cost.flags.writeable = False
         self._gain = validate_gain(gain)
@@ -62,6 +74,19 @@ class Task(abc.ABC):
     def gain(self) -> float:
         """The gain in (0, 1], read-only: make a new task to change it."""
         return self._gain
+
+    @property
+    def priority(self) -> int:
+        """The task's level, 0 the highest, read-only: make a new task to change it."""
+        return self._priority
+
+    def goal_error(self, config: Configuration) -> tuple[float, float] | None:
+        """Distance to the task's goal: position [m] and orientation [rad], or None.
+
+        :func:`qpik.solve` converges when every task's goal error is within the tolerances.
+        None (the default) marks a task that only shapes the step, such as a posture.
+        """
+        return None
 
     @abc.abstractmethod
     def error(self, config: Configuration) -> np.ndarray:
