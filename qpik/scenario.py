@@ -13,23 +13,16 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from . import se3
-from ._validate import finite_array, positive
+from ._validate import positive
 from .baselines import check_polar_gains
 from .configuration import Configuration
 from .damping import AdaptiveDamping
 from .exceptions import QpikError, ScenarioError
-from .limits.diff_drive import DiffDriveBase
-from .limits.joint_position import JointPositionLimit
-from .limits.joint_velocity import JointVelocityLimit
-from .limits.limit import Limit
+from .limits.limit import SCENARIO_LIMITS, Limit
 from .methods import METHODS, check_solver
 from .robots import load_robot
 from .step import Method, SolveResult, solve
-from .tasks.base_heading import BaseHeadingTask
-from .tasks.pose import PoseTask
-from .tasks.posture import PostureTask
-from .tasks.task import Task
+from .tasks.task import SCENARIO_TASKS, Task
 
 TOP_KEYS: dict[str, Any] = {
     "description": str,
@@ -45,44 +38,6 @@ TOP_KEYS: dict[str, Any] = {
     "tasks": list,
     "limits": list,
     "polar": dict,
-}
-TASK_KEYS: dict[str, dict[str, Any]] = {
-    "pose": {
-        "type": str,
-        "frame": str,
-        "kind": str,
-        "position_cost": (float, list),
-        "orientation_cost": (float, list),
-        "gain": float,
-        "position": list,
-        "quaternion": list,
-    },
-    "posture": {"type": str, "cost": (float, list), "gain": float, "target": list},
-    "base_heading": {
-        "type": str,
-        "x": str,
-        "y": str,
-        "yaw": str,
-        "cost": float,
-        "bearing_gain": float,
-        "heading_gain": float,
-        "blend_radius": float,
-        "goal": list,
-        "heading": float,
-    },
-}
-LIMIT_KEYS: dict[str, dict[str, Any]] = {
-    "joint_position": {"type": str, "gain": float},
-    "joint_velocity": {"type": str, "max_velocity": (float, dict)},
-    "diff_drive": {
-        "type": str,
-        "x": str,
-        "y": str,
-        "yaw": str,
-        "wheel_radius": float,
-        "track_width": float,
-        "max_wheel_speed": float,
-    },
 }
 DEFAULTS: dict[str, Any] = {
     "description": "",
@@ -223,56 +178,24 @@ def _located(path: Path, where: str) -> Iterator[None]:
     except ScenarioError:
         raise
     except QpikError as error:
-        raise ScenarioError(f"{path}: {where}: {error}") from error
+        separator = " " if str(error).startswith("(") else ": "
+        raise ScenarioError(f"{path}: {where}{separator}{error}") from error
 
 
 def _task(path: Path, where: str, entry: Any, model: mujoco.MjModel, config: Configuration) -> Task:
-    kind = _entry_type(path, where, entry, TASK_KEYS)
-    _check_keys(path, where, entry, TASK_KEYS[kind])
-    if kind == "posture":
-        posture = PostureTask(model, entry.get("cost", 1e-2), entry.get("gain", 1.0))
-        if "target" in entry:
-            posture.set_target(entry["target"])
-        return posture
-    if kind == "base_heading":
-        if ("goal" in entry) == ("heading" in entry):
-            raise ScenarioError(
-                f"{path}: {where} (base_heading) needs either 'goal' [x, y, theta] or 'heading'"
-            )
-        goal_keys = ("type", "goal", "heading")
-        options = {key: value for key, value in entry.items() if key not in goal_keys}
-        heading = BaseHeadingTask(model, **options)
-        if "goal" in entry:
-            heading.set_goal(*finite_array(entry["goal"], f"{where}.goal", (3,)))
-        else:
-            heading.set_heading(entry["heading"])
-        return heading
-    for key in ("frame", "position"):
-        if key not in entry:
-            raise ScenarioError(f"{path}: {where} (pose) needs {key!r}")
-    pose = PoseTask(
-        entry["frame"],
-        entry.get("kind", "site"),
-        entry.get("position_cost", 1.0),
-        entry.get("orientation_cost", 1.0),
-        entry.get("gain", 1.0),
-    )
-    target = config.frame_pose(pose.frame, pose.kind)
-    target[:3, 3] = finite_array(entry["position"], f"{where}.position", (3,))
-    if "quaternion" in entry:
-        target[:3, :3] = se3.quaternion_to_rotation(entry["quaternion"], f"{where}.quaternion")
-    pose.set_target(target)
-    return pose
+    cls = SCENARIO_TASKS[_entry_type(path, where, entry, SCENARIO_TASKS)]
+    return cls.from_scenario(_options(path, where, entry, cls.scenario_keys), model, config)
 
 
 def _limit(path: Path, where: str, entry: Any, model: mujoco.MjModel) -> Limit:
-    kind = _entry_type(path, where, entry, LIMIT_KEYS)
-    _check_keys(path, where, entry, LIMIT_KEYS[kind])
-    if kind == "joint_position":
-        return JointPositionLimit(model, entry.get("gain", 1.0))
-    if kind == "diff_drive":
-        return DiffDriveBase(model, **{key: value for key, value in entry.items() if key != "type"})
-    return JointVelocityLimit(model, entry.get("max_velocity"))
+    cls = SCENARIO_LIMITS[_entry_type(path, where, entry, SCENARIO_LIMITS)]
+    return cls.from_scenario(_options(path, where, entry, cls.scenario_keys), model)
+
+
+def _options(path: Path, where: str, entry: dict[str, Any], keys: Any) -> dict[str, Any]:
+    """The table's keys but ``type``, after checking them against the class's schema."""
+    _check_keys(path, where, entry, {"type": str, **keys})
+    return {key: value for key, value in entry.items() if key != "type"}
 
 
 def _entry_type(path: Path, where: str, entry: Any, kinds: dict[str, Any]) -> str:

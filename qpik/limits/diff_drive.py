@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from collections.abc import Mapping
+from typing import Any, ClassVar, NamedTuple
 
 import mujoco
 import numpy as np
@@ -96,6 +97,16 @@ class DiffDriveBase(Limit):
         MissingLimits: if ``max_wheel_speed`` is given but the radius or track width is neither
             given nor carried by the model.
     """
+
+    scenario_type = "diff_drive"
+    scenario_keys: ClassVar[Mapping[str, Any]] = {
+        "x": str,
+        "y": str,
+        "yaw": str,
+        "wheel_radius": float,
+        "track_width": float,
+        "max_wheel_speed": float,
+    }
 
     def __init__(
         self,

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
 import mujoco
 import numpy as np
 
@@ -25,6 +28,9 @@ class JointPositionLimit(Limit):
         model: The MuJoCo model; joints whose range is set (``limited``) are bounded.
         gain: Fraction of the distance to a bound allowed in one step, in (0, 1].
     """
+
+    scenario_type = "joint_position"
+    scenario_keys: ClassVar[Mapping[str, Any]] = {"gain": float}
 
     def __init__(self, model: mujoco.MjModel, gain: float = 1.0) -> None:
         super().__init__(model)

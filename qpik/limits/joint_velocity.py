@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import Any, ClassVar
 
 import mujoco
 import numpy as np
@@ -30,6 +31,9 @@ class JointVelocityLimit(Limit):
         InvalidJoint: if a mapping names a joint that is not a hinge or slide joint of the model.
         InvalidParameter: if a limit is negative or not a number.
     """
+
+    scenario_type = "joint_velocity"
+    scenario_keys: ClassVar[Mapping[str, Any]] = {"max_velocity": (float, dict)}
 
     def __init__(
         self, model: mujoco.MjModel, max_velocity: float | Mapping[str, float] | None = None

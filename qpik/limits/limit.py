@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from collections.abc import Mapping
+from typing import Any, ClassVar, NamedTuple
 
 import mujoco
 import numpy as np
 
+from .._schema import construct
 from ..configuration import Configuration
 from ..exceptions import InvalidJoint, MissingLimits
 
@@ -68,6 +70,26 @@ class Limit:
 
     model: mujoco.MjModel | None = None
 
+    scenario_type: ClassVar[str | None] = None
+    """The limit's ``type`` in scenario files, or None for a limit they cannot name."""
+
+    scenario_keys: ClassVar[Mapping[str, Any]] = {}
+    """The keys a scenario table of this limit may hold besides ``type``, each with its accepted
+    TOML type or tuple of types (``float`` accepts integers too)."""
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if cls.__dict__.get("scenario_type"):
+            SCENARIO_LIMITS[cls.__dict__["scenario_type"]] = cls
+
+    @classmethod
+    def from_scenario(cls, options: Mapping[str, Any], model: mujoco.MjModel) -> Limit:
+        """Build the limit from a scenario table's ``options`` (checked against
+        :attr:`scenario_keys`, ``type`` removed): by default the constructor's keyword
+        arguments, with ``model`` first when the constructor takes one."""
+        limit: Limit = construct(cls, options, model)
+        return limit
+
     def __init__(self, model: mujoco.MjModel | None = None) -> None:
         self.model = model
 
@@ -117,6 +139,10 @@ class Limit:
     def inequality(self, config: Configuration, dt: float) -> Inequality | None:
         """Inequality rows on the step from ``config`` over a timestep ``dt`` [s], or None."""
         return None
+
+
+SCENARIO_LIMITS: dict[str, type[Limit]] = {}
+"""Limit classes by their scenario ``type``, filled as the classes are defined."""
 
 
 def compact_index(indices: np.ndarray) -> np.ndarray | slice:

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
 import mujoco
 import numpy as np
 
@@ -83,6 +86,35 @@ class BaseHeadingTask(Task):
         InvalidParameter: for a cost that is not a scalar >= 0, a bearing gain <= 0, gains whose
             sum is outside (0, 1], or a blend radius <= 0.
     """
+
+    scenario_type = "base_heading"
+    scenario_keys: ClassVar[Mapping[str, Any]] = {
+        "x": str,
+        "y": str,
+        "yaw": str,
+        "cost": float,
+        "bearing_gain": float,
+        "heading_gain": float,
+        "blend_radius": float,
+        "priority": int,
+        "goal": list,
+        "heading": float,
+    }
+
+    @classmethod
+    def from_scenario(
+        cls, options: Mapping[str, Any], model: mujoco.MjModel, config: Configuration
+    ) -> BaseHeadingTask:
+        """Scenario keys: the constructor's, and either ``goal`` ``[x, y, theta]`` or
+        ``heading``."""
+        if ("goal" in options) == ("heading" in options):
+            raise InvalidParameter("(base_heading) needs either 'goal' [x, y, theta] or 'heading'")
+        task = cls(model, **{k: v for k, v in options.items() if k not in ("goal", "heading")})
+        if "goal" in options:
+            task.set_goal(*finite_array(options["goal"], "goal", (3,)))
+        else:
+            task.set_heading(options["heading"])
+        return task
 
     def __init__(
         self,

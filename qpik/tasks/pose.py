@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
+from typing import Any, ClassVar
 
 import mujoco
 import numpy as np
 import numpy.typing as npt
 
 from .. import se3
-from .._validate import cost_vector
+from .._validate import cost_vector, finite_array
 from ..configuration import Configuration, Frame, FrameKind
 from ..exceptions import InvalidParameter, InvalidTarget
 from .task import Residual, Task
@@ -38,6 +40,35 @@ class PoseTask(Task):
         gain: Fraction of the error asked for in one step, in (0, 1].
         priority: Level of the task, an int >= 0, 0 the highest.
     """
+
+    scenario_type = "pose"
+    scenario_keys: ClassVar[Mapping[str, Any]] = {
+        "frame": str,
+        "kind": str,
+        "position_cost": (float, list),
+        "orientation_cost": (float, list),
+        "gain": float,
+        "priority": int,
+        "position": list,
+        "quaternion": list,
+    }
+
+    @classmethod
+    def from_scenario(
+        cls, options: Mapping[str, Any], model: mujoco.MjModel, config: Configuration
+    ) -> PoseTask:
+        """Scenario keys: the constructor's, ``position`` (the target [m], world frame, required)
+        and ``quaternion`` (``[w, x, y, z]``; default: the frame's orientation at the start)."""
+        for key in ("frame", "position"):
+            if key not in options:
+                raise InvalidParameter(f"(pose) needs {key!r}")
+        task = cls(**{k: v for k, v in options.items() if k not in ("position", "quaternion")})
+        target = config.frame_pose(task.frame, task.kind)
+        target[:3, 3] = finite_array(options["position"], "position", (3,))
+        if "quaternion" in options:
+            target[:3, :3] = se3.quaternion_to_rotation(options["quaternion"], "quaternion")
+        task.set_target(target)
+        return task
 
     def __init__(
         self,

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
 import mujoco
 import numpy as np
 import numpy.typing as npt
@@ -29,6 +32,24 @@ class PostureTask(Task):
 
     The target starts at the model's keyframe "home" if it has one, else ``model.qpos0``.
     """
+
+    scenario_type = "posture"
+    scenario_keys: ClassVar[Mapping[str, Any]] = {
+        "cost": (float, list),
+        "gain": float,
+        "priority": int,
+        "target": list,
+    }
+
+    @classmethod
+    def from_scenario(
+        cls, options: Mapping[str, Any], model: mujoco.MjModel, config: Configuration
+    ) -> PostureTask:
+        """Scenario keys: the constructor's, and ``target`` (default: the "home" keyframe)."""
+        task = cls(model, **{k: v for k, v in options.items() if k != "target"})
+        if "target" in options:
+            task.set_target(options["target"])
+        return task
 
     def __init__(
         self,

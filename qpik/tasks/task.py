@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import abc
-from typing import NamedTuple
+from collections.abc import Mapping
+from typing import Any, ClassVar, NamedTuple
 
+import mujoco
 import numpy as np
 import numpy.typing as npt
 
+from .._schema import construct
 from .._validate import cost_vector
 from .._validate import gain as validate_gain
 from .._validate import priority as validate_priority
@@ -37,6 +40,8 @@ class Task(abc.ABC):
 
     A subclass implements :meth:`error` and :meth:`jacobian`, and :meth:`goal_error` if it sets
     a goal that :func:`qpik.solve` should converge on; the base class weighs them into the step.
+    A subclass that sets :attr:`scenario_type` and :attr:`scenario_keys` can be named in scenario
+    files (its module must be imported first); :meth:`from_scenario` builds it from a table.
 
     Args:
         cost: Weights of the error's rows, a scalar or ``(k,)``, each >= 0.
@@ -46,6 +51,31 @@ class Task(abc.ABC):
         priority: Level of the task, an int >= 0, 0 the highest; tasks of one level are
             weighted together, levels are solved in order.
     """
+
+    scenario_type: ClassVar[str | None] = None
+    """The task's ``type`` in scenario files, or None for a task they cannot name."""
+
+    scenario_keys: ClassVar[Mapping[str, Any]] = {}
+    """The keys a scenario table of this task may hold besides ``type``, each with its accepted
+    TOML type or tuple of types (``float`` accepts integers too)."""
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if cls.__dict__.get("scenario_type"):
+            SCENARIO_TASKS[cls.__dict__["scenario_type"]] = cls
+
+    @classmethod
+    def from_scenario(
+        cls, options: Mapping[str, Any], model: mujoco.MjModel, config: Configuration
+    ) -> Task:
+        """Build the task from a scenario table's ``options`` (checked against
+        :attr:`scenario_keys`, ``type`` removed), at the scenario's start ``config``.
+
+        The default passes the options to the constructor as keyword arguments, and ``model``
+        first when the constructor takes one; a task with a target overrides this to set it.
+        """
+        task: Task = construct(cls, options, model)
+        return task
 
     def __init__(
         self,
@@ -107,3 +137,7 @@ class Task(abc.ABC):
             return Residual(jacobian * self._weights[:, None], self._gained * error, error)
         rows = self._rows
         return Residual(jacobian[rows] * self._weights[:, None], self._gained * error[rows], error)
+
+
+SCENARIO_TASKS: dict[str, type[Task]] = {}
+"""Task classes by their scenario ``type``, filled as the classes are defined."""
