@@ -108,7 +108,7 @@ def trial(
         key: broken_value(key, rng, model) if key == broken else valid(key, rng, model)
         for key in ARGUMENTS
     }
-    method = METHODS[rng.integers(len(METHODS))]
+    method = list(METHODS)[rng.integers(len(METHODS))]
     solver = SOLVERS[rng.integers(len(SOLVERS))]
     try:
         config = qpik.Configuration(model, value["q"])  # type: ignore[arg-type]

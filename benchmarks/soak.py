@@ -20,7 +20,7 @@ import numpy as np
 from _common import machine, progress
 
 import qpik
-from qpik.step import random_configuration
+from qpik.solve import random_configuration
 
 DT = 0.01
 

@@ -30,7 +30,7 @@ import numpy as np
 from _common import machine, progress
 
 import qpik
-from qpik.step import random_configuration
+from qpik.solve import random_configuration
 
 ROBOTS_DIR = Path(__file__).resolve().parents[1] / "robots"
 TOL = 1e-5

@@ -1,9 +1,5 @@
 """qpik: differential inverse kinematics on MuJoCo, as damped least squares in a QP."""
 
-from . import baselines as baselines
-from .compare import Comparison as Comparison
-from .compare import RunSummary as RunSummary
-from .compare import compare as compare
 from .configuration import Configuration as Configuration
 from .damping import AdaptiveDamping as AdaptiveDamping
 from .exceptions import InvalidFrame as InvalidFrame
@@ -17,6 +13,9 @@ from .exceptions import NoSolutionFound as NoSolutionFound
 from .exceptions import QpikError as QpikError
 from .exceptions import ScenarioError as ScenarioError
 from .exceptions import UnknownRobot as UnknownRobot
+from .experiments.compare import Comparison as Comparison
+from .experiments.compare import RunSummary as RunSummary
+from .experiments.compare import compare as compare
 from .limits.diff_drive import BaseVelocity as BaseVelocity
 from .limits.diff_drive import DiffDriveBase as DiffDriveBase
 from .limits.diff_drive import WheelSpeeds as WheelSpeeds
@@ -26,15 +25,17 @@ from .limits.limit import Bounds as Bounds
 from .limits.limit import Equality as Equality
 from .limits.limit import Inequality as Inequality
 from .limits.limit import Limit as Limit
-from .polar import PolarCoordinates as PolarCoordinates
-from .polar import polar_coordinates as polar_coordinates
+from .methods import METHODS as METHODS
+from .mobile import baselines as baselines
+from .mobile.polar import PolarCoordinates as PolarCoordinates
+from .mobile.polar import polar_coordinates as polar_coordinates
 from .problem import Problem as Problem
 from .robots import bundled_robots as bundled_robots
 from .robots import load_robot as load_robot
+from .solve import SolveResult as SolveResult
+from .solve import solve as solve
 from .step import ActiveLimit as ActiveLimit
-from .step import SolveResult as SolveResult
 from .step import StepResult as StepResult
-from .step import solve as solve
 from .step import step as step
 from .tasks.base_heading import BaseHeadingTask as BaseHeadingTask
 from .tasks.pose import PoseTask as PoseTask

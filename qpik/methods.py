@@ -1,21 +1,72 @@
-"""Ways to compute a step from a Problem: the QP and the unconstrained textbook methods."""
+"""Ways to compute a step from a Problem: the QP and the unconstrained textbook methods, by name."""
 
 from __future__ import annotations
 
+import difflib
 import warnings
-from typing import Any, TypeVar
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, NamedTuple, TypeVar
 
 import daqp
 import numpy as np
 import qpsolvers
 import scipy.sparse
 
+from .damping import AdaptiveDamping
 from .exceptions import InvalidParameter, NoSolutionFound
 from .limits.limit import Equality, Inequality
 from .problem import Problem
 
-METHODS = ("qp", "dls", "pinv", "transpose")
-"""Method names accepted by :func:`qpik.step`."""
+
+@dataclass(frozen=True, slots=True)
+class StepOptions:
+    r"""How a step is computed, checked once by :func:`qpik.step` or :func:`qpik.solve`.
+
+    Attributes:
+        dt: Timestep [s].
+        damping: :math:`\lambda \ge 0`, or an :class:`AdaptiveDamping` law.
+        method: A name in :data:`METHODS`.
+        solver: QP backend of "qp", by its qpsolvers name.
+        gamma: Step length of "transpose", or None for the best one.
+    """
+
+    dt: float
+    damping: float | AdaptiveDamping
+    method: str
+    solver: str
+    gamma: float | None
+
+
+class Solution(NamedTuple):
+    """What a method returns.
+
+    Attributes:
+        dq: The step ``(nv,)``.
+        status: "optimal" for the QP, "closed form" for the unconstrained methods.
+        equality_multipliers: The QP's Lagrange multipliers of ``problem.equality`` (its rows'
+            order), None for the unconstrained methods or without equality rows.
+        inequality_multipliers: Likewise for ``problem.inequality``; each >= 0.
+    """
+
+    dq: np.ndarray
+    status: str
+    equality_multipliers: np.ndarray | None = None
+    inequality_multipliers: np.ndarray | None = None
+
+
+class Method(NamedTuple):
+    """A way to compute a step.
+
+    Attributes:
+        solve: ``solve(problem, options) -> Solution``.
+        sees_limits: Whether the method respects the problem's bounds and rows; the others
+            ignore them, and their results say so.
+    """
+
+    solve: Callable[[Problem, StepOptions], Solution]
+    sees_limits: bool
+
 
 SOLVER_OPTIONS: dict[str, dict[str, Any]] = {
     "daqp": {"primal_tol": 1e-12},
@@ -39,15 +90,17 @@ SPARSE_SOLVERS = ("osqp", "clarabel")
 def check_solver(solver: str) -> None:
     """Raise :class:`InvalidParameter` unless ``solver`` is a QP backend installed here."""
     if solver not in qpsolvers.available_solvers:
-        raise InvalidParameter(
-            f"QP solver {solver!r} is not installed; "
-            f"available: {sorted(qpsolvers.available_solvers)}"
-        )
+        installed = sorted(qpsolvers.available_solvers)
+        close = difflib.get_close_matches(str(solver), installed, n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        known = solver in qpsolvers.solvers.solve_function
+        what = "is not installed" if known else "is not a QP solver qpsolvers knows"
+        raise InvalidParameter(f"{solver!r} {what}{hint}; installed: {installed}")
 
 
-def qp(problem: Problem, solver: str = "daqp") -> np.ndarray:
+def qp(problem: Problem, solver: str = "daqp") -> Solution:
     """Solve the QP: daqp directly for "daqp" (:func:`qp_daqp`), any other backend through
-    qpsolvers (:func:`qp_qpsolvers`). Both give the same step.
+    qpsolvers (:func:`qp_qpsolvers`). Both give the same step and multipliers.
 
     Degrees of freedom whose bounds meet (a zero speed limit, a joint at its range's end
     asked to move out) are fixed and eliminated first, which some backends need.
@@ -63,13 +116,13 @@ def qp(problem: Problem, solver: str = "daqp") -> np.ndarray:
     fixed = problem.lower == problem.upper
     if fixed.any():
         return _qp_with_fixed_dofs(problem, solver, fixed)
-    x = qp_daqp(problem) if solver == "daqp" else qp_qpsolvers(problem, solver)
-    np.maximum(x, problem.lower, out=x)
-    np.minimum(x, problem.upper, out=x)
-    return x
+    solution = qp_daqp(problem) if solver == "daqp" else qp_qpsolvers(problem, solver)
+    np.maximum(solution.dq, problem.lower, out=solution.dq)
+    np.minimum(solution.dq, problem.upper, out=solution.dq)
+    return solution
 
 
-def qp_daqp(problem: Problem) -> np.ndarray:
+def qp_daqp(problem: Problem) -> Solution:
     """Solve the QP with one direct call to daqp, bounds passed as daqp's simple bounds."""
     nv = problem.lower.size
     upper, lower, sense = problem.upper, problem.lower, _SENSES.get(nv)
@@ -78,9 +131,10 @@ def qp_daqp(problem: Problem) -> np.ndarray:
     rows = _EMPTY.get(nv)
     if rows is None:
         rows = _EMPTY[nv] = np.zeros((0, nv))
-    if problem.equality is not None or problem.inequality is not None:
+    equality, inequality = problem.equality, problem.inequality
+    if equality is not None or inequality is not None:
         matrices, uppers, lowers, senses = [], [upper], [lower], [sense]
-        for block, kind in ((problem.equality, _DAQP_EQUAL), (problem.inequality, 0)):
+        for block, kind in ((equality, _DAQP_EQUAL), (inequality, 0)):
             if block is not None:
                 size = block.vector.size
                 matrices.append(block.matrix)
@@ -89,23 +143,35 @@ def qp_daqp(problem: Problem) -> np.ndarray:
                 senses.append(np.full(size, kind, dtype=np.intc))
         rows, upper = np.concatenate(matrices), np.concatenate(uppers)
         lower, sense = np.concatenate(lowers), np.concatenate(senses)
-    x, _, exitflag, _ = daqp.solve(
+    x, _, exitflag, info = daqp.solve(
         problem.hessian, problem.linear, rows, upper, lower, sense, **SOLVER_OPTIONS["daqp"]
     )
     if exitflag < 1 or not np.isfinite(x).all():
         raise NoSolutionFound(problem, "daqp", _DAQP_STATUS.get(exitflag, f"exit flag {exitflag}"))
-    return x
+    multipliers = info["lam"][nv:]
+    split = 0 if equality is None else equality.vector.size
+    return Solution(
+        x,
+        "optimal",
+        None if equality is None else multipliers[:split],
+        None if inequality is None else multipliers[split:],
+    )
 
 
 _Rows = TypeVar("_Rows", Equality, Inequality)
 
 
-def _qp_with_fixed_dofs(problem: Problem, solver: str, fixed: np.ndarray) -> np.ndarray:
+def _qp_with_fixed_dofs(problem: Problem, solver: str, fixed: np.ndarray) -> Solution:
     """Solve for the free degrees of freedom with the fixed ones moved to the right-hand sides."""
     x = problem.lower.copy()
     free = ~fixed
     if not free.any():
-        return x
+        return Solution(
+            x,
+            "optimal",
+            None if problem.equality is None else np.zeros(problem.equality.vector.size),
+            None if problem.inequality is None else np.zeros(problem.inequality.vector.size),
+        )
 
     def shifted(rows: _Rows | None) -> _Rows | None:
         if rows is None:
@@ -122,10 +188,11 @@ def _qp_with_fixed_dofs(problem: Problem, solver: str, fixed: np.ndarray) -> np.
         inequality=shifted(problem.inequality),
     )
     try:
-        x[free] = qp(reduced, solver)
+        solution = qp(reduced, solver)
     except NoSolutionFound as error:
         raise NoSolutionFound(problem, error.solver, error.status) from error
-    return x
+    x[free] = solution.dq
+    return solution._replace(dq=x)
 
 
 _DAQP_EQUAL = 5
@@ -142,7 +209,7 @@ _DAQP_STATUS = {
 }
 
 
-def qp_qpsolvers(problem: Problem, solver: str) -> np.ndarray:
+def qp_qpsolvers(problem: Problem, solver: str) -> Solution:
     """Solve the QP with a backend through qpsolvers.
 
     The limits' equality and inequality rows go to the backend as its ``A, b`` and ``G, h``.
@@ -169,7 +236,23 @@ def qp_qpsolvers(problem: Problem, solver: str) -> np.ndarray:
             raise NoSolutionFound(problem, solver, f"{type(error).__name__}: {error}") from error
     if not solution.found or solution.x is None or not np.all(np.isfinite(solution.x)):
         raise NoSolutionFound(problem, solver, _status(solution))
-    return np.array(solution.x, dtype=float)
+    return Solution(
+        np.array(solution.x, dtype=float),
+        "optimal",
+        _multipliers(solution.y, equality),
+        _multipliers(solution.z, inequality),
+    )
+
+
+def _multipliers(
+    values: np.ndarray | None, rows: Equality | Inequality | None
+) -> np.ndarray | None:
+    """A backend's multipliers of ``rows`` as an array, zeros where it gave none."""
+    if rows is None:
+        return None
+    if values is None:
+        return np.zeros(rows.vector.size)
+    return np.array(values, dtype=float).reshape(rows.vector.size)
 
 
 def dls(problem: Problem) -> np.ndarray:
@@ -222,3 +305,28 @@ def _status(solution: qpsolvers.Solution) -> str:
         if key in extras:
             return str(getattr(extras[key], "status", extras[key]))
     return "no solution" if not solution.found else "non-finite solution"
+
+
+def _qp_method(problem: Problem, options: StepOptions) -> Solution:
+    return qp(problem, options.solver)
+
+
+def _closed_form(step: Callable[[Problem, StepOptions], np.ndarray]) -> Method:
+    """A method that ignores the limits: its step, checked finite."""
+
+    def solve(problem: Problem, options: StepOptions) -> Solution:
+        dq = step(problem, options)
+        if not np.all(np.isfinite(dq)):
+            raise NoSolutionFound(problem, options.method, "non-finite step")
+        return Solution(dq, "closed form")
+
+    return Method(solve, sees_limits=False)
+
+
+METHODS: dict[str, Method] = {
+    "qp": Method(_qp_method, sees_limits=True),
+    "dls": _closed_form(lambda problem, options: dls(problem)),
+    "pinv": _closed_form(lambda problem, options: pinv(problem)),
+    "transpose": _closed_form(lambda problem, options: transpose(problem, options.gamma)),
+}
+"""The methods :func:`qpik.step` accepts, by name."""

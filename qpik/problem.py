@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TypeVar
 
 import numpy as np
 
@@ -37,6 +38,10 @@ class Problem:
         bounds: Each limit's own bounds (None for a limit without any), in the limits' order.
         equality: The limits' equality rows stacked, or None if no limit gives any.
         inequality: The limits' inequality rows stacked, or None if no limit gives any.
+        limit_names: Each limit's :attr:`Limit.name`, in the limits' order (as ``bounds``).
+        equality_sources: For each stacked equality row, the name of the limit that gave it and
+            the row's label.
+        inequality_sources: Likewise for the inequality rows.
     """
 
     jacobian: np.ndarray
@@ -47,6 +52,9 @@ class Problem:
     bounds: tuple[Bounds | None, ...] = ()
     equality: Equality | None = None
     inequality: Inequality | None = None
+    limit_names: tuple[str, ...] = ()
+    equality_sources: tuple[tuple[str, str], ...] = ()
+    inequality_sources: tuple[tuple[str, str], ...] = ()
     _hessian: np.ndarray | None = field(default=None, init=False, repr=False)
     _linear: np.ndarray | None = field(default=None, init=False, repr=False)
 
@@ -95,7 +103,9 @@ def build_problem(
     if isinstance(damping, AdaptiveDamping):
         damping = damping(goal_jacobian(config, tasks, residuals))
     lower, upper = _unbounded(nv)
-    bounds, equalities, inequalities = [], [], []
+    bounds: list[Bounds | None] = []
+    equalities: list[tuple[Equality, str]] = []
+    inequalities: list[tuple[Inequality, str]] = []
     for limit in limits:
         box = limit.bounds(config, dt)
         if box is not None:
@@ -109,10 +119,12 @@ def build_problem(
         bounds.append(box)
         equality = limit.equality(config, dt)
         if equality is not None and len(equality.vector):
-            equalities.append(equality)
+            equalities.append((equality, limit.name))
         inequality = limit.inequality(config, dt)
         if inequality is not None and len(inequality.vector):
-            inequalities.append(inequality)
+            inequalities.append((inequality, limit.name))
+    stacked_equality, equality_sources = _stack(equalities, Equality)
+    stacked_inequality, inequality_sources = _stack(inequalities, Inequality)
     problem = Problem(
         jacobian,
         target,
@@ -120,8 +132,11 @@ def build_problem(
         lower,
         upper,
         tuple(bounds),
-        Equality(*_stack(equalities)) if equalities else None,
-        Inequality(*_stack(inequalities)) if inequalities else None,
+        stacked_equality,
+        stacked_inequality,
+        tuple(limit.name for limit in limits),
+        equality_sources,
+        inequality_sources,
     )
     return problem, tuple(r.error for r in residuals)
 
@@ -138,9 +153,26 @@ def goal_jacobian(
     return np.concatenate(rows) if rows else np.zeros((0, config.model.nv))
 
 
-def _stack(rows: Sequence[Equality | Inequality]) -> tuple[np.ndarray, np.ndarray]:
-    return np.concatenate([r.matrix for r in rows]), np.concatenate([r.vector for r in rows])
+def _stack(
+    blocks: Sequence[tuple[_Rows, str]], kind: type[_Rows]
+) -> tuple[_Rows | None, tuple[tuple[str, str], ...]]:
+    """The limits' rows of one kind stacked, with (limit name, row label) per row."""
+    if not blocks:
+        return None, ()
+    sources = tuple(
+        (name, block.labels[i] if block.labels else str(i))
+        for block, name in blocks
+        for i in range(len(block.vector))
+    )
+    if len(blocks) == 1:
+        block = blocks[0][0]
+        return kind(block.matrix, block.vector), sources
+    matrix = np.concatenate([block.matrix for block, _ in blocks])
+    vector = np.concatenate([block.vector for block, _ in blocks])
+    return kind(matrix, vector), sources
 
+
+_Rows = TypeVar("_Rows", Equality, Inequality)
 
 _UNBOUNDED: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 

@@ -1,8 +1,7 @@
-"""step() computes one differential-IK step; solve() iterates steps to convergence."""
+"""step(): one differential-IK step, its result, and the limits that bound it."""
 
 from __future__ import annotations
 
-import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Literal, NamedTuple
@@ -10,13 +9,12 @@ from typing import Literal, NamedTuple
 import mujoco
 import numpy as np
 
-from . import methods
 from ._validate import positive
 from .configuration import Configuration
 from .damping import AdaptiveDamping, resolve_damping
-from .exceptions import InvalidParameter, NoSolutionFound
-from .limits.joint_velocity import JointVelocityLimit
-from .limits.limit import Limit, scalar_joints
+from .exceptions import InvalidParameter
+from .limits.limit import Limit
+from .methods import METHODS, Solution, StepOptions, check_solver
 from .problem import Problem, build_problem
 from .tasks.task import Task
 
@@ -26,26 +24,31 @@ SMALLEST_DT = 1e-9
 """Shortest timestep [s]: below it speeds ``dq / dt`` overflow."""
 
 BOUND_TOLERANCE = 1e-9
-"""A degree of freedom within this distance [rad or m] of a bound counts as at the bound."""
+"""A degree of freedom within this distance [rad or m] of a bound counts as at the bound, and a
+multiplier below this (relative to the objective's gradient) counts as zero."""
 
 
 class ActiveLimit(NamedTuple):
-    """A bound that binds the step: the step stops there and the tasks push against it.
+    """A bound or row that binds the step: its Lagrange multiplier is not zero, so the tasks
+    push against it.
 
     Attributes:
-        joint: Name of the joint.
-        side: "lower" or "upper".
-        limit: Class name of the limit that set the bound, e.g. "JointVelocityLimit".
-        bound: The bound on the joint's step [rad or m].
+        label: The joint of a bound, or the row's label (:attr:`Equality.labels`).
+        side: "lower" or "upper" for a bound, "equality" or "inequality" for a row.
+        limit: :attr:`Limit.name` of the limit that set it, e.g. "JointVelocityLimit".
+        bound: The bound on the joint's step [rad or m], or the row's right-hand side.
+        multiplier: The QP's multiplier (> 0 pushes toward more, or up against an upper bound or
+            an inequality row; < 0 against a lower bound).
     """
 
-    joint: str
-    side: Literal["lower", "upper"]
+    label: str
+    side: Literal["lower", "upper", "equality", "inequality"]
     limit: str
     bound: float
+    multiplier: float
 
     def __str__(self) -> str:
-        return f"{self.joint} {self.side} ({self.limit})"
+        return f"{self.label} {self.side} ({self.limit})"
 
 
 @dataclass(eq=False, slots=True)
@@ -61,8 +64,8 @@ class StepResult:
         task_errors: Each task's unweighted error before the step, in the order given.
         limits_ignored: True for the unconstrained methods, which never see the limits.
         problem: The assembled :class:`Problem`.
-        limits: The limits given to the step.
         model: The model stepped.
+        solution: The method's :class:`Solution`, with the QP's multipliers.
     """
 
     dq: np.ndarray
@@ -73,8 +76,8 @@ class StepResult:
     task_errors: tuple[np.ndarray, ...]
     limits_ignored: bool
     problem: Problem
-    limits: Sequence[Limit]
     model: mujoco.MjModel
+    solution: Solution
     _active: tuple[ActiveLimit, ...] | None = field(default=None, init=False, repr=False)
 
     @property
@@ -84,48 +87,14 @@ class StepResult:
 
     @property
     def active(self) -> tuple[ActiveLimit, ...]:
-        """The bounds that bind at the solution: the step stops at the bound and the tasks
-        push against it (the objective's gradient points out of the box there). Always empty
-        when the limits were ignored. Worked out on first access."""
+        """Every bound and row that binds at the solution, from the QP's multipliers, named by
+        limit and joint or row label. Always empty when the limits were ignored. Worked out on
+        first access."""
         if self._active is None:
             self._active = (
-                ()
-                if self.limits_ignored
-                else _active_limits(self.model, self.problem, self.limits, self.dq)
+                () if self.limits_ignored else binding(self.model, self.problem, self.solution)
             )
         return self._active
-
-
-class SolveResult(NamedTuple):
-    """What :func:`solve` found.
-
-    Attributes:
-        q: Final configuration ``(nq,)``.
-        converged: Whether every pose task (and base heading task) met its tolerances.
-        iterations: Steps taken by the returned attempt.
-        error_history: ``(iterations + 1, 2)``: the largest position error [m] and orientation
-            error [rad] over the pose tasks (and base heading tasks), before each step and after
-            the last.
-        trajectory: ``(iterations + 1, nq)`` configurations visited, the start first.
-        displacements: ``(iterations, nv)`` the steps ``dq`` taken.
-        steps: The :class:`StepResult` of each step, with its problem and binding limits.
-        step_times: ``(iterations,)`` wall time of each :func:`step` call [s].
-        attempts: Attempts made: the first and its restarts.
-        total_iterations: Steps taken by all attempts together (at most ``max_iters``).
-
-    The arrays and ``steps`` hold the returned (best) attempt.
-    """
-
-    q: np.ndarray
-    converged: bool
-    iterations: int
-    error_history: np.ndarray
-    trajectory: np.ndarray
-    displacements: np.ndarray
-    steps: tuple[StepResult, ...]
-    step_times: np.ndarray
-    attempts: int = 1
-    total_iterations: int = 0
 
 
 def step(
@@ -153,7 +122,7 @@ def step(
         damping: :math:`\lambda \ge 0`, used by "qp" and "dls"; or "adaptive" (an
             :class:`AdaptiveDamping` with its defaults), or an :class:`AdaptiveDamping`, which
             raises :math:`\lambda` near singularities. ``result.problem.damping`` is the λ used.
-        method: "qp", "dls", "pinv" or "transpose".
+        method: "qp", "dls", "pinv" or "transpose" (:data:`qpik.methods.METHODS`).
         solver: QP backend for "qp", by its qpsolvers name.
         gamma: Step length of "transpose"; None picks the best one along :math:`A^\top b`.
 
@@ -161,220 +130,63 @@ def step(
         InvalidParameter: for a bad dt, damping, method, solver, task or limit.
         NoSolutionFound: if the QP backend finds no solution.
     """
+    options = step_options(dt, damping, method, solver, gamma)
+    check_items(tasks, Task, "tasks")
+    check_items(limits, Limit, "limits")
+    return step_with(config, tasks, limits, options)
+
+
+def step_options(
+    dt: float,
+    damping: float | Literal["adaptive"] | AdaptiveDamping,
+    method: str,
+    solver: str,
+    gamma: float | None,
+) -> StepOptions:
+    """Check the arguments of :func:`step` that do not change from step to step.
+
+    Raises:
+        InvalidParameter: for a bad dt, damping, method or gamma.
+    """
     dt = positive(dt, "dt")
     if dt < SMALLEST_DT:
         raise InvalidParameter(f"dt must be >= {SMALLEST_DT:g} s, got {dt}")
-    resolved = resolve_damping(damping)
-    if method not in methods.METHODS:
-        raise InvalidParameter(f"method must be one of {methods.METHODS}, got {method!r}")
-    _check_items(tasks, Task, "tasks")
-    _check_items(limits, Limit, "limits")
-    problem, errors = build_problem(config, tasks, limits, dt, resolved)
-    if method == "qp":
-        dq = methods.qp(problem, solver)
-    else:
-        if method == "dls":
-            dq = methods.dls(problem)
-        elif method == "pinv":
-            dq = methods.pinv(problem)
-        else:
-            dq = methods.transpose(problem, None if gamma is None else positive(gamma, "gamma"))
-        if not np.all(np.isfinite(dq)):
-            raise NoSolutionFound(problem, method, "non-finite step")
+    if method not in METHODS:
+        raise InvalidParameter(f"method must be one of {tuple(METHODS)}, got {method!r}")
+    if METHODS[method].sees_limits:
+        check_solver(solver)
+    return StepOptions(
+        dt,
+        resolve_damping(damping),
+        method,
+        solver,
+        None if gamma is None else positive(gamma, "gamma"),
+    )
+
+
+def step_with(
+    config: Configuration, tasks: Sequence[Task], limits: Sequence[Limit], options: StepOptions
+) -> StepResult:
+    """:func:`step` with its options checked already."""
+    problem, errors = build_problem(config, tasks, limits, options.dt, options.damping)
+    method = METHODS[options.method]
+    solution = method.solve(problem, options)
     return StepResult(
-        dq=dq,
-        dt=dt,
-        method=method,
-        solver=solver if method == "qp" else None,
-        status="optimal" if method == "qp" else "closed form",
+        dq=solution.dq,
+        dt=options.dt,
+        method=options.method,
+        solver=options.solver if method.sees_limits else None,
+        status=solution.status,
         task_errors=errors,
-        limits_ignored=method != "qp",
+        limits_ignored=not method.sees_limits,
         problem=problem,
-        limits=limits,
         model=config.model,
+        solution=solution,
     )
 
 
-def solve(
-    config: Configuration,
-    tasks: Sequence[Task],
-    limits: Sequence[Limit] = (),
-    dt: float = 0.01,
-    damping: float | Literal["adaptive"] | AdaptiveDamping = 1e-2,
-    method: Method = "qp",
-    solver: str = "daqp",
-    tol: float = 1e-5,
-    position_tol: float | None = None,
-    orientation_tol: float | None = None,
-    max_iters: int = 1000,
-    max_time: float | None = None,
-    restarts: int = 0,
-    seed: int | None = None,
-    max_step: float | None = None,
-    gamma: float | None = None,
-) -> SolveResult:
-    """Iterate :func:`step` and :meth:`Configuration.integrate` until the pose tasks converge.
-
-    The first attempt starts from ``config``; each restart from a configuration drawn
-    uniformly inside the joint ranges by ``np.random.default_rng(seed)``. With restarts, an
-    attempt that stalls (its error, relative to the tolerance, falls by less than a factor
-    :data:`STALL_FACTOR` over :data:`STALL_ITERS` steps) gives way to the next one. The best
-    attempt is returned, with ``converged=False`` when none met the tolerances; ``config``
-    ends at its configuration. Under the QP with a :class:`JointPositionLimit`, every
-    configuration visited, and so the one returned, is within the joint ranges.
-
-    Args:
-        tol: Tolerance on the position [m] and orientation [rad] errors of every pose task.
-        position_tol: Position tolerance [m], overriding ``tol``.
-        orientation_tol: Orientation tolerance [rad], overriding ``tol``.
-        max_iters: Most steps to take in all attempts together.
-        max_time: Wall-time budget [s] for all attempts together, or None. Results then
-            depend on the machine's speed; with ``max_iters`` alone they are repeatable.
-        restarts: Most restarts from random configurations after the first attempt.
-        seed: Seed of the random restarts.
-        max_step: A trust region: at most this much [rad or m] per hinge and slide joint and
-            step, on top of ``limits`` (a :class:`JointVelocityLimit` of ``max_step / dt``).
-            Full Newton steps from far seeds wander into joint-limit traps; 0.5 rad suits
-            arms solving for far targets.
-
-    The other arguments are those of :func:`step`. Convergence is judged on the
-    :class:`PoseTask` s among ``tasks``, on the parts they weigh (a position-only task has no
-    orientation error), and on the heading error of the :class:`BaseHeadingTask` s, as an
-    orientation error; other tasks shape the path but are not goals.
-    """
-    _check_items(tasks, Task, "tasks")
-    goals = [task for task in tasks if task.goal_error(config) is not None]
-    if not goals:
-        raise InvalidParameter(
-            "solve needs a task with a goal to judge convergence (a task whose goal_error is "
-            "not None, such as a PoseTask)"
-        )
-    tolerance = (
-        positive(tol if position_tol is None else position_tol, "position_tol"),
-        positive(tol if orientation_tol is None else orientation_tol, "orientation_tol"),
-    )
-    for name, count in (("max_iters", max_iters), ("restarts", restarts)):
-        if isinstance(count, bool) or not isinstance(count, int) or count < 0:
-            raise InvalidParameter(f"{name} must be an int >= 0, got {count!r}")
-    if max_step is not None:
-        trust = JointVelocityLimit(
-            config.model, positive(max_step, "max_step") / positive(dt, "dt")
-        )
-        limits = [*limits, trust]
-    deadline = np.inf if max_time is None else time.perf_counter() + positive(max_time, "max_time")
-    rng = np.random.default_rng(seed)
-    best: _Attempt | None = None
-    budget = max_iters
-    for attempt in range(restarts + 1):
-        if attempt:
-            config.update(random_configuration(config.model, rng))
-        run = _attempt(
-            config,
-            tasks,
-            limits,
-            goals,
-            tolerance,
-            budget,
-            deadline,
-            restarts > attempt,
-            (dt, damping, method, solver, gamma),
-        )
-        budget -= len(run.steps)
-        if best is None or run.score < best.score:
-            best = run
-        if best.score <= 1.0 or budget <= 0 or time.perf_counter() >= deadline:
-            break
-    assert best is not None
-    config.update(best.trajectory[-1])
-    return SolveResult(
-        q=config.q,
-        converged=best.score <= 1.0,
-        iterations=len(best.steps),
-        error_history=np.array(best.history),
-        trajectory=np.array(best.trajectory),
-        displacements=np.array([s.dq for s in best.steps]).reshape(-1, config.model.nv),
-        steps=tuple(best.steps),
-        step_times=np.array(best.times),
-        attempts=attempt + 1,
-        total_iterations=max_iters - budget,
-    )
-
-
-STALL_ITERS = 20
-"""Window [steps] over which a restartable attempt must make progress."""
-
-STALL_FACTOR = 2.0
-"""Least factor by which its error must fall over :data:`STALL_ITERS` steps."""
-
-
-class _Attempt(NamedTuple):
-    score: float
-    history: list[tuple[float, float]]
-    trajectory: list[np.ndarray]
-    steps: list[StepResult]
-    times: list[float]
-
-
-def _attempt(
-    config: Configuration,
-    tasks: Sequence[Task],
-    limits: Sequence[Limit],
-    goals: list[Task],
-    tolerance: tuple[float, float],
-    budget: int,
-    deadline: float,
-    may_stall: bool,
-    options: tuple[float, object, Method, str, float | None],
-) -> _Attempt:
-    """Descend from ``config`` until converged, out of budget or time, or stalled."""
-    dt, damping, method, solver, gamma = options
-    history = [goal_errors(config, goals)]
-    position_tol, orientation_tol = tolerance
-
-    def score(errors: tuple[float, float]) -> float:
-        return max(errors[0] / position_tol, errors[1] / orientation_tol)
-
-    trajectory = [config.q]
-    steps: list[StepResult] = []
-    times: list[float] = []
-    scores = [score(history[-1])]
-    while scores[-1] > 1.0 and len(steps) < budget and time.perf_counter() < deadline:
-        if may_stall and len(scores) > STALL_ITERS:
-            if scores[-1] * STALL_FACTOR > scores[-1 - STALL_ITERS]:
-                break
-        start = time.perf_counter()
-        result = step(config, tasks, dt, limits, damping, method, solver, gamma)  # type: ignore[arg-type]
-        times.append(time.perf_counter() - start)
-        config.integrate(result.dq)
-        steps.append(result)
-        history.append(goal_errors(config, goals))
-        trajectory.append(config.q)
-        scores.append(score(history[-1]))
-    return _Attempt(scores[-1], history, trajectory, steps, times)
-
-
-def random_configuration(model: mujoco.MjModel, rng: np.random.Generator) -> np.ndarray:
-    """``model.qpos0`` with every limited hinge and slide joint drawn uniformly in its range."""
-    q = model.qpos0.copy()
-    for joint in scalar_joints(model):
-        if model.jnt_limited[joint]:
-            low, high = model.jnt_range[joint]
-            q[model.jnt_qposadr[joint]] = rng.uniform(low, high)
-    return q
-
-
-def goal_errors(config: Configuration, goals: Sequence[Task]) -> tuple[float, float]:
-    """Largest position [m] and orientation [rad] goal error over ``goals``
-    (:meth:`Task.goal_error`); tasks without a goal count as 0."""
-    position = orientation = 0.0
-    for goal in goals:
-        errors = goal.goal_error(config)
-        if errors is not None:
-            position, orientation = max(position, errors[0]), max(orientation, errors[1])
-    return position, orientation
-
-
-def _check_items(items: Sequence[object], kind: type, name: str) -> None:
+def check_items(items: Sequence[object], kind: type, name: str) -> None:
+    """Raise :class:`InvalidParameter` unless ``items`` is a list or tuple of ``kind``."""
     if not isinstance(items, list | tuple) and (
         isinstance(items, str | bytes) or not isinstance(items, Sequence)
     ):
@@ -384,29 +196,57 @@ def _check_items(items: Sequence[object], kind: type, name: str) -> None:
             raise InvalidParameter(f"{name} must hold {kind.__name__}s, got {item!r}")
 
 
-def _active_limits(
-    model: mujoco.MjModel, problem: Problem, limits: Sequence[Limit], dq: np.ndarray
-) -> tuple[ActiveLimit, ...]:
-    gradient = problem.hessian @ dq + problem.linear
-    push = BOUND_TOLERANCE * max(1.0, float(np.abs(problem.linear).max(initial=0.0)))
+def binding(model: mujoco.MjModel, problem: Problem, solution: Solution) -> tuple[ActiveLimit, ...]:
+    r"""The bounds and rows with non-zero multipliers at the QP's solution.
+
+    The rows' multipliers are the backend's; the bounds' follow from stationarity,
+    :math:`\mu = -(H \Delta q + c + M_{eq}^\top y + M_{in}^\top z)`, which also covers degrees
+    of freedom fixed before the solve. A bound binds where the step is at it and :math:`\mu`
+    pushes against it (> 0 at an upper bound, < 0 at a lower one); every limit whose own
+    bound is the tightest one there is named.
+    """
+    tolerance = BOUND_TOLERANCE * max(1.0, float(np.abs(problem.linear).max(initial=0.0)))
+    gradient = problem.hessian @ solution.dq + problem.linear
+    active: list[ActiveLimit] = []
+    for block, values, sources, side in (
+        (problem.equality, solution.equality_multipliers, problem.equality_sources, "equality"),
+        (
+            problem.inequality,
+            solution.inequality_multipliers,
+            problem.inequality_sources,
+            "inequality",
+        ),
+    ):
+        if block is None or values is None:
+            continue
+        gradient += values @ block.matrix
+        for k in np.flatnonzero(np.abs(values) > tolerance):
+            name, label = sources[k]
+            row = float(block.vector[k])
+            active.append(ActiveLimit(label, side, name, row, float(values[k])))  # type: ignore[arg-type]
+    return (*active, *_binding_bounds(model, problem, solution.dq, -gradient, tolerance))
+
+
+def _binding_bounds(
+    model: mujoco.MjModel,
+    problem: Problem,
+    dq: np.ndarray,
+    multipliers: np.ndarray,
+    tolerance: float,
+) -> list[ActiveLimit]:
     every_dof = np.arange(model.nv)
     active = []
-    for limit, box in zip(limits, problem.bounds, strict=True):
+    for name, box in zip(problem.limit_names, problem.bounds, strict=True):
         if box is None:
             continue
         dofs = every_dof[box.dofs]
         for side, own, final, pushing in (
-            ("lower", box.lower, problem.lower[dofs], gradient[dofs] > push),
-            ("upper", box.upper, problem.upper[dofs], gradient[dofs] < -push),
+            ("lower", box.lower, problem.lower[dofs], multipliers[dofs] < -tolerance),
+            ("upper", box.upper, problem.upper[dofs], multipliers[dofs] > tolerance),
         ):
             at_bound = np.abs(dq[dofs] - final) <= BOUND_TOLERANCE * np.maximum(1.0, np.abs(final))
             for k in np.flatnonzero((own == final) & at_bound & pushing):
-                active.append(
-                    ActiveLimit(
-                        joint=model.joint(model.dof_jntid[dofs[k]]).name,
-                        side=side,  # type: ignore[arg-type]
-                        limit=type(limit).__name__,
-                        bound=float(final[k]),
-                    )
-                )
-    return tuple(active)
+                joint = model.joint(model.dof_jntid[dofs[k]]).name
+                bound, multiplier = float(final[k]), float(multipliers[dofs[k]])
+                active.append(ActiveLimit(joint, side, name, bound, multiplier))  # type: ignore[arg-type]
+    return active

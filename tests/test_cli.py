@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 import qpik
-from qpik.cli import main
-from qpik.compare import summarize
-from qpik.scenario import load_scenario
+from qpik.experiments.cli import main
+from qpik.experiments.compare import summarize
+from qpik.experiments.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 MAIN_JOB = ROOT / "tasks" / "panda_reach.toml"

@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 
 import qpik
-from qpik.cli import main
-from qpik.compare import Comparison, compare
 from qpik.damping import AdaptiveDamping
-from qpik.scenario import load_scenario
+from qpik.experiments.cli import main
+from qpik.experiments.compare import Comparison, compare
+from qpik.experiments.scenario import load_scenario
 
 TASKS = Path(__file__).resolve().parents[1] / "tasks"
 
@@ -41,7 +41,7 @@ def singularity() -> Comparison:
     return compare(TASKS / "ur5e_singularity.toml", ["qp", "dls", "pinv", "qp+adaptive"])
 
 
-def rows(comparison: Comparison) -> dict[str, qpik.compare.RunSummary]:
+def rows(comparison: Comparison) -> dict[str, qpik.RunSummary]:
     return {row.method: row for row in comparison.rows}
 
 

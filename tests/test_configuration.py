@@ -5,7 +5,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
-from conftest import ROBOTS, random_q
+from helpers import ROBOTS, random_q
 
 import qpik
 from qpik import se3

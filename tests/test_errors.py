@@ -30,7 +30,12 @@ def reaching() -> tuple[qpik.Configuration, qpik.PoseTask]:
         ({"damping": -1e-3}, qpik.InvalidParameter, "damping must be >= 0"),
         ({"damping": float("inf")}, qpik.NonFiniteValue, "damping"),
         ({"method": "newton"}, qpik.InvalidParameter, "'qp', 'dls', 'pinv', 'transpose'"),
-        ({"solver": "gurobi"}, qpik.InvalidParameter, "available: .*daqp"),
+        (
+            {"solver": "gurobi"},
+            qpik.InvalidParameter,
+            "gurobi. is not installed; installed: .*daqp",
+        ),
+        ({"solver": "dapq"}, qpik.InvalidParameter, "not a QP solver.*did you mean .daqp."),
         ({"method": "transpose", "gamma": -1.0}, qpik.InvalidParameter, "gamma must be > 0"),
         ({"limits": "joint"}, qpik.InvalidParameter, "list of Limits"),
         ({"limits": [object()]}, qpik.InvalidParameter, "must hold Limits"),

@@ -8,14 +8,14 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
-from conftest import finite_difference, solver_params
+from helpers import finite_difference, solver_params
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 import qpik
-from qpik.baselines import UnicycleCommand, polar_controller, unicycle_step
-from qpik.scenario import load_scenario
+from qpik.experiments.scenario import load_scenario
+from qpik.mobile.baselines import UnicycleCommand, polar_controller, unicycle_step
 
 ROOT = Path(__file__).resolve().parents[1]
 MODEL = qpik.load_robot("diffdrive_arm")

@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 import qpsolvers
-from conftest import solver_params
+from helpers import solver_params
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays

@@ -5,7 +5,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
-from conftest import solver_params
+from helpers import solver_params
 from reliability import fuzz
 from soak import soak
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import random_q
+from helpers import random_q
 
 import qpik
 from qpik.robots import ROBOTS_DIR

@@ -8,7 +8,7 @@ import pytest
 
 import qpik
 from qpik import methods
-from qpik.step import random_configuration
+from qpik.solve import random_configuration
 
 SEED_START = np.array([0.3, -0.5])
 SEED_TARGET = np.array([3.5, 1.0, 0.0])
@@ -101,7 +101,8 @@ def test_lean_daqp_path_equals_the_qpsolvers_path(panda: mujoco.MjModel) -> None
         posture = qpik.PostureTask(panda, cost=0.05)
         for given in ((), limits):
             problem = qpik.step(config, [task, posture], dt=0.01, limits=given).problem
-            lean, generic = methods.qp_daqp(problem), methods.qp_qpsolvers(problem, "daqp")
+            lean = methods.qp_daqp(problem).dq
+            generic = methods.qp_qpsolvers(problem, "daqp").dq
             np.testing.assert_allclose(lean, generic, atol=1e-9)
             bound += bool(given) and bool(np.any((lean <= problem.lower) | (lean >= problem.upper)))
     assert bound >= 10, "the limited problems must bind"

@@ -5,7 +5,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
-from conftest import random_q, solver_params
+from helpers import random_q, solver_params
 
 import qpik
 
@@ -144,7 +144,7 @@ def test_result_carries_diagnostics(panda: mujoco.MjModel) -> None:
     joint_of = {panda.joint(j).name: panda.jnt_dofadr[j] for j in range(panda.njnt)}
     for active in result.active:
         assert active.limit == "JointVelocityLimit"
-        assert result.dq[joint_of[active.joint]] == pytest.approx(active.bound, abs=1e-9)
+        assert result.dq[joint_of[active.label]] == pytest.approx(active.bound, abs=1e-9)
         assert abs(active.bound) == pytest.approx(0.01 * 2.175, rel=0.21)
     dls = qpik.step(config, [task], dt=0.01, limits=[qpik.JointVelocityLimit(panda)], method="dls")
     assert dls.solver is None and dls.active == () and dls.limits_ignored

@@ -12,7 +12,7 @@ import numpy.typing as npt
 from .._validate import finite_array, positive
 from ..configuration import Configuration
 from ..exceptions import MissingLimits
-from ..planar_base import planar_base_joints
+from ..mobile.planar_base import planar_base_joints
 from .limit import Equality, Inequality, Limit
 
 WHEEL_RADIUS = "wheel_radius"

@@ -12,8 +12,8 @@ from .._validate import finite_array, positive, scalar
 from .._validate import gain as validate_gain
 from ..configuration import Configuration
 from ..exceptions import InvalidParameter, InvalidTarget
-from ..planar_base import planar_base_joints
-from ..polar import PolarCoordinates, polar_coordinates
+from ..mobile.planar_base import planar_base_joints
+from ..mobile.polar import PolarCoordinates, polar_coordinates
 from .task import Task
 
 

@@ -13,16 +13,17 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from ._validate import positive
-from .baselines import check_polar_gains
-from .configuration import Configuration
-from .damping import AdaptiveDamping
-from .exceptions import QpikError, ScenarioError
-from .limits.limit import SCENARIO_LIMITS, Limit
-from .methods import METHODS, check_solver
-from .robots import load_robot
-from .step import Method, SolveResult, solve
-from .tasks.task import SCENARIO_TASKS, Task
+from .._validate import positive
+from ..configuration import Configuration
+from ..damping import AdaptiveDamping
+from ..exceptions import QpikError, ScenarioError
+from ..limits.limit import SCENARIO_LIMITS, Limit
+from ..methods import METHODS, check_solver
+from ..mobile.baselines import check_polar_gains
+from ..robots import load_robot
+from ..solve import SolveResult, solve
+from ..step import Method
+from ..tasks.task import SCENARIO_TASKS, Task
 
 TOP_KEYS: dict[str, Any] = {
     "description": str,
@@ -133,7 +134,7 @@ def _build(path: Path, data: dict[str, Any]) -> Scenario:
     if values["steps"] < 0:
         raise ScenarioError(f"{path}: steps must be >= 0, got {values['steps']}")
     if values["method"] not in METHODS:
-        raise ScenarioError(f"{path}: method must be one of {METHODS}, got {values['method']!r}")
+        raise ScenarioError(f"{path}: method must be one of {tuple(METHODS)}, got {values['method']!r}")
     check_solver(values["solver"])
     model = load_robot(values["robot"])
     with _located(path, "start"):

@@ -13,17 +13,17 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .baselines import polar_controller
-from .configuration import Configuration
-from .damping import AdaptiveDamping, smallest_singular_value
-from .exceptions import InvalidParameter
-from .limits.diff_drive import DiffDriveBase
-from .limits.joint_position import JointPositionLimit
-from .methods import METHODS
-from .problem import goal_jacobian
+from ..configuration import Configuration
+from ..damping import AdaptiveDamping, smallest_singular_value
+from ..exceptions import InvalidParameter
+from ..limits.diff_drive import DiffDriveBase
+from ..limits.joint_position import JointPositionLimit
+from ..methods import METHODS
+from ..mobile.baselines import polar_controller
+from ..problem import goal_jacobian
+from ..solve import SolveResult, goal_errors
+from ..tasks.base_heading import BaseHeadingTask
 from .scenario import Scenario, load_scenario
-from .step import SolveResult, goal_errors
-from .tasks.base_heading import BaseHeadingTask
 
 ADAPTIVE = "+adaptive"
 """Suffix of a row label that runs its method with :class:`AdaptiveDamping`, e.g. "qp+adaptive"."""

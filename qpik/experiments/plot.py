@@ -6,9 +6,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ..exceptions import QpikError
+from ..limits.joint_position import JointPositionLimit
 from .compare import Comparison
-from .exceptions import QpikError
-from .limits.joint_position import JointPositionLimit
 
 
 def plot_comparison(comparison: Comparison, path: str | Path) -> None:

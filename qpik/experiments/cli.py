@@ -7,9 +7,9 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from ..exceptions import QpikError
+from ..methods import METHODS
 from .compare import DEFAULT_ROWS, RunSummary, check_rows, compare, summarize
-from .exceptions import QpikError
-from .methods import METHODS
 from .scenario import Scenario, load_scenario
 
 

@@ -7,8 +7,8 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
-from .exceptions import InvalidJoint
-from .limits.limit import joint_index
+from ..exceptions import InvalidJoint
+from ..limits.limit import joint_index
 
 
 class PlanarBaseJoints(NamedTuple):

@@ -1,0 +1,1 @@
+"""Experiment tooling: scenario files, comparisons of methods, the ``qpik`` command and plots."""

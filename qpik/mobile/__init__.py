@@ -1,0 +1,1 @@
+"""Mobile bases: planar base joints, polar coordinates to a goal, the polar-controller baseline."""

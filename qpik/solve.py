@@ -1,0 +1,221 @@
+"""solve(): iterate steps to convergence, with random restarts, a trust region and a deadline."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from typing import Literal, NamedTuple
+
+import mujoco
+import numpy as np
+
+from ._validate import positive
+from .configuration import Configuration
+from .damping import AdaptiveDamping
+from .exceptions import InvalidParameter
+from .limits.joint_velocity import JointVelocityLimit
+from .limits.limit import Limit, scalar_joints
+from .methods import StepOptions
+from .step import Method, StepResult, check_items, step_options, step_with
+from .tasks.task import Task
+
+
+class SolveResult(NamedTuple):
+    """What :func:`solve` found.
+
+    Attributes:
+        q: Final configuration ``(nq,)``.
+        converged: Whether every pose task (and base heading task) met its tolerances.
+        iterations: Steps taken by the returned attempt.
+        error_history: ``(iterations + 1, 2)``: the largest position error [m] and orientation
+            error [rad] over the pose tasks (and base heading tasks), before each step and after
+            the last.
+        trajectory: ``(iterations + 1, nq)`` configurations visited, the start first.
+        displacements: ``(iterations, nv)`` the steps ``dq`` taken.
+        steps: The :class:`StepResult` of each step, with its problem and binding limits.
+        step_times: ``(iterations,)`` wall time of each :func:`step` call [s].
+        attempts: Attempts made: the first and its restarts.
+        total_iterations: Steps taken by all attempts together (at most ``max_iters``).
+
+    The arrays and ``steps`` hold the returned (best) attempt.
+    """
+
+    q: np.ndarray
+    converged: bool
+    iterations: int
+    error_history: np.ndarray
+    trajectory: np.ndarray
+    displacements: np.ndarray
+    steps: tuple[StepResult, ...]
+    step_times: np.ndarray
+    attempts: int = 1
+    total_iterations: int = 0
+
+
+def solve(
+    config: Configuration,
+    tasks: Sequence[Task],
+    limits: Sequence[Limit] = (),
+    dt: float = 0.01,
+    damping: float | Literal["adaptive"] | AdaptiveDamping = 1e-2,
+    method: Method = "qp",
+    solver: str = "daqp",
+    tol: float = 1e-5,
+    position_tol: float | None = None,
+    orientation_tol: float | None = None,
+    max_iters: int = 1000,
+    max_time: float | None = None,
+    restarts: int = 0,
+    seed: int | None = None,
+    max_step: float | None = None,
+    gamma: float | None = None,
+) -> SolveResult:
+    """Iterate :func:`step` and :meth:`Configuration.integrate` until the pose tasks converge.
+
+    The first attempt starts from ``config``; each restart from a configuration drawn
+    uniformly inside the joint ranges by ``np.random.default_rng(seed)``. With restarts, an
+    attempt that stalls (its error, relative to the tolerance, falls by less than a factor
+    :data:`STALL_FACTOR` over :data:`STALL_ITERS` steps) gives way to the next one. The best
+    attempt is returned, with ``converged=False`` when none met the tolerances; ``config``
+    ends at its configuration. Under the QP with a :class:`JointPositionLimit`, every
+    configuration visited, and so the one returned, is within the joint ranges.
+
+    Args:
+        tol: Tolerance on the position [m] and orientation [rad] errors of every pose task.
+        position_tol: Position tolerance [m], overriding ``tol``.
+        orientation_tol: Orientation tolerance [rad], overriding ``tol``.
+        max_iters: Most steps to take in all attempts together.
+        max_time: Wall-time budget [s] for all attempts together, or None. Results then
+            depend on the machine's speed; with ``max_iters`` alone they are repeatable.
+        restarts: Most restarts from random configurations after the first attempt.
+        seed: Seed of the random restarts.
+        max_step: A trust region: at most this much [rad or m] per hinge and slide joint and
+            step, on top of ``limits`` (a :class:`JointVelocityLimit` of ``max_step / dt``).
+            Full Newton steps from far seeds wander into joint-limit traps; 0.5 rad suits
+            arms solving for far targets.
+
+    The other arguments are those of :func:`step`. Convergence is judged on the
+    :class:`PoseTask` s among ``tasks``, on the parts they weigh (a position-only task has no
+    orientation error), and on the heading error of the :class:`BaseHeadingTask` s, as an
+    orientation error; other tasks shape the path but are not goals.
+    """
+    options = step_options(dt, damping, method, solver, gamma)
+    check_items(tasks, Task, "tasks")
+    check_items(limits, Limit, "limits")
+    goals = [task for task in tasks if task.goal_error(config) is not None]
+    if not goals:
+        raise InvalidParameter(
+            "solve needs a task with a goal to judge convergence (a task whose goal_error is "
+            "not None, such as a PoseTask)"
+        )
+    tolerance = (
+        positive(tol if position_tol is None else position_tol, "position_tol"),
+        positive(tol if orientation_tol is None else orientation_tol, "orientation_tol"),
+    )
+    for name, count in (("max_iters", max_iters), ("restarts", restarts)):
+        if isinstance(count, bool) or not isinstance(count, int) or count < 0:
+            raise InvalidParameter(f"{name} must be an int >= 0, got {count!r}")
+    if max_step is not None:
+        limits = [*limits, JointVelocityLimit(config.model, positive(max_step, "max_step") / dt)]
+    deadline = np.inf if max_time is None else time.perf_counter() + positive(max_time, "max_time")
+    rng = np.random.default_rng(seed)
+    best: _Attempt | None = None
+    budget = max_iters
+    for attempt in range(restarts + 1):
+        if attempt:
+            config.update(random_configuration(config.model, rng))
+        run = _attempt(
+            config, tasks, limits, options, goals, tolerance, budget, deadline, restarts > attempt
+        )
+        budget -= len(run.steps)
+        if best is None or run.score < best.score:
+            best = run
+        if best.score <= 1.0 or budget <= 0 or time.perf_counter() >= deadline:
+            break
+    assert best is not None
+    config.update(best.trajectory[-1])
+    return SolveResult(
+        q=config.q,
+        converged=best.score <= 1.0,
+        iterations=len(best.steps),
+        error_history=np.array(best.history),
+        trajectory=np.array(best.trajectory),
+        displacements=np.array([s.dq for s in best.steps]).reshape(-1, config.model.nv),
+        steps=tuple(best.steps),
+        step_times=np.array(best.times),
+        attempts=attempt + 1,
+        total_iterations=max_iters - budget,
+    )
+
+
+STALL_ITERS = 20
+"""Window [steps] over which a restartable attempt must make progress."""
+
+STALL_FACTOR = 2.0
+"""Least factor by which its error must fall over :data:`STALL_ITERS` steps."""
+
+
+class _Attempt(NamedTuple):
+    score: float
+    history: list[tuple[float, float]]
+    trajectory: list[np.ndarray]
+    steps: list[StepResult]
+    times: list[float]
+
+
+def _attempt(
+    config: Configuration,
+    tasks: Sequence[Task],
+    limits: Sequence[Limit],
+    options: StepOptions,
+    goals: list[Task],
+    tolerance: tuple[float, float],
+    budget: int,
+    deadline: float,
+    may_stall: bool,
+) -> _Attempt:
+    """Descend from ``config`` until converged, out of budget or time, or stalled."""
+    history = [goal_errors(config, goals)]
+    position_tol, orientation_tol = tolerance
+
+    def score(errors: tuple[float, float]) -> float:
+        return max(errors[0] / position_tol, errors[1] / orientation_tol)
+
+    trajectory = [config.q]
+    steps: list[StepResult] = []
+    times: list[float] = []
+    scores = [score(history[-1])]
+    while scores[-1] > 1.0 and len(steps) < budget and time.perf_counter() < deadline:
+        if may_stall and len(scores) > STALL_ITERS:
+            if scores[-1] * STALL_FACTOR > scores[-1 - STALL_ITERS]:
+                break
+        start = time.perf_counter()
+        result = step_with(config, tasks, limits, options)
+        times.append(time.perf_counter() - start)
+        config.integrate(result.dq)
+        steps.append(result)
+        history.append(goal_errors(config, goals))
+        trajectory.append(config.q)
+        scores.append(score(history[-1]))
+    return _Attempt(scores[-1], history, trajectory, steps, times)
+
+
+def random_configuration(model: mujoco.MjModel, rng: np.random.Generator) -> np.ndarray:
+    """``model.qpos0`` with every limited hinge and slide joint drawn uniformly in its range."""
+    q = model.qpos0.copy()
+    for joint in scalar_joints(model):
+        if model.jnt_limited[joint]:
+            low, high = model.jnt_range[joint]
+            q[model.jnt_qposadr[joint]] = rng.uniform(low, high)
+    return q
+
+
+def goal_errors(config: Configuration, goals: Sequence[Task]) -> tuple[float, float]:
+    """Largest position [m] and orientation [rad] goal error over ``goals``
+    (:meth:`Task.goal_error`); tasks without a goal count as 0."""
+    position = orientation = 0.0
+    for goal in goals:
+        errors = goal.goal_error(config)
+        if errors is not None:
+            position, orientation = max(position, errors[0]), max(orientation, errors[1])
+    return position, orientation
