@@ -93,9 +93,9 @@ def check_solver(solver: str) -> None:
         installed = sorted(qpsolvers.available_solvers)
         close = difflib.get_close_matches(str(solver), installed, n=1)
         hint = f" (did you mean {close[0]!r}?)" if close else ""
-        known = solver in qpsolvers.solvers.solve_function
-        what = "is not installed" if known else "is not a QP solver qpsolvers knows"
-        raise InvalidParameter(f"{solver!r} {what}{hint}; installed: {installed}")
+        raise InvalidParameter(
+            f"QP solver {solver!r} is not installed{hint}; installed: {installed}"
+        )
 
 
 def qp(problem: Problem, solver: str = "daqp") -> Solution:

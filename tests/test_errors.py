@@ -35,7 +35,7 @@ def reaching() -> tuple[qpik.Configuration, qpik.PoseTask]:
             qpik.InvalidParameter,
             "gurobi. is not installed; installed: .*daqp",
         ),
-        ({"solver": "dapq"}, qpik.InvalidParameter, "not a QP solver.*did you mean .daqp."),
+        ({"solver": "dapq"}, qpik.InvalidParameter, "dapq. is not installed .did you mean .daqp."),
         ({"method": "transpose", "gamma": -1.0}, qpik.InvalidParameter, "gamma must be > 0"),
         ({"limits": "joint"}, qpik.InvalidParameter, "list of Limits"),
         ({"limits": [object()]}, qpik.InvalidParameter, "must hold Limits"),

@@ -134,7 +134,9 @@ def _build(path: Path, data: dict[str, Any]) -> Scenario:
     if values["steps"] < 0:
         raise ScenarioError(f"{path}: steps must be >= 0, got {values['steps']}")
     if values["method"] not in METHODS:
-        raise ScenarioError(f"{path}: method must be one of {tuple(METHODS)}, got {values['method']!r}")
+        raise ScenarioError(
+            f"{path}: method must be one of {tuple(METHODS)}, got {values['method']!r}"
+        )
     check_solver(values["solver"])
     model = load_robot(values["robot"])
     with _located(path, "start"):
