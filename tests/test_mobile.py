@@ -212,11 +212,13 @@ def test_unicycle_step_follows_the_arc() -> None:
     )
 
 
-def test_base_heading_jacobian_matches_finite_differences() -> None:
+def test_base_heading_jacobian_is_the_yaw_derivative() -> None:
+    """The yaw row matches finite differences along the yaw; x, y and the arm get nothing."""
     rng = np.random.default_rng(12)
     task = qpik.BaseHeadingTask(MODEL, bearing_gain=0.07, heading_gain=-0.02, blend_radius=0.3)
     config = qpik.Configuration(MODEL)
     checked = {"far": 0, "blend": 0, "at goal": 0}
+    yaw = np.eye(MODEL.nv)[2]
     for trial in range(60):
         q = config.q
         q[:3] = rng.uniform([-2, -2, -np.pi], [2, 2, np.pi])
@@ -234,12 +236,59 @@ def test_base_heading_jacobian_matches_finite_differences() -> None:
             or abs(abs(polar.heading_error) - np.pi) < 1e-3
         ):
             continue
-        v = rng.normal(size=MODEL.nv)
+        turn = rng.normal() * yaw
+        jacobian = task.jacobian(config)
         np.testing.assert_allclose(
-            task.jacobian(config) @ v, finite_difference(task, config, v), atol=1e-6
+            jacobian @ turn, finite_difference(task, config, turn), atol=1e-6
         )
+        np.testing.assert_array_equal(jacobian[0], yaw)
         checked[["at goal", "blend", "far"][min(trial % 3, 2)]] += 1
     assert min(checked.values()) >= 15
+
+
+def first_forward_speed(result: qpik.SolveResult, base: qpik.DiffDriveBase) -> float:
+    """The forward speed [m/s] of the first step that moves the base, 0 if none does."""
+    for q, dq in steps(result):
+        forward = base.velocity(q, dq, DT).forward
+        if abs(forward) > 1e-9:
+            return forward
+    return 0.0
+
+
+@pytest.mark.parametrize(
+    "goal",
+    [GOALS["behind left"], GOALS["behind right"], (-1.0, 0.5, 0.5)],  # the README's last
+)
+def test_goal_behind_backs_up_from_the_first_step(goal: tuple[float, float, float]) -> None:
+    """With the yaw speed bound binding from the start, the base still backs up at once."""
+    limits = base_limits()
+    result = drive(goal, limits)
+    base = limits[0]
+    assert isinstance(base, qpik.DiffDriveBase)
+    assert result.converged
+    start = result.trajectory[0]
+    assert np.cos(start[2]) * (goal[0] - start[0]) + np.sin(start[2]) * (goal[1] - start[1]) < 0
+    assert any(a.label == "base_yaw" for a in result.steps[0].active), "the yaw speed binds"
+    assert base.velocity(start, result.displacements[0], DT).forward < -0.1
+
+
+@pytest.mark.parametrize("side", [-1.0, 1.0])
+def test_parking_to_one_side_never_moves_to_the_other(side: float) -> None:
+    """Park 1 m to the right (or left), same heading. The first step turns on the spot (the goal
+    is square to the heading, so the position task asks nothing along it); from then on the
+    base has its front (left) or its back (right) turned toward the goal and drives that way,
+    which moves it only toward the goal's side. The bound, 1e-9 m, is the rounding the no-slip
+    test allows; with the bearing's x, y terms in the heading Jacobian the base first went
+    0.16 m the wrong way."""
+    limits = base_limits()
+    result = drive((0.0, side, 0.0), limits)
+    assert result.converged
+    wrong_way = -side * result.trajectory[:, 1]
+    assert wrong_way.max() <= 1e-9
+    np.testing.assert_array_equal(result.displacements[0][:2], 0.0)
+    base = limits[0]
+    assert isinstance(base, qpik.DiffDriveBase)
+    assert np.sign(first_forward_speed(result, base)) == side
 
 
 def test_base_heading_error_is_the_law() -> None:

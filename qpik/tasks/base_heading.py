@@ -55,16 +55,16 @@ class BaseHeadingTask(Task):
     :math:`k_\beta = -4` [1/s] at ``dt = 0.01`` s, for a base position task of gain 0.01
     (:math:`k_\rho = 1`).
 
-    The Jacobian is the exact derivative of :math:`-e`: the unit row of ``yaw`` (:math:`-e`
-    grows by 1 along :math:`\theta`) plus the bearing's and the blend's dependence on
-    :math:`x, y`,
-
-    .. math::
-
-        -\frac{\partial e}{\partial (x, y)} = \frac{s'(\rho)}{\rho} (\bar e - \eta)\,(d_x, d_y)
-            - \frac{s(\rho)\, p_2}{(p_2 + p_3)\,\rho^2} (d_y, -d_x),
-
-    with :math:`(d_x, d_y) = (x_g - x, y_g - y)`; both terms vanish at :math:`\rho = 0`.
+    The Jacobian is the unit row of ``yaw``: the derivative of :math:`-e` along :math:`\theta`
+    (:math:`\alpha` and :math:`\eta` fall by what the base turns, :math:`\beta` stays), and
+    nothing on :math:`x, y`. The law sets the turn rate; moving the base is its position task's
+    job. The error also depends on :math:`x, y` through the bearing and the blend, but a Jacobian
+    that says so lets the QP cut the error by moving the base instead of turning it: when the
+    yaw speed binds, it drives the base along its heading to straighten the bearing, away from a
+    goal behind it or beside it, before it backs up (the seed's law never does: its :math:`v`
+    comes from the distance alone). With the yaw row alone, the step turns the base as far as
+    the limits allow and its position task moves it along the heading toward the goal, as the
+    polar controller does.
 
     The base's position is not this task's: drive it with a :class:`PoseTask` on the base body
     with ``orientation_cost=0``, whose gain is the seed's :math:`p_1 dt`, and keep the base from
@@ -139,6 +139,8 @@ class BaseHeadingTask(Task):
         self.model = model
         self.dofs = base.dofs
         self.qpos = base.qpos
+        self._yaw_row = np.zeros((1, model.nv))
+        self._yaw_row[0, self.dofs[2]] = 1.0
         self._goal_vector: np.ndarray | None = None
         self.heading_only = False
 
@@ -196,17 +198,7 @@ class BaseHeadingTask(Task):
         return np.array([blend * self._far(polar) + (1.0 - blend) * polar.heading_error])
 
     def jacobian(self, config: Configuration) -> np.ndarray:
-        polar = self.polar(config)
-        jacobian = np.zeros((1, self.model.nv))
-        jacobian[0, self.dofs[2]] = 1.0
-        rho = polar.distance
-        if rho > 0.0 and not self.heading_only:
-            dx, dy = self._goal()[:2] - config.data.qpos[self.qpos[:2]]
-            blend_over_rho2, slope_over_rho = self._blend_ratios(rho)
-            radial = slope_over_rho * (self._far(polar) - polar.heading_error)
-            bearing = blend_over_rho2 * self.bearing_gain / self.gain
-            jacobian[0, self.dofs[:2]] = radial * dx - bearing * dy, radial * dy + bearing * dx
-        return jacobian
+        return self._yaw_row.copy()
 
     def _goal(self) -> np.ndarray:
         if self._goal_vector is None:
@@ -215,14 +207,6 @@ class BaseHeadingTask(Task):
 
     def _far(self, polar: PolarCoordinates) -> float:
         return polar.bearing + self.heading_gain / self.gain * polar.approach
-
-    def _blend_ratios(self, rho: float) -> tuple[float, float]:
-        r""":math:`s(\rho)/\rho^2` [1/m²] and :math:`s'(\rho)/\rho` [1/m²], without dividing by a
-        vanishing :math:`\rho`: inside :math:`R`, :math:`(3 - 2t)/R^2` and :math:`6(1 - t)/R^2`."""
-        t = rho / self.blend_radius
-        if t >= 1.0:
-            return 1.0 / (rho * rho), 0.0
-        return (3.0 - 2.0 * t) / self.blend_radius**2, 6.0 * (1.0 - t) / self.blend_radius**2
 
     def _blend(self, rho: float) -> float:
         r""":math:`s(\rho) = 3t^2 - 2t^3`, :math:`t = \min(\rho / R, 1)`."""
