@@ -10,7 +10,9 @@ from .exceptions import InvalidTarget as InvalidTarget
 from .exceptions import MissingLimits as MissingLimits
 from .exceptions import NonFiniteValue as NonFiniteValue
 from .exceptions import NoSolutionFound as NoSolutionFound
+from .exceptions import OutsideJointRange as OutsideJointRange
 from .exceptions import QpikError as QpikError
+from .exceptions import QpikWarning as QpikWarning
 from .exceptions import ScenarioError as ScenarioError
 from .exceptions import UnknownRobot as UnknownRobot
 from .experiments.compare import Comparison as Comparison

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable
 from typing import Literal, NamedTuple
 
@@ -10,7 +11,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ._validate import finite_array
-from .exceptions import InvalidFrame, InvalidParameter
+from .exceptions import InvalidFrame, InvalidParameter, OutsideJointRange
 
 FrameKind = Literal["body", "site", "geom"]
 
@@ -19,6 +20,10 @@ _OBJECT_TYPES: dict[str, mujoco.mjtObj] = {
     "site": mujoco.mjtObj.mjOBJ_SITE,
     "geom": mujoco.mjtObj.mjOBJ_GEOM,
 }
+
+RANGE_TOLERANCE = 1e-9
+"""How far [rad or m] a joint may sit past its range before :class:`OutsideJointRange` warns:
+rounding, as of a configuration that a solve left at a bound, does not count."""
 
 _JACOBIANS = {"body": mujoco.mj_jacBody, "site": mujoco.mj_jacSite, "geom": mujoco.mj_jacGeom}
 
@@ -56,6 +61,22 @@ def frame_id(model: mujoco.MjModel, name: str, kind: str) -> int:
     return int(index)
 
 
+def joints_outside_ranges(model: mujoco.MjModel, q: np.ndarray) -> list[str]:
+    """The limited hinge and slide joints of ``model`` that ``q`` ``(nq,)`` puts outside their
+    range by more than :data:`RANGE_TOLERANCE`, each as "name = value (range [low, high])"."""
+    scalar = np.isin(model.jnt_type, (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE))
+    joints = np.flatnonzero(scalar & (model.jnt_limited != 0))
+    values = q[model.jnt_qposadr[joints]]
+    low, high = model.jnt_range[joints].T
+    outside = (values < low - RANGE_TOLERANCE) | (values > high + RANGE_TOLERANCE)
+    return [
+        f"{model.joint(j).name or f'joint {j}'} = {v:.4g} (range [{a:.4g}, {b:.4g}])"
+        for j, v, a, b in zip(
+            joints[outside], values[outside], low[outside], high[outside], strict=True
+        )
+    ]
+
+
 class Configuration:
     """A robot configuration ``q`` with its forward kinematics.
 
@@ -71,6 +92,30 @@ class Configuration:
         self._frames: dict[tuple[str, str], Frame] = {}
         home = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home")
         self.update(model.key_qpos[home] if q is None and home >= 0 else q)
+        self._range_warned: np.ndarray | None = None
+        self.warn_outside_ranges(stacklevel=2)
+
+    def warn_outside_ranges(self, stacklevel: int = 2) -> None:
+        """Warn with :class:`OutsideJointRange`, naming the joints, if ``q`` is outside some
+        joint ranges; at most once for the same ``q``. The constructor and :func:`qpik.solve`
+        call it (not :meth:`update`, which loops call every step).
+
+        Args:
+            stacklevel: As for :func:`warnings.warn`, counted from the caller of this method:
+                2 points the warning at its caller's caller.
+        """
+        if self._range_warned is not None and np.array_equal(self._range_warned, self.data.qpos):
+            return
+        outside = joints_outside_ranges(self.model, self.data.qpos)
+        if outside:
+            self._range_warned = self.q
+            warnings.warn(
+                f"q is outside the range of {len(outside)} joint"
+                f"{'s' if len(outside) > 1 else ''}: {'; '.join(outside)}; a JointPositionLimit "
+                "lets them move back toward their ranges, never further out",
+                OutsideJointRange,
+                stacklevel=stacklevel + 1,
+            )
 
     @property
     def q(self) -> np.ndarray:

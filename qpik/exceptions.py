@@ -16,7 +16,8 @@ class InvalidFrame(QpikError):
     def __init__(self, name: str, kind: str, valid: Iterable[str]) -> None:
         names = sorted(valid)
         shown = ", ".join(repr(n) for n in names) if names else "none"
-        super().__init__(f"the model has no {kind} named {name!r}; its {kind}s are: {shown}")
+        kinds = "bodies" if kind == "body" else f"{kind}s"
+        super().__init__(f"the model has no {kind} named {name!r}; its {kinds} are: {shown}")
 
 
 class InvalidJoint(QpikError):
@@ -65,3 +66,15 @@ class NoSolutionFound(QpikError):
         self.problem = problem
         self.solver = solver
         self.status = status
+
+
+class QpikWarning(UserWarning):
+    """Root of the warnings qpik gives: something looks wrong, but the call can go on."""
+
+
+class OutsideJointRange(QpikWarning):
+    """A configuration starts outside the range of some joints; the message names them.
+
+    A :class:`qpik.JointPositionLimit` then lets each such joint move back toward its range,
+    never further out, and a solve may take longer from there.
+    """

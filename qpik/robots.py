@@ -8,11 +8,10 @@ from pathlib import Path
 
 import mujoco
 
+from ._data import data_dir
 from .exceptions import UnknownRobot
 
-_PACKAGE = Path(__file__).resolve().parent
-_WHEEL_ROBOTS = _PACKAGE / "data" / "robots"
-ROBOTS_DIR = _WHEEL_ROBOTS if _WHEEL_ROBOTS.is_dir() else _PACKAGE.parent / "robots"
+ROBOTS_DIR = data_dir("robots")
 """Bundled models: inside the installed wheel, or the source tree's ``robots/`` when editable."""
 
 

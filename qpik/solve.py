@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Literal, NamedTuple
 
 import mujoco
@@ -18,6 +18,11 @@ from .limits.limit import Limit, scalar_joints
 from .methods import StepOptions
 from .step import Method, StepResult, check_items, step_options, step_with
 from .tasks.task import Task
+
+Progress = Callable[[int, tuple[float, float]], None]
+"""``progress(iterations, errors)``: called after every step of :func:`solve` with the steps
+taken so far by all attempts together and the goal errors after this step, (position [m],
+orientation [rad]) as in :attr:`SolveResult.error_history`."""
 
 
 class SolveResult(NamedTuple):
@@ -56,6 +61,7 @@ def solve(
     config: Configuration,
     tasks: Sequence[Task],
     limits: Sequence[Limit] = (),
+    *,
     dt: float = 0.01,
     damping: float | Literal["adaptive"] | AdaptiveDamping = 1e-2,
     method: Method = "qp",
@@ -69,6 +75,7 @@ def solve(
     seed: int | None = None,
     max_step: float | None = None,
     gamma: float | None = None,
+    progress: Progress | None = None,
 ) -> SolveResult:
     """Iterate :func:`step` and :meth:`Configuration.integrate` until the pose tasks converge.
 
@@ -102,6 +109,7 @@ def solve(
     options = step_options(dt, damping, method, solver, gamma)
     check_items(tasks, Task, "tasks")
     check_items(limits, Limit, "limits")
+    config.warn_outside_ranges(stacklevel=2)
     goals = [task for task in tasks if task.goal_error(config) is not None]
     if not goals:
         raise InvalidParameter(
@@ -125,7 +133,16 @@ def solve(
         if attempt:
             config.update(random_configuration(config.model, rng))
         run = _attempt(
-            config, tasks, limits, options, goals, tolerance, budget, deadline, restarts > attempt
+            config,
+            tasks,
+            limits,
+            options,
+            goals,
+            tolerance,
+            (max_iters - budget, budget),
+            deadline,
+            restarts > attempt,
+            progress,
         )
         budget -= len(run.steps)
         if best is None or run.score < best.score:
@@ -170,11 +187,15 @@ def _attempt(
     options: StepOptions,
     goals: list[Task],
     tolerance: tuple[float, float],
-    budget: int,
+    iterations: tuple[int, int],
     deadline: float,
     may_stall: bool,
+    progress: Progress | None,
 ) -> _Attempt:
-    """Descend from ``config`` until converged, out of budget or time, or stalled."""
+    """Descend from ``config`` until converged, out of budget or time, or stalled.
+
+    ``iterations`` is (steps the earlier attempts took, steps left to this one)."""
+    done, budget = iterations
     history = [goal_errors(config, goals)]
     position_tol, orientation_tol = tolerance
 
@@ -197,6 +218,8 @@ def _attempt(
         history.append(goal_errors(config, goals))
         trajectory.append(config.q)
         scores.append(score(history[-1]))
+        if progress is not None:
+            progress(done + len(steps), history[-1])
     return _Attempt(scores[-1], history, trajectory, steps, times)
 
 

@@ -102,12 +102,16 @@ def step(
     tasks: Sequence[Task],
     dt: float,
     limits: Sequence[Limit] = (),
+    *,
     damping: float | Literal["adaptive"] | AdaptiveDamping = 1e-2,
     method: Method = "qp",
     solver: str = "daqp",
     gamma: float | None = None,
 ) -> StepResult:
     r"""Compute one differential-IK step from ``config``.
+
+    ``config``, ``tasks``, ``dt`` and ``limits`` may be passed by position, the rest by keyword
+    only (as in :func:`solve`, whose ``dt`` has a default and so comes after ``limits``).
 
     Every method solves the same stacked tasks :math:`\tfrac12\|A\Delta q - b\|^2` (see
     :class:`Problem`): "qp" adds :math:`\tfrac12\lambda^2\|\Delta q\|^2` and the limits;

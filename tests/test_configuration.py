@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import mujoco
 import numpy as np
 import pytest
@@ -50,7 +52,7 @@ def test_unknown_frame_lists_the_frames_of_that_kind(panda: mujoco.MjModel) -> N
     with pytest.raises(qpik.InvalidFrame, match="'ee'") as info:
         config.frame_pose("end_effector", "site")
     assert "no site named 'end_effector'" in str(info.value)
-    with pytest.raises(qpik.InvalidFrame, match="'link7'"):
+    with pytest.raises(qpik.InvalidFrame, match=r"its bodies are: .*'link7'"):
         config.frame_jacobian("link99", "body")
     with pytest.raises(qpik.InvalidParameter, match="body"):
         config.frame_pose("ee", "joint")  # type: ignore[arg-type]
@@ -84,3 +86,39 @@ def test_frame_jacobian_matches_finite_differences(name: str, kind: str, frame: 
         angular = se3.log_rotation(plus[:3, :3] @ minus[:3, :3].T) / (2 * eps)
         np.testing.assert_allclose(jacobian[:3] @ v, linear, atol=1e-7)
         np.testing.assert_allclose(jacobian[3:] @ v, angular, atol=1e-7)
+
+
+def test_a_start_outside_the_joint_ranges_warns_once_naming_the_joints(
+    panda: mujoco.MjModel,
+) -> None:
+    q = qpik.Configuration(panda).q
+    q[3] = panda.jnt_range[3, 1] + 0.2  # joint4, above its range
+    q[5] = panda.jnt_range[5, 0] - 0.1  # joint6, below
+    with pytest.warns(qpik.OutsideJointRange, match="2 joints: joint4 = .*; joint6 = ") as caught:
+        config = qpik.Configuration(panda, q)
+    assert len(caught) == 1
+    assert f"range [{panda.jnt_range[3, 0]:.4g}, {panda.jnt_range[3, 1]:.4g}]" in str(
+        caught[0].message
+    )
+    assert caught[0].filename == __file__, "the warning points at the caller's line"
+    task = qpik.PoseTask("ee", "site")
+    task.set_target(config.frame_pose("ee", "site"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        config.update(q)  # update, called every step of a loop, never checks
+        qpik.solve(config, [task], max_iters=1)  # the same q: warned already
+    config.update(qpik.Configuration(panda).q)
+    q[5] = panda.jnt_range[5, 0]  # at a bound is inside
+    config.update(q)
+    with pytest.warns(qpik.OutsideJointRange, match="1 joint: joint4") as caught:
+        qpik.solve(config, [task], max_iters=1)
+    assert caught[0].filename == __file__
+    assert issubclass(qpik.OutsideJointRange, qpik.QpikWarning)
+
+
+def test_a_start_inside_the_ranges_does_not_warn(panda: mujoco.MjModel) -> None:
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        config = qpik.Configuration(panda)
+        config.update(panda.jnt_range[:, 1] + 1e-12)  # rounding past a bound is not outside
+        qpik.Configuration(panda, config.q)

@@ -155,7 +155,8 @@ def test_urdf_twins_have_the_same_kinematics(name: str, last_link: str) -> None:
     mjcf = qpik.load_robot(name)
     urdf = qpik.load_robot(ROBOTS_DIR / f"{name}.urdf")
     np.testing.assert_allclose(urdf.jnt_range, mjcf.jnt_range, atol=1e-6)
-    a, b = qpik.Configuration(mjcf), qpik.Configuration(urdf)
+    a = qpik.Configuration(mjcf)
+    b = qpik.Configuration(urdf, a.q)  # the URDF has no home keyframe, and qpos0 is out of range
     rng = np.random.default_rng(9)
     for _ in range(10):
         q = random_q(mjcf, rng)

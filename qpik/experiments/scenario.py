@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import difflib
 import tomllib
+import warnings
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -16,7 +17,7 @@ import numpy as np
 from .._validate import positive
 from ..configuration import Configuration
 from ..damping import AdaptiveDamping
-from ..exceptions import QpikError, ScenarioError
+from ..exceptions import OutsideJointRange, QpikError, ScenarioError
 from ..limits.limit import SCENARIO_LIMITS, Limit
 from ..methods import METHODS, check_solver
 from ..mobile.baselines import check_polar_gains
@@ -24,6 +25,7 @@ from ..robots import load_robot
 from ..solve import SolveResult, solve
 from ..step import Method
 from ..tasks.task import SCENARIO_TASKS, Task
+from .bundled import find_scenario
 
 TOP_KEYS: dict[str, Any] = {
     "description": str,
@@ -80,9 +82,13 @@ class Scenario:
         limits: Sequence[Limit] | None = None,
     ) -> SolveResult:
         """Run from the start until converged, with the scenario's method, damping and limits,
-        or these."""
+        or these. A start outside the joint ranges warned when the file was loaded, not again
+        here."""
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", OutsideJointRange)
+            config = Configuration(self.model, self.start)
         return solve(
-            Configuration(self.model, self.start),
+            config,
             self.tasks,
             self.limits if limits is None else limits,
             dt=self.dt,
@@ -96,12 +102,15 @@ class Scenario:
 
 
 def load_scenario(path: str | Path) -> Scenario:
-    """Read and check a scenario file.
+    """Read and check a scenario file, or a bundled scenario by name ("panda_reach").
+
+    A robot given as a relative path (``robot = "arm.xml"``) is found next to the file, not in
+    the current folder. A start outside the joint ranges warns (:class:`OutsideJointRange`).
 
     Raises:
         ScenarioError: naming the file and the bad key or value, and what would be valid.
     """
-    path = Path(path)
+    path = find_scenario(path)
     try:
         data = tomllib.loads(path.read_text())
     except OSError as error:
@@ -138,10 +147,10 @@ def _build(path: Path, data: dict[str, Any]) -> Scenario:
             f"{path}: method must be one of {tuple(METHODS)}, got {values['method']!r}"
         )
     check_solver(values["solver"])
-    model = load_robot(values["robot"])
+    model = load_robot(_robot_path(path, values["robot"]))
     with _located(path, "start"):
-        start = Configuration(model, values.get("start")).q
-    config = Configuration(model, start)
+        config = Configuration(model, values.get("start"))
+    start = config.q
     tasks, limits = [], []
     for i, entry in enumerate(values["tasks"]):
         with _located(path, f"tasks[{i}]"):
@@ -171,6 +180,14 @@ def _build(path: Path, data: dict[str, Any]) -> Scenario:
         tol=values["tol"],
         polar=_polar_gains(path, values.get("polar")),
     )
+
+
+def _robot_path(path: Path, robot: str) -> str | Path:
+    """A bundled robot's name as it is; a relative file path taken from the scenario's folder."""
+    given = Path(robot)
+    if (given.suffix == "" and given.parent == Path(".")) or given.is_absolute():
+        return robot
+    return path.parent / given
 
 
 @contextmanager
@@ -224,7 +241,8 @@ def _check_keys(path: Path, where: str, table: dict[str, Any], schema: dict[str,
         accepted = expected + ((int,) if float in expected else ())
         if isinstance(value, bool) or not isinstance(value, accepted):
             names = " or ".join(t.__name__ for t in expected)
-            raise ScenarioError(f"{path}: {prefix}{key} must be a {names}, got {value!r}")
+            article = "an" if names[0] in "aeiou" else "a"
+            raise ScenarioError(f"{path}: {prefix}{key} must be {article} {names}, got {value!r}")
 
 
 def _hint(word: Any, choices: dict[str, Any]) -> str:
