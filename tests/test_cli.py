@@ -1,15 +1,22 @@
-"""The qpik command: the main job, and one-line errors (exit code 2) for bad scenario files."""
+"""The qpik command: the main job, one-line errors (exit code 2) for bad scenario files and
+output paths, exit codes, --version, list, bundled scenarios, relative paths, warnings and the
+progress bar."""
 
 from __future__ import annotations
 
+import importlib.metadata
+import io
+import re
 import shutil
 import subprocess
+import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 import qpik
+from qpik.experiments import progress
 from qpik.experiments.cli import main
 from qpik.experiments.compare import summarize
 from qpik.experiments.scenario import load_scenario
@@ -65,6 +72,7 @@ def test_console_script_is_installed() -> None:
         ("robot = 'panda'\nstpes = 10\ntasks = []", "unknown key 'stpes' (did you mean 'steps'?)"),
         ("robot = 'panda'\ndt = 'fast'\ntasks = []", "dt must be a float"),
         ("robot = 'panda'\ndt = -1.0\ntasks = []", "dt must be > 0"),
+        ("robot = 'panda'\nsteps = 'many'\ntasks = []", "steps must be an int, got 'many'"),
         ("robot = 'panda'\nmethod = 'newton'\ntasks = []", "method must be one of"),
         ("robot = 'panda'\nsolver = 'gurobi'\ntasks = []", "'gurobi' is not installed"),
         (
@@ -151,3 +159,147 @@ def test_non_utf8_file_and_empty_speed_mapping(
     )
     assert main(["run", str(path)]) == 0
     assert "converged:       yes" in capsys.readouterr().out
+
+
+def test_version(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as done:
+        main(["--version"])
+    assert done.value.code == 0
+    assert capsys.readouterr().out == f"qpik {qpik.__version__}\n"
+    assert importlib.metadata.version("qpik") == qpik.__version__
+
+
+def test_list_names_the_bundled_robots_and_scenarios(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    robots, scenarios = out.split("\n\n")
+    assert [line.strip() for line in robots.splitlines()[1:]] == qpik.bundled_robots()
+    files = sorted((ROOT / "tasks").glob("*.toml"))
+    assert len(scenarios.splitlines()) == 1 + len(files)
+    for path, line in zip(files, scenarios.splitlines()[1:], strict=True):
+        name, description = line.split(maxsplit=1)
+        assert name == path.stem
+        assert description == tomllib.loads(path.read_text())["description"]
+
+
+def test_run_finds_a_bundled_scenario_by_name(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["run", "panda_reach"]) == 0
+    assert f"scenario:        {MAIN_JOB} " in capsys.readouterr().out
+    assert main(["run", "panda_rech"]) == 2
+    err = capsys.readouterr().err
+    assert "no bundled scenario of that name; bundled: diffdrive_goal_behind," in err
+    assert "panda_reach" in err
+
+
+def test_run_exits_1_when_it_does_not_converge(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["run", str(ROOT / "tasks" / "planar_2link_unreachable.toml")]) == 1
+    captured = capsys.readouterr()
+    assert "converged:       no" in captured.out
+    assert captured.err == ""
+
+
+def test_compare_exit_code_follows_the_scenarios_own_method(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "short.toml"  # qp converges in 17 steps, the transpose method does not
+    path.write_text(MAIN_JOB.read_text().replace("steps = 1000", "steps = 30"))
+    assert main(["compare", str(path), "--methods", "transpose,qp"]) == 0
+    table = capsys.readouterr().out
+    assert re.search(r"^transpose +no ", table, re.MULTILINE)
+    assert re.search(r"^qp +yes ", table, re.MULTILINE)
+    assert main(["compare", str(path), "--methods", "transpose,dls"]) == 1, "the first row"
+    path.write_text(path.read_text().replace('method = "qp"', 'method = "transpose"'))
+    assert main(["compare", str(path), "--methods", "qp,transpose"]) == 1
+
+
+@pytest.mark.parametrize(
+    ("where", "message"),
+    [
+        ("missing/table.csv", "needs the folder"),
+        (".", "is a folder; give a file name"),
+    ],
+)
+def test_output_paths_are_checked_before_the_run(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], where: str, message: str
+) -> None:
+    csv = tmp_path / where
+    assert main(["compare", str(MAIN_JOB), "--csv", str(csv)]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "", "nothing ran"
+    assert f"qpik: error: --csv {str(csv)!r} {message}" in captured.err
+    assert captured.err.count("\n") == 1
+
+
+def test_compare_writes_the_csv(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    csv = tmp_path / "table.csv"
+    assert main(["compare", "planar_2link_seed", "--methods", "qp,dls", "--csv", str(csv)]) == 0
+    assert csv.read_text().splitlines()[0].startswith("method,converged,")
+    assert len(csv.read_text().splitlines()) == 3
+
+
+def test_a_relative_robot_path_is_taken_from_the_scenarios_folder(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    folder = tmp_path / "project" / "scenarios"
+    (folder / "models").mkdir(parents=True)
+    shutil.copy(ROOT / "robots" / "planar_2link.xml", folder / "models" / "arm.xml")
+    scenario = (ROOT / "tasks" / "planar_2link_seed.toml").read_text()
+    (folder / "seed.toml").write_text(
+        scenario.replace('robot = "planar_2link"', 'robot = "models/arm.xml"')
+    )
+    monkeypatch.chdir(tmp_path)  # not the scenario's folder
+    assert main(["run", str(Path("project") / "scenarios" / "seed.toml")]) == 0
+    assert "robot models/arm.xml" in capsys.readouterr().out
+    assert load_scenario(folder / "seed.toml").model.nq == 2
+
+
+def test_a_start_outside_the_ranges_is_a_warning_printed_once(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "outside.toml"
+    start = "start = [0.0, -0.785, 0.0, 0.1, 0.0, 1.571, 0.785]\n"  # joint4 above its range
+    path.write_text(start + MAIN_JOB.read_text())
+    code = main(["run", str(path)])
+    captured = capsys.readouterr()
+    assert code == 0, captured.out
+    assert captured.err.count("qpik: warning:") == 1
+    assert "q is outside the range of 1 joint: joint4 = 0.1 (range [-3.072, -0.0698])" in (
+        captured.err
+    )
+    assert captured.err.count("\n") == 1
+    assert main(["compare", str(path), "--methods", "qp,dls"]) in (0, 1)
+    assert capsys.readouterr().err.count("qpik: warning:") == 1
+
+
+def test_no_progress_bar_unless_stderr_is_a_terminal_or_asked(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    assert main(["run", str(MAIN_JOB)]) == 0
+    assert capsys.readouterr().err == ""
+    monkeypatch.setattr(progress, "FIRST_DRAW", 0.0)  # draw on the first step, however fast
+    assert main(["run", str(MAIN_JOB), "--progress"]) == 0
+    err = capsys.readouterr().err
+    assert err.startswith("\rqp [") and "step 1/1000, error " in err
+    assert err.endswith("\r"), "the bar wipes its line before the summary"
+    assert main(["compare", str(MAIN_JOB), "--methods", "qp,dls", "--progress"]) == 0
+    err = capsys.readouterr().err
+    assert "\rqp (1/2) [" in err and "\rdls (2/2) [" in err
+
+
+def test_progress_bar_redraws_at_most_a_few_times_a_second() -> None:
+    now = [0.0]
+    stream = io.StringIO()
+    bar = progress.ProgressBar(10_000, stream=stream, clock=lambda: now[0])
+    bar.start("qp")
+    for k in range(1, 10_001):  # 10 000 steps of 1 ms: 10 s
+        now[0] += 1e-3
+        bar(k, (1e-3, 2e-3))
+    drawn = (10.0 - progress.FIRST_DRAW) / progress.REDRAW_INTERVAL + 1
+    assert bar.redraws == pytest.approx(drawn, abs=1)
+    assert stream.getvalue().count("\r") == bar.redraws
+    assert "\n" not in stream.getvalue()
+    assert "qp [####################" in stream.getvalue()
+    bar.finish()
+    assert stream.getvalue().endswith("\r")
+    assert progress.wanted(None, io.StringIO()) is False
+    assert progress.wanted(True, io.StringIO()) is True

@@ -202,3 +202,39 @@ def test_max_step_is_a_trust_region_on_every_step(panda: mujoco.MjModel) -> None
     assert np.abs(held.displacements).max() <= 0.3 + 1e-12
     with pytest.raises(qpik.InvalidParameter, match="max_step"):
         qpik.solve(qpik.Configuration(panda), [task], max_step=-1.0)
+
+
+def test_progress_is_called_after_every_step_of_every_attempt(panda: mujoco.MjModel) -> None:
+    limits = [qpik.JointPositionLimit(panda)]
+    task = qpik.PoseTask("ee")
+    task.set_target(random_targets(panda, 1)[0])
+    calls: list[tuple[int, tuple[float, float]]] = []
+    result = qpik.solve(
+        qpik.Configuration(panda),
+        [task],
+        limits,
+        max_iters=150,
+        restarts=5,
+        seed=3,
+        progress=lambda k, errors: calls.append((k, errors)),
+    )
+    assert result.attempts > 1, "the count runs on through the restarts"
+    assert [k for k, _ in calls] == list(range(1, result.total_iterations + 1))
+    last = calls[-result.iterations :] if result.iterations else []
+    np.testing.assert_array_equal([e for _, e in last], result.error_history[-len(last) :])
+    plain = qpik.solve(qpik.Configuration(panda), [task], limits, max_iters=150, restarts=5, seed=3)
+    np.testing.assert_array_equal(plain.q, result.q)
+
+
+def test_step_and_solve_take_their_options_by_keyword(panda: mujoco.MjModel) -> None:
+    """step(config, tasks, dt, limits) and solve(config, tasks, limits) by position; no more."""
+    config = qpik.Configuration(panda)
+    task = qpik.PoseTask("ee")
+    task.set_target(config.frame_pose("ee"))
+    limits = [qpik.JointPositionLimit(panda)]
+    qpik.step(config, [task], 0.01, limits)
+    qpik.solve(config, [task], limits, dt=0.01)
+    with pytest.raises(TypeError, match="positional"):
+        qpik.step(config, [task], 0.01, limits, 1e-2)  # type: ignore[misc]
+    with pytest.raises(TypeError, match="positional"):
+        qpik.solve(config, [task], limits, 0.01)  # type: ignore[misc]

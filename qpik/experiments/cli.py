@@ -1,27 +1,75 @@
-"""The ``qpik`` command: ``qpik run SCENARIO.toml`` and ``qpik compare SCENARIO.toml``."""
+"""The ``qpik`` command: ``qpik run``, ``qpik compare`` and ``qpik list``.
+
+Exit codes: 0 the run converged (for ``compare``: the row of the scenario's own method, or the
+first row when that method is not among them); 1 it ran but did not converge, or a step failed;
+2 bad input (a scenario, an option, an output path), reported before anything runs.
+"""
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
-from collections.abc import Sequence
+import warnings
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
+from typing import Any, TextIO
 
-from ..exceptions import QpikError
+from ..exceptions import InvalidParameter, QpikError, QpikWarning
 from ..methods import METHODS
-from .compare import DEFAULT_ROWS, RunSummary, check_rows, compare, summarize
+from ..robots import ROBOTS_DIR, bundled_robots
+from ..solve import Progress
+from .bundled import SCENARIOS_DIR, bundled_scenarios
+from .compare import DEFAULT_ROWS, Comparison, RunSummary, check_rows, compare, summarize
+from .progress import ProgressBar, wanted
 from .scenario import Scenario, load_scenario
+
+CONVERGED, NOT_CONVERGED, BAD_INPUT = 0, 1, 2
+"""The exit codes of the command."""
+
+SCENARIO_HELP = "a scenario file (TOML), or the name of a bundled one (see qpik list)"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point; returns the exit code (0 done, 1 failed while running, 2 bad input)."""
+    """Entry point; returns the exit code: :data:`CONVERGED`, :data:`NOT_CONVERGED` or
+    :data:`BAD_INPUT`."""
+    args = parser().parse_args(argv)
+    if args.command == "list":
+        print(listing())
+        return CONVERGED
+    with printed_warnings():
+        try:
+            scenario = load_scenario(args.scenario)
+            labels = args.methods.split(",") if args.command == "compare" else []
+            check_rows(scenario, labels)
+            check_output(args.csv if args.command == "compare" else None, "--csv")
+        except QpikError as error:
+            print(f"qpik: error: {error}", file=sys.stderr)
+            return BAD_INPUT
+        bar = ProgressBar(scenario.steps) if wanted(args.progress) else None
+        try:
+            if args.command == "run":
+                return run_command(scenario, args, bar)
+            return compare_command(scenario, labels, args, bar)
+        except QpikError as error:
+            if bar is not None:
+                bar.finish()
+            print(f"qpik: {args.command} failed: {error}", file=sys.stderr)
+            return NOT_CONVERGED
+
+
+def parser() -> argparse.ArgumentParser:
+    """The command line: ``run``, ``compare``, ``list`` and ``--version``."""
     parser = argparse.ArgumentParser(prog="qpik", description="Differential IK on MuJoCo.")
+    parser.add_argument("--version", action="version", version=f"qpik {package_version()}")
     commands = parser.add_subparsers(dest="command", required=True)
-    run = commands.add_parser("run", help="run a scenario file and print a summary")
-    run.add_argument("scenario", help="path to a scenario file (TOML)")
+    run = commands.add_parser("run", help="run a scenario and print a summary")
+    run.add_argument("scenario", help=SCENARIO_HELP)
     run.add_argument("--method", choices=METHODS, help="override the scenario's method")
     versus = commands.add_parser("compare", help="run a scenario through several methods")
-    versus.add_argument("scenario", help="path to a scenario file (TOML)")
+    versus.add_argument("scenario", help=SCENARIO_HELP)
     versus.add_argument(
         "--methods",
         default=",".join(DEFAULT_ROWS),
@@ -30,34 +78,118 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     versus.add_argument("--plot", type=Path, help="write a PNG of the runs (needs qpik[plot])")
     versus.add_argument("--csv", type=Path, help="write the table as CSV")
-    args = parser.parse_args(argv)
-    try:
-        scenario = load_scenario(args.scenario)
-        labels = args.methods.split(",") if args.command == "compare" else []
-        check_rows(scenario, labels)
-    except QpikError as error:
-        print(f"qpik: error: {error}", file=sys.stderr)
-        return 2
-    try:
-        if args.command == "run":
-            result = scenario.run(args.method)
-            method = args.method or scenario.method
-            print(report(scenario, summarize(scenario, result, method)))
-            return 0
-        comparison = compare(scenario, labels)
-        if scenario.description:
-            print(scenario.description)
-        print(comparison.table())
-        if args.csv:
-            comparison.to_csv(args.csv)
-        if args.plot:
-            from .plot import plot_comparison
+    for command in (run, versus):
+        command.add_argument(
+            "--progress",
+            action=argparse.BooleanOptionalAction,
+            help="draw a progress bar on stderr (default: only when stderr is a terminal)",
+        )
+    commands.add_parser("list", help="list the bundled robots and scenarios")
+    return parser
 
-            plot_comparison(comparison, args.plot)
-    except QpikError as error:
-        print(f"qpik: {args.command} failed: {error}", file=sys.stderr)
-        return 1
-    return 0
+
+def package_version() -> str:
+    """The installed distribution's version, or the package's own when run from a source tree."""
+    try:
+        return version("qpik")
+    except PackageNotFoundError:
+        from .. import __version__
+
+        return __version__
+
+
+def run_command(scenario: Scenario, args: argparse.Namespace, bar: ProgressBar | None) -> int:
+    """``qpik run``: one run, its summary on stdout."""
+    method = args.method or scenario.method
+    result = scenario.run(args.method, progress=None if bar is None else bar.start(method))
+    if bar is not None:
+        bar.finish()
+    summary = summarize(scenario, result, method)
+    print(report(scenario, summary))
+    return CONVERGED if summary.converged else NOT_CONVERGED
+
+
+def compare_command(
+    scenario: Scenario, labels: list[str], args: argparse.Namespace, bar: ProgressBar | None
+) -> int:
+    """``qpik compare``: the table on stdout, and the CSV and the plot if asked for."""
+    comparison = compare(scenario, labels, progress=None if bar is None else rows(bar, labels))
+    if bar is not None:
+        bar.finish()
+    if scenario.description:
+        print(scenario.description)
+    print(comparison.table())
+    if args.csv:
+        comparison.to_csv(args.csv)
+    if args.plot:
+        from .plot import plot_comparison
+
+        plot_comparison(comparison, args.plot)
+    return CONVERGED if own_row(comparison).converged else NOT_CONVERGED
+
+
+def rows(bar: ProgressBar, labels: list[str]) -> Callable[[str], Progress]:
+    """The bar restarted for each row of ``labels``, labelled "row (k/n)"."""
+    numbers = iter(range(1, len(labels) + 1))
+    return lambda label: bar.start(f"{label} ({next(numbers)}/{len(labels)})")
+
+
+def own_row(comparison: Comparison) -> RunSummary:
+    """The row the exit code of ``qpik compare`` follows: the scenario's own method's, or the
+    first row when that method is not among the rows."""
+    method = comparison.scenario.method
+    return next((row for row in comparison.rows if row.method == method), comparison.rows[0])
+
+
+def check_output(path: Path | None, option: str) -> None:
+    """Check that ``path`` can be written, before a run that would end by writing it.
+
+    Raises:
+        InvalidParameter: naming the option and what is wrong: a missing or read-only folder,
+            or a folder where the file should be.
+    """
+    if path is None:
+        return
+    folder = path.parent
+    if path.is_dir():
+        problem = "is a folder; give a file name"
+    elif not folder.is_dir():
+        problem = f"needs the folder {str(folder)!r}, which does not exist; create it first"
+    elif not os.access(folder, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        problem = "cannot be written (permission denied); give a path you can write"
+    else:
+        return
+    raise InvalidParameter(f"{option} {str(path)!r} {problem}")
+
+
+@contextmanager
+def printed_warnings(stream: TextIO | None = None) -> Iterator[None]:
+    """Print qpik's warnings as one line each, ``qpik: warning: ...``, on ``stream`` (stderr
+    by default), as they come; other warnings as Python prints them."""
+    stream = sys.stderr if stream is None else stream
+    with warnings.catch_warnings():
+        warnings.simplefilter("default", QpikWarning)
+        python_show = warnings.showwarning
+
+        def show(message: Warning | str, category: type[Warning], *rest: Any, **kw: Any) -> None:
+            if issubclass(category, QpikWarning):
+                print(f"qpik: warning: {message}", file=stream)
+            else:
+                python_show(message, category, *rest, **kw)
+
+        warnings.showwarning = show
+        yield
+
+
+def listing() -> str:
+    """What ``qpik list`` prints: the bundled robots and scenarios, with their descriptions."""
+    lines = [f"robots ({ROBOTS_DIR}), for qpik.load_robot(NAME) or robot = NAME in a scenario:"]
+    lines += [f"  {name}" for name in bundled_robots()]
+    scenarios = bundled_scenarios()
+    width = max(map(len, scenarios), default=0)
+    lines += ["", f"scenarios ({SCENARIOS_DIR}), for qpik run NAME or qpik compare NAME:"]
+    lines += [f"  {name:<{width}}  {text}".rstrip() for name, text in scenarios.items()]
+    return "\n".join(lines)
 
 
 def report(scenario: Scenario, summary: RunSummary) -> str:

@@ -7,7 +7,7 @@ import io
 import json
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import NamedTuple
 
@@ -21,7 +21,7 @@ from ..limits.joint_position import JointPositionLimit
 from ..methods import METHODS
 from ..mobile.baselines import polar_controller
 from ..problem import goal_jacobian
-from ..solve import SolveResult, goal_errors
+from ..solve import Progress, SolveResult, goal_errors
 from ..tasks.base_heading import BaseHeadingTask
 from .scenario import Scenario, load_scenario
 
@@ -79,6 +79,7 @@ def summarize(scenario: Scenario, result: SolveResult, method: str | None = None
             for label, value in limit.violation(q, dq, dt).items():
                 measures[label] = max(measures.get(label, value), value)
     binding = sorted({str(a) for s in result.steps for a in s.active})
+    config = scenario.configuration()
     times = result.step_times
     return RunSummary(
         method=method or scenario.method,
@@ -88,7 +89,8 @@ def summarize(scenario: Scenario, result: SolveResult, method: str | None = None
         orientation_error=float(result.error_history[-1, 1]),
         max_step_norm=float(np.linalg.norm(result.displacements, axis=1).max(initial=0.0)),
         min_singular_value=min(
-            (_goal_singular_value(scenario, q) for q in result.trajectory[:-1]), default=np.nan
+            (_goal_singular_value(scenario, config, q) for q in result.trajectory[:-1]),
+            default=np.nan,
         ),
         measures=measures,
         binding_limits=tuple(binding),
@@ -97,8 +99,8 @@ def summarize(scenario: Scenario, result: SolveResult, method: str | None = None
     )
 
 
-def _goal_singular_value(scenario: Scenario, q: np.ndarray) -> float:
-    config = Configuration(scenario.model, q)
+def _goal_singular_value(scenario: Scenario, config: Configuration, q: np.ndarray) -> float:
+    config.update(q)
     residuals = [task.residual(config) for task in scenario.tasks]
     return smallest_singular_value(goal_jacobian(config, scenario.tasks, residuals))
 
@@ -218,6 +220,7 @@ def compare(
     scenario: Scenario | str | Path,
     methods: Sequence[str] = DEFAULT_ROWS,
     adaptive: AdaptiveDamping | None = None,
+    progress: Callable[[str], Progress] | None = None,
 ) -> Comparison:
     """Run ``scenario`` from its start through each method and summarize every run.
 
@@ -229,6 +232,8 @@ def compare(
             :class:`DiffDriveBase` limit) and "polar" (the polar controller with the scenario's
             ``[polar]`` gains, driving the base alone to its heading task's goal).
         adaptive: The adaptive damping law of the "+adaptive" rows (default: its defaults).
+        progress: Called with each row's label before its run; returns that run's progress
+            callback (as for :func:`qpik.solve`). None reports nothing.
     """
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
@@ -236,21 +241,23 @@ def compare(
     law = adaptive or AdaptiveDamping()
     rows, runs = [], []
     for label, (method, is_adaptive) in zip(methods, parse_rows(methods), strict=True):
+        report = None if progress is None else progress(label)
         if label == "holonomic":
             holonomic = [lim for lim in scenario.limits if not isinstance(lim, DiffDriveBase)]
-            run = scenario.run("qp", limits=holonomic)
+            run = scenario.run("qp", limits=holonomic, progress=report)
         elif label == "polar":
-            run = polar_run(scenario)
+            run = polar_run(scenario, report)
         else:
-            run = scenario.run(method, law if is_adaptive else None)  # type: ignore[arg-type]
+            damping = law if is_adaptive else None
+            run = scenario.run(method, damping, progress=report)  # type: ignore[arg-type]
         rows.append(summarize(scenario, run, label))
         runs.append(run)
     return Comparison(scenario, tuple(rows), tuple(runs))
 
 
-def polar_run(scenario: Scenario) -> SolveResult:
+def polar_run(scenario: Scenario, progress: Progress | None = None) -> SolveResult:
     """Drive the scenario's base with the polar controller, from the start to the goal of its
-    :class:`BaseHeadingTask`, other joints held.
+    :class:`BaseHeadingTask`, other joints held; ``progress`` as for :func:`qpik.solve`.
 
     Each step moves ``v dt`` along the heading, then turns by ``ω dt``: the discretization the
     QP's no-slip row describes, so both are measured alike.
@@ -261,7 +268,7 @@ def polar_run(scenario: Scenario) -> SolveResult:
     check_rows(scenario, ["polar"])
     heading = next(t for t in scenario.tasks if isinstance(t, BaseHeadingTask))
     assert heading.goal is not None and scenario.polar is not None  # check_rows saw to it
-    config = Configuration(scenario.model, scenario.start)
+    config = scenario.configuration()
     goals = scenario.tasks
     tolerance = scenario.tol
     history, trajectory = [goal_errors(config, goals)], [config.q]
@@ -279,6 +286,8 @@ def polar_run(scenario: Scenario) -> SolveResult:
         displacements.append(dq.copy())
         history.append(goal_errors(config, goals))
         trajectory.append(config.q)
+        if progress is not None:
+            progress(len(times), history[-1])
     return SolveResult(
         q=config.q,
         converged=max(history[-1]) <= tolerance,

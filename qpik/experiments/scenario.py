@@ -22,7 +22,7 @@ from ..limits.limit import SCENARIO_LIMITS, Limit
 from ..methods import METHODS, check_solver
 from ..mobile.baselines import check_polar_gains
 from ..robots import load_robot
-from ..solve import SolveResult, solve
+from ..solve import Progress, SolveResult, solve
 from ..step import Method
 from ..tasks.task import SCENARIO_TASKS, Task
 from .bundled import find_scenario
@@ -75,20 +75,24 @@ class Scenario:
     tol: float
     polar: tuple[float, float, float] | None = None
 
+    def configuration(self) -> Configuration:
+        """A configuration at the start, without a second warning if it is outside the joint
+        ranges: loading the file warned already."""
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", OutsideJointRange)
+            return Configuration(self.model, self.start)
+
     def run(
         self,
         method: Method | None = None,
         damping: float | AdaptiveDamping | None = None,
         limits: Sequence[Limit] | None = None,
+        progress: Progress | None = None,
     ) -> SolveResult:
         """Run from the start until converged, with the scenario's method, damping and limits,
-        or these. A start outside the joint ranges warned when the file was loaded, not again
-        here."""
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", OutsideJointRange)
-            config = Configuration(self.model, self.start)
+        or these; ``progress`` as for :func:`qpik.solve`."""
         return solve(
-            config,
+            self.configuration(),
             self.tasks,
             self.limits if limits is None else limits,
             dt=self.dt,
@@ -98,6 +102,7 @@ class Scenario:
             tol=self.tol,
             max_iters=self.steps,
             gamma=self.gamma,
+            progress=progress,
         )
 
 
