@@ -38,7 +38,8 @@ def polar_controller(
         v = \pm k_\rho \rho, \qquad \omega = k_\alpha \alpha + k_\beta \beta,
 
     with :math:`+` when the goal lies ahead and :math:`-` when it lies behind, where the bearing
-    is taken from the base's back so that the base backs up to it. The seed's form
+    is taken from the base's back so that the base backs up to it (Siegwart and Nourbakhsh,
+    *Introduction to Autonomous Mobile Robots*, 2004, section 3.6). The form
     :math:`\omega = p_2 \alpha + p_3 \eta` (:math:`\eta = \alpha + \beta`) is this law with
     :math:`k_\alpha = p_2 + p_3`, :math:`k_\beta = p_3`.
 

@@ -1,4 +1,4 @@
-"""BaseHeadingTask: turn a mobile base by the seed's bearing and heading law."""
+"""BaseHeadingTask: turn a mobile base by the polar bearing-and-heading feedback law."""
 
 from __future__ import annotations
 
@@ -18,7 +18,12 @@ from .task import Task
 
 
 class BaseHeadingTask(Task):
-    r"""Turn a planar base by the seed's law :math:`\omega\,dt = p_2 \alpha + p_3 \eta`.
+    r"""Turn a planar base by the polar feedback law :math:`\omega\,dt = p_2 \alpha + p_3 \eta`.
+
+    This is the heading half of the classic polar-coordinate controller of a unicycle
+    (Siegwart and Nourbakhsh, *Introduction to Autonomous Mobile Robots*, 2004, section 3.6:
+    :math:`v = k_\rho \rho`, :math:`\omega = k_\alpha \alpha + k_\beta \beta`), written on the
+    bearing :math:`\alpha` and the heading error :math:`\eta = \alpha + \beta`.
 
     :math:`\rho, \alpha, \beta, \eta` are the goal's distance, bearing, approach and heading error
     seen from the base (:class:`qpik.polar.PolarCoordinates`); the bearing is taken from the
@@ -32,7 +37,7 @@ class BaseHeadingTask(Task):
         s(\rho) = 3 t^2 - 2 t^3,\ t = \min(\rho / R, 1),
 
     asked for with the task's gain :math:`g = p_2 + p_3`. Beyond the blend radius :math:`R` a
-    step turns the base by :math:`g \bar e = (p_2 + p_3)\alpha + p_3 \beta`, which is the seed's
+    step turns the base by :math:`g \bar e = (p_2 + p_3)\alpha + p_3 \beta`, which is
     :math:`p_2 \alpha + p_3 \eta` with :math:`\eta = \alpha + \beta`; :math:`\beta` is wrapped
     instead of :math:`\eta` because it does not change as the base turns, so that wrapping adds
     no jump that turning alone could reach. One jump remains: where the goal's bearing crosses
@@ -43,17 +48,17 @@ class BaseHeadingTask(Task):
     as :math:`\rho^2`): at the goal the base turns on the spot to the goal heading, by
     :math:`(p_2 + p_3) \eta` per step.
 
-    The gains are per step: the seed's rates [1/s] times the timestep [s] (DESIGN, "Rates
-    versus per-step gains"). In the textbook form :math:`\omega = k_\alpha \alpha + k_\beta
-    \beta`, :math:`k_\alpha = (p_2 + p_3) / dt` and :math:`k_\beta = p_3 / dt`; its local
-    stability conditions ask :math:`k_\beta < 0` (a negative ``heading_gain``) and
-    :math:`k_\alpha > k_\rho`, the position task's rate. With :math:`k_\alpha > 3 k_\rho` and
-    :math:`-k_\beta > k_\alpha - 2 k_\rho` both roots of the linearised loop's
-    :math:`\lambda^2 + (k_\alpha - k_\rho)\lambda - k_\rho k_\beta` lie left of :math:`-k_\rho`:
-    bearing and approach settle faster than the distance, the base arrives head-on, and the
-    smooth hand-over inside :math:`R` leaves little to do. The defaults are :math:`k_\alpha = 5`,
-    :math:`k_\beta = -4` [1/s] at ``dt = 0.01`` s, for a base position task of gain 0.01
-    (:math:`k_\rho = 1`).
+    The gains are per step: the law's rates [1/s] times the timestep [s], since a step asks for
+    a displacement over ``dt``, not a velocity. In the textbook form
+    :math:`\omega = k_\alpha \alpha + k_\beta \beta`, :math:`k_\alpha = (p_2 + p_3) / dt` and
+    :math:`k_\beta = p_3 / dt`; its local stability conditions ask :math:`k_\beta < 0` (a
+    negative ``heading_gain``) and :math:`k_\alpha > k_\rho`, the position task's rate. With
+    :math:`k_\alpha > 3 k_\rho` and :math:`-k_\beta > k_\alpha - 2 k_\rho` both roots of the
+    linearised loop's :math:`\lambda^2 + (k_\alpha - k_\rho)\lambda - k_\rho k_\beta` lie left of
+    :math:`-k_\rho`: bearing and approach settle faster than the distance, the base arrives
+    head-on, and the smooth hand-over inside :math:`R` leaves little to do. The defaults are
+    :math:`k_\alpha = 5`, :math:`k_\beta = -4` [1/s] at ``dt = 0.01`` s, for a base position task
+    of gain 0.01 (:math:`k_\rho = 1`).
 
     The Jacobian is the exact derivative of :math:`-e`: the unit row of ``yaw`` (:math:`-e`
     grows by 1 along :math:`\theta`) plus the bearing's and the blend's dependence on
@@ -67,8 +72,8 @@ class BaseHeadingTask(Task):
     with :math:`(d_x, d_y) = (x_g - x, y_g - y)`; both terms vanish at :math:`\rho = 0`.
 
     The base's position is not this task's: drive it with a :class:`PoseTask` on the base body
-    with ``orientation_cost=0``, whose gain is the seed's :math:`p_1 dt`, and keep the base from
-    slipping sideways with :class:`DiffDriveBase`.
+    with ``orientation_cost=0``, whose gain is the law's :math:`p_1 dt` (:math:`k_\rho\,dt`),
+    and keep the base from slipping sideways with :class:`DiffDriveBase`.
 
     Args:
         model: The MuJoCo model.
