@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any, ClassVar, NamedTuple
+from typing import Any, ClassVar, NamedTuple, cast
 
 import mujoco
 import numpy as np
 
-from .._schema import construct
+from .._schema import ScenarioSchema, construct
 from ..configuration import Configuration
 from ..exceptions import InvalidJoint, MissingLimits
 
@@ -55,7 +55,7 @@ class Inequality(NamedTuple):
     labels: tuple[str, ...] | None = None
 
 
-class Limit:
+class Limit(ScenarioSchema):
     """A constraint on the step: bounds on some degrees of freedom, equality rows, inequality rows.
 
     A limit implements the kinds it contributes; each of the others gives None, and adds nothing
@@ -70,17 +70,7 @@ class Limit:
 
     model: mujoco.MjModel | None = None
 
-    scenario_type: ClassVar[str | None] = None
-    """The limit's ``type`` in scenario files, or None for a limit they cannot name."""
-
-    scenario_keys: ClassVar[Mapping[str, Any]] = {}
-    """The keys a scenario table of this limit may hold besides ``type``, each with its accepted
-    TOML type or tuple of types (``float`` accepts integers too)."""
-
-    def __init_subclass__(cls, **kwargs: Any) -> None:
-        super().__init_subclass__(**kwargs)
-        if cls.__dict__.get("scenario_type"):
-            SCENARIO_LIMITS[cls.__dict__["scenario_type"]] = cls
+    registry: ClassVar[dict[str, type]] = {}
 
     @classmethod
     def from_scenario(cls, options: Mapping[str, Any], model: mujoco.MjModel) -> Limit:
@@ -141,7 +131,7 @@ class Limit:
         return None
 
 
-SCENARIO_LIMITS: dict[str, type[Limit]] = {}
+SCENARIO_LIMITS = cast("dict[str, type[Limit]]", Limit.registry)
 """Limit classes by their scenario ``type``, filled as the classes are defined."""
 
 

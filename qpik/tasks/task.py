@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import abc
 from collections.abc import Mapping
-from typing import Any, ClassVar, NamedTuple
+from typing import Any, ClassVar, NamedTuple, cast
 
 import mujoco
 import numpy as np
 import numpy.typing as npt
 
-from .._schema import construct
+from .._schema import ScenarioSchema, construct
 from .._validate import cost_vector
 from .._validate import gain as validate_gain
 from .._validate import priority as validate_priority
@@ -31,7 +31,7 @@ class Residual(NamedTuple):
     error: np.ndarray
 
 
-class Task(abc.ABC):
+class Task(ScenarioSchema, abc.ABC):
     r"""A task with error :math:`e(q)` (desired − current) and Jacobian :math:`J(q)`, with
     :math:`J \Delta q \approx e` to first order.
 
@@ -52,17 +52,7 @@ class Task(abc.ABC):
             weighted together, levels are solved in order.
     """
 
-    scenario_type: ClassVar[str | None] = None
-    """The task's ``type`` in scenario files, or None for a task they cannot name."""
-
-    scenario_keys: ClassVar[Mapping[str, Any]] = {}
-    """The keys a scenario table of this task may hold besides ``type``, each with its accepted
-    TOML type or tuple of types (``float`` accepts integers too)."""
-
-    def __init_subclass__(cls, **kwargs: Any) -> None:
-        super().__init_subclass__(**kwargs)
-        if cls.__dict__.get("scenario_type"):
-            SCENARIO_TASKS[cls.__dict__["scenario_type"]] = cls
+    registry: ClassVar[dict[str, type]] = {}
 
     @classmethod
     def from_scenario(
@@ -139,5 +129,5 @@ class Task(abc.ABC):
         return Residual(jacobian[rows] * self._weights[:, None], self._gained * error[rows], error)
 
 
-SCENARIO_TASKS: dict[str, type[Task]] = {}
+SCENARIO_TASKS = cast("dict[str, type[Task]]", Task.registry)
 """Task classes by their scenario ``type``, filled as the classes are defined."""
