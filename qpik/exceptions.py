@@ -65,3 +65,15 @@ class NoSolutionFound(QpikError):
         self.problem = problem
         self.solver = solver
         self.status = status
+
+
+class MissingDependency(QpikError):
+    """An optional package that a feature needs is not installed; the message names the extra."""
+
+
+class InvalidOutput(QpikError):
+    """An output file whose format is not supported or whose folder is missing or read-only."""
+
+
+class RenderingUnavailable(QpikError):
+    """No OpenGL backend for offscreen rendering, or no display for the interactive viewer."""

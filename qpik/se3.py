@@ -9,7 +9,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ._validate import finite_array
-from .exceptions import InvalidTarget
+from .exceptions import InvalidParameter, InvalidTarget
 
 ORTHONORMAL_TOLERANCE = 1e-6
 
@@ -42,6 +42,41 @@ def transform(value: npt.ArrayLike, name: str = "transform") -> np.ndarray:
             f"the rotation block of {name} must be a rotation matrix (orthonormal to "
             f"{ORTHONORMAL_TOLERANCE:g}, det +1), got {matrix[:3, :3]}"
         )
+    return matrix
+
+
+def pose(
+    position: npt.ArrayLike,
+    quaternion: npt.ArrayLike | None = None,
+    rotation: npt.ArrayLike | None = None,
+) -> np.ndarray:
+    """A 4x4 homogeneous transform from a position and an orientation, e.g. a pose target.
+
+    Args:
+        position: Translation ``(3,)`` [m].
+        quaternion: Orientation ``[w, x, y, z]`` (MuJoCo's order), normalised here; it must be
+            non-zero.
+        rotation: Orientation as a rotation matrix ``(3, 3)``, instead of ``quaternion``.
+
+    Returns:
+        The transform ``(4, 4)``; the identity rotation when neither orientation is given.
+
+    Raises:
+        InvalidParameter: if both ``quaternion`` and ``rotation`` are given.
+        InvalidShape: if an argument has the wrong shape.
+        NonFiniteValue: if an argument holds NaN or infinity.
+        InvalidTarget: if the quaternion is zero or ``rotation`` is not a proper rotation
+            (orthonormal to 1e-6, determinant +1).
+    """
+    if quaternion is not None and rotation is not None:
+        raise InvalidParameter("give the orientation as quaternion or as rotation, not both")
+    matrix = np.eye(4)
+    matrix[:3, 3] = finite_array(position, "position", (3,))
+    if quaternion is not None:
+        matrix[:3, :3] = quaternion_to_rotation(quaternion)
+    elif rotation is not None:
+        matrix[:3, :3] = finite_array(rotation, "rotation", (3, 3))
+        transform(matrix, "pose(rotation=...)")
     return matrix
 
 

@@ -13,12 +13,22 @@
 -->
 <mujoco model="diffdrive_arm">
   <compiler angle="radian" autolimits="true"/>
+  <visual>
+    <headlight ambient="0.35 0.35 0.35" diffuse="0.5 0.5 0.5" specular="0.1 0.1 0.1"/>
+    <global offwidth="1280" offheight="960"/>
+  </visual>
+  <asset>
+    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.6 0.72 0.85" rgb2="0.12 0.16 0.22" width="256" height="256"/>
+    <texture name="grid" type="2d" builtin="checker" rgb1="0.34 0.35 0.37" rgb2="0.27 0.28 0.3" width="256" height="256"/>
+    <material name="floor" texture="grid" texrepeat="2 2" texuniform="true" reflectance="0.05"/>
+  </asset>
   <default>
     <joint type="hinge" axis="0 0 1" damping="1" range="-6.283185 6.283185"/>
     <geom type="capsule" size="0.045" density="500" rgba="0.6 0.7 0.8 1"/>
   </default>
   <worldbody>
-    <geom name="floor" type="plane" size="5 5 0.01" rgba="0.3 0.3 0.3 1" contype="0" conaffinity="0"/>
+    <light name="top" pos="0 0 4" dir="0 0 -1" directional="true" diffuse="0.5 0.5 0.5" specular="0.1 0.1 0.1"/>
+    <geom name="floor" type="plane" size="5 5 0.01" material="floor" contype="0" conaffinity="0"/>
     <body name="base" pos="0 0 0.1">
       <joint name="base_x" type="slide" axis="1 0 0" limited="false"/>
       <joint name="base_y" type="slide" axis="0 1 0" limited="false"/>

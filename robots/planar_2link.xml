@@ -6,12 +6,20 @@
 -->
 <mujoco model="planar_2link">
   <compiler angle="radian" autolimits="true"/>
+  <visual>
+    <headlight ambient="0.35 0.35 0.35" diffuse="0.5 0.5 0.5" specular="0.1 0.1 0.1"/>
+    <global offwidth="1280" offheight="960"/>
+  </visual>
+  <asset>
+    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.6 0.72 0.85" rgb2="0.12 0.16 0.22" width="256" height="256"/>
+  </asset>
   <option gravity="0 0 0"/>
   <default>
     <joint type="hinge" axis="0 0 1" damping="1"/>
     <geom type="capsule" size="0.08" density="100" rgba="0.8 0.6 0.4 1"/>
   </default>
   <worldbody>
+    <light name="top" pos="0 0 4" dir="0 0 -1" directional="true" diffuse="0.5 0.5 0.5" specular="0.1 0.1 0.1"/>
     <body name="link1">
       <joint name="joint1" range="-3.141593 3.141593"/>
       <geom fromto="0 0 0 2.0 0 0"/>

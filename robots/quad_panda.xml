@@ -4,12 +4,20 @@
 -->
 <mujoco model="quad_panda">
   <compiler angle="radian" autolimits="true"/>
+  <visual>
+    <headlight ambient="0.35 0.35 0.35" diffuse="0.5 0.5 0.5" specular="0.1 0.1 0.1"/>
+    <global offwidth="1280" offheight="960"/>
+  </visual>
+  <asset>
+    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.6 0.72 0.85" rgb2="0.12 0.16 0.22" width="256" height="256"/>
+  </asset>
   <option gravity="0 0 0"/>
   <default>
     <joint type="hinge" axis="0 0 1" damping="1"/>
     <geom type="capsule" size="0.05" density="500" rgba="0.9 0.9 0.9 1"/>
   </default>
   <worldbody>
+    <light name="top" pos="0 0 4" dir="0 0 -1" directional="true" diffuse="0.5 0.5 0.5" specular="0.1 0.1 0.1"/>
     <body name="torso" pos="0 0 1">
       <freejoint name="floating_base"/>
       <geom type="box" size="0.35 0.35 0.1"/>

@@ -65,7 +65,12 @@ class PoseTask(Task):
         return self._transform_target_to_world
 
     def set_target(self, transform_target_to_world: npt.ArrayLike) -> None:
-        """Set the target pose, a 4x4 homogeneous transform (copied and validated)."""
+        """Set the target pose, a 4x4 homogeneous transform (copied and validated).
+
+        Build one from a position and an orientation with :func:`qpik.pose`:
+        ``task.set_target(qpik.pose([0.3, 0.2, 0.4], quaternion=[0, 1, 0, 0]))`` (``[w, x, y,
+        z]``, MuJoCo's order) or ``qpik.pose(position, rotation=R)`` with a 3x3 rotation ``R``.
+        """
         target = se3.transform(transform_target_to_world, "target")
         target.flags.writeable = False
         self._transform_target_to_world = target
