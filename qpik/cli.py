@@ -1,4 +1,4 @@
-"""The ``qpik`` command: ``qpik run SCENARIO.toml`` and ``qpik compare SCENARIO.toml``."""
+"""The ``qpik`` command: ``qpik run``, ``qpik compare`` and ``qpik view SCENARIO.toml``."""
 
 from __future__ import annotations
 
@@ -7,11 +7,13 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from .artifacts import check_artifacts, write_comparison_videos, write_run_artifacts
 from .compare import DEFAULT_ROWS, RunSummary, check_rows, compare, summarize
 from .exceptions import QpikError
 from .limits.diff_drive import DiffDriveBase
 from .methods import METHODS
 from .scenario import Scenario, load_scenario
+from .viewer import check_display, view
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -31,19 +33,37 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     versus.add_argument("--plot", type=Path, help="write a PNG of the runs (needs qpik[plot])")
     versus.add_argument("--csv", type=Path, help="write the table as CSV")
+    video = "write a video of the run, .gif or .mp4 (needs qpik[render]; MUJOCO_GL=egl headless)"
+    run.add_argument("--plot", type=Path, help="write a PNG of the run (needs qpik[plot])")
+    run.add_argument("--render", type=Path, metavar="OUT.gif|OUT.mp4", help=video)
+    versus.add_argument(
+        "--render", type=Path, metavar="OUT.gif|OUT.mp4", help=video + "; one per row, OUT_ROW.gif"
+    )
+    live = commands.add_parser(
+        "view", help="run a scenario live in MuJoCo's viewer; drag its target"
+    )
+    live.add_argument("scenario", help="path to a scenario file (TOML)")
     args = parser.parse_args(argv)
     try:
         scenario = load_scenario(args.scenario)
         labels = args.methods.split(",") if args.command == "compare" else []
         check_rows(scenario, labels)
+        if args.command == "view":
+            check_display()
+        else:
+            check_artifacts(scenario, args.plot, args.render)
     except QpikError as error:
         print(f"qpik: error: {error}", file=sys.stderr)
         return 2
     try:
+        if args.command == "view":
+            view(scenario)
+            return 0
         if args.command == "run":
             result = scenario.run(args.method)
             method = args.method or scenario.method
             print(report(scenario, summarize(scenario, result, method)))
+            write_run_artifacts(scenario, result, args.plot, args.render)
             return 0
         comparison = compare(scenario, labels)
         if scenario.description:
@@ -55,6 +75,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             from .plot import plot_comparison
 
             plot_comparison(comparison, args.plot)
+        if args.render:
+            write_comparison_videos(comparison, args.render)
     except QpikError as error:
         print(f"qpik: {args.command} failed: {error}", file=sys.stderr)
         return 1

@@ -6,9 +6,9 @@ the same panels.
 
 from __future__ import annotations
 
+import os
 import textwrap
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -24,7 +24,7 @@ from .tasks.base_heading import BaseHeadingTask
 PLOT_EXTRA = 'pip install "qpik[plot]"'
 
 
-def plot_comparison(comparison: Comparison, path: str | Path) -> None:
+def plot_comparison(comparison: Comparison, path: str | os.PathLike[str]) -> None:
     """Write a PNG of each row's run: error and step norm per iteration (log scale), joints
     within their ranges, and for a differential-drive base its path, heading and wheel speeds.
 
@@ -36,7 +36,7 @@ def plot_comparison(comparison: Comparison, path: str | Path) -> None:
 
 
 def plot_run(
-    scenario: Scenario, result: SolveResult, path: str | Path, label: str | None = None
+    scenario: Scenario, result: SolveResult, path: str | os.PathLike[str], label: str | None = None
 ) -> None:
     """Write a PNG of one run of ``scenario``, with the panels of :func:`plot_comparison`.
 
@@ -73,7 +73,10 @@ def _pyplot() -> Any:
 
 
 def _plot(
-    scenario: Scenario, labels: Sequence[str], runs: Sequence[SolveResult], path: str | Path
+    scenario: Scenario,
+    labels: Sequence[str],
+    runs: Sequence[SolveResult],
+    path: str | os.PathLike[str],
 ) -> None:
     plt = _pyplot()
     model = scenario.model

@@ -204,14 +204,15 @@ def _renderer(model: mujoco.MjModel, width: int, height: int) -> Iterator[mujoco
         model = copy.deepcopy(model)  # the offscreen buffer is sized from the model
         model.vis.global_.offwidth = max(width, visual.offwidth)
         model.vis.global_.offheight = max(height, visual.offheight)
-    backend = os.environ.get("MUJOCO_GL", "") or "the default (glfw, needs a display)"
+    chosen = os.environ.get("MUJOCO_GL", "")
+    backend = f"MUJOCO_GL={chosen}" if chosen else "MUJOCO_GL unset (glfw, which needs a display)"
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # glfw warns before the failure we report
             renderer = mujoco.Renderer(model, height, width)
     except Exception as error:  # each backend fails its own way: FatalError, ImportError, ...
         raise RenderingUnavailable(
-            f"offscreen rendering failed with MUJOCO_GL={backend}: {error}; set MUJOCO_GL=egl "
+            f"offscreen rendering failed with {backend}: {error}; set MUJOCO_GL=egl "
             "(GPU or Mesa EGL) or MUJOCO_GL=osmesa (software, libosmesa6) before starting Python"
         ) from error
     try:

@@ -30,6 +30,33 @@ def load_robot(name_or_path: str | os.PathLike[str]) -> mujoco.MjModel:
     Raises:
         UnknownRobot: if the name is not bundled and no such file exists, or it fails to load.
     """
+    path = _robot_path(name_or_path)
+    try:
+        if path.suffix.lower() == ".urdf":
+            return mujoco.MjModel.from_xml_string(_urdf_for_mujoco(path))
+        return mujoco.MjModel.from_xml_path(str(path))
+    except ValueError as error:
+        raise UnknownRobot(f"MuJoCo could not load {str(path)!r}: {error}") from error
+
+
+def robot_spec(name_or_path: str | os.PathLike[str]) -> mujoco.MjSpec:
+    """The editable model (:class:`mujoco.MjSpec`) of a robot that :func:`load_robot` takes;
+    ``spec.compile()`` gives its model, with what was added to the spec.
+
+    Raises:
+        UnknownRobot: as :func:`load_robot`.
+    """
+    path = _robot_path(name_or_path)
+    try:
+        if path.suffix.lower() == ".urdf":
+            return mujoco.MjSpec.from_string(_urdf_for_mujoco(path))
+        return mujoco.MjSpec.from_file(str(path))
+    except ValueError as error:
+        raise UnknownRobot(f"MuJoCo could not load {str(path)!r}: {error}") from error
+
+
+def _robot_path(name_or_path: str | os.PathLike[str]) -> Path:
+    """The file of a bundled robot's name, or the checked path of a robot file."""
     if not isinstance(name_or_path, str | os.PathLike):
         raise UnknownRobot(f"a robot is a bundled name or a file path, got {name_or_path!r}")
     path = Path(name_or_path)
@@ -43,12 +70,7 @@ def load_robot(name_or_path: str | os.PathLike[str]) -> mujoco.MjModel:
         raise UnknownRobot(
             f"no robot file {str(path)!r}; give an MJCF/URDF path or one of {bundled_robots()}"
         )
-    try:
-        if path.suffix.lower() == ".urdf":
-            return mujoco.MjModel.from_xml_string(_urdf_for_mujoco(path))
-        return mujoco.MjModel.from_xml_path(str(path))
-    except ValueError as error:
-        raise UnknownRobot(f"MuJoCo could not load {str(path)!r}: {error}") from error
+    return path
 
 
 def _urdf_for_mujoco(path: Path) -> str:
