@@ -2,8 +2,14 @@
 
 from __future__ import annotations
 
+import ctypes.util
+import os
 import sys
 from pathlib import Path
+
+if "MUJOCO_GL" not in os.environ and ctypes.util.find_library("EGL"):
+    # Offscreen rendering (tests/test_render.py) without a display; read when mujoco is imported.
+    os.environ["MUJOCO_GL"] = "egl"
 
 import mujoco
 import numpy as np

@@ -13,6 +13,8 @@ def test_python_examples_run() -> None:
     blocks = re.findall(r"```python\n(.*?)```", README, flags=re.DOTALL)
     assert blocks
     for block in blocks:
+        if block.startswith("# needs a display"):
+            continue  # the viewer loop opens a window; tests/test_render.py compiles it
         exec(compile(block, "README.md", "exec"), {})
 
 
