@@ -12,6 +12,7 @@ from __future__ import annotations
 import os
 import sys
 import time
+import warnings
 from collections.abc import Callable
 
 import mujoco
@@ -143,9 +144,13 @@ def check_display() -> None:
         )
     import glfw
 
-    if not glfw.init():
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        started = glfw.init()
+    if not started:
+        reason = "; ".join(str(warning.message) for warning in caught) or "no reason given"
         raise RenderingUnavailable(
-            "the viewer needs a display, and GLFW could not start (is DISPLAY right?)"
+            f"the viewer needs a display, and GLFW could not open one: {reason}; check DISPLAY"
         )
 
 

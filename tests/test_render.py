@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import re
 import stat
+import sys
 from pathlib import Path
 
 import mujoco
@@ -223,6 +224,18 @@ def test_view_without_a_display_exits_2(
     assert main(["view", str(MAIN_JOB)]) == 2
     err = capsys.readouterr().err
     assert "the viewer needs a display, and DISPLAY is not set" in err
+    assert err.count("\n") == 1
+
+
+def test_view_with_a_display_that_does_not_open_exits_2(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    if not sys.platform.startswith("linux"):
+        pytest.skip("DISPLAY names an X server on Linux only")
+    monkeypatch.setenv("DISPLAY", ":987")  # no X server there
+    assert main(["view", str(MAIN_JOB)]) == 2
+    err = capsys.readouterr().err
+    assert "GLFW could not open one" in err and "check DISPLAY" in err
     assert err.count("\n") == 1
 
 
