@@ -270,7 +270,7 @@ def _framing_camera(
     camera.type = mujoco.mjtCamera.mjCAMERA_FREE
     camera.lookat[:] = (low + high) / 2
     half_extent = max(float(np.linalg.norm(high - low)) / 2, 1e-3)
-    camera.distance = 1.1 * half_extent / math.sin(math.radians(model.vis.global_.fovy) / 2)
+    camera.distance = 0.9 * half_extent / math.sin(math.radians(model.vis.global_.fovy) / 2)
     camera.azimuth = azimuth
     camera.elevation = elevation
     return camera
