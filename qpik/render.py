@@ -22,7 +22,7 @@ import numpy.typing as npt
 
 from . import se3
 from ._output import check_output
-from ._validate import finite_array, positive
+from ._validate import finite_array, positive, scalar
 from .exceptions import InvalidParameter, InvalidShape, MissingDependency, RenderingUnavailable
 from .tasks.pose import PoseTask
 from .tasks.task import Task
@@ -78,7 +78,10 @@ def render(
 
     Raises:
         InvalidShape: if the trajectory is not ``(n, nq)`` or a target is not 4x4.
-        InvalidParameter: if the size is not a positive whole number of pixels.
+        NonFiniteValue: if the trajectory, a target or an angle holds NaN or infinity.
+        InvalidTarget: if a 4x4 target is not a rigid transform.
+        InvalidParameter: if the size is not a positive whole number of pixels, or a pose task
+            has no target yet.
         RenderingUnavailable: if no OpenGL backend works; the message says how to choose one.
     """
     configurations = _trajectory(model, trajectory)
@@ -90,8 +93,9 @@ def render(
     for value, name in ((width, "width"), (height, "height")):
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
             raise InvalidParameter(f"{name} must be a whole number of pixels >= 1, got {value!r}")
+    view = scalar(azimuth, "azimuth"), scalar(elevation, "elevation")
     data = mujoco.MjData(model)
-    camera = _framing_camera(model, data, configurations, drawn, azimuth, elevation)
+    camera = _framing_camera(model, data, configurations, drawn, *view)
     frames = []
     with _renderer(model, width, height) as renderer:
         for q in configurations:
