@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import re
 import stat
+import subprocess
 import sys
 from pathlib import Path
 
@@ -179,6 +180,22 @@ def test_render_writes_a_gif_and_compare_one_per_row(tmp_path: Path) -> None:
         "rows_dls-adaptive.gif",
         "rows_qp.gif",
     ]
+
+
+def test_no_gl_backend_exits_2_naming_the_choices(tmp_path: Path) -> None:
+    if not sys.platform.startswith("linux"):
+        pytest.skip("on Linux without a display glfw has no GL; elsewhere the default may work")
+    env = {
+        k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY", "WAYLAND_DISPLAY")
+    }
+    command = [sys.executable, "-m", "qpik.cli", "run", str(MAIN_JOB), "--render"]
+    done = subprocess.run(
+        [*command, str(tmp_path / "out.gif")], capture_output=True, text=True, env=env, check=False
+    )
+    assert done.returncode == 2, done.stderr
+    assert done.stdout == ""
+    assert "MUJOCO_GL=egl" in done.stderr and "MUJOCO_GL=osmesa" in done.stderr
+    assert done.stderr.count("\n") == 1, done.stderr
 
 
 @pytest.mark.parametrize(
