@@ -34,7 +34,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     versus.add_argument("--plot", type=Path, help="write a PNG of the runs (needs qpik[plot])")
     versus.add_argument("--csv", type=Path, help="write the table as CSV")
     video = "write a video of the run, .gif or .mp4 (needs qpik[render]; MUJOCO_GL=egl headless)"
-    run.add_argument("--plot", type=Path, help="write a PNG of the run (needs qpik[plot])")
+    run.add_argument(
+        "--plot", type=Path, metavar="FILE.png", help="write a PNG of the run (needs qpik[plot])"
+    )
     run.add_argument("--render", type=Path, metavar="OUT.gif|OUT.mp4", help=video)
     versus.add_argument(
         "--render", type=Path, metavar="OUT.gif|OUT.mp4", help=video + "; one per row, OUT_ROW.gif"
