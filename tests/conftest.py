@@ -2,6 +2,13 @@
 
 from __future__ import annotations
 
+import ctypes.util
+import os
+
+if "MUJOCO_GL" not in os.environ and ctypes.util.find_library("EGL"):
+    # Offscreen rendering (tests/test_render.py) without a display; read when mujoco is imported.
+    os.environ["MUJOCO_GL"] = "egl"
+
 import mujoco
 import pytest
 from helpers import ROBOTS
