@@ -12,11 +12,11 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+
+import qpik
 from qpik.experiments.cli import main
 from qpik.experiments.scenario import Scenario, load_scenario
 from qpik.experiments.viewer import TARGET_BODY, Teleoperation, model_with_target
-
-import qpik
 from qpik.render import check_rendering
 
 ROOT = Path(__file__).resolve().parents[1]
