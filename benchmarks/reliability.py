@@ -14,6 +14,7 @@ brings it no further out); a refused one must raise a ``qpik.QpikError`` subclas
 from __future__ import annotations
 
 import argparse
+import warnings
 from collections import Counter
 from typing import NamedTuple
 
@@ -111,7 +112,9 @@ def trial(
     method = list(METHODS)[rng.integers(len(METHODS))]
     solver = SOLVERS[rng.integers(len(SOLVERS))]
     try:
-        config = qpik.Configuration(model, value["q"])  # type: ignore[arg-type]
+        with warnings.catch_warnings():  # the fuzz starts outside the ranges on purpose
+            warnings.simplefilter("ignore", qpik.OutsideJointRange)
+            config = qpik.Configuration(model, value["q"])  # type: ignore[arg-type]
         task = qpik.PoseTask(
             "ee",
             "site",

@@ -174,3 +174,11 @@ class Configuration:
     def frame_jacobian_into(self, frame: Frame, jacobian: np.ndarray) -> None:
         """Write a frame's world Jacobian into ``jacobian`` ``(6, nv)``, linear rows first."""
         frame.jacobian(self.model, self.data, jacobian[:3], jacobian[3:], frame.id)
+
+
+def quiet_configuration(model: mujoco.MjModel, q: npt.ArrayLike | None = None) -> Configuration:
+    """``Configuration(model, q)`` without the :class:`OutsideJointRange` warning, for the
+    configurations qpik builds itself along a run (whose start warned already)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", OutsideJointRange)
+        return Configuration(model, q)

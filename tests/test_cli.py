@@ -77,8 +77,7 @@ def test_console_script_is_installed() -> None:
         ("robot = 'panda'\nsolver = 'gurobi'\ntasks = []", "'gurobi' is not installed"),
         (
             "robot = 'panda'\n[[tasks]]\ntype = 'pos'\nframe = 'ee'\nposition = [0, 0, 0]",
-            "tasks[0].type must be one of ['base_heading', 'pose', 'posture'], got 'pos' "
-            "(did you mean 'pose'?)",
+            "'pose', 'posture'], got 'pos' (did you mean 'pose'?)",
         ),
         (
             "robot = 'panda'\n[[tasks]]\ntype = 'pose'\nframe = 'tool'\nposition = [0, 0, 0]",
@@ -215,18 +214,21 @@ def test_compare_exit_code_follows_the_scenarios_own_method(
 @pytest.mark.parametrize(
     ("where", "message"),
     [
-        ("missing/table.csv", "needs the folder"),
-        (".", "is a folder; give a file name"),
+        ("missing/table.csv", "the folder '{tmp}/missing' does not exist"),
+        ("folder.csv", "it is a folder"),
+        ("table.txt", "the file name must end in .csv"),
     ],
 )
 def test_output_paths_are_checked_before_the_run(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], where: str, message: str
 ) -> None:
+    (tmp_path / "folder.csv").mkdir()
     csv = tmp_path / where
     assert main(["compare", str(MAIN_JOB), "--csv", str(csv)]) == 2
     captured = capsys.readouterr()
     assert captured.out == "", "nothing ran"
-    assert f"qpik: error: --csv {str(csv)!r} {message}" in captured.err
+    assert captured.err.startswith("qpik: error: cannot write ")
+    assert message.format(tmp=tmp_path) in captured.err
     assert captured.err.count("\n") == 1
 
 

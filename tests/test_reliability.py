@@ -54,7 +54,8 @@ def test_infeasible_qp_raises_no_solution_found_with_problem_and_status(solver: 
 
 def test_configurations_far_outside_their_range_come_back(panda: mujoco.MjModel) -> None:
     q = panda.jnt_range[:, 1] + 1.0
-    config = qpik.Configuration(panda, q)
+    with pytest.warns(qpik.OutsideJointRange, match="7 joints: joint1 = "):
+        config = qpik.Configuration(panda, q)
     posture = qpik.PostureTask(panda, cost=1.0)
     limits = [qpik.JointPositionLimit(panda), qpik.JointVelocityLimit(panda, 0.3)]
     outside = [limits[0].range_violation(config.q)]

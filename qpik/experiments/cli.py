@@ -1,14 +1,14 @@
-"""The ``qpik`` command: ``qpik run``, ``qpik compare`` and ``qpik list``.
+"""The ``qpik`` command: ``qpik run``, ``qpik compare``, ``qpik view`` and ``qpik list``.
 
 Exit codes: 0 the run converged (for ``compare``: the row of the scenario's own method, or the
 first row when that method is not among them); 1 it ran but did not converge, or a step failed;
-2 bad input (a scenario, an option, an output path), reported before anything runs.
+2 bad input (a scenario, an option, an output path, a missing package or display), reported
+before anything runs. ``view`` exits 0 when its window closes.
 """
 
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import warnings
 from collections.abc import Callable, Iterator, Sequence
@@ -17,14 +17,17 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any, TextIO
 
-from ..exceptions import InvalidParameter, QpikError, QpikWarning
+from .._output import check_output
+from ..exceptions import QpikError, QpikWarning
 from ..methods import METHODS
 from ..robots import ROBOTS_DIR, bundled_robots
 from ..solve import Progress
+from .artifacts import check_artifacts, write_comparison_videos, write_run_artifacts
 from .bundled import SCENARIOS_DIR, bundled_scenarios
 from .compare import DEFAULT_ROWS, Comparison, RunSummary, check_rows, compare, summarize
 from .progress import ProgressBar, wanted
 from .scenario import Scenario, load_scenario
+from .viewer import check_display, view
 
 CONVERGED, NOT_CONVERGED, BAD_INPUT = 0, 1, 2
 """The exit codes of the command."""
@@ -43,13 +46,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         try:
             scenario = load_scenario(args.scenario)
             labels = args.methods.split(",") if args.command == "compare" else []
-            check_rows(scenario, labels)
-            check_output(args.csv if args.command == "compare" else None, "--csv")
+            check_before_running(scenario, labels, args)
         except QpikError as error:
             print(f"qpik: error: {error}", file=sys.stderr)
             return BAD_INPUT
-        bar = ProgressBar(scenario.steps) if wanted(args.progress) else None
+        bar = ProgressBar(scenario.steps) if wanted(getattr(args, "progress", False)) else None
         try:
+            if args.command == "view":
+                view(scenario)
+                return CONVERGED
             if args.command == "run":
                 return run_command(scenario, args, bar)
             return compare_command(scenario, labels, args, bar)
@@ -78,14 +83,42 @@ def parser() -> argparse.ArgumentParser:
     )
     versus.add_argument("--plot", type=Path, help="write a PNG of the runs (needs qpik[plot])")
     versus.add_argument("--csv", type=Path, help="write the table as CSV")
+    video = "write a video of the run, .gif or .mp4 (needs qpik[render]; MUJOCO_GL=egl headless)"
+    run.add_argument(
+        "--plot", type=Path, metavar="FILE.png", help="write a PNG of the run (needs qpik[plot])"
+    )
+    run.add_argument("--render", type=Path, metavar="OUT.gif|OUT.mp4", help=video)
+    versus.add_argument(
+        "--render", type=Path, metavar="OUT.gif|OUT.mp4", help=video + "; one per row, OUT_ROW.gif"
+    )
     for command in (run, versus):
         command.add_argument(
             "--progress",
             action=argparse.BooleanOptionalAction,
             help="draw a progress bar on stderr (default: only when stderr is a terminal)",
         )
+    live = commands.add_parser(
+        "view", help="run a scenario live in MuJoCo's viewer; drag its target"
+    )
+    live.add_argument("scenario", help=SCENARIO_HELP)
     commands.add_parser("list", help="list the bundled robots and scenarios")
     return parser
+
+
+def check_before_running(scenario: Scenario, labels: list[str], args: argparse.Namespace) -> None:
+    """Everything that could stop a command after its run, checked before it: the rows, the
+    output paths, the packages and the display they need.
+
+    Raises:
+        QpikError: the first problem found.
+    """
+    check_rows(scenario, labels)
+    if args.command == "view":
+        check_display()
+        return
+    if args.command == "compare" and args.csv is not None:
+        check_output(args.csv, (".csv",), "table")
+    check_artifacts(scenario, args.plot, args.render)
 
 
 def package_version() -> str:
@@ -106,13 +139,15 @@ def run_command(scenario: Scenario, args: argparse.Namespace, bar: ProgressBar |
         bar.finish()
     summary = summarize(scenario, result, method)
     print(report(scenario, summary))
+    write_run_artifacts(scenario, result, args.plot, args.render)
     return CONVERGED if summary.converged else NOT_CONVERGED
 
 
 def compare_command(
     scenario: Scenario, labels: list[str], args: argparse.Namespace, bar: ProgressBar | None
 ) -> int:
-    """``qpik compare``: the table on stdout, and the CSV and the plot if asked for."""
+    """``qpik compare``: the table on stdout, and the CSV, the plot and the videos if asked
+    for."""
     comparison = compare(scenario, labels, progress=None if bar is None else rows(bar, labels))
     if bar is not None:
         bar.finish()
@@ -125,6 +160,8 @@ def compare_command(
         from .plot import plot_comparison
 
         plot_comparison(comparison, args.plot)
+    if args.render:
+        write_comparison_videos(comparison, args.render)
     return CONVERGED if own_row(comparison).converged else NOT_CONVERGED
 
 
@@ -139,27 +176,6 @@ def own_row(comparison: Comparison) -> RunSummary:
     first row when that method is not among the rows."""
     method = comparison.scenario.method
     return next((row for row in comparison.rows if row.method == method), comparison.rows[0])
-
-
-def check_output(path: Path | None, option: str) -> None:
-    """Check that ``path`` can be written, before a run that would end by writing it.
-
-    Raises:
-        InvalidParameter: naming the option and what is wrong: a missing or read-only folder,
-            or a folder where the file should be.
-    """
-    if path is None:
-        return
-    folder = path.parent
-    if path.is_dir():
-        problem = "is a folder; give a file name"
-    elif not folder.is_dir():
-        problem = f"needs the folder {str(folder)!r}, which does not exist; create it first"
-    elif not os.access(folder, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
-        problem = "cannot be written (permission denied); give a path you can write"
-    else:
-        return
-    raise InvalidParameter(f"{option} {str(path)!r} {problem}")
 
 
 @contextmanager

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import difflib
 import tomllib
-import warnings
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -15,9 +14,9 @@ import mujoco
 import numpy as np
 
 from .._validate import positive
-from ..configuration import Configuration
+from ..configuration import Configuration, quiet_configuration
 from ..damping import AdaptiveDamping
-from ..exceptions import OutsideJointRange, QpikError, ScenarioError
+from ..exceptions import QpikError, ScenarioError
 from ..limits.limit import SCENARIO_LIMITS, Limit
 from ..methods import METHODS, check_solver
 from ..mobile.baselines import check_polar_gains
@@ -78,9 +77,7 @@ class Scenario:
     def configuration(self) -> Configuration:
         """A configuration at the start, without a second warning if it is outside the joint
         ranges: loading the file warned already."""
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", OutsideJointRange)
-            return Configuration(self.model, self.start)
+        return quiet_configuration(self.model, self.start)
 
     def run(
         self,
