@@ -6,6 +6,7 @@ from .compare import RunSummary as RunSummary
 from .compare import compare as compare
 from .configuration import Configuration as Configuration
 from .damping import AdaptiveDamping as AdaptiveDamping
+from .exceptions import InvalidConfiguration as InvalidConfiguration
 from .exceptions import InvalidFrame as InvalidFrame
 from .exceptions import InvalidJoint as InvalidJoint
 from .exceptions import InvalidParameter as InvalidParameter
@@ -16,10 +17,12 @@ from .exceptions import NonFiniteValue as NonFiniteValue
 from .exceptions import NoSolutionFound as NoSolutionFound
 from .exceptions import QpikError as QpikError
 from .exceptions import ScenarioError as ScenarioError
+from .exceptions import UnknownKeyframe as UnknownKeyframe
 from .exceptions import UnknownRobot as UnknownRobot
 from .limits.diff_drive import BaseVelocity as BaseVelocity
 from .limits.diff_drive import DiffDriveBase as DiffDriveBase
 from .limits.diff_drive import WheelSpeeds as WheelSpeeds
+from .limits.equality_constraint import EqualityConstraintLimit as EqualityConstraintLimit
 from .limits.joint_position import JointPositionLimit as JointPositionLimit
 from .limits.joint_velocity import JointVelocityLimit as JointVelocityLimit
 from .limits.limit import Bounds as Bounds

@@ -2,15 +2,16 @@
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable
-from typing import Literal, NamedTuple
+from typing import Any, Literal, NamedTuple
 
 import mujoco
 import numpy as np
 import numpy.typing as npt
 
 from ._validate import finite_array
-from .exceptions import InvalidFrame, InvalidParameter
+from .exceptions import InvalidConfiguration, InvalidFrame, InvalidParameter, UnknownKeyframe
 
 FrameKind = Literal["body", "site", "geom"]
 
@@ -21,6 +22,9 @@ _OBJECT_TYPES: dict[str, mujoco.mjtObj] = {
 }
 
 _JACOBIANS = {"body": mujoco.mj_jacBody, "site": mujoco.mj_jacSite, "geom": mujoco.mj_jacGeom}
+
+SMALLEST_QUATERNION_NORM = 1e-9
+"""A ball or free joint's quaternion shorter than this has no direction: ``q`` is refused."""
 
 
 class Frame(NamedTuple):
@@ -56,21 +60,102 @@ def frame_id(model: mujoco.MjModel, name: str, kind: str) -> int:
     return int(index)
 
 
+def keyframe_names(model: mujoco.MjModel) -> list[str]:
+    """Names of the model's keyframes, in model order (unnamed ones as ``"#index"``)."""
+    return [model.key(i).name or f"#{i}" for i in range(model.nkey)]
+
+
+def start_configuration(model: mujoco.MjModel, keyframe: str | None = None) -> np.ndarray:
+    """Where a configuration starts, ``(nq,)``, a copy.
+
+    The keyframe named ``keyframe`` if given; else the keyframe "home" if the model has one,
+    else its first keyframe if it has any, else ``model.qpos0``.
+
+    Raises:
+        UnknownKeyframe: if the model has no keyframe ``keyframe``; the message lists those it has.
+    """
+    if keyframe is not None:
+        index = (
+            mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, keyframe)
+            if isinstance(keyframe, str)
+            else -1
+        )
+        if index < 0:
+            names = ", ".join(repr(n) for n in keyframe_names(model)) or "none"
+            raise UnknownKeyframe(
+                f"the model has no keyframe named {keyframe!r}; its keyframes are: {names}"
+            )
+        return np.array(model.key_qpos[index])
+    home = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home")
+    if home >= 0:
+        return np.array(model.key_qpos[home])
+    return np.array(model.key_qpos[0] if model.nkey else model.qpos0)
+
+
+def quaternion_addresses(model: mujoco.MjModel) -> np.ndarray:
+    """``(n, 4)`` indices into ``q`` of each ball and free joint's quaternion ``[w, x, y, z]``."""
+    starts = []
+    for joint in range(model.njnt):
+        kind = int(model.jnt_type[joint])
+        if kind == mujoco.mjtJoint.mjJNT_BALL:
+            starts.append(int(model.jnt_qposadr[joint]))
+        elif kind == mujoco.mjtJoint.mjJNT_FREE:
+            starts.append(int(model.jnt_qposadr[joint]) + 3)
+    return np.array(starts, dtype=int).reshape(-1, 1) + np.arange(4)
+
+
 class Configuration:
     """A robot configuration ``q`` with its forward kinematics.
 
+    The configuration owns a ``mujoco.MjData`` (:attr:`data`). Set ``q`` through :meth:`update`
+    or :meth:`integrate`, which run the kinematics that poses, Jacobians and tasks read. Writing
+    ``config.data.qpos`` directly leaves them stale, and nothing detects it (checking would cost
+    every step): call :meth:`sync` after such a write.
+
+    Each ball and free joint's quaternion in ``q`` is normalised by :meth:`update` (as
+    ``mj_integratePos`` and ``mj_kinematics`` treat it), so :attr:`q` always holds unit
+    quaternions; a zero quaternion has no rotation and is refused.
+
+    Copies are exact and independent: ``copy.copy`` shares the model and copies the state,
+    ``copy.deepcopy`` and ``pickle`` copy both; each copy looks its frames up afresh.
+
     Args:
         model: The MuJoCo model.
-        q: Initial configuration ``(nq,)``; by default the keyframe "home" if the model has one,
-            else ``model.qpos0``.
+        q: Initial configuration ``(nq,)``. By default the keyframe ``keyframe`` if given, else
+            the keyframe "home" if the model has one, else its first keyframe if it has any, else
+            ``model.qpos0`` (:func:`start_configuration`).
+        keyframe: Name of the keyframe to start from; not together with ``q``.
+
+    Raises:
+        UnknownKeyframe: if the model has no keyframe ``keyframe``; the message lists those it has.
+        InvalidParameter: if both ``q`` and ``keyframe`` are given.
+        InvalidConfiguration: if a ball or free joint's quaternion in ``q`` is zero.
     """
 
-    def __init__(self, model: mujoco.MjModel, q: npt.ArrayLike | None = None) -> None:
+    def __init__(
+        self, model: mujoco.MjModel, q: npt.ArrayLike | None = None, keyframe: str | None = None
+    ) -> None:
+        if q is not None and keyframe is not None:
+            raise InvalidParameter("give a start q or a keyframe name, not both")
         self.model = model
         self.data = mujoco.MjData(model)
         self._frames: dict[tuple[str, str], Frame] = {}
-        home = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home")
-        self.update(model.key_qpos[home] if q is None and home >= 0 else q)
+        self._quaternions = quaternion_addresses(model)
+        self.update(start_configuration(model, keyframe) if q is None else q)
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        del state["_frames"]  # its views belong to this MjData, not to a copy's
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._frames = {}
+
+    def __copy__(self) -> Configuration:
+        copied = Configuration.__new__(Configuration)
+        copied.__setstate__({**self.__getstate__(), "data": copy.copy(self.data)})
+        return copied
 
     @property
     def q(self) -> np.ndarray:
@@ -78,11 +163,40 @@ class Configuration:
         return self.data.qpos.copy()
 
     def update(self, q: npt.ArrayLike | None = None) -> None:
-        """Set the configuration to ``q`` ``(nq,)`` (``model.qpos0`` if None) and run kinematics."""
+        """Set the configuration to ``q`` ``(nq,)`` (``model.qpos0`` if None) and run kinematics.
+
+        Ball and free joints' quaternions are normalised.
+
+        Raises:
+            InvalidShape: if ``q`` is not ``(nq,)``.
+            NonFiniteValue: if ``q`` holds NaN or infinity.
+            InvalidConfiguration: if a ball or free joint's quaternion is zero.
+        """
         if q is None:
             q = self.model.qpos0
-        self.data.qpos[:] = finite_array(q, "q", (self.model.nq,))
+        values = finite_array(q, "q", (self.model.nq,))
+        if len(self._quaternions):
+            quaternions = values[self._quaternions]
+            norms = np.sqrt(np.einsum("ij,ij->i", quaternions, quaternions))
+            if norms.min() < SMALLEST_QUATERNION_NORM:
+                joint = self.model.joint(self._joint_of_qpos(int(np.argmin(norms)))).name
+                raise InvalidConfiguration(
+                    f"joint {joint!r} has quaternion {quaternions[np.argmin(norms)]} in q: a "
+                    f"rotation needs a non-zero quaternion [w, x, y, z] (norm >= "
+                    f"{SMALLEST_QUATERNION_NORM:g}), e.g. [1, 0, 0, 0]"
+                )
+            values[self._quaternions] = quaternions / norms[:, None]
+        self.data.qpos[:] = values
         self._kinematics()
+
+    def sync(self) -> None:
+        """Run the kinematics again after ``data.qpos`` was written directly; the same checks and
+        normalisation as :meth:`update`."""
+        self.update(self.data.qpos)
+
+    def _joint_of_qpos(self, quaternion: int) -> int:
+        address = int(self._quaternions[quaternion, 0])
+        return int(np.flatnonzero(self.model.jnt_qposadr <= address)[-1])
 
     def _kinematics(self) -> None:
         mujoco.mj_kinematics(self.model, self.data)

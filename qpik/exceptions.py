@@ -39,6 +39,14 @@ class InvalidParameter(QpikError):
     """A scalar or choice outside its valid range: a cost, gain, damping, dt, method or solver."""
 
 
+class UnknownKeyframe(QpikError):
+    """A keyframe name the model does not have."""
+
+
+class InvalidConfiguration(QpikError):
+    """A configuration ``q`` that is no point of the model's manifold, such as a zero quaternion."""
+
+
 class InvalidTarget(QpikError):
     """A target that is missing or not a valid pose."""
 

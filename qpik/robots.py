@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import math
 import os
 import re
 from pathlib import Path
+from xml.etree import ElementTree
+from xml.sax.saxutils import escape
 
 import mujoco
 
 from .exceptions import UnknownRobot
+from .limits.joint_velocity import CUSTOM_PREFIX
 
 _PACKAGE = Path(__file__).resolve().parent
 _WHEEL_ROBOTS = _PACKAGE / "data" / "robots"
@@ -45,14 +49,22 @@ def load_robot(name_or_path: str | os.PathLike[str]) -> mujoco.MjModel:
         )
     try:
         if path.suffix.lower() == ".urdf":
-            return mujoco.MjModel.from_xml_string(_urdf_for_mujoco(path))
+            return _load_urdf(path)
         return mujoco.MjModel.from_xml_path(str(path))
-    except ValueError as error:
+    except (ValueError, ElementTree.ParseError) as error:
         raise UnknownRobot(f"MuJoCo could not load {str(path)!r}: {error}") from error
 
 
-def _urdf_for_mujoco(path: Path) -> str:
-    """The URDF's text with ``package://`` paths made absolute and MuJoCo told to keep paths."""
+def _load_urdf(path: Path) -> mujoco.MjModel:
+    """Compile a URDF, keeping its fixed links as bodies and its joints' speed limits.
+
+    ``package://`` paths are made absolute. Unless the URDF's own ``<mujoco><compiler>`` says
+    otherwise, meshes are found relative to the file, their paths are kept, and fixed links are
+    not fused into their parents (``fusestatic="false"``), so a tool frame such as a TCP link
+    stays a body. Each revolute, continuous or prismatic joint's ``<limit velocity="...">``
+    (> 0) becomes the model's ``max_velocity:JOINT`` numeric, read by
+    :class:`qpik.JointVelocityLimit`.
+    """
     text = path.read_text()
     folder = path.resolve().parent
 
@@ -60,13 +72,39 @@ def _urdf_for_mujoco(path: Path) -> str:
         package, rest = match.group(1), match.group(2)
         for parent in (folder, *folder.parents):
             if parent.name == package:
-                return str(parent / rest)
+                return escape(str(parent / rest), _ATTRIBUTE_ENTITIES)
             if (parent / package).is_dir():
-                return str(parent / package / rest)
+                return escape(str(parent / package / rest), _ATTRIBUTE_ENTITIES)
         return match.group(0)
 
     text = re.sub(r"package://([^/\"']+)/([^\"']+)", resolve, text)
-    if "<mujoco>" not in text:
-        compiler = f'<mujoco><compiler meshdir="{folder}" strippath="false"/></mujoco>'
-        text = re.sub(r"(<robot\b[^>]*>)", lambda m: m.group(1) + compiler, text, count=1)
-    return text
+    root = ElementTree.fromstring(text)
+    compiler = root.find("mujoco/compiler")
+    given = compiler.attrib if compiler is not None else {}
+    spec = mujoco.MjSpec.from_string(text)
+    if "meshdir" not in given:
+        spec.meshdir = str(folder)
+    elif not Path(spec.meshdir).is_absolute():
+        spec.meshdir = str(folder / spec.meshdir)
+    if "strippath" not in given:
+        spec.strippath = False
+    if "fusestatic" not in given:
+        spec.compiler.fusestatic = False
+    numerics = {numeric.name for numeric in spec.numerics}
+    for joint in root.iter("joint"):
+        limit = joint.find("limit")
+        name = joint.get("name")
+        if joint.get("type") not in _MOVING or limit is None or name is None:
+            continue
+        try:
+            velocity = float(limit.get("velocity", "0"))
+        except ValueError:
+            continue
+        key = f"{CUSTOM_PREFIX}{name}"
+        if velocity > 0.0 and math.isfinite(velocity) and key not in numerics:
+            spec.add_numeric(name=key, data=[velocity])
+    return spec.compile()
+
+
+_MOVING = ("revolute", "continuous", "prismatic")
+_ATTRIBUTE_ENTITIES = {'"': "&quot;", "'": "&apos;"}

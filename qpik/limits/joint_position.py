@@ -1,7 +1,8 @@
-"""JointPositionLimit: keep hinge and slide joints inside their ranges."""
+"""JointPositionLimit: keep hinge, slide and ball joints inside their ranges."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
@@ -9,64 +10,188 @@ import mujoco
 import numpy as np
 
 from .._validate import gain as validate_gain
+from .._validate import positive
 from ..configuration import Configuration
-from .limit import Bounds, Limit, compact_index, scalar_joints
+from ..exceptions import InvalidParameter
+from .limit import Bounds, Inequality, Limit, compact_index, scalar_joints
+
+BALL_DIRECTION_ANGLE = 1e-9
+"""Below this rotation angle [rad] a ball joint's axis is undefined and it has no angle row."""
+
+BALL_SLIDE = 0.02
+"""Near its limit a ball joint moves at most this fraction of its largest angle per degree of
+freedom and step, so that sliding along the limit overshoots it by at most about
+:math:`\\tfrac32 \\cdot 0.02^2 \\approx 0.06\\%` of that angle."""
 
 
 class JointPositionLimit(Limit):
-    r"""Bound each limited hinge and slide joint to its range.
+    r"""Keep each limited hinge, slide and ball joint inside its range.
+
+    A hinge or slide joint with range :math:`[q_{min}, q_{max}]` is bounded by
 
     .. math::
 
-        \min(0,\ g (q_{min} - q)) \le \Delta q \le \max(0,\ g (q_{max} - q))
+        \min(0,\ g (q_{min} + m - q)) \le \Delta q \le \max(0,\ g (q_{max} - m - q)),
 
-    Inside the range this is :math:`g(q_{min} - q) \le \Delta q \le g(q_{max} - q)`; a joint
-    already outside its range may move back in but not further out, so this limit alone never
-    makes the QP infeasible.
+    with the safety margin :math:`m`: inside the shrunk range this is
+    :math:`g(q_{min} + m - q) \le \Delta q \le g(q_{max} - m - q)`; a joint outside it may
+    move back in but not further out, so this limit alone never makes the QP infeasible.
+
+    A ball joint's range is the largest rotation angle :math:`\theta_{max}` (MJCF
+    ``range="0 30"``: at most 30°) of its quaternion :math:`\xi`, with rotation vector
+    :math:`\phi = \log \xi`, angle :math:`\theta = \|\phi\|` and axis
+    :math:`\hat\phi = \phi / \theta`. Its tangent displacement :math:`\delta` (``mj_integratePos``:
+    :math:`\xi \gets \xi \exp(\delta)`) changes the angle by
+
+    .. math::
+
+        \theta(\xi \exp(\delta)) \approx \|\phi + J_r^{-1}(\phi)\,\delta\| \approx \theta
+        + \hat\phi^\top J_r^{-1}(\phi)\, \delta = \theta + \hat\phi^\top \delta,
+
+    exactly to first order, since :math:`\hat\phi^\top [\phi]_\times = 0`. With
+    :math:`d = \theta_{max} - m - \theta`, the ball gets one inequality row, labelled by the
+    joint's name, and a box on its three degrees of freedom:
+
+    .. math::
+
+        \hat\phi^\top \delta \le \max(0,\ g\, d), \qquad
+        |\delta_i| \le \max\!\left(\frac{d}{\sqrt3},\ s\,\theta_{max}\right),
+
+    with :math:`s` = :data:`BALL_SLIDE`. The row holds the angle to first order; the box keeps a
+    step from far off inside the range outright (the angle grows by at most
+    :math:`\|\delta\| \le d`), and near the limit lets the joint slide along it. The row is left
+    out below :data:`BALL_DIRECTION_ANGLE`, where the box alone holds the joint. Ball joints
+    whose largest angle is at least π are left free.
 
     Args:
         model: The MuJoCo model; joints whose range is set (``limited``) are bounded.
         gain: Fraction of the distance to a bound allowed in one step, in (0, 1].
+        margin: Safety margin :math:`m` [rad or m], >= 0, by which every range is shrunk at
+            each end (a ball's largest angle at its one end).
+
+    Raises:
+        InvalidParameter: if the gain is not in (0, 1], or the margin is negative or leaves a
+            range empty.
     """
 
     scenario_type = "joint_position"
-    scenario_keys: ClassVar[Mapping[str, Any]] = {"gain": float}
+    scenario_keys: ClassVar[Mapping[str, Any]] = {"gain": float, "margin": float}
 
-    def __init__(self, model: mujoco.MjModel, gain: float = 1.0) -> None:
+    def __init__(self, model: mujoco.MjModel, gain: float = 1.0, margin: float = 0.0) -> None:
         super().__init__(model)
         self._gain = validate_gain(gain)
+        self._margin = positive(margin, "margin", allow_zero=True)
         joints = [j for j in scalar_joints(model) if model.jnt_limited[j]]
         self.joints = np.array(joints, dtype=int)
         self._qpos = compact_index(model.jnt_qposadr[self.joints])
-        self._dofs = compact_index(model.jnt_dofadr[self.joints])
+        scalar_dofs = model.jnt_dofadr[self.joints]
         self._low = model.jnt_range[self.joints, 0].copy()
         self._high = model.jnt_range[self.joints, 1].copy()
+        balls = [
+            j
+            for j in range(model.njnt)
+            if int(model.jnt_type[j]) == mujoco.mjtJoint.mjJNT_BALL
+            and model.jnt_limited[j]
+            and max(model.jnt_range[j]) < math.pi
+        ]
+        self.ball_joints = np.array(balls, dtype=int)
+        self._ball_qpos = [int(model.jnt_qposadr[j]) for j in balls]
+        self._ball_dofs = [int(model.jnt_dofadr[j]) for j in balls]
+        self._ball_max = np.array([max(model.jnt_range[j]) for j in balls])
+        self._ball_labels = tuple(model.joint(j).name or f"ball {j}" for j in balls)
+        self._check_margin(model)
+        self._dofs = compact_index(
+            np.concatenate([scalar_dofs, *(np.arange(d, d + 3) for d in self._ball_dofs)]).astype(
+                int
+            )
+        )
+
+    def _check_margin(self, model: mujoco.MjModel) -> None:
+        margin = self._margin
+        widths = [(self._high[i] - self._low[i], j) for i, j in enumerate(self.joints)]
+        widths += [(2.0 * self._ball_max[i], j) for i, j in enumerate(self.ball_joints)]
+        for width, joint in widths:
+            if 2.0 * margin >= width:
+                raise InvalidParameter(
+                    f"margin {margin} leaves no range for joint {model.joint(joint).name!r} "
+                    f"(range width {width:g}); the margin must be < {min(widths)[0] / 2:g}"
+                )
 
     @property
     def gain(self) -> float:
         """The gain in (0, 1], read-only: make a new limit to change it."""
         return self._gain
 
+    @property
+    def margin(self) -> float:
+        """The safety margin [rad or m], read-only: make a new limit to change it."""
+        return self._margin
+
     def bounds(self, config: Configuration, dt: float) -> Bounds:
-        q = config.data.qpos[self._qpos]
-        lower = np.subtract(self._low, q)
-        upper = np.subtract(self._high, q)
+        q = config.data.qpos
+        margin = self._margin
+        values = q[self._qpos]
+        lower = np.subtract(self._low + margin, values) if margin else self._low - values
+        upper = np.subtract(self._high - margin, values) if margin else self._high - values
         if self.gain != 1.0:
             lower *= self.gain
             upper *= self.gain
         np.minimum(lower, 0.0, out=lower)
         np.maximum(upper, 0.0, out=upper)
-        return Bounds(self._dofs, lower, upper)
+        if not self._ball_qpos:
+            return Bounds(self._dofs, lower, upper)
+        box = np.empty(3 * len(self._ball_qpos))
+        for i, angle in enumerate(self._ball_angles(q)):
+            largest = self._ball_max[i]
+            box[3 * i : 3 * i + 3] = max(
+                (largest - margin - angle) / math.sqrt(3.0), BALL_SLIDE * largest
+            )
+        return Bounds(self._dofs, np.concatenate([lower, -box]), np.concatenate([upper, box]))
+
+    def inequality(self, config: Configuration, dt: float) -> Inequality | None:
+        if not self._ball_qpos:
+            return None
+        q = config.data.qpos
+        nv = config.model.nv
+        rows, vector, labels = [], [], []
+        for i, (adr, dof) in enumerate(zip(self._ball_qpos, self._ball_dofs, strict=True)):
+            phi = _rotation_vector(q[adr : adr + 4])
+            angle = float(np.linalg.norm(phi))
+            if angle < BALL_DIRECTION_ANGLE:
+                continue
+            row = np.zeros(nv)
+            row[dof : dof + 3] = phi / angle
+            rows.append(row)
+            vector.append(max(0.0, self.gain * (self._ball_max[i] - self._margin - angle)))
+            labels.append(self._ball_labels[i])
+        if not rows:
+            return None
+        return Inequality(np.array(rows), np.array(vector), tuple(labels))
+
+    def _ball_angles(self, q: np.ndarray) -> list[float]:
+        return [float(np.linalg.norm(_rotation_vector(q[a : a + 4]))) for a in self._ball_qpos]
 
     def range_violation(self, q: np.ndarray) -> float:
-        """How far ``q`` ``(nq,)`` lies outside the ranges [rad or m]; 0 inside."""
+        """How far ``q`` ``(nq,)`` lies outside the model's ranges [rad or m], margin not counted;
+        0 inside. A ball joint counts by how far its rotation angle passes its largest angle."""
         values = q[self._qpos]
         outside = np.maximum(self._low - values, values - self._high)
-        return float(np.max(outside, initial=0.0))
+        worst = float(np.max(outside, initial=0.0))
+        for angle, largest in zip(self._ball_angles(q), self._ball_max, strict=True):
+            worst = max(worst, angle - largest)
+        return worst
 
     def violation(self, q: np.ndarray, dq: np.ndarray, dt: float) -> dict[str, float]:
         """``range viol [rad]``: how far ``q`` ``(nq,)`` or the configuration after the step
         ``dq`` ``(nv,)`` lies outside the ranges [rad or m] (:meth:`range_violation`)."""
-        after = q.copy()
-        after[self._qpos] += dq[self._dofs]
+        after = np.array(q, dtype=float)
+        mujoco.mj_integratePos(self.model, after, np.asarray(dq, dtype=float), 1.0)
         return {"range viol [rad]": max(self.range_violation(q), self.range_violation(after))}
+
+
+def _rotation_vector(quaternion: np.ndarray) -> np.ndarray:
+    r""":math:`\log \xi` of a quaternion ``[w, x, y, z]`` (normalised first), norm at most π."""
+    unit = quaternion / np.linalg.norm(quaternion)
+    phi = np.empty(3)
+    mujoco.mju_quat2Vel(phi, unit, 1.0)
+    return phi

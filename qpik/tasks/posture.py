@@ -1,4 +1,4 @@
-"""PostureTask: pull the whole configuration toward a reference posture."""
+"""PostureTask: pull the configuration toward a reference posture."""
 
 from __future__ import annotations
 
@@ -9,28 +9,46 @@ import mujoco
 import numpy as np
 import numpy.typing as npt
 
-from .._validate import finite_array
-from ..configuration import Configuration
+from .. import se3
+from .._validate import cost_vector, finite_array
+from ..configuration import Configuration, start_configuration
 from .task import Residual, Task
 
 
 class PostureTask(Task):
-    r"""Drive every degree of freedom toward a target configuration.
+    r"""Drive the degrees of freedom toward a target configuration.
 
     .. math::
 
-        e = q_{target} \ominus q \quad (\texttt{mj\_differentiatePos}), \qquad J = I_{nv},
+        e = q_{target} \ominus q \quad (\texttt{mj\_differentiatePos}), \qquad
+        J = \mathrm{blockdiag}(I, \dots, J_l^{-1}(\phi_j), \dots),
 
-    exact for hinge and slide joints (the Jacobian of ball and free joints is identity to first
-    order in the error).
+    with :math:`J_l^{-1}(\phi) = J_r^{-1}(\phi)^\top` on the three rotational degrees of
+    freedom of each ball and free joint, and the identity elsewhere. That Jacobian is exact:
+    MuJoCo takes a ball's error in the current rotation's own frame,
+    :math:`\phi = \log(R^\top R_{target})`, and moves it by :math:`R \gets R \exp(\delta)`, so
+
+    .. math::
+
+        \log\big(\exp(-\delta) \exp(\phi)\big) \approx \phi - J_l^{-1}(\phi)\, \delta.
+
+    A free joint's translation is taken and moved in the world frame: its block is the identity.
+
+    A floating base is left alone by default: the six degrees of freedom of each free joint get
+    cost 0, so the posture does not drag the robot back to where its target stands
+    (``free_joints=True`` weighs them like the others).
 
     Args:
         model: The MuJoCo model.
         cost: Weight per degree of freedom, scalar or ``(nv,)``.
         gain: Fraction of the error asked for in one step, in (0, 1].
         priority: Level of the task, an int >= 0, 0 the highest.
+        free_joints: Whether free joints are weighed too; if False their costs are set to 0.
+        keyframe: Name of the keyframe to start the target at; by default the keyframe "home"
+            if the model has one, else its first keyframe if it has any, else ``model.qpos0``.
 
-    The target starts at the model's keyframe "home" if it has one, else ``model.qpos0``.
+    Raises:
+        UnknownKeyframe: if the model has no keyframe ``keyframe``.
     """
 
     scenario_type = "posture"
@@ -38,6 +56,8 @@ class PostureTask(Task):
         "cost": (float, list),
         "gain": float,
         "priority": int,
+        "free_joints": bool,
+        "keyframe": str,
         "target": list,
     }
 
@@ -45,7 +65,7 @@ class PostureTask(Task):
     def from_scenario(
         cls, options: Mapping[str, Any], model: mujoco.MjModel, config: Configuration
     ) -> PostureTask:
-        """Scenario keys: the constructor's, and ``target`` (default: the "home" keyframe)."""
+        """Scenario keys: the constructor's, and ``target`` (default: as the constructor's)."""
         task = cls(model, **{k: v for k, v in options.items() if k != "target"})
         if "target" in options:
             task.set_target(options["target"])
@@ -57,15 +77,29 @@ class PostureTask(Task):
         cost: npt.ArrayLike = 1e-2,
         gain: float = 1.0,
         priority: int = 0,
+        free_joints: bool = False,
+        keyframe: str | None = None,
     ) -> None:
-        super().__init__(cost, gain, model.nv, priority=priority)
+        costs = cost_vector(cost, "cost", model.nv)
+        rotations = []
+        for joint in range(model.njnt):
+            kind, dof = int(model.jnt_type[joint]), int(model.jnt_dofadr[joint])
+            if kind == mujoco.mjtJoint.mjJNT_FREE:
+                if not free_joints:
+                    costs[dof : dof + 6] = 0.0
+                rotations.append(dof + 3)
+            elif kind == mujoco.mjtJoint.mjJNT_BALL:
+                rotations.append(dof)
+        super().__init__(costs, gain, model.nv, priority=priority)
         self.model = model
+        self.free_joints = bool(free_joints)
         self._identity = np.eye(model.nv)
         self._identity.flags.writeable = False
         self._weighted_identity = self._identity[self._rows] * self._weights[:, None]
         self._weighted_identity.flags.writeable = False
-        home = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home")
-        self.set_target(model.key_qpos[home] if home >= 0 else model.qpos0)
+        self._rotations = rotations
+        self._weighs_rotations = any(np.any(self.cost[dof : dof + 3] > 0.0) for dof in rotations)
+        self.set_target(start_configuration(model, keyframe))
 
     @property
     def target(self) -> np.ndarray:
@@ -84,9 +118,21 @@ class PostureTask(Task):
         return error
 
     def jacobian(self, config: Configuration) -> np.ndarray:
-        return self._identity
+        return self._jacobian(self.error(config))
+
+    def _jacobian(self, error: np.ndarray) -> np.ndarray:
+        if not self._rotations:
+            return self._identity
+        jacobian = np.eye(self.model.nv)
+        for dof in self._rotations:
+            jacobian[dof : dof + 3, dof : dof + 3] = se3.right_jacobian_inverse(
+                error[dof : dof + 3]
+            ).T
+        return jacobian
 
     def residual(self, config: Configuration) -> Residual:
         error = self.error(config)
+        if self._weighs_rotations:
+            return self._weigh(self._jacobian(error), error)
         target = self._gained * (error if self._all_rows else error[self._rows])
         return Residual(self._weighted_identity, target, error)

@@ -1,0 +1,227 @@
+"""EqualityConstraintLimit: the model's connect, weld and joint equalities as hard rows."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any, ClassVar, NamedTuple
+
+import mujoco
+import numpy as np
+
+from .. import se3
+from .._validate import gain as validate_gain
+from ..configuration import Configuration
+from ..exceptions import InvalidParameter
+from .limit import Equality, Limit
+
+_TYPES = {
+    int(mujoco.mjtEq.mjEQ_CONNECT): "connect",
+    int(mujoco.mjtEq.mjEQ_WELD): "weld",
+    int(mujoco.mjtEq.mjEQ_JOINT): "joint",
+}
+
+
+class _Constraint(NamedTuple):
+    index: int
+    kind: str
+    name: str
+    sites: bool
+    rotation: bool
+
+
+class EqualityConstraintLimit(Limit):
+    r"""Hold the model's active ``connect``, ``weld`` and ``joint`` equalities exactly.
+
+    Each equality has a residual :math:`r(q)`, zero when it holds, and rows
+    :math:`J \Delta q = -g\, r` with :math:`r(q \oplus \Delta q) \approx r + J \Delta q`, so a
+    step removes the fraction :math:`g` of the residual (all of it for :math:`g = 1`) and keeps
+    a closed chain closed to first order. The residuals follow MuJoCo's own
+    (``mj_instantiateEquality``), world frame:
+
+    * ``connect`` (3 rows): the anchor points coincide, :math:`r = p_1 - p_2` with
+      :math:`p_i = x_i + R_i a_i` (``eq_data[0:3]`` in body 1, ``eq_data[3:6]`` in body 2), or
+      the two sites' positions; :math:`J = J_p(b_1, p_1) - J_p(b_2, p_2)` (``mj_jac``).
+    * ``weld`` (6 rows): the positions as for connect, with :math:`p_1 = x_1 + R_1 c` and
+      :math:`p_2 = x_2 + R_2 a` (relative position :math:`c` = ``eq_data[3:6]``, anchor
+      :math:`a` = ``eq_data[0:3]``), then the orientation error in body 2's frame,
+      :math:`\phi = \log(R_2^\top R_1 R_{rel})` (:math:`R_{rel}` from ``eq_data[6:10]``; for
+      sites, their frames and :math:`R_{rel} = I`), with
+      :math:`J_\phi = J_l^{-1}(\phi) R_2^\top (J_\omega(b_1) - J_\omega(b_2))`. A weld with
+      ``torquescale`` 0 constrains no rotation and has only the 3 position rows.
+    * ``joint`` (1 row): joint 1 follows a quartic of joint 2, from their reference positions,
+
+      .. math::
+
+          r = (q_1 - q_{1,0}) - \sum_{k=0}^4 c_k (q_2 - q_{2,0})^k, \qquad
+          J = e_{1}^\top - \Big(\sum_{k=1}^4 k\, c_k (q_2 - q_{2,0})^{k-1}\Big) e_{2}^\top,
+
+      or :math:`r = q_1 - q_{1,0} - c_0` without a joint 2. A URDF ``<mimic>`` joint is such an
+      equality (MuJoCo's URDF reader makes one, ``polycoef = [offset, multiplier]``), so this
+      limit holds mimic joints too.
+
+    Rows are labelled ``"TYPE:NAME[i]"`` (NAME the equality's name, or its index).
+
+    Args:
+        model: The MuJoCo model.
+        gain: Fraction :math:`g \in (0, 1]` of a residual removed in one step.
+        names: Names of the equalities to hold; by default every one active at the start
+            (``eq_active0``).
+
+    Raises:
+        InvalidParameter: if the gain is not in (0, 1], a name is not a connect, weld or joint
+            equality of the model, or (by default) an active equality is of a type this limit
+            does not hold (tendon, flex): pass ``names`` to hold the others.
+    """
+
+    scenario_type = "equality_constraint"
+    scenario_keys: ClassVar[Mapping[str, Any]] = {"gain": float, "names": list}
+
+    def __init__(
+        self, model: mujoco.MjModel, gain: float = 1.0, names: Sequence[str] | None = None
+    ) -> None:
+        super().__init__(model)
+        self._gain = validate_gain(gain)
+        if names is None:
+            indices = [i for i in range(model.neq) if model.eq_active0[i]]
+        else:
+            indices = [_equality_index(model, name) for name in names]
+        constraints = []
+        for i in indices:
+            kind = _TYPES.get(int(model.eq_type[i]))
+            label = model.equality(i).name or str(i)
+            if kind is None:
+                raise InvalidParameter(
+                    f"equality {label!r} is of type {mujoco.mjtEq(model.eq_type[i]).name}, which "
+                    "EqualityConstraintLimit does not hold (only connect, weld and joint); pass "
+                    "names=[...] with the equalities to hold"
+                )
+            sites = int(model.eq_objtype[i]) == mujoco.mjtObj.mjOBJ_SITE
+            rotation = kind == "weld" and float(model.eq_data[i, 10]) != 0.0
+            constraints.append(_Constraint(i, kind, label, sites, rotation))
+        self.constraints = tuple(constraints)
+        self._labels = tuple(
+            f"{c.kind}:{c.name}[{k}]" for c in constraints for k in range(_size(c))
+        )
+
+    @property
+    def gain(self) -> float:
+        """The gain in (0, 1], read-only: make a new limit to change it."""
+        return self._gain
+
+    @property
+    def labels(self) -> tuple[str, ...]:
+        """The rows' labels, ``"TYPE:NAME[i]"``, in order."""
+        return self._labels
+
+    def residual(self, config: Configuration) -> np.ndarray:
+        """The equalities' residuals :math:`r` ``(k,)`` [m for positions, rad otherwise]."""
+        return self._rows(config, jacobian=False)[1]
+
+    def jacobian(self, config: Configuration) -> np.ndarray:
+        r"""The residuals' Jacobian ``(k, nv)``, :math:`r(q \oplus v) \approx r(q) + J v`."""
+        return self._rows(config, jacobian=True)[0]
+
+    def equality(self, config: Configuration, dt: float) -> Equality | None:
+        if not self.constraints:
+            return None
+        jacobian, residual = self._rows(config, jacobian=True)
+        return Equality(jacobian, -self.gain * residual, self._labels)
+
+    def violation(self, q: np.ndarray, dq: np.ndarray, dt: float) -> dict[str, float]:
+        """``equality [m]``: the largest residual after the step ``dq`` ``(nv,)`` from ``q``
+        ``(nq,)`` [m for positions; rad for orientations and joints]."""
+        after = np.array(q, dtype=float)
+        mujoco.mj_integratePos(self.model, after, np.asarray(dq, dtype=float), 1.0)
+        residual = self.residual(Configuration(self.model, after)) if self.constraints else []
+        return {"equality [m]": float(np.max(np.abs(residual), initial=0.0))}
+
+    def _rows(self, config: Configuration, jacobian: bool) -> tuple[np.ndarray, np.ndarray]:
+        model, data = config.model, config.data
+        size = len(self._labels)
+        matrix = np.zeros((size, model.nv)) if jacobian else np.zeros((0, model.nv))
+        residual = np.empty(size)
+        row = 0
+        for c in self.constraints:
+            k = _size(c)
+            block = matrix[row : row + k] if jacobian else None
+            if c.kind == "joint":
+                residual[row] = _joint(model, data, c.index, block)
+            else:
+                residual[row : row + k] = _frames(model, data, c, block)
+            row += k
+        return matrix, residual
+
+
+def _size(constraint: _Constraint) -> int:
+    return {"connect": 3, "joint": 1}.get(constraint.kind, 6 if constraint.rotation else 3)
+
+
+def _equality_index(model: mujoco.MjModel, name: str) -> int:
+    index = (
+        mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_EQUALITY, name)
+        if isinstance(name, str)
+        else -1
+    )
+    if index < 0 or int(model.eq_type[index]) not in _TYPES:
+        valid = [
+            repr(model.equality(i).name)
+            for i in range(model.neq)
+            if int(model.eq_type[i]) in _TYPES and model.equality(i).name
+        ]
+        raise InvalidParameter(
+            f"no connect, weld or joint equality named {name!r}; the model's are: "
+            f"{', '.join(valid) or 'none'}"
+        )
+    return int(index)
+
+
+def _joint(
+    model: mujoco.MjModel, data: mujoco.MjData, index: int, block: np.ndarray | None
+) -> float:
+    coefficients = model.eq_data[index, :5]
+    first, second = int(model.eq_obj1id[index]), int(model.eq_obj2id[index])
+    adr1 = int(model.jnt_qposadr[first])
+    residual = data.qpos[adr1] - model.qpos0[adr1] - coefficients[0]
+    if block is not None:
+        block[0, model.jnt_dofadr[first]] += 1.0
+    if second >= 0:
+        adr2 = int(model.jnt_qposadr[second])
+        x = data.qpos[adr2] - model.qpos0[adr2]
+        c1, c2, c3, c4 = coefficients[1:]
+        residual -= x * (c1 + x * (c2 + x * (c3 + x * c4)))
+        if block is not None:
+            block[0, model.jnt_dofadr[second]] -= c1 + x * (2 * c2 + x * (3 * c3 + x * 4 * c4))
+    return float(residual)
+
+
+def _frames(
+    model: mujoco.MjModel, data: mujoco.MjData, c: _Constraint, block: np.ndarray | None
+) -> np.ndarray:
+    """Residual (3 or 6,) of a connect or weld, and its Jacobian into ``block``."""
+    eq = model.eq_data[c.index]
+    ids = int(model.eq_obj1id[c.index]), int(model.eq_obj2id[c.index])
+    if c.sites:
+        bodies = [int(model.site_bodyid[i]) for i in ids]
+        points = [data.site_xpos[i].copy() for i in ids]
+        rotations = [data.site_xmat[i].reshape(3, 3) for i in ids]
+        relative = np.eye(3)
+    else:
+        bodies = list(ids)
+        anchors = (eq[0:3], eq[3:6]) if c.kind == "connect" else (eq[3:6], eq[0:3])
+        rotations = [data.xmat[b].reshape(3, 3) for b in bodies]
+        points = [data.xpos[b] + rotations[j] @ anchors[j] for j, b in enumerate(bodies)]
+        relative = se3.quaternion_to_rotation(eq[6:10]) if c.kind == "weld" else np.eye(3)
+    residual = np.empty(6 if c.rotation else 3)
+    residual[:3] = points[0] - points[1]
+    if c.rotation:
+        residual[3:] = se3.log_rotation(rotations[1].T @ rotations[0] @ relative)
+    if block is not None:
+        nv = model.nv
+        position, angular = np.zeros((2, 3, nv)), np.zeros((2, 3, nv))
+        for j in range(2):
+            mujoco.mj_jac(model, data, position[j], angular[j], points[j], bodies[j])
+        block[:3] = position[0] - position[1]
+        if c.rotation:
+            left_inverse = se3.right_jacobian_inverse(residual[3:]).T
+            block[3:] = left_inverse @ rotations[1].T @ (angular[0] - angular[1])
+    return residual
