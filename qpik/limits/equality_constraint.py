@@ -22,7 +22,7 @@ _TYPES = {
 
 
 class _Constraint(NamedTuple):
-    index: int
+    eq_id: int
     kind: str
     name: str
     sites: bool
@@ -132,8 +132,10 @@ class EqualityConstraintLimit(Limit):
         ``(nq,)`` [m for positions; rad for orientations and joints]."""
         after = np.array(q, dtype=float)
         mujoco.mj_integratePos(self.model, after, np.asarray(dq, dtype=float), 1.0)
-        residual = self.residual(Configuration(self.model, after)) if self.constraints else []
-        return {"equality [m]": float(np.max(np.abs(residual), initial=0.0))}
+        if not self.constraints:
+            return {"equality [m]": 0.0}
+        residual = self.residual(Configuration(self.model, after))
+        return {"equality [m]": float(np.max(np.abs(residual)))}
 
     def _rows(self, config: Configuration, jacobian: bool) -> tuple[np.ndarray, np.ndarray]:
         model, data = config.model, config.data
@@ -145,7 +147,7 @@ class EqualityConstraintLimit(Limit):
             k = _size(c)
             block = matrix[row : row + k] if jacobian else None
             if c.kind == "joint":
-                residual[row] = _joint(model, data, c.index, block)
+                residual[row] = _joint(model, data, c.eq_id, block)
             else:
                 residual[row : row + k] = _frames(model, data, c, block)
             row += k
@@ -198,8 +200,8 @@ def _frames(
     model: mujoco.MjModel, data: mujoco.MjData, c: _Constraint, block: np.ndarray | None
 ) -> np.ndarray:
     """Residual (3 or 6,) of a connect or weld, and its Jacobian into ``block``."""
-    eq = model.eq_data[c.index]
-    ids = int(model.eq_obj1id[c.index]), int(model.eq_obj2id[c.index])
+    eq = model.eq_data[c.eq_id]
+    ids = int(model.eq_obj1id[c.eq_id]), int(model.eq_obj2id[c.eq_id])
     if c.sites:
         bodies = [int(model.site_bodyid[i]) for i in ids]
         points = [data.site_xpos[i].copy() for i in ids]

@@ -15,13 +15,12 @@ from ..configuration import Configuration
 from ..exceptions import InvalidParameter
 from .limit import Bounds, Inequality, Limit, compact_index, scalar_joints
 
-BALL_DIRECTION_ANGLE = 1e-9
-"""Below this rotation angle [rad] a ball joint's axis is undefined and it has no angle row."""
+BALL_AXIS_ANGLE = 1e-9
+"""Below this rotation angle [rad] a ball joint's axis is undefined: its box alone holds it."""
 
 BALL_SLIDE = 0.02
-"""Near its limit a ball joint moves at most this fraction of its largest angle per degree of
-freedom and step, so that sliding along the limit overshoots it by at most about
-:math:`\\tfrac32 \\cdot 0.02^2 \\approx 0.06\\%` of that angle."""
+"""Near its limit a ball joint's step is at most this fraction :math:`s` of its largest angle
+per degree of freedom, so that it can slide along the limit."""
 
 
 class JointPositionLimit(Limit):
@@ -45,23 +44,47 @@ class JointPositionLimit(Limit):
 
     .. math::
 
-        \theta(\xi \exp(\delta)) \approx \|\phi + J_r^{-1}(\phi)\,\delta\| \approx \theta
-        + \hat\phi^\top J_r^{-1}(\phi)\, \delta = \theta + \hat\phi^\top \delta,
+        \theta(\xi \exp(\delta)) = \|\log(\exp(\phi)\exp(\delta))\|
+        \approx \|\phi + J_r^{-1}(\phi)\,\delta\|
+        \approx \theta + \hat\phi^\top J_r^{-1}(\phi)\, \delta = \theta + \hat\phi^\top \delta,
 
-    exactly to first order, since :math:`\hat\phi^\top [\phi]_\times = 0`. With
-    :math:`d = \theta_{max} - m - \theta`, the ball gets one inequality row, labelled by the
-    joint's name, and a box on its three degrees of freedom:
+    exactly to first order, since :math:`\hat\phi^\top [\phi]_\times = 0`. With the distance
+    :math:`d = \theta_{max} - m - \theta` to the (shrunk) limit, each ball joint gets a box on
+    its three degrees of freedom,
 
     .. math::
 
-        \hat\phi^\top \delta \le \max(0,\ g\, d), \qquad
-        |\delta_i| \le \max\!\left(\frac{d}{\sqrt3},\ s\,\theta_{max}\right),
+        |\delta_i| \le b = \max\!\left(\frac{g\, d}{\sqrt3},\ s\,\theta_{max}\right),
 
-    with :math:`s` = :data:`BALL_SLIDE`. The row holds the angle to first order; the box keeps a
-    step from far off inside the range outright (the angle grows by at most
-    :math:`\|\delta\| \le d`), and near the limit lets the joint slide along it. The row is left
-    out below :data:`BALL_DIRECTION_ANGLE`, where the box alone holds the joint. Ball joints
-    whose largest angle is at least π are left free.
+    with :math:`s` = :data:`BALL_SLIDE`. Far from the limit (:math:`g d / \sqrt3 \ge s
+    \theta_{max}`) the box alone holds it: the angle grows by at most :math:`\|\delta\| \le d`
+    (the triangle inequality on SO(3)). Near the limit, and past it, inequality rows labelled
+    by the joint's name add the linearized angle, held a thin band :math:`w` inside the limit
+    and tilted into a cone across it:
+
+    .. math::
+
+        \hat\phi^\top \delta \pm \beta_t\, u_k^\top \delta \le \max(0,\ g (d - w)),
+        \quad k = 1, 2, \qquad
+        \beta_t = \beta \operatorname{clip}\!\left(\frac{w - d}{w}, 0, 1\right),
+
+    .. math::
+
+        \beta = \frac{\sqrt3\, s\, \rho}{1 - \sqrt3\, s}, \qquad
+        w = 3 s^2 \rho\, \theta_{max}, \qquad
+        \rho = \left(\frac{\theta_{max} / 2}{\sin(\theta_{max} / 2)}\right)^2,
+
+    with :math:`u_1, u_2` orthonormal and normal to :math:`\hat\phi` (one row
+    :math:`\hat\phi^\top \delta \le \max(0, g(d - w))` while :math:`\beta_t = 0`). The rows'
+    mean is the linearized angle. A step across the limit grows the angle at second order, by
+    at most :math:`\rho \|\delta_\perp\|^2 / 2\theta`; a joint sliding along its limit creeps
+    into the band, where the tilt makes a sideways step move inward by :math:`\beta_t` times its
+    size, and at the limit itself (:math:`\beta_t = \beta`) that outweighs the growth, so the
+    angle does not pass :math:`\theta_{max} - m`. The price is a little friction: a joint held
+    in the band stops where the sideways pull of the tasks no longer outweighs :math:`\beta_t`
+    times the outward pull (a few tenths of a degree short of the best direction along the
+    limit, for a 30° range). Below :data:`BALL_AXIS_ANGLE` the box alone holds the joint
+    (since :math:`\sqrt3\, s < 1`). Ball joints whose largest angle is at least π are left free.
 
     Args:
         model: The MuJoCo model; joints whose range is set (``limited``) are bounded.
@@ -99,6 +122,11 @@ class JointPositionLimit(Limit):
         self._ball_dofs = [int(model.jnt_dofadr[j]) for j in balls]
         self._ball_max = np.array([max(model.jnt_range[j]) for j in balls])
         self._ball_labels = tuple(model.joint(j).name or f"ball {j}" for j in balls)
+        slide = math.sqrt(3.0) * BALL_SLIDE
+        half = self._ball_max / 2.0
+        stretch = (half / np.sin(half)) ** 2
+        self._ball_tilt = slide * stretch / (1.0 - slide)
+        self._ball_band = slide * slide * stretch * self._ball_max
         self._check_margin(model)
         self._dofs = compact_index(
             np.concatenate([scalar_dofs, *(np.arange(d, d + 3) for d in self._ball_dofs)]).astype(
@@ -140,13 +168,13 @@ class JointPositionLimit(Limit):
         np.maximum(upper, 0.0, out=upper)
         if not self._ball_qpos:
             return Bounds(self._dofs, lower, upper)
-        box = np.empty(3 * len(self._ball_qpos))
-        for i, angle in enumerate(self._ball_angles(q)):
-            largest = self._ball_max[i]
-            box[3 * i : 3 * i + 3] = max(
-                (largest - margin - angle) / math.sqrt(3.0), BALL_SLIDE * largest
-            )
+        box = np.repeat(self._ball_box(q), 3)
         return Bounds(self._dofs, np.concatenate([lower, -box]), np.concatenate([upper, box]))
+
+    def _ball_box(self, q: np.ndarray) -> np.ndarray:
+        """The ball joints' box half-widths :math:`b` ``(n,)`` [rad] at ``q``."""
+        distance = self._ball_max - self._margin - np.array(self._ball_angles(q))
+        return np.maximum(self.gain * distance / math.sqrt(3.0), BALL_SLIDE * self._ball_max)
 
     def inequality(self, config: Configuration, dt: float) -> Inequality | None:
         if not self._ball_qpos:
@@ -157,13 +185,21 @@ class JointPositionLimit(Limit):
         for i, (adr, dof) in enumerate(zip(self._ball_qpos, self._ball_dofs, strict=True)):
             phi = _rotation_vector(q[adr : adr + 4])
             angle = float(np.linalg.norm(phi))
-            if angle < BALL_DIRECTION_ANGLE:
-                continue
-            row = np.zeros(nv)
-            row[dof : dof + 3] = phi / angle
-            rows.append(row)
-            vector.append(max(0.0, self.gain * (self._ball_max[i] - self._margin - angle)))
-            labels.append(self._ball_labels[i])
+            distance = self._ball_max[i] - self._margin - angle
+            if angle < BALL_AXIS_ANGLE or (
+                self.gain * distance / math.sqrt(3.0) >= BALL_SLIDE * self._ball_max[i]
+            ):
+                continue  # the box holds it
+            axis = phi / angle
+            band = self._ball_band[i]
+            tilt = self._ball_tilt[i] * min(1.0, max(0.0, (band - distance) / band))
+            normals = _normals(axis) if tilt > 0.0 else ()
+            for normal in (*normals, *(-n for n in normals)) if normals else (np.zeros(3),):
+                row = np.zeros(nv)
+                row[dof : dof + 3] = axis + tilt * normal
+                rows.append(row)
+                vector.append(max(0.0, self.gain * (distance - band)))
+                labels.append(self._ball_labels[i])
         if not rows:
             return None
         return Inequality(np.array(rows), np.array(vector), tuple(labels))
@@ -187,6 +223,15 @@ class JointPositionLimit(Limit):
         after = np.array(q, dtype=float)
         mujoco.mj_integratePos(self.model, after, np.asarray(dq, dtype=float), 1.0)
         return {"range viol [rad]": max(self.range_violation(q), self.range_violation(after))}
+
+
+def _normals(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit vectors normal to the unit ``axis`` and to each other."""
+    helper = np.zeros(3)
+    helper[int(np.argmin(np.abs(axis)))] = 1.0
+    first = np.cross(axis, helper)
+    first /= np.linalg.norm(first)
+    return first, np.cross(axis, first)
 
 
 def _rotation_vector(quaternion: np.ndarray) -> np.ndarray:
