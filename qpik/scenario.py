@@ -219,7 +219,7 @@ def _check_keys(path: Path, where: str, table: dict[str, Any], schema: dict[str,
             )
         expected = schema[key] if isinstance(schema[key], tuple) else (schema[key],)
         accepted = expected + ((int,) if float in expected else ())
-        if isinstance(value, bool) or not isinstance(value, accepted):
+        if (isinstance(value, bool) and bool not in expected) or not isinstance(value, accepted):
             names = " or ".join(t.__name__ for t in expected)
             raise ScenarioError(f"{path}: {prefix}{key} must be a {names}, got {value!r}")
 

@@ -130,3 +130,37 @@ def test_urdf_in_a_folder_with_quotes_and_packages(tmp_path: Path) -> None:
         "</geometry></collision></link></robot>"
     )
     assert qpik.load_robot(package / "robot.urdf").nmesh == 1
+
+
+def test_scenario_files_name_the_new_options(tmp_path: Path) -> None:
+    from qpik.scenario import load_scenario
+
+    scenario = tmp_path / "whole_body.toml"
+    scenario.write_text(
+        """robot = "quad_panda"
+steps = 50
+
+[[tasks]]
+type = "pose"
+frame = "arm1_ee"
+position = [0.95, 0.0, 1.55]
+
+[[tasks]]
+type = "posture"
+free_joints = true
+keyframe = "home"
+
+[[limits]]
+type = "joint_position"
+margin = 0.05
+
+[[limits]]
+type = "equality_constraint"
+names = []
+"""
+    )
+    loaded = load_scenario(scenario)
+    posture = loaded.tasks[1]
+    assert isinstance(posture, qpik.PostureTask) and posture.free_joints
+    assert isinstance(loaded.limits[0], qpik.JointPositionLimit) and loaded.limits[0].margin == 0.05
+    assert isinstance(loaded.limits[1], qpik.EqualityConstraintLimit)
