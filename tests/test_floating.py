@@ -102,6 +102,10 @@ def test_posture_leaves_free_joints_alone_unless_asked(floating: mujoco.MjModel)
     np.testing.assert_array_equal(default.cost[6:], 2.0)
     included = qpik.PostureTask(floating, cost=2.0, free_joints=True)
     np.testing.assert_array_equal(included.cost, 2.0)
+    with pytest.raises(qpik.InvalidParameter, match=r"weighs free joint 'root'.*free_joints=True"):
+        qpik.PostureTask(floating, cost=np.ones(floating.nv))
+    explicit = qpik.PostureTask(floating, cost=np.r_[np.zeros(6), np.ones(floating.nv - 6)])
+    np.testing.assert_array_equal(explicit.cost[:6], 0.0)
     config = qpik.Configuration(floating)
     q = config.q
     q[0:3] += [1.0, 0.0, 0.0]

@@ -12,6 +12,7 @@ import numpy.typing as npt
 from .. import se3
 from .._validate import cost_vector, finite_array
 from ..configuration import Configuration, start_configuration
+from ..exceptions import InvalidParameter
 from .task import Residual, Task
 
 
@@ -43,12 +44,14 @@ class PostureTask(Task):
         cost: Weight per degree of freedom, scalar or ``(nv,)``.
         gain: Fraction of the error asked for in one step, in (0, 1].
         priority: Level of the task, an int >= 0, 0 the highest.
-        free_joints: Whether free joints are weighed too; if False their costs are set to 0.
+        free_joints: Whether free joints are weighed too; if False a scalar ``cost`` leaves them
+            at 0, and a ``(nv,)`` cost must be 0 on them.
         keyframe: Name of the keyframe to start the target at; by default the keyframe "home"
             if the model has one, else its first keyframe if it has any, else ``model.qpos0``.
 
     Raises:
         UnknownKeyframe: if the model has no keyframe ``keyframe``.
+        InvalidParameter: if a ``(nv,)`` cost weighs a free joint while ``free_joints`` is False.
     """
 
     scenario_type = "posture"
@@ -86,6 +89,12 @@ class PostureTask(Task):
             kind, dof = int(model.jnt_type[joint]), int(model.jnt_dofadr[joint])
             if kind == mujoco.mjtJoint.mjJNT_FREE:
                 if not free_joints:
+                    if np.ndim(cost) and np.any(costs[dof : dof + 6] > 0.0):
+                        raise InvalidParameter(
+                            f"cost weighs free joint {model.joint(joint).name!r} (degrees of "
+                            f"freedom {dof}..{dof + 5}) but free_joints is False: pass "
+                            "free_joints=True to weigh it, or cost 0 there"
+                        )
                     costs[dof : dof + 6] = 0.0
                 rotations.append(dof + 3)
             elif kind == mujoco.mjtJoint.mjJNT_BALL:
