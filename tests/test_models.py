@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import qpik
+from qpik.experiments.scenario import load_scenario
 from qpik.robots import ROBOTS_DIR
 
 KEYFRAMES = """
@@ -133,7 +134,6 @@ def test_urdf_in_a_folder_with_quotes_and_packages(tmp_path: Path) -> None:
 
 
 def test_scenario_files_name_the_new_options(tmp_path: Path) -> None:
-    from qpik.experiments.scenario import load_scenario
 
     scenario = tmp_path / "whole_body.toml"
     scenario.write_text(
@@ -164,3 +164,16 @@ names = []
     assert isinstance(posture, qpik.PostureTask) and posture.free_joints
     assert isinstance(loaded.limits[0], qpik.JointPositionLimit) and loaded.limits[0].margin == 0.05
     assert isinstance(loaded.limits[1], qpik.EqualityConstraintLimit)
+
+
+def test_a_scenario_starts_from_a_named_keyframe(tmp_path: Path) -> None:
+    model = qpik.load_robot("panda")
+    path = tmp_path / "keyframe.toml"
+    path.write_text(
+        'robot = "panda"\nkeyframe = "home"\n'
+        '[[tasks]]\ntype = "pose"\nframe = "ee"\nposition = [0.3, 0.0, 0.5]\n'
+    )
+    np.testing.assert_array_equal(load_scenario(path).start, model.key("home").qpos)
+    path.write_text(path.read_text().replace('"home"', '"stand"'))
+    with pytest.raises(qpik.ScenarioError, match="keyframe.*'home'"):
+        load_scenario(path)

@@ -29,6 +29,7 @@ TOP_KEYS: dict[str, Any] = {
     "description": str,
     "robot": str,
     "start": list,
+    "keyframe": str,
     "dt": float,
     "steps": int,
     "damping": float,
@@ -140,7 +141,7 @@ def _build(path: Path, data: dict[str, Any]) -> Scenario:
     check_solver(values["solver"])
     model = load_robot(values["robot"])
     with _located(path, "start"):
-        start = Configuration(model, values.get("start")).q
+        start = Configuration(model, values.get("start"), values.get("keyframe")).q
     config = Configuration(model, start)
     tasks, limits = [], []
     for i, entry in enumerate(values["tasks"]):
