@@ -175,5 +175,5 @@ def test_a_scenario_starts_from_a_named_keyframe(tmp_path: Path) -> None:
     )
     np.testing.assert_array_equal(load_scenario(path).start, model.key("home").qpos)
     path.write_text(path.read_text().replace('"home"', '"stand"'))
-    with pytest.raises(qpik.ScenarioError, match="keyframe.*'home'"):
+    with pytest.raises(qpik.ScenarioError, match=r"keyframe.*'home'"):
         load_scenario(path)
