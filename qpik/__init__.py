@@ -2,6 +2,7 @@
 
 from .configuration import Configuration as Configuration
 from .damping import AdaptiveDamping as AdaptiveDamping
+from .exceptions import InvalidConfiguration as InvalidConfiguration
 from .exceptions import InvalidFrame as InvalidFrame
 from .exceptions import InvalidJoint as InvalidJoint
 from .exceptions import InvalidOutput as InvalidOutput
@@ -17,6 +18,7 @@ from .exceptions import QpikError as QpikError
 from .exceptions import QpikWarning as QpikWarning
 from .exceptions import RenderingUnavailable as RenderingUnavailable
 from .exceptions import ScenarioError as ScenarioError
+from .exceptions import UnknownKeyframe as UnknownKeyframe
 from .exceptions import UnknownRobot as UnknownRobot
 from .experiments.compare import Comparison as Comparison
 from .experiments.compare import RunSummary as RunSummary
@@ -24,6 +26,7 @@ from .experiments.compare import compare as compare
 from .limits.diff_drive import BaseVelocity as BaseVelocity
 from .limits.diff_drive import DiffDriveBase as DiffDriveBase
 from .limits.diff_drive import WheelSpeeds as WheelSpeeds
+from .limits.equality_constraint import EqualityConstraintLimit as EqualityConstraintLimit
 from .limits.joint_position import JointPositionLimit as JointPositionLimit
 from .limits.joint_velocity import JointVelocityLimit as JointVelocityLimit
 from .limits.limit import Bounds as Bounds

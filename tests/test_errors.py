@@ -103,6 +103,7 @@ def test_singular_dls_without_damping_is_an_error_not_nan() -> None:
     dt=st.floats(1e-4, 0.5),
     method=st.sampled_from(["qp", "dls", "pinv", "transpose"]),
 )
+@pytest.mark.filterwarnings("ignore::qpik.OutsideJointRange")  # starts outside on purpose
 def test_steps_are_finite_and_within_limits(
     q: np.ndarray, position: np.ndarray, damping: float, dt: float, method: str
 ) -> None:

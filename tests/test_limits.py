@@ -60,6 +60,7 @@ def test_limits_hold_while_a_posture_pulls_every_joint_past_its_range(robot: str
     run_and_check(model, qpik.Configuration(model), [posture], "daqp", steps=400, dt=0.02)
 
 
+@pytest.mark.filterwarnings("ignore::qpik.OutsideJointRange")  # starts outside on purpose
 def test_out_of_range_start_moves_back_in_monotonically(panda: mujoco.MjModel) -> None:
     q = panda.key("home").qpos.copy()
     q[1] = 1.7628 + 0.3  # joint2 0.3 rad above its range
@@ -77,6 +78,7 @@ def test_out_of_range_start_moves_back_in_monotonically(panda: mujoco.MjModel) -
     assert outside[0] == pytest.approx(0.3) and outside[-1] == 0.0
 
 
+@pytest.mark.filterwarnings("ignore::qpik.OutsideJointRange")  # starts outside on purpose
 def test_out_of_range_start_with_a_far_task_stays_feasible(panda: mujoco.MjModel) -> None:
     q = panda.key("home").qpos.copy()
     q[5] = -0.5  # joint6 below its lower end of -0.0175

@@ -85,6 +85,7 @@ INVALID = {
     method=st.sampled_from(["qp", "dls", "pinv", "transpose"]),
     solver=st.sampled_from(sorted(qpik.methods.SOLVER_OPTIONS)),
 )
+@pytest.mark.filterwarnings("ignore::qpik.OutsideJointRange")  # starts outside on purpose
 def test_step_answers_finite_and_within_limits_or_raises_qpik_errors(
     data: st.DataObject,
     name: str,
@@ -137,6 +138,7 @@ def test_step_answers_finite_and_within_limits_or_raises_qpik_errors(
 @pytest.mark.parametrize("solver", solver_params())
 @settings(max_examples=25, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), zero_speed=st.booleans())
+@pytest.mark.filterwarnings("ignore::qpik.OutsideJointRange")  # starts outside on purpose
 def test_every_backend_keeps_limits_from_outside_the_range(
     solver: str, seed: int, zero_speed: bool
 ) -> None:

@@ -30,6 +30,7 @@ TOP_KEYS: dict[str, Any] = {
     "description": str,
     "robot": str,
     "start": list,
+    "keyframe": str,
     "dt": float,
     "steps": int,
     "damping": float,
@@ -151,7 +152,7 @@ def _build(path: Path, data: dict[str, Any]) -> Scenario:
     check_solver(values["solver"])
     model = load_robot(_robot_path(path, values["robot"]))
     with _located(path, "start"):
-        config = Configuration(model, values.get("start"))
+        config = Configuration(model, values.get("start"), values.get("keyframe"))
     start = config.q
     tasks, limits = [], []
     for i, entry in enumerate(values["tasks"]):
@@ -241,7 +242,7 @@ def _check_keys(path: Path, where: str, table: dict[str, Any], schema: dict[str,
             )
         expected = schema[key] if isinstance(schema[key], tuple) else (schema[key],)
         accepted = expected + ((int,) if float in expected else ())
-        if isinstance(value, bool) or not isinstance(value, accepted):
+        if (isinstance(value, bool) and bool not in expected) or not isinstance(value, accepted):
             names = " or ".join(t.__name__ for t in expected)
             article = "an" if names[0] in "aeiou" else "a"
             raise ScenarioError(f"{path}: {prefix}{key} must be {article} {names}, got {value!r}")
