@@ -20,6 +20,7 @@ from qpik.experiments import progress
 from qpik.experiments.cli import main
 from qpik.experiments.compare import summarize
 from qpik.experiments.scenario import load_scenario
+from qpik.experiments.viewer import Teleoperation
 
 ROOT = Path(__file__).resolve().parents[1]
 MAIN_JOB = ROOT / "tasks" / "panda_reach.toml"
@@ -252,7 +253,10 @@ def test_a_relative_robot_path_is_taken_from_the_scenarios_folder(
     monkeypatch.chdir(tmp_path)  # not the scenario's folder
     assert main(["run", str(Path("project") / "scenarios" / "seed.toml")]) == 0
     assert "robot models/arm.xml" in capsys.readouterr().out
-    assert load_scenario(folder / "seed.toml").model.nq == 2
+    scenario = load_scenario(folder / "seed.toml")
+    assert scenario.model.nq == 2
+    assert scenario.robot_source == folder / "models" / "arm.xml"
+    assert Teleoperation(scenario).model.nq == 2, "qpik view finds it too"
 
 
 def test_a_start_outside_the_ranges_is_a_warning_printed_once(

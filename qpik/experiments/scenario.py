@@ -75,6 +75,12 @@ class Scenario:
     tol: float
     polar: tuple[float, float, float] | None = None
 
+    @property
+    def robot_source(self) -> str | Path:
+        """What :func:`qpik.load_robot` loaded: the bundled name, or the robot file's path
+        taken from the scenario's folder."""
+        return _robot_path(self.path, self.robot)
+
     def configuration(self) -> Configuration:
         """A configuration at the start, without a second warning if it is outside the joint
         ranges: loading the file warned already."""

@@ -91,7 +91,7 @@ class Teleoperation:
             raise InvalidParameter("teleoperation needs a pose task with a target to follow")
         self.scenario = scenario
         self.task = task
-        self.model = model_with_target(scenario.robot, task.transform_target_to_world)
+        self.model = model_with_target(scenario.robot_source, task.transform_target_to_world)
         self.config = quiet_configuration(self.model, scenario.start)
         body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, TARGET_BODY)
         self._mocap = int(self.model.body_mocapid[body])
