@@ -305,6 +305,11 @@ def test_progress_bar_redraws_at_most_a_few_times_a_second() -> None:
     assert stream.getvalue().count("\r") == bar.redraws
     assert "\n" not in stream.getvalue()
     assert "qp [####################" in stream.getvalue()
+    bar.start("dls")  # a second row draws on its first step, then every 0.25 s again
+    bar(1, (1.0, 1.0))
+    assert stream.getvalue().endswith(
+        "dls [" + "." * progress.BAR_WIDTH + "] step 1/10000, error 1.00e+00 m 1.00e+00 rad"
+    )
     bar.finish()
     assert stream.getvalue().endswith("\r")
     assert progress.wanted(None, io.StringIO()) is False

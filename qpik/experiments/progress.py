@@ -11,7 +11,7 @@ REDRAW_INTERVAL = 0.25
 """Least time [s] between two redraws of the bar: at most four a second, whatever the step rate."""
 
 FIRST_DRAW = 1.0
-"""Time [s] into a run before the bar first shows: shorter runs draw nothing."""
+"""Time [s] after the bar is made before it first shows: shorter commands draw nothing."""
 
 BAR_WIDTH = 24
 """Characters of the bar itself."""
@@ -42,18 +42,20 @@ class ProgressBar:
         self.clock = clock
         self.label = ""
         self.redraws = 0
+        self._first = clock() + FIRST_DRAW
         self._next = float("inf")
         self._width = 0
 
     def start(self, label: str) -> ProgressBar:
-        """Begin a run called ``label`` (a method, a row); returns the bar, the callback."""
+        """Begin a run called ``label`` (a method, a row); returns the bar, the callback. Past
+        :data:`FIRST_DRAW`, the run's first step draws at once, with its label."""
         self.label = label
-        self._next = self.clock() + FIRST_DRAW
+        self._next = self._first
         return self
 
     def __call__(self, iterations: int, errors: tuple[float, float]) -> None:
-        """Redraw after a step, unless the run began less than :data:`FIRST_DRAW` or the last
-        redraw less than :data:`REDRAW_INTERVAL` ago: ``iterations`` steps taken so far,
+        """Redraw after a step, unless the bar was made less than :data:`FIRST_DRAW` or the
+        last redraw less than :data:`REDRAW_INTERVAL` ago: ``iterations`` steps taken so far,
         ``errors`` the goal's position [m] and orientation [rad] errors."""
         now = self.clock()
         if now < self._next:
