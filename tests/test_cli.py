@@ -307,8 +307,12 @@ def test_progress_bar_redraws_at_most_a_few_times_a_second() -> None:
     assert "qp [####################" in stream.getvalue()
     bar.start("dls")  # a second row draws on its first step, then every 0.25 s again
     bar(1, (1.0, 1.0))
-    assert stream.getvalue().endswith(
-        "dls [" + "." * progress.BAR_WIDTH + "] step 1/10000, error 1.00e+00 m 1.00e+00 rad"
+    assert (
+        stream.getvalue()
+        .rstrip(" ")
+        .endswith(
+            "dls [" + "." * progress.BAR_WIDTH + "] step 1/10000, error 1.00e+00 m 1.00e+00 rad"
+        )
     )
     bar.finish()
     assert stream.getvalue().endswith("\r")
