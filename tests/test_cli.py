@@ -19,7 +19,7 @@ import qpik
 from qpik.experiments import progress
 from qpik.experiments.cli import main
 from qpik.experiments.compare import summarize
-from qpik.experiments.scenario import load_scenario
+from qpik.experiments.scenario import Scenario, load_scenario
 from qpik.experiments.viewer import Teleoperation
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -318,3 +318,17 @@ def test_progress_bar_redraws_at_most_a_few_times_a_second() -> None:
     assert stream.getvalue().endswith("\r")
     assert progress.wanted(None, io.StringIO()) is False
     assert progress.wanted(True, io.StringIO()) is True
+
+
+def test_a_step_that_fails_exits_1_with_one_line(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    def fail(*args: object, **kwargs: object) -> None:
+        raise qpik.NoSolutionFound(None, "daqp", "infeasible")
+
+    monkeypatch.setattr(Scenario, "run", fail)
+    assert main(["run", str(MAIN_JOB)]) == 1
+    assert (
+        capsys.readouterr().err
+        == "qpik: run failed: 'daqp' found no solution (status: infeasible)\n"
+    )
