@@ -17,6 +17,7 @@ from .exceptions import NoSolutionFound as NoSolutionFound
 from .exceptions import QpikError as QpikError
 from .exceptions import ScenarioError as ScenarioError
 from .exceptions import UnknownRobot as UnknownRobot
+from .limits.collision_avoidance import CollisionAvoidanceLimit as CollisionAvoidanceLimit
 from .limits.diff_drive import BaseVelocity as BaseVelocity
 from .limits.diff_drive import DiffDriveBase as DiffDriveBase
 from .limits.diff_drive import WheelSpeeds as WheelSpeeds
@@ -37,8 +38,11 @@ from .step import StepResult as StepResult
 from .step import solve as solve
 from .step import step as step
 from .tasks.base_heading import BaseHeadingTask as BaseHeadingTask
+from .tasks.com import ComTask as ComTask
+from .tasks.damping import DampingTask as DampingTask
 from .tasks.pose import PoseTask as PoseTask
 from .tasks.posture import PostureTask as PostureTask
+from .tasks.relative_pose import RelativePoseTask as RelativePoseTask
 from .tasks.task import Residual as Residual
 from .tasks.task import Task as Task
 

@@ -13,10 +13,13 @@ class QpikError(Exception):
 class InvalidFrame(QpikError):
     """A frame name or kind the model does not have."""
 
-    def __init__(self, name: str, kind: str, valid: Iterable[str]) -> None:
+    def __init__(
+        self, name: str, kind: str, valid: Iterable[str], kinds: str | None = None
+    ) -> None:
         names = sorted(valid)
         shown = ", ".join(repr(n) for n in names) if names else "none"
-        super().__init__(f"the model has no {kind} named {name!r}; its {kind}s are: {shown}")
+        plural = kinds or f"{kind}s"
+        super().__init__(f"the model has no {kind} named {name!r}; its {plural} are: {shown}")
 
 
 class InvalidJoint(QpikError):

@@ -89,7 +89,7 @@ def test_console_script_is_installed() -> None:
             "robot = 'panda'\n[[tasks]]\ntype = 'pose'\nframe = 'ee'\nposition = [0, 0, 0]\n"
             "[[limits]]\ntype = 'joint_velocity'\n"
             "max_velocity = {elbow = 1.0}",
-            "no hinge or slide joint named 'elbow'",
+            "no joint named 'elbow'",
         ),
     ],
 )

@@ -158,6 +158,17 @@ def scalar_joints(model: mujoco.MjModel) -> list[int]:
     return [j for j in range(model.njnt) if int(model.jnt_type[j]) in scalar]
 
 
+def any_joint_index(model: mujoco.MjModel, name: str) -> int:
+    """Index of the joint ``name`` of any type, with an error that lists the valid names."""
+    index = (
+        mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name) if isinstance(name, str) else -1
+    )
+    if index < 0:
+        names = ", ".join(repr(model.joint(j).name) for j in range(model.njnt)) or "none"
+        raise InvalidJoint(f"no joint named {name!r}; the model's are: {names}")
+    return int(index)
+
+
 def joint_index(model: mujoco.MjModel, name: str) -> int:
     """Index of the hinge or slide joint ``name``, with an error that lists the valid names."""
     index = (

@@ -1,0 +1,239 @@
+"""CollisionAvoidanceLimit: keep pairs of geoms at least a minimum distance apart."""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Mapping, Sequence
+from typing import Any, ClassVar
+
+import mujoco
+import numpy as np
+
+from .._validate import gain as validate_gain
+from .._validate import scalar
+from ..configuration import Configuration
+from ..exceptions import InvalidFrame, InvalidParameter
+from .limit import Inequality, Limit
+
+GeomGroup = Sequence[str]
+"""Geom names, or body names standing for all of a body's geoms."""
+
+
+class CollisionAvoidanceLimit(Limit):
+    r"""Keep every geom of one group at least ``minimum_distance`` from every geom of another.
+
+    For each pair of geoms :math:`(a, b)` closer than ``detection_distance``, with
+    :math:`d` their signed distance, :math:`p_a, p_b` their closest points
+    (``mj_geomDistance``) and :math:`n` the unit normal from :math:`a` to :math:`b`, the
+    distance after a step is to first order :math:`d + n^\top (J_b(p_b) - J_a(p_a))\,\Delta q`,
+    where :math:`J_x(p)` is the world Jacobian of the point :math:`p` fixed to geom :math:`x`'s
+    body (``mj_jac``). One inequality row per pair asks it to close at most a fraction
+    :math:`g` of the gap to the margin:
+
+    .. math::
+
+        -n^\top \left(J_b(p_b) - J_a(p_a)\right) \Delta q \le \max\left(0,\ g\,(d - d_{min})\right).
+
+    A gap that the row allows to close in full (:math:`g = 1`) is broken by the linearisation's
+    second-order error: a hand that turns while it approaches brings a corner closer than its
+    closest point's velocity says, and a curved surface falls away from its tangent plane. With
+    :math:`g < 1` each step keeps :math:`(1 - g)(d - d_{min})` in reserve for that error, and the
+    reserve shrinks only as fast as the steps that cause it. The default :math:`g = 0.5`
+    held a 2 cm margin between the humanoid's hand and its head to well under 1 mm when the
+    hand was pulled into the head (README, "Whole-body IK"); :math:`g = 1` broke it by several
+    millimetres. Pairs farther than ``detection_distance`` get no row, so it must exceed how
+    far two geoms can approach in one step (bound that with a :class:`JointVelocityLimit`).
+
+    Pairs whose geoms share a body, or sit on a body and its parent other than the world (links
+    that meet at a joint), are left out. A distance below the margin gives the row
+    :math:`\le 0`: the step may separate the geoms but not bring them closer.
+
+    Args:
+        model: The MuJoCo model.
+        pairs: ``[(geoms_a, geoms_b), ...]``, each group a list of geom names or body names (a
+            body stands for all its geoms; a geom's name wins where a body has the same name).
+        minimum_distance: The margin :math:`d_{min}` [m] to keep between the geoms of a pair.
+        detection_distance: Distance [m] below which a pair gets a row, > ``minimum_distance``.
+        gain: Fraction :math:`g \in (0, 1]` of the gap to the margin a step may close.
+
+    Raises:
+        InvalidFrame: if a name is neither a geom nor a body with geoms; it lists the valid ones.
+        InvalidParameter: if the groups make no pair, or a distance or gain is invalid.
+    """
+
+    scenario_type = "collision_avoidance"
+    scenario_keys: ClassVar[Mapping[str, Any]] = {
+        "pairs": list,
+        "minimum_distance": float,
+        "detection_distance": float,
+        "gain": float,
+    }
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        pairs: Sequence[tuple[GeomGroup, GeomGroup]],
+        minimum_distance: float = 0.005,
+        detection_distance: float = 0.05,
+        gain: float = 0.5,
+    ) -> None:
+        super().__init__(model)
+        self._gain = validate_gain(gain)
+        self.minimum_distance = scalar(minimum_distance, "minimum_distance")
+        self.detection_distance = scalar(detection_distance, "detection_distance")
+        if self.detection_distance <= max(self.minimum_distance, 0.0):
+            raise InvalidParameter(
+                f"detection_distance must be > 0 and > minimum_distance "
+                f"({self.minimum_distance}), got {self.detection_distance}"
+            )
+        self.geom_pairs = _geom_pairs(model, pairs)
+        self.labels = tuple(
+            f"{_geom_name(model, a)}–{_geom_name(model, b)}" for a, b in self.geom_pairs
+        )
+        ids = np.array(self.geom_pairs, dtype=int).reshape(-1, 2)
+        self._geoms_a, self._geoms_b = ids[:, 0], ids[:, 1]
+        self._bodies_a = model.geom_bodyid[self._geoms_a]
+        self._bodies_b = model.geom_bodyid[self._geoms_b]
+        radii = model.geom_rbound
+        self._bounded = (radii[self._geoms_a] > 0) & (radii[self._geoms_b] > 0)
+        self._radii = radii[self._geoms_a] + radii[self._geoms_b]
+        self._fromto = np.empty(6)
+        self._jacobian_a = np.empty((3, model.nv))
+        self._jacobian_b = np.empty((3, model.nv))
+        self._model = model
+        self._data = mujoco.MjData(model)
+
+    @property
+    def gain(self) -> float:
+        """The gain in (0, 1], read-only: make a new limit to change it."""
+        return self._gain
+
+    def inequality(self, config: Configuration, dt: float) -> Inequality | None:
+        model, data = config.model, config.data
+        rows, vector, labels = [], [], []
+        for pair in self._candidates(data):
+            geom_a, geom_b = self.geom_pairs[pair]
+            distance = mujoco.mj_geomDistance(
+                model, data, geom_a, geom_b, self.detection_distance, self._fromto
+            )
+            if distance >= self.detection_distance:
+                continue
+            normal = self._normal(data, pair, distance)
+            point_a, point_b = self._fromto[:3], self._fromto[3:]
+            mujoco.mj_jac(model, data, self._jacobian_a, None, point_a, self._bodies_a[pair])
+            mujoco.mj_jac(model, data, self._jacobian_b, None, point_b, self._bodies_b[pair])
+            rows.append(normal @ (self._jacobian_a - self._jacobian_b))
+            vector.append(max(0.0, self.gain * (distance - self.minimum_distance)))
+            labels.append(self.labels[pair])
+        if not rows:
+            return None
+        return Inequality(np.array(rows), np.array(vector), tuple(labels))
+
+    def distances(self, config: Configuration) -> np.ndarray:
+        """Signed distance [m] of each of ``geom_pairs`` ``(n,)``, at most ``detection_distance``
+        (a pair farther apart reads ``detection_distance``)."""
+        distances = np.full(len(self.geom_pairs), self.detection_distance)
+        for pair in self._candidates(config.data):
+            geom_a, geom_b = self.geom_pairs[pair]
+            distances[pair] = mujoco.mj_geomDistance(
+                config.model, config.data, geom_a, geom_b, self.detection_distance, self._fromto
+            )
+        return distances
+
+    def violation(self, q: np.ndarray, dq: np.ndarray, dt: float) -> dict[str, float]:
+        """``collision [m]``: how far the closest pair lies below ``minimum_distance`` at the
+        configuration after the step, :math:`q \\oplus \\Delta q` (0 when every pair keeps it)."""
+        model, data = self._model, self._data
+        data.qpos[:] = q
+        mujoco.mj_integratePos(model, data.qpos, dq, 1.0)
+        mujoco.mj_kinematics(model, data)
+        closest = self.detection_distance
+        for pair in self._candidates(data):
+            geom_a, geom_b = self.geom_pairs[pair]
+            distance = mujoco.mj_geomDistance(
+                model, data, geom_a, geom_b, self.detection_distance, self._fromto
+            )
+            closest = min(closest, distance)
+        return {"collision [m]": max(0.0, self.minimum_distance - closest)}
+
+    def _candidates(self, data: mujoco.MjData) -> np.ndarray:
+        """The pairs whose bounding spheres come within ``detection_distance`` (unbounded geoms,
+        such as planes, always)."""
+        gap = np.linalg.norm(data.geom_xpos[self._geoms_a] - data.geom_xpos[self._geoms_b], axis=1)
+        near = gap - self._radii < self.detection_distance
+        return np.flatnonzero(near | ~self._bounded)
+
+    def _normal(self, data: mujoco.MjData, pair: int, distance: float) -> np.ndarray:
+        """Unit normal from geom a to geom b at the closest points (between the geoms' centres
+        where the points coincide)."""
+        offset = self._fromto[3:] - self._fromto[:3]
+        length = float(np.linalg.norm(offset))
+        if length > 1e-12:
+            return offset / length if distance >= 0.0 else -offset / length
+        offset = data.geom_xpos[self._geoms_b[pair]] - data.geom_xpos[self._geoms_a[pair]]
+        length = float(np.linalg.norm(offset))
+        return offset / length if length > 1e-12 else np.array([0.0, 0.0, 1.0])
+
+
+def _geom_name(model: mujoco.MjModel, geom: int) -> str:
+    return model.geom(geom).name or f"geom {geom}"
+
+
+def _group_geoms(model: mujoco.MjModel, group: Any, where: str) -> list[int]:
+    """Geom indices of a group of geom or body names."""
+    if isinstance(group, str) or not isinstance(group, Sequence):
+        raise InvalidParameter(f"{where} must be a list of geom or body names, got {group!r}")
+    geoms = []
+    for name in group:
+        geom = (
+            mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)
+            if isinstance(name, str)
+            else -1
+        )
+        if geom >= 0:
+            geoms.append(geom)
+            continue
+        body = (
+            mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
+            if isinstance(name, str)
+            else -1
+        )
+        if body >= 0 and model.body_geomnum[body] > 0:
+            start = model.body_geomadr[body]
+            geoms.extend(range(start, start + model.body_geomnum[body]))
+            continue
+        geom_names = (model.geom(g).name for g in range(model.ngeom))
+        body_names = (model.body(b).name for b in range(model.nbody) if model.body_geomnum[b])
+        valid = {n for n in itertools.chain(geom_names, body_names) if n}
+        raise InvalidFrame(str(name), "geom or body", valid, kinds="geoms and bodies with geoms")
+    return geoms
+
+
+def _geom_pairs(
+    model: mujoco.MjModel, pairs: Sequence[tuple[GeomGroup, GeomGroup]]
+) -> list[tuple[int, int]]:
+    """Every pair of geoms one from each group, once, less those on one body or a body and its
+    parent."""
+    if isinstance(pairs, str) or not isinstance(pairs, Sequence) or not pairs:
+        raise InvalidParameter(
+            f"pairs must be a non-empty list of (geoms_a, geoms_b), got {pairs!r}"
+        )
+    found: dict[tuple[int, int], None] = {}
+    for i, pair in enumerate(pairs):
+        if isinstance(pair, str) or not isinstance(pair, Sequence) or len(pair) != 2:
+            raise InvalidParameter(f"pairs[{i}] must be (geoms_a, geoms_b), got {pair!r}")
+        group_a = _group_geoms(model, pair[0], f"pairs[{i}][0]")
+        group_b = _group_geoms(model, pair[1], f"pairs[{i}][1]")
+        for a, b in itertools.product(group_a, group_b):
+            body_a, body_b = model.geom_bodyid[a], model.geom_bodyid[b]
+            adjacent = (body_b != 0 and model.body_parentid[body_a] == body_b) or (
+                body_a != 0 and model.body_parentid[body_b] == body_a
+            )
+            if body_a != body_b and not adjacent and (b, a) not in found:
+                found[(a, b)] = None
+    if not found:
+        raise InvalidParameter(
+            "pairs make no pair of geoms to keep apart (geoms of one body, or of a body and its "
+            "parent, are left out)"
+        )
+    return list(found)

@@ -1,0 +1,87 @@
+"""ComTask: bring the whole model's centre of mass to a target point."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
+import mujoco
+import numpy as np
+import numpy.typing as npt
+
+from .._validate import finite_array
+from ..configuration import Configuration
+from ..exceptions import InvalidTarget
+from .task import Task
+
+
+class ComTask(Task):
+    r"""Drive the centre of mass of the whole model to a target in the world.
+
+    .. math::
+
+        e = c_{target} - c(q), \qquad c(q) = \frac{\sum_b m_b\, x_b(q)}{\sum_b m_b},
+        \qquad J = \frac{\partial c}{\partial q} \quad (\texttt{mj\_jacSubtreeCom}, \text{ body 0}),
+
+    where :math:`x_b` is body :math:`b`'s centre of mass in the world; :math:`c` is MuJoCo's
+    ``data.subtree_com[0]``, which the configuration's ``mj_comPos`` keeps current. The model
+    comes from the configuration, so one task serves any model.
+
+    Args:
+        cost: Weight per world axis [1/m], scalar or ``(3,)``; ``[1, 1, 0]`` holds the centre of
+            mass over a point on the floor and leaves its height free.
+        gain: Fraction of the error asked for in one step, in (0, 1].
+        priority: Level of the task, an int >= 0, 0 the highest.
+    """
+
+    scenario_type = "com"
+    scenario_keys: ClassVar[Mapping[str, Any]] = {
+        "cost": (float, list),
+        "gain": float,
+        "priority": int,
+        "target": list,
+    }
+
+    @classmethod
+    def from_scenario(
+        cls, options: Mapping[str, Any], model: mujoco.MjModel, config: Configuration
+    ) -> ComTask:
+        """Scenario keys: the constructor's, and ``target`` (the point [m], world frame; default:
+        the centre of mass at the start)."""
+        task = cls(**{k: v for k, v in options.items() if k != "target"})
+        task.set_target(options.get("target", config.data.subtree_com[0]))
+        return task
+
+    def __init__(self, cost: npt.ArrayLike = 1.0, gain: float = 1.0, priority: int = 0) -> None:
+        super().__init__(cost, gain, 3, priority=priority)
+        self._target: np.ndarray | None = None
+        self._jacobian = np.empty((3, 0))
+
+    @property
+    def target(self) -> np.ndarray | None:
+        """The target point ``(3,)`` [m] (read-only), None until :meth:`set_target` is called."""
+        return self._target
+
+    def set_target(self, xyz: npt.ArrayLike) -> None:
+        """Set the target point ``(3,)`` [m] in the world frame (copied and validated)."""
+        target = finite_array(xyz, "centre-of-mass target", (3,))
+        target.flags.writeable = False
+        self._target = target
+
+    def error(self, config: Configuration) -> np.ndarray:
+        if self._target is None:
+            raise InvalidTarget("ComTask has no target: call set_target")
+        return self._target - config.data.subtree_com[0]
+
+    def jacobian(self, config: Configuration) -> np.ndarray:
+        nv = config.model.nv
+        if self._jacobian.shape[1] != nv:
+            self._jacobian = np.empty((3, nv))
+        mujoco.mj_jacSubtreeCom(config.model, config.data, self._jacobian, 0)
+        return self._jacobian.copy()
+
+    def goal_error(self, config: Configuration) -> tuple[float, float]:
+        """The norm [m] of the error on the axes the task weighs, and 0 (no orientation)."""
+        error = self.error(config)
+        return math.sqrt(float(np.sum(error[self._rows] ** 2))), 0.0
