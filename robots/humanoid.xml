@@ -1,8 +1,8 @@
 <!--
   Floating-base humanoid written for qpik from published dimensions:
   * Unitree G1 (unitree.com/g1, specifications): height 1.32 m, thigh and calf 0.3 m each
-    (their "thigh + calf length 0.6 m"), mass about 35 kg, and its joint ranges (hips, knees,
-    ankles, waist, shoulders, wrists; rounded), 29 joints of the "EDU" layout.
+    (their "thigh + calf length 0.6 m"), mass about 35 kg, and its 29-joint layout (legs 6 + 6,
+    waist 3, arms 7 + 7) with joint ranges after G1's (rounded; the elbow's and the neck's ours).
   * D. A. Winter, Biomechanics and Motor Control of Human Movement (4th ed., 2009), table 4.1:
     segment lengths as fractions of height H = 1.32 m (upper arm 0.186 H = 0.245 m, forearm
     0.146 H = 0.193 m, shoulder width 0.259 H) and segment masses as fractions of 35 kg (trunk
@@ -14,11 +14,13 @@
   its origin (hip, ankle, waist, shoulder, wrist, neck centres). Pitch joints turn about +y, so
   a positive hip pitch swings the leg back, a positive knee bends it and a negative elbow flexes
   the forearm forward.
-  Speed limits (custom numerics "max_velocity:JOINT", in rad/s; "root": 2 m/s linear, 6 rad/s
-  angular) are ours: G1 publishes none per joint. Keyframe "home": standing, knees bent 0.6 rad,
+  Speed limits (custom numerics "max_velocity:JOINT", in rad/s; "root": 1.5 m/s linear, 4 rad/s
+  angular) are ours, chosen for IK: 12 rad/s on legs and arms, 10 on the waist, 6 on the neck. Keyframe "home": standing, knees bent 0.6 rad,
   soles (sites left_foot and right_foot) flat on the floor at z = 0, arms hanging.
   Geometry is capsules, boxes and a sphere with the masses above, for the centre of mass and for
-  distance queries (geoms "head", "torso", "chest", "pelvis", "left_hand", ...).
+  distance queries (geoms "head", "torso", "chest", "pelvis", "left_hand", ...). The geoms that
+  collision tests pair up are capsules and spheres, whose distance is smooth: between boxes the
+  closest points jump from corner to corner, which no first-order row foresees.
 -->
 <mujoco model="humanoid">
   <compiler angle="radian" autolimits="true"/>
@@ -35,7 +37,7 @@
     <geom name="floor" type="plane" size="5 5 0.01" rgba="0.3 0.3 0.3 1" contype="0" conaffinity="0"/>
     <body name="pelvis" pos="0 0 0.663201893">
       <freejoint name="root"/>
-      <geom name="pelvis" type="box" size="0.07 0.13 0.05" mass="5.0"/>
+      <geom name="pelvis" fromto="0 -0.07 0 0 0.07 0" size="0.07" mass="5.0"/>
       <body name="left_thigh" pos="0 0.100 -0.05">
         <joint name="left_hip_pitch" axis="0 1 0" range="-2.53 2.88"/>
         <joint name="left_hip_roll" axis="1 0 0" range="-0.52 2.97"/>
@@ -73,7 +75,7 @@
         <joint name="waist_roll" axis="1 0 0" range="-0.52 0.52"/>
         <joint name="waist_pitch" axis="0 1 0" range="-0.52 0.52"/>
         <geom name="torso" fromto="0 0 0.04 0 0 0.16" size="0.09" mass="5.4"/>
-        <geom name="chest" type="box" size="0.08 0.14 0.08" pos="0 0 0.26" mass="7.0"/>
+        <geom name="chest" fromto="0 -0.07 0.25 0 0.07 0.25" size="0.1" mass="7.0"/>
         <site name="chest" pos="0.08 0 0.26" size="0.01" rgba="0 0 1 1"/>
           <body name="left_upper_arm" pos="0 0.170 0.28">
             <joint name="left_shoulder_pitch" axis="0 1 0" range="-3.09 2.67"/>
@@ -87,7 +89,7 @@
                 <joint name="left_wrist_roll" axis="0 0 1" range="-1.97 1.97"/>
                 <joint name="left_wrist_pitch" axis="0 1 0" range="-1.61 1.61"/>
                 <joint name="left_wrist_yaw" axis="1 0 0" range="-1.61 1.61"/>
-                <geom name="left_hand" type="box" size="0.02 0.035 0.05" pos="0 0 -0.055" mass="0.21"/>
+                <geom name="left_hand" fromto="0 0 -0.03 0 0 -0.08" size="0.03" mass="0.21"/>
                 <site name="left_hand" pos="0 0 -0.07" size="0.01" rgba="1 0 0 1"/>
               </body>
             </body>
@@ -104,7 +106,7 @@
                 <joint name="right_wrist_roll" axis="0 0 1" range="-1.97 1.97"/>
                 <joint name="right_wrist_pitch" axis="0 1 0" range="-1.61 1.61"/>
                 <joint name="right_wrist_yaw" axis="1 0 0" range="-1.61 1.61"/>
-                <geom name="right_hand" type="box" size="0.02 0.035 0.05" pos="0 0 -0.055" mass="0.21"/>
+                <geom name="right_hand" fromto="0 0 -0.03 0 0 -0.08" size="0.03" mass="0.21"/>
                 <site name="right_hand" pos="0 0 -0.07" size="0.01" rgba="1 0 0 1"/>
               </body>
             </body>
@@ -120,38 +122,38 @@
     </body>
   </worldbody>
   <custom>
-    <numeric name="max_velocity:left_hip_pitch" data="20"/>
-    <numeric name="max_velocity:left_hip_roll" data="20"/>
-    <numeric name="max_velocity:left_hip_yaw" data="20"/>
-    <numeric name="max_velocity:left_knee" data="20"/>
-    <numeric name="max_velocity:left_ankle_pitch" data="30"/>
-    <numeric name="max_velocity:left_ankle_roll" data="30"/>
-    <numeric name="max_velocity:right_hip_pitch" data="20"/>
-    <numeric name="max_velocity:right_hip_roll" data="20"/>
-    <numeric name="max_velocity:right_hip_yaw" data="20"/>
-    <numeric name="max_velocity:right_knee" data="20"/>
-    <numeric name="max_velocity:right_ankle_pitch" data="30"/>
-    <numeric name="max_velocity:right_ankle_roll" data="30"/>
-    <numeric name="max_velocity:waist_yaw" data="20"/>
-    <numeric name="max_velocity:waist_roll" data="20"/>
-    <numeric name="max_velocity:waist_pitch" data="20"/>
-    <numeric name="max_velocity:left_shoulder_pitch" data="30"/>
-    <numeric name="max_velocity:left_shoulder_roll" data="30"/>
-    <numeric name="max_velocity:left_shoulder_yaw" data="30"/>
-    <numeric name="max_velocity:left_elbow" data="30"/>
-    <numeric name="max_velocity:left_wrist_roll" data="30"/>
-    <numeric name="max_velocity:left_wrist_pitch" data="30"/>
-    <numeric name="max_velocity:left_wrist_yaw" data="30"/>
-    <numeric name="max_velocity:right_shoulder_pitch" data="30"/>
-    <numeric name="max_velocity:right_shoulder_roll" data="30"/>
-    <numeric name="max_velocity:right_shoulder_yaw" data="30"/>
-    <numeric name="max_velocity:right_elbow" data="30"/>
-    <numeric name="max_velocity:right_wrist_roll" data="30"/>
-    <numeric name="max_velocity:right_wrist_pitch" data="30"/>
-    <numeric name="max_velocity:right_wrist_yaw" data="30"/>
-    <numeric name="max_velocity:neck_yaw" data="10"/>
-    <numeric name="max_velocity:neck_pitch" data="10"/>
-    <numeric name="max_velocity:root" data="2 6"/>
+    <numeric name="max_velocity:left_hip_pitch" data="12"/>
+    <numeric name="max_velocity:left_hip_roll" data="12"/>
+    <numeric name="max_velocity:left_hip_yaw" data="12"/>
+    <numeric name="max_velocity:left_knee" data="12"/>
+    <numeric name="max_velocity:left_ankle_pitch" data="12"/>
+    <numeric name="max_velocity:left_ankle_roll" data="12"/>
+    <numeric name="max_velocity:right_hip_pitch" data="12"/>
+    <numeric name="max_velocity:right_hip_roll" data="12"/>
+    <numeric name="max_velocity:right_hip_yaw" data="12"/>
+    <numeric name="max_velocity:right_knee" data="12"/>
+    <numeric name="max_velocity:right_ankle_pitch" data="12"/>
+    <numeric name="max_velocity:right_ankle_roll" data="12"/>
+    <numeric name="max_velocity:waist_yaw" data="10"/>
+    <numeric name="max_velocity:waist_roll" data="10"/>
+    <numeric name="max_velocity:waist_pitch" data="10"/>
+    <numeric name="max_velocity:left_shoulder_pitch" data="12"/>
+    <numeric name="max_velocity:left_shoulder_roll" data="12"/>
+    <numeric name="max_velocity:left_shoulder_yaw" data="12"/>
+    <numeric name="max_velocity:left_elbow" data="12"/>
+    <numeric name="max_velocity:left_wrist_roll" data="12"/>
+    <numeric name="max_velocity:left_wrist_pitch" data="12"/>
+    <numeric name="max_velocity:left_wrist_yaw" data="12"/>
+    <numeric name="max_velocity:right_shoulder_pitch" data="12"/>
+    <numeric name="max_velocity:right_shoulder_roll" data="12"/>
+    <numeric name="max_velocity:right_shoulder_yaw" data="12"/>
+    <numeric name="max_velocity:right_elbow" data="12"/>
+    <numeric name="max_velocity:right_wrist_roll" data="12"/>
+    <numeric name="max_velocity:right_wrist_pitch" data="12"/>
+    <numeric name="max_velocity:right_wrist_yaw" data="12"/>
+    <numeric name="max_velocity:neck_yaw" data="6"/>
+    <numeric name="max_velocity:neck_pitch" data="6"/>
+    <numeric name="max_velocity:root" data="1.5 4"/>
   </custom>
   <keyframe>
     <key name="home" qpos="0 0 0.663201893 1 0 0 0 -0.3 0.0 0.0 0.6 -0.3 0.0 -0.3 0.0 0.0 0.6 -0.3 0.0 0.0 0.0 0.0 0.0 0.2 0.0 -0.4 0.0 0.0 0.0 0.0 -0.2 0.0 -0.4 0.0 0.0 0.0 0.0 0.0"/>

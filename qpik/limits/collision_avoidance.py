@@ -10,7 +10,7 @@ import mujoco
 import numpy as np
 
 from .._validate import gain as validate_gain
-from .._validate import scalar
+from .._validate import positive, scalar
 from ..configuration import Configuration
 from ..exceptions import InvalidFrame, InvalidParameter
 from .limit import Inequality, Limit
@@ -22,39 +22,59 @@ GeomGroup = Sequence[str]
 class CollisionAvoidanceLimit(Limit):
     r"""Keep every geom of one group at least ``minimum_distance`` from every geom of another.
 
-    For each pair of geoms :math:`(a, b)` closer than ``detection_distance``, with
-    :math:`d` their signed distance, :math:`p_a, p_b` their closest points
-    (``mj_geomDistance``) and :math:`n` the unit normal from :math:`a` to :math:`b`, the
-    distance after a step is to first order :math:`d + n^\top (J_b(p_b) - J_a(p_a))\,\Delta q`,
-    where :math:`J_x(p)` is the world Jacobian of the point :math:`p` fixed to geom :math:`x`'s
-    body (``mj_jac``). One inequality row per pair asks it to close at most a fraction
-    :math:`g` of the gap to the margin:
+    For each pair of geoms :math:`(a, b)` closer than ``detection_distance``, with :math:`d`
+    their signed distance, :math:`p_a, p_b` their closest points (``mj_geomDistance``) and
+    :math:`n` the unit normal from :math:`a` to :math:`b`, the distance after a step is to first
+    order :math:`d + n^\top (J_b(p_b) - J_a(p_a))\,\Delta q`, where :math:`J_x(p)` is the world
+    Jacobian of the point :math:`p` fixed to geom :math:`x`'s body (``mj_jac``). Each such pair
+    gives one distance row, which lets a step close at most a fraction :math:`g` of the gap to
+    the margin, and below the margin asks the pair to separate again (at most :math:`s` a step):
 
     .. math::
 
-        -n^\top \left(J_b(p_b) - J_a(p_a)\right) \Delta q \le \max\left(0,\ g\,(d - d_{min})\right).
+        -n^\top \left(J_b(p_b) - J_a(p_a)\right) \Delta q
+            \le \max\left(g\,(d - d_{min}),\ -s\right),
 
-    A gap that the row allows to close in full (:math:`g = 1`) is broken by the linearisation's
-    second-order error: a hand that turns while it approaches brings a corner closer than its
-    closest point's velocity says, and a curved surface falls away from its tangent plane. With
-    :math:`g < 1` each step keeps :math:`(1 - g)(d - d_{min})` in reserve for that error, and the
-    reserve shrinks only as fast as the steps that cause it. The default :math:`g = 0.5`
-    held a 2 cm margin between the humanoid's hand and its head to well under 1 mm when the
-    hand was pulled into the head (README, "Whole-body IK"); :math:`g = 1` broke it by several
-    millimetres. Pairs farther than ``detection_distance`` get no row, so it must exceed how
-    far two geoms can approach in one step (bound that with a :class:`JointVelocityLimit`).
+    and six step rows, which bound the pair's relative motion per world axis while it is near:
 
-    Pairs whose geoms share a body, or sit on a body and its parent other than the world (links
-    that meet at a joint), are left out. A distance below the margin gives the row
-    :math:`\le 0`: the step may separate the geoms but not bring them closer.
+    .. math::
+
+        \left|\left(J_b(p_b) - J_a(p_a)\right) \Delta q\right| \le s, \qquad
+        \rho \left|\left(J^\omega_b - J^\omega_a\right) \Delta q\right| \le s,
+
+    with :math:`J^\omega` the bodies' angular Jacobians and :math:`\rho` the sum of the two
+    geoms' bounding radii, so that no surface point of one geom moves much more than :math:`s`
+    relative to the other.
+
+    Why both. The distance row is exact to first order only: a step that slides a capsule along
+    a sphere or turns it loses a second-order :math:`\ell \propto \|\Delta q\|^2` of distance
+    that the row does not see (1 cm per step for the humanoid's hand on its head at 0.1 rad per
+    joint and step). A row clipped to :math:`\le 0` below the margin, as usual, never gives that
+    loss back, so it accumulates step after step: the hand sinks into the head (7 cm on the
+    humanoid). Here the row pulls the pair back to the margin, and the step rows keep each
+    step's loss small near contact, whatever the joints' speed limits: pulled into the head, the
+    humanoid's hand held a 2 cm margin to 0.2 mm (README, "Whole-body IK"). The default
+    :math:`g = 1` holds best: a smaller gain approaches more gently but also restores more
+    slowly, and the loss, not the approach, sets the worst distance (0.35 mm at :math:`g =
+    0.5`).
+
+    Below the margin the distance row's right-hand side is negative, so :math:`\Delta q = 0`
+    breaks it: the QP can be infeasible when two pairs below their margins push a geom in
+    opposite directions. Pairs farther than ``detection_distance`` get no rows, so it must
+    exceed how far two geoms can approach in one step (bound that with a
+    :class:`JointVelocityLimit`). Pairs whose geoms share a body, or sit on a body and its
+    parent other than the world (links that meet at a joint), are left out. Capsules and spheres
+    suit it best: between boxes the closest points jump from corner to corner.
 
     Args:
         model: The MuJoCo model.
         pairs: ``[(geoms_a, geoms_b), ...]``, each group a list of geom names or body names (a
             body stands for all its geoms; a geom's name wins where a body has the same name).
         minimum_distance: The margin :math:`d_{min}` [m] to keep between the geoms of a pair.
-        detection_distance: Distance [m] below which a pair gets a row, > ``minimum_distance``.
+        detection_distance: Distance [m] below which a pair gets rows, > ``minimum_distance``.
         gain: Fraction :math:`g \in (0, 1]` of the gap to the margin a step may close.
+        max_step: :math:`s` [m], > 0: how far a near pair may move relative to each other in
+            one step, per axis.
 
     Raises:
         InvalidFrame: if a name is neither a geom nor a body with geoms; it lists the valid ones.
@@ -67,6 +87,7 @@ class CollisionAvoidanceLimit(Limit):
         "minimum_distance": float,
         "detection_distance": float,
         "gain": float,
+        "max_step": float,
     }
 
     def __init__(
@@ -75,12 +96,14 @@ class CollisionAvoidanceLimit(Limit):
         pairs: Sequence[tuple[GeomGroup, GeomGroup]],
         minimum_distance: float = 0.005,
         detection_distance: float = 0.05,
-        gain: float = 0.5,
+        gain: float = 1.0,
+        max_step: float = 0.005,
     ) -> None:
         super().__init__(model)
         self._gain = validate_gain(gain)
         self.minimum_distance = scalar(minimum_distance, "minimum_distance")
         self.detection_distance = scalar(detection_distance, "detection_distance")
+        self.max_step = positive(max_step, "max_step")
         if self.detection_distance <= max(self.minimum_distance, 0.0):
             raise InvalidParameter(
                 f"detection_distance must be > 0 and > minimum_distance "
@@ -97,11 +120,11 @@ class CollisionAvoidanceLimit(Limit):
         radii = model.geom_rbound
         self._bounded = (radii[self._geoms_a] > 0) & (radii[self._geoms_b] > 0)
         self._radii = radii[self._geoms_a] + radii[self._geoms_b]
-        self._fromto = np.empty(6)
-        self._jacobian_a = np.empty((3, model.nv))
-        self._jacobian_b = np.empty((3, model.nv))
         self._model = model
         self._data = mujoco.MjData(model)
+        self._fromto = np.empty(6)
+        self._linear_a, self._linear_b = np.empty((3, model.nv)), np.empty((3, model.nv))
+        self._angular_a, self._angular_b = np.empty((3, model.nv)), np.empty((3, model.nv))
 
     @property
     def gain(self) -> float:
@@ -109,58 +132,65 @@ class CollisionAvoidanceLimit(Limit):
         return self._gain
 
     def inequality(self, config: Configuration, dt: float) -> Inequality | None:
-        model, data = config.model, config.data
-        rows, vector, labels = [], [], []
+        model, data, fromto = config.model, config.data, self._fromto
+        blocks: list[np.ndarray] = []
+        vectors: list[np.ndarray] = []
+        labels: list[str] = []
+        step = self.max_step
         for pair in self._candidates(data):
             geom_a, geom_b = self.geom_pairs[pair]
             distance = mujoco.mj_geomDistance(
-                model, data, geom_a, geom_b, self.detection_distance, self._fromto
+                model, data, geom_a, geom_b, self.detection_distance, fromto
             )
             if distance >= self.detection_distance:
                 continue
             normal = self._normal(data, pair, distance)
-            point_a, point_b = self._fromto[:3], self._fromto[3:]
-            mujoco.mj_jac(model, data, self._jacobian_a, None, point_a, self._bodies_a[pair])
-            mujoco.mj_jac(model, data, self._jacobian_b, None, point_b, self._bodies_b[pair])
-            rows.append(normal @ (self._jacobian_a - self._jacobian_b))
-            vector.append(max(0.0, self.gain * (distance - self.minimum_distance)))
-            labels.append(self.labels[pair])
-        if not rows:
+            linear_a, linear_b = self._linear_a, self._linear_b
+            angular_a, angular_b = self._angular_a, self._angular_b
+            mujoco.mj_jac(model, data, linear_a, angular_a, fromto[:3], self._bodies_a[pair])
+            mujoco.mj_jac(model, data, linear_b, angular_b, fromto[3:], self._bodies_b[pair])
+            relative = np.empty((6, model.nv))
+            np.subtract(linear_b, linear_a, out=relative[:3])
+            np.subtract(angular_b, angular_a, out=relative[3:])
+            relative[3:] *= self._radii[pair]
+            blocks += [-(normal @ relative[:3])[None], relative, -relative]
+            gap = max(self.gain * (distance - self.minimum_distance), -step)
+            vectors += [np.array([gap]), np.full(12, step)]
+            label = self.labels[pair]
+            labels += [label, *(f"{label} step {s}{axis}" for s in "+-" for axis in _AXES)]
+        if not blocks:
             return None
-        return Inequality(np.array(rows), np.array(vector), tuple(labels))
+        return Inequality(np.concatenate(blocks), np.concatenate(vectors), tuple(labels))
 
     def distances(self, config: Configuration) -> np.ndarray:
         """Signed distance [m] of each of ``geom_pairs`` ``(n,)``, at most ``detection_distance``
         (a pair farther apart reads ``detection_distance``)."""
-        distances = np.full(len(self.geom_pairs), self.detection_distance)
-        for pair in self._candidates(config.data):
-            geom_a, geom_b = self.geom_pairs[pair]
-            distances[pair] = mujoco.mj_geomDistance(
-                config.model, config.data, geom_a, geom_b, self.detection_distance, self._fromto
-            )
-        return distances
+        return self._distances(config.model, config.data)
 
     def violation(self, q: np.ndarray, dq: np.ndarray, dt: float) -> dict[str, float]:
-        """``collision [m]``: how far the closest pair lies below ``minimum_distance`` at the
-        configuration after the step, :math:`q \\oplus \\Delta q` (0 when every pair keeps it)."""
+        r"""``collision [m]``: how far the closest pair lies below ``minimum_distance`` at the
+        configuration after the step, :math:`q \oplus \Delta q` (0 when every pair keeps it)."""
         model, data = self._model, self._data
         data.qpos[:] = q
         mujoco.mj_integratePos(model, data.qpos, dq, 1.0)
         mujoco.mj_kinematics(model, data)
-        closest = self.detection_distance
+        closest = float(self._distances(model, data).min())
+        return {"collision [m]": max(0.0, self.minimum_distance - closest)}
+
+    def _distances(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+        distances = np.full(len(self.geom_pairs), self.detection_distance)
         for pair in self._candidates(data):
             geom_a, geom_b = self.geom_pairs[pair]
-            distance = mujoco.mj_geomDistance(
+            distances[pair] = mujoco.mj_geomDistance(
                 model, data, geom_a, geom_b, self.detection_distance, self._fromto
             )
-            closest = min(closest, distance)
-        return {"collision [m]": max(0.0, self.minimum_distance - closest)}
+        return distances
 
     def _candidates(self, data: mujoco.MjData) -> np.ndarray:
         """The pairs whose bounding spheres come within ``detection_distance`` (unbounded geoms,
         such as planes, always)."""
-        gap = np.linalg.norm(data.geom_xpos[self._geoms_a] - data.geom_xpos[self._geoms_b], axis=1)
-        near = gap - self._radii < self.detection_distance
+        centres = data.geom_xpos[self._geoms_a] - data.geom_xpos[self._geoms_b]
+        near = np.linalg.norm(centres, axis=1) - self._radii < self.detection_distance
         return np.flatnonzero(near | ~self._bounded)
 
     def _normal(self, data: mujoco.MjData, pair: int, distance: float) -> np.ndarray:
@@ -173,6 +203,9 @@ class CollisionAvoidanceLimit(Limit):
         offset = data.geom_xpos[self._geoms_b[pair]] - data.geom_xpos[self._geoms_a[pair]]
         length = float(np.linalg.norm(offset))
         return offset / length if length > 1e-12 else np.array([0.0, 0.0, 1.0])
+
+
+_AXES = ("x", "y", "z", "rx", "ry", "rz")
 
 
 def _geom_name(model: mujoco.MjModel, geom: int) -> str:
