@@ -100,7 +100,7 @@ def test_com_error_is_the_model_centre_of_mass(humanoid: mujoco.MjModel) -> None
     weighted = humanoid.body_mass[:, None] * data.xipos
     com = weighted.sum(axis=0) / humanoid.body_mass.sum()
     task = qpik.ComTask(cost=[1.0, 1.0, 0.0])
-    task.set_target(com + [0.03, -0.04, 0.5])
+    task.set_target(np.add(com, [0.03, -0.04, 0.5]))
     np.testing.assert_allclose(task.error(config), [0.03, -0.04, 0.5], atol=1e-12)
     assert task.goal_error(config) == pytest.approx((0.05, 0.0))  # z carries no weight
 
@@ -267,7 +267,7 @@ def test_feet_held_while_the_com_moves_and_a_hand_reaches(humanoid: mujoco.MjMod
     feet = feet_tasks(config)
     com = qpik.ComTask(cost=[1.0, 1.0, 0.0], gain=0.1)
     start_com = config.data.subtree_com[0].copy()
-    com.set_target(start_com + [0.0, 0.06, 0.0])
+    com.set_target(np.add(start_com, [0.0, 0.06, 0.0]))
     hand = qpik.PoseTask("right_hand", "site", position_cost=1.0, orientation_cost=0.0, gain=0.1)
     reach = config.frame_pose("right_hand", "site")
     reach[:3, 3] += [0.25, 0.0, 0.3]
@@ -359,7 +359,7 @@ def test_whole_body_errors(humanoid: mujoco.MjModel) -> None:
         qpik.RelativePoseTask("hand", "site", "torso", "body").error(config)
     with pytest.raises(qpik.InvalidParameter, match="root kind"):
         qpik.RelativePoseTask("left_hand", "site", "torso", "joint")  # type: ignore[arg-type]
-    with pytest.raises(qpik.InvalidFrame, match="no geom or body named 'nose'.*'head'"):
+    with pytest.raises(qpik.InvalidFrame, match=r"no geom or body named 'nose'.*'head'"):
         qpik.CollisionAvoidanceLimit(humanoid, [(["left_hand"], ["nose"])])
     with pytest.raises(qpik.InvalidParameter, match="make no pair"):
         qpik.CollisionAvoidanceLimit(humanoid, [(["left_hand"], ["left_forearm"])])
