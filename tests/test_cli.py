@@ -69,8 +69,7 @@ def test_console_script_is_installed() -> None:
         ("robot = 'panda'\nsolver = 'gurobi'\ntasks = []", "'gurobi' is not installed"),
         (
             "robot = 'panda'\n[[tasks]]\ntype = 'pos'\nframe = 'ee'\nposition = [0, 0, 0]",
-            "tasks[0].type must be one of ['base_heading', 'pose', 'posture'], got 'pos' "
-            "(did you mean 'pose'?)",
+            "'pose', 'posture', 'relative_pose'], got 'pos' (did you mean 'pose'?)",
         ),
         (
             "robot = 'panda'\n[[tasks]]\ntype = 'pose'\nframe = 'tool'\nposition = [0, 0, 0]",

@@ -369,3 +369,40 @@ def test_whole_body_errors(humanoid: mujoco.MjModel) -> None:
         qpik.CollisionAvoidanceLimit(humanoid, [("left_hand", ["head"])])
     with pytest.raises(qpik.InvalidShape, match="shape"):
         qpik.ComTask().set_target([0.0, 0.0])
+
+
+def test_collision_limit_resolves_bodies_and_reports_the_violation(
+    humanoid: mujoco.MjModel, ball_and_free: mujoco.MjModel
+) -> None:
+    by_body = qpik.CollisionAvoidanceLimit(ball_and_free, [(["lower"], ["base", "upper"])])
+    assert by_body.labels == ("lower–geom 0",)  # body base's box; upper is lower's parent
+    named = qpik.CollisionAvoidanceLimit(humanoid, [(["left_hand"], ["head"])])
+    assert named.labels == ("left_hand–head",)  # a geom's name wins over its body's (and neck)
+    limit = qpik.CollisionAvoidanceLimit(humanoid, [(["left_hand"], ["torso", "chest"])])
+    config = qpik.Configuration(humanoid)
+    assert limit.inequality(config, 0.01) is None  # the hand hangs far from the torso
+    assert limit.violation(config.q, np.zeros(humanoid.nv), 0.01) == {"collision [m]": 0.0}
+    pulled = qpik.RelativePoseTask("left_hand", "site", "chest", "geom", 1.0, 0.0)
+    pulled.set_target(np.eye(4))
+    speed = [qpik.JointVelocityLimit(humanoid, 1.0)]
+    for _ in range(300):  # into the chest, without the limit, until a step ends below the margin
+        q, dq = config.q, qpik.step(config, [pulled], 0.01, speed).dq
+        config.integrate(dq)
+        excess = limit.minimum_distance - float(limit.distances(config).min())
+        assert limit.violation(q, dq, 0.01)["collision [m]"] == pytest.approx(max(excess, 0.0))
+        if excess > 0.0:
+            break
+    assert excess > 0.0
+
+
+def test_humanoid_reach_scenario_converges() -> None:
+    from qpik.scenario import load_scenario
+
+    scenario = load_scenario("tasks/humanoid_reach.toml")
+    result = scenario.run()
+    assert result.converged
+    collision = next(
+        limit for limit in scenario.limits if isinstance(limit, qpik.CollisionAvoidanceLimit)
+    )
+    for q, dq in zip(result.trajectory, result.displacements, strict=False):
+        assert collision.violation(q, dq, scenario.dt)["collision [m]"] <= 1e-3

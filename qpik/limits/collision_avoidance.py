@@ -50,13 +50,13 @@ class CollisionAvoidanceLimit(Limit):
     a sphere or turns it loses a second-order :math:`\ell \propto \|\Delta q\|^2` of distance
     that the row does not see (1 cm per step for the humanoid's hand on its head at 0.1 rad per
     joint and step). A row clipped to :math:`\le 0` below the margin, as usual, never gives that
-    loss back, so it accumulates step after step: the hand sinks into the head (7 cm on the
-    humanoid). Here the row pulls the pair back to the margin, and the step rows keep each
-    step's loss small near contact, whatever the joints' speed limits: pulled into the head, the
-    humanoid's hand held a 2 cm margin to 0.2 mm (README, "Whole-body IK"). The default
-    :math:`g = 1` holds best: a smaller gain approaches more gently but also restores more
-    slowly, and the loss, not the approach, sets the worst distance (0.35 mm at :math:`g =
-    0.5`).
+    loss back, so it accumulates step after step: mink's limit, which clips, let the humanoid's
+    hand 2-8 cm into its head or chest (``benchmarks/collision_margin.py``). Here the row pulls
+    the pair back to the margin, and the step rows keep each step's loss small near contact
+    whatever the joints' speed limits: the same pulls held a 2 cm margin to 0.62 mm or better
+    (README, "Whole-body IK"). The default :math:`g = 1` holds best: a smaller gain approaches
+    more gently but also restores more slowly, and the loss, not the approach, sets the worst
+    distance (0.36 mm below the margin at :math:`g = 0.5` where :math:`g = 1` gave 0.18 mm).
 
     Below the margin the distance row's right-hand side is negative, so :math:`\Delta q = 0`
     breaks it: the QP can be infeasible when two pairs below their margins push a geom in

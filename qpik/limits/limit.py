@@ -46,7 +46,9 @@ class Inequality(NamedTuple):
 
     Attributes:
         matrix: :math:`M` ``(k, nv)``.
-        vector: :math:`v` ``(k,)``, each >= 0 so that :math:`\Delta q = 0` is always allowed.
+        vector: :math:`v` ``(k,)``, each >= 0 so that :math:`\Delta q = 0` is always allowed,
+            unless the limit means the step to undo a violation (a collision pair below its
+            margin asks to separate again).
         labels: A name per row for the binding-limit report, or None for ``"0"``, ``"1"``, ...
     """
 
