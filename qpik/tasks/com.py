@@ -56,7 +56,6 @@ class ComTask(Task):
     def __init__(self, cost: npt.ArrayLike = 1.0, gain: float = 1.0, priority: int = 0) -> None:
         super().__init__(cost, gain, 3, priority=priority)
         self._target: np.ndarray | None = None
-        self._jacobian = np.empty((3, 0))
 
     @property
     def target(self) -> np.ndarray | None:
@@ -75,11 +74,9 @@ class ComTask(Task):
         return self._target - config.data.subtree_com[0]
 
     def jacobian(self, config: Configuration) -> np.ndarray:
-        nv = config.model.nv
-        if self._jacobian.shape[1] != nv:
-            self._jacobian = np.empty((3, nv))
-        mujoco.mj_jacSubtreeCom(config.model, config.data, self._jacobian, 0)
-        return self._jacobian.copy()
+        jacobian = np.empty((3, config.model.nv))
+        mujoco.mj_jacSubtreeCom(config.model, config.data, jacobian, 0)
+        return jacobian
 
     def goal_error(self, config: Configuration) -> tuple[float, float]:
         """The norm [m] of the error on the axes the task weighs, and 0 (no orientation)."""
