@@ -9,7 +9,9 @@ Cases: the humanoid's left hand pulled into its head and into its chest (feet he
 tasks, a light posture), and a Panda's hand pulled into a sphere in front of it. qpik runs its
 default ``CollisionAvoidanceLimit`` (gain 1, restoring rows, 5 mm step rows); mink runs its
 ``CollisionAvoidanceLimit`` at its default gain 0.85, once with its default detection distance
-(0.01 m) and once with qpik's detection distance.
+(0.01 m) and once with qpik's detection distance. Speeds are the models' limits or 2 rad/s on
+every joint (mink bounds the free joint with its FreeJointVelocityLimit, linear rates in the
+base's frame, where qpik's are per world axis).
 
     python benchmarks/collision_margin.py            # 600 steps a case
     python benchmarks/collision_margin.py --quick    # 150 steps a case

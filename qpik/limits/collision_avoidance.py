@@ -51,7 +51,7 @@ class CollisionAvoidanceLimit(Limit):
     that the row does not see (1 cm per step for the humanoid's hand on its head at 0.1 rad per
     joint and step). A row clipped to :math:`\le 0` below the margin, as usual, never gives that
     loss back, so it accumulates step after step: mink's limit, which clips, let the humanoid's
-    hand 2-8 cm into its head or chest (``benchmarks/collision_margin.py``). Here the row pulls
+    hand up to 8 cm into its head or chest (``benchmarks/collision_margin.py``). Here the row pulls
     the pair back to the margin, and the step rows keep each step's loss small near contact
     whatever the joints' speed limits: the same pulls held a 2 cm margin to 0.62 mm or better
     (README, "Whole-body IK"). The default :math:`g = 1` holds best: a smaller gain approaches
