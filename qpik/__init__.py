@@ -21,6 +21,7 @@ from .exceptions import UnknownRobot as UnknownRobot
 from .experiments.compare import Comparison as Comparison
 from .experiments.compare import RunSummary as RunSummary
 from .experiments.compare import compare as compare
+from .limits.collision_avoidance import CollisionAvoidanceLimit as CollisionAvoidanceLimit
 from .limits.diff_drive import BaseVelocity as BaseVelocity
 from .limits.diff_drive import DiffDriveBase as DiffDriveBase
 from .limits.diff_drive import WheelSpeeds as WheelSpeeds
@@ -47,8 +48,11 @@ from .step import ActiveLimit as ActiveLimit
 from .step import StepResult as StepResult
 from .step import step as step
 from .tasks.base_heading import BaseHeadingTask as BaseHeadingTask
+from .tasks.com import ComTask as ComTask
+from .tasks.damping import DampingTask as DampingTask
 from .tasks.pose import PoseTask as PoseTask
 from .tasks.posture import PostureTask as PostureTask
+from .tasks.relative_pose import RelativePoseTask as RelativePoseTask
 from .tasks.task import Residual as Residual
 from .tasks.task import Task as Task
 

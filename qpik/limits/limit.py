@@ -46,7 +46,9 @@ class Inequality(NamedTuple):
 
     Attributes:
         matrix: :math:`M` ``(k, nv)``.
-        vector: :math:`v` ``(k,)``, each >= 0 so that :math:`\Delta q = 0` is always allowed.
+        vector: :math:`v` ``(k,)``, each >= 0 so that :math:`\Delta q = 0` is always allowed,
+            unless the limit means the step to undo a violation (a collision pair below its
+            margin asks to separate again).
         labels: A name per row for the binding-limit report, or None for ``"0"``, ``"1"``, ...
     """
 
@@ -146,6 +148,17 @@ def scalar_joints(model: mujoco.MjModel) -> list[int]:
     """Indices of the hinge and slide joints, in model order."""
     scalar = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
     return [j for j in range(model.njnt) if int(model.jnt_type[j]) in scalar]
+
+
+def any_joint_index(model: mujoco.MjModel, name: str) -> int:
+    """Index of the joint ``name`` of any type, with an error that lists the valid names."""
+    index = (
+        mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name) if isinstance(name, str) else -1
+    )
+    if index < 0:
+        names = ", ".join(repr(model.joint(j).name) for j in range(model.njnt)) or "none"
+        raise InvalidJoint(f"no joint named {name!r}; the model's are: {names}")
+    return int(index)
 
 
 def joint_index(model: mujoco.MjModel, name: str) -> int:
