@@ -246,7 +246,16 @@ def _binding_bounds(
         ):
             at_bound = np.abs(dq[dofs] - final) <= BOUND_TOLERANCE * np.maximum(1.0, np.abs(final))
             for k in np.flatnonzero((own == final) & at_bound & pushing):
-                joint = model.joint(model.dof_jntid[dofs[k]]).name
+                joint = _dof_name(model, int(dofs[k]))
                 bound, multiplier = float(final[k]), float(multipliers[dofs[k]])
                 active.append(ActiveLimit(joint, side, name, bound, multiplier))  # type: ignore[arg-type]
     return active
+
+
+def _dof_name(model: mujoco.MjModel, dof: int) -> str:
+    """A joint's name for its one degree of freedom, ``name[i]`` for a ball or free joint's."""
+    joint = int(model.dof_jntid[dof])
+    name = model.joint(joint).name
+    if int(model.jnt_type[joint]) in (mujoco.mjtJoint.mjJNT_BALL, mujoco.mjtJoint.mjJNT_FREE):
+        return f"{name}[{dof - int(model.jnt_dofadr[joint])}]"
+    return str(name)

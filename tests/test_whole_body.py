@@ -406,3 +406,14 @@ def test_humanoid_reach_scenario_converges() -> None:
     )
     for q, dq in zip(result.trajectory, result.displacements, strict=False):
         assert collision.violation(q, dq, scenario.dt)["collision [m]"] <= 1e-3
+
+
+def test_a_free_joints_binding_bounds_are_named_by_axis() -> None:
+    model = qpik.load_robot("humanoid")
+    config = qpik.Configuration(model)
+    pelvis = qpik.PoseTask("pelvis", "body", orientation_cost=0.0)
+    target = config.frame_pose("pelvis", "body")
+    target[:3, 3] += [0.5, 0.0, 0.0]
+    pelvis.set_target(target)
+    result = qpik.step(config, [pelvis], dt=0.01, limits=[qpik.JointVelocityLimit(model)])
+    assert "root[0] upper (JointVelocityLimit)" in [str(a) for a in result.active]
