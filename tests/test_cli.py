@@ -78,7 +78,7 @@ def test_console_script_is_installed() -> None:
         ("robot = 'panda'\nsolver = 'gurobi'\ntasks = []", "'gurobi' is not installed"),
         (
             "robot = 'panda'\n[[tasks]]\ntype = 'pos'\nframe = 'ee'\nposition = [0, 0, 0]",
-            "'pose', 'posture'], got 'pos' (did you mean 'pose'?)",
+            "'pose', 'posture', 'relative_pose'], got 'pos' (did you mean 'pose'?)",
         ),
         (
             "robot = 'panda'\n[[tasks]]\ntype = 'pose'\nframe = 'tool'\nposition = [0, 0, 0]",
@@ -97,7 +97,7 @@ def test_console_script_is_installed() -> None:
             "robot = 'panda'\n[[tasks]]\ntype = 'pose'\nframe = 'ee'\nposition = [0, 0, 0]\n"
             "[[limits]]\ntype = 'joint_velocity'\n"
             "max_velocity = {elbow = 1.0}",
-            "no hinge or slide joint named 'elbow'",
+            "no joint named 'elbow'",
         ),
     ],
 )
