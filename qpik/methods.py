@@ -15,7 +15,9 @@ import scipy.sparse
 
 from .damping import AdaptiveDamping
 from .exceptions import InvalidParameter, NoSolutionFound
+from .hierarchy import strict_qp
 from .limits.limit import Equality, Inequality
+from .nullspace import nullspace
 from .problem import Problem
 
 
@@ -47,12 +49,16 @@ class Solution(NamedTuple):
         equality_multipliers: The QP's Lagrange multipliers of ``problem.equality`` (its rows'
             order), None for the unconstrained methods or without equality rows.
         inequality_multipliers: Likewise for ``problem.inequality``; each >= 0.
+        bound_multipliers: The bounds' multipliers ``(nv,)`` where the method worked them out
+            itself (a hierarchy's last level, see :func:`qpik.hierarchy.strict_qp`); None where
+            they follow from the problem's stationarity (:meth:`Problem.bound_multipliers`).
     """
 
     dq: np.ndarray
     status: str
     equality_multipliers: np.ndarray | None = None
     inequality_multipliers: np.ndarray | None = None
+    bound_multipliers: np.ndarray | None = None
 
 
 class Method(NamedTuple):
@@ -84,6 +90,13 @@ it proxqp called feasible no-slip steps (a base's step at a corner of its speed 
 infeasible.
 """
 
+LEVEL_OPTIONS: dict[str, dict[str, Any]] = {"daqp": {"primal_tol": 1e-10}}
+"""The backends' options for the levels of a hierarchy (:func:`qpik.hierarchy.strict_qp`) where
+they differ from :data:`SOLVER_OPTIONS`. A level below the top is solved in the freedom the
+higher levels leave, where bounds at which the higher levels saturate meet the level's rows at
+zero slack; there daqp reached a violation of about 3e-12 and, held to 1e-12, called such
+(feasible) levels infeasible. The step's overshoot stays below 1e-10 and is clipped."""
+
 SPARSE_SOLVERS = ("osqp", "clarabel")
 
 
@@ -98,7 +111,7 @@ def check_solver(solver: str) -> None:
         )
 
 
-def qp(problem: Problem, solver: str = "daqp") -> Solution:
+def qp(problem: Problem, solver: str = "daqp", options: dict[str, Any] | None = None) -> Solution:
     """Solve the QP: daqp directly for "daqp" (:func:`qp_daqp`), any other backend through
     qpsolvers (:func:`qp_qpsolvers`). Both give the same step and multipliers.
 
@@ -109,20 +122,27 @@ def qp(problem: Problem, solver: str = "daqp") -> Solution:
     tolerance-level overshoot (below 1e-9 with :data:`SOLVER_OPTIONS`), so that limits hold
     exactly after integration.
 
+    ``options`` replace the backend's :data:`SOLVER_OPTIONS`.
+
     Raises:
         InvalidParameter: if ``solver`` is not installed.
         NoSolutionFound: if the backend reports no solution or a non-finite one.
     """
     fixed = problem.lower == problem.upper
     if fixed.any():
-        return _qp_with_fixed_dofs(problem, solver, fixed)
-    solution = qp_daqp(problem) if solver == "daqp" else qp_qpsolvers(problem, solver)
+        return _qp_with_fixed_dofs(problem, solver, fixed, options)
+    if options is None:
+        options = SOLVER_OPTIONS.get(solver, {})
+    if solver == "daqp":
+        solution = qp_daqp(problem, options)
+    else:
+        solution = qp_qpsolvers(problem, solver, options)
     np.maximum(solution.dq, problem.lower, out=solution.dq)
     np.minimum(solution.dq, problem.upper, out=solution.dq)
     return solution
 
 
-def qp_daqp(problem: Problem) -> Solution:
+def qp_daqp(problem: Problem, options: dict[str, Any] = SOLVER_OPTIONS["daqp"]) -> Solution:
     """Solve the QP with one direct call to daqp, bounds passed as daqp's simple bounds."""
     nv = problem.lower.size
     upper, lower, sense = problem.upper, problem.lower, _SENSES.get(nv)
@@ -144,7 +164,7 @@ def qp_daqp(problem: Problem) -> Solution:
         rows, upper = np.concatenate(matrices), np.concatenate(uppers)
         lower, sense = np.concatenate(lowers), np.concatenate(senses)
     x, _, exitflag, info = daqp.solve(
-        problem.hessian, problem.linear, rows, upper, lower, sense, **SOLVER_OPTIONS["daqp"]
+        problem.hessian, problem.linear, rows, upper, lower, sense, **options
     )
     if exitflag < 1 or not np.isfinite(x).all():
         raise NoSolutionFound(problem, "daqp", _DAQP_STATUS.get(exitflag, f"exit flag {exitflag}"))
@@ -161,7 +181,9 @@ def qp_daqp(problem: Problem) -> Solution:
 _Rows = TypeVar("_Rows", Equality, Inequality)
 
 
-def _qp_with_fixed_dofs(problem: Problem, solver: str, fixed: np.ndarray) -> Solution:
+def _qp_with_fixed_dofs(
+    problem: Problem, solver: str, fixed: np.ndarray, options: dict[str, Any] | None
+) -> Solution:
     """Solve for the free degrees of freedom with the fixed ones moved to the right-hand sides."""
     x = problem.lower.copy()
     free = ~fixed
@@ -188,7 +210,7 @@ def _qp_with_fixed_dofs(problem: Problem, solver: str, fixed: np.ndarray) -> Sol
         inequality=shifted(problem.inequality),
     )
     try:
-        solution = qp(reduced, solver)
+        solution = qp(reduced, solver, options)
     except NoSolutionFound as error:
         raise NoSolutionFound(problem, error.solver, error.status) from error
     x[free] = solution.dq
@@ -209,7 +231,7 @@ _DAQP_STATUS = {
 }
 
 
-def qp_qpsolvers(problem: Problem, solver: str) -> Solution:
+def qp_qpsolvers(problem: Problem, solver: str, options: dict[str, Any] | None = None) -> Solution:
     """Solve the QP with a backend through qpsolvers.
 
     The limits' equality and inequality rows go to the backend as its ``A, b`` and ``G, h``.
@@ -230,7 +252,8 @@ def qp_qpsolvers(problem: Problem, solver: str) -> Solution:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         try:
-            options = SOLVER_OPTIONS.get(solver, {})
+            if options is None:
+                options = SOLVER_OPTIONS.get(solver, {})
             solution = qpsolvers.solve_problem(qp_problem, solver=solver, **options)
         except qpsolvers.QPError as error:
             raise NoSolutionFound(problem, solver, f"{type(error).__name__}: {error}") from error
@@ -308,6 +331,10 @@ def _status(solution: qpsolvers.Solution) -> str:
 
 
 def _qp_method(problem: Problem, options: StepOptions) -> Solution:
+    """The QP; with several priority levels, one QP per level (:func:`qpik.hierarchy.strict_qp`)."""
+    if problem.levels:
+        settings = LEVEL_OPTIONS.get(options.solver, SOLVER_OPTIONS.get(options.solver, {}))
+        return strict_qp(problem, lambda level: qp(level, options.solver, settings))
     return qp(problem, options.solver)
 
 
@@ -328,5 +355,8 @@ METHODS: dict[str, Method] = {
     "dls": _closed_form(lambda problem, options: dls(problem)),
     "pinv": _closed_form(lambda problem, options: pinv(problem)),
     "transpose": _closed_form(lambda problem, options: transpose(problem, options.gamma)),
+    "nullspace": _closed_form(lambda problem, options: nullspace(problem)),
 }
-"""The methods :func:`qpik.step` accepts, by name."""
+"""The methods :func:`qpik.step` accepts, by name. "qp" solves priority levels lexicographically
+(:mod:`qpik.hierarchy`) and "nullspace" by null-space projection (:mod:`qpik.nullspace`); "dls",
+"pinv" and "transpose" weigh every task together, whatever its priority."""

@@ -42,6 +42,10 @@ class Problem:
         equality_sources: For each stacked equality row, the name of the limit that gave it and
             the row's label.
         inequality_sources: Likewise for the inequality rows.
+        levels: The rows of ``jacobian`` and ``target`` of each priority level, highest level
+            first, when the tasks have several levels (:attr:`Task.priority`); empty when they
+            share one, and then the problem is the weighted QP above. With levels, the "qp"
+            method solves them lexicographically (:mod:`qpik.hierarchy`).
     """
 
     jacobian: np.ndarray
@@ -55,6 +59,7 @@ class Problem:
     limit_names: tuple[str, ...] = ()
     equality_sources: tuple[tuple[str, str], ...] = ()
     inequality_sources: tuple[tuple[str, str], ...] = ()
+    levels: tuple[np.ndarray, ...] = ()
     _hessian: np.ndarray | None = field(default=None, init=False, repr=False)
     _linear: np.ndarray | None = field(default=None, init=False, repr=False)
 
@@ -78,6 +83,24 @@ class Problem:
             np.negative(linear, out=linear)
             object.__setattr__(self, "_linear", linear)
         return linear
+
+    def bound_multipliers(
+        self,
+        dq: np.ndarray,
+        equality_multipliers: np.ndarray | None,
+        inequality_multipliers: np.ndarray | None,
+    ) -> np.ndarray:
+        r"""The bounds' multipliers ``(nv,)`` at ``dq``, from stationarity of the Lagrangian,
+        :math:`\mu = -(H \Delta q + c + M_{eq}^\top y + M_{in}^\top z)`, with :math:`y, z`
+        the rows' multipliers (left out where None)."""
+        gradient = self.hessian @ dq + self.linear
+        for block, values in (
+            (self.equality, equality_multipliers),
+            (self.inequality, inequality_multipliers),
+        ):
+            if block is not None and values is not None:
+                gradient += values @ block.matrix
+        return -gradient
 
 
 def build_problem(
@@ -137,8 +160,24 @@ def build_problem(
         tuple(limit.name for limit in limits),
         equality_sources,
         inequality_sources,
+        priority_levels(tasks, residuals),
     )
     return problem, tuple(r.error for r in residuals)
+
+
+def priority_levels(tasks: Sequence[Task], residuals: Sequence[Residual]) -> tuple[np.ndarray, ...]:
+    """The stacked rows of each priority level, highest (lowest number) first; empty for one
+    level. The tasks' rows are stacked in their given order, so a level's rows need not be
+    contiguous."""
+    priorities = [task.priority for task in tasks]
+    if len(set(priorities)) < 2:
+        return ()
+    ends = np.cumsum([len(r.target) for r in residuals])
+    spans = [np.arange(end - len(r.target), end) for end, r in zip(ends, residuals, strict=True)]
+    return tuple(
+        np.concatenate([s for s, p in zip(spans, priorities, strict=True) if p == level])
+        for level in sorted(set(priorities))
+    )
 
 
 def goal_jacobian(

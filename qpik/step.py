@@ -18,7 +18,7 @@ from .methods import METHODS, Solution, StepOptions, check_solver
 from .problem import Problem, build_problem
 from .tasks.task import Task
 
-Method = Literal["qp", "dls", "pinv", "transpose"]
+Method = Literal["qp", "dls", "pinv", "transpose", "nullspace"]
 
 SMALLEST_DT = 1e-9
 """Shortest timestep [s]: below it speeds ``dq / dt`` overflow."""
@@ -199,14 +199,15 @@ def check_items(items: Sequence[object], kind: type, name: str) -> None:
 def binding(model: mujoco.MjModel, problem: Problem, solution: Solution) -> tuple[ActiveLimit, ...]:
     r"""The bounds and rows with non-zero multipliers at the QP's solution.
 
-    The rows' multipliers are the backend's; the bounds' follow from stationarity,
-    :math:`\mu = -(H \Delta q + c + M_{eq}^\top y + M_{in}^\top z)`, which also covers degrees
-    of freedom fixed before the solve. A bound binds where the step is at it and :math:`\mu`
-    pushes against it (> 0 at an upper bound, < 0 at a lower one); every limit whose own
-    bound is the tightest one there is named.
+    The rows' multipliers are the backend's; the bounds' are the solution's own
+    (:attr:`Solution.bound_multipliers`, from the last level of a hierarchy) or else follow
+    from stationarity, :math:`\mu = -(H \Delta q + c + M_{eq}^\top y + M_{in}^\top z)`
+    (:meth:`Problem.bound_multipliers`), which also covers degrees of freedom fixed before the
+    solve. A bound binds where the step is at it and :math:`\mu` pushes against it (> 0 at an
+    upper bound, < 0 at a lower one); every limit whose own bound is the tightest one there is
+    named.
     """
     tolerance = BOUND_TOLERANCE * max(1.0, float(np.abs(problem.linear).max(initial=0.0)))
-    gradient = problem.hessian @ solution.dq + problem.linear
     active: list[ActiveLimit] = []
     for block, values, sources, side in (
         (problem.equality, solution.equality_multipliers, problem.equality_sources, "equality"),
@@ -219,12 +220,16 @@ def binding(model: mujoco.MjModel, problem: Problem, solution: Solution) -> tupl
     ):
         if block is None or values is None:
             continue
-        gradient += values @ block.matrix
         for k in np.flatnonzero(np.abs(values) > tolerance):
             name, label = sources[k]
             row = float(block.vector[k])
             active.append(ActiveLimit(label, side, name, row, float(values[k])))  # type: ignore[arg-type]
-    return (*active, *_binding_bounds(model, problem, solution.dq, -gradient, tolerance))
+    multipliers = solution.bound_multipliers
+    if multipliers is None:
+        multipliers = problem.bound_multipliers(
+            solution.dq, solution.equality_multipliers, solution.inequality_multipliers
+        )
+    return (*active, *_binding_bounds(model, problem, solution.dq, multipliers, tolerance))
 
 
 def _binding_bounds(

@@ -26,7 +26,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--methods",
         default=",".join(DEFAULT_ROWS),
         help="comma-separated rows: qp, dls, pinv, transpose, qp+adaptive, dls+adaptive; "
-        "holonomic, polar for a differential-drive base",
+        "nullspace; holonomic, polar for a differential-drive base; strict, weighted for task "
+        "priorities",
     )
     versus.add_argument("--plot", type=Path, help="write a PNG of the runs (needs qpik[plot])")
     versus.add_argument("--csv", type=Path, help="write the table as CSV")

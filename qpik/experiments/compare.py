@@ -47,7 +47,8 @@ class RunSummary(NamedTuple):
         min_singular_value: Smallest singular value of the goal tasks' weighted Jacobian on
             the way (posture and other tasks without a goal left out).
         measures: Each limit measure's worst value over the run, by its label (e.g.
-            ``"range viol [rad]"``, ``"speed/lim"``, ``"slip [m]"``), in the limits' order.
+            ``"range viol [rad]"``, ``"speed/lim"``, ``"slip [m]"``), in the limits' order; and
+            the two :data:`TOP_LEVEL` measures for a scenario with several priority levels.
         binding_limits: Bounds and rows that held back some step, as "limit: what", e.g.
             "JointPositionLimit: joint6 lower".
         mean_step_time: Mean wall time of one step [s].
@@ -78,6 +79,9 @@ def summarize(scenario: Scenario, result: SolveResult, method: str | None = None
         for q, dq in steps:
             for label, value in limit.violation(q, dq, dt).items():
                 measures[label] = max(measures.get(label, value), value)
+    top = _top_level_errors(scenario, result.trajectory)
+    if top is not None:
+        measures.update(zip(TOP_LEVEL, (top[-1], max(top)), strict=True))
     binding = sorted({str(a) for s in result.steps for a in s.active})
     times = result.step_times
     return RunSummary(
@@ -95,6 +99,22 @@ def summarize(scenario: Scenario, result: SolveResult, method: str | None = None
         mean_step_time=float(np.mean(times)) if len(times) else 0.0,
         median_step_time=float(np.median(times)) if len(times) else 0.0,
     )
+
+
+def _top_level_errors(scenario: Scenario, trajectory: np.ndarray) -> list[float] | None:
+    """The top level's largest position error at each configuration of ``trajectory``, or None
+    for a scenario with one level."""
+    levels = sorted({task.priority for task in scenario.tasks})
+    if len(levels) < 2:
+        return None
+    config = Configuration(scenario.model, scenario.start)
+    top = [task for task in scenario.tasks if task.priority == levels[0]]
+    largest = []
+    for q in trajectory:
+        config.update(q)
+        errors = [task.goal_error(config) for task in top]
+        largest.append(max((error[0] for error in errors if error is not None), default=0.0))
+    return largest
 
 
 def _goal_singular_value(scenario: Scenario, q: np.ndarray) -> float:
@@ -179,6 +199,14 @@ BASE_ROWS = ("holonomic", "polar")
 """Rows for mobile bases: the QP without its :class:`DiffDriveBase` limit, and the polar
 controller of :func:`qpik.baselines.polar_controller` driving the base alone."""
 
+PRIORITY_ROWS = ("strict", "weighted")
+"""Rows for task priorities: the QP with the scenario's levels (as "qp"), and the QP with every
+task at one level, weighted by its costs alone."""
+
+TOP_LEVEL = ("top end [m]", "top max [m]")
+"""The measures of a scenario with several priority levels: the largest position error of the
+top level's goal tasks at the end of the run, and over the run, start included."""
+
 
 def parse_rows(labels: Sequence[str]) -> list[tuple[str, bool]]:
     """Check row labels ("qp", "dls+adaptive", "polar", ...): each as (method or base row,
@@ -187,10 +215,10 @@ def parse_rows(labels: Sequence[str]) -> list[tuple[str, bool]]:
     for label in labels:
         method = label.removesuffix(ADAPTIVE)
         adaptive = label.endswith(ADAPTIVE)
-        if label not in BASE_ROWS and (
+        if label not in (*BASE_ROWS, *PRIORITY_ROWS) and (
             method not in METHODS or (adaptive and method not in ("qp", "dls"))
         ):
-            valid = [*METHODS, "qp" + ADAPTIVE, "dls" + ADAPTIVE, *BASE_ROWS]
+            valid = [*METHODS, "qp" + ADAPTIVE, "dls" + ADAPTIVE, *BASE_ROWS, *PRIORITY_ROWS]
             raise InvalidParameter(f"unknown method {label!r}; valid: {', '.join(valid)}")
         rows.append((method, adaptive))
     return rows
@@ -227,7 +255,8 @@ def compare(
             "dls+adaptive" for those methods with :class:`AdaptiveDamping`; and for a
             scenario with a differential-drive base, "holonomic" (the QP without its
             :class:`DiffDriveBase` limit) and "polar" (the polar controller with the scenario's
-            ``[polar]`` gains, driving the base alone to its heading task's goal).
+            ``[polar]`` gains, driving the base alone to its heading task's goal); "strict" (the
+            QP with the tasks' priority levels) and "weighted" (every task at one level).
         adaptive: The adaptive damping law of the "+adaptive" rows (default: its defaults).
     """
     if not isinstance(scenario, Scenario):
@@ -241,6 +270,10 @@ def compare(
             run = scenario.run("qp", limits=holonomic)
         elif label == "polar":
             run = polar_run(scenario)
+        elif label == "weighted":
+            run = scenario.run("qp", tasks=[task.at_priority(0) for task in scenario.tasks])
+        elif label == "strict":
+            run = scenario.run("qp")
         else:
             run = scenario.run(method, law if is_adaptive else None)  # type: ignore[arg-type]
         rows.append(summarize(scenario, run, label))

@@ -78,12 +78,13 @@ class Scenario:
         method: Method | None = None,
         damping: float | AdaptiveDamping | None = None,
         limits: Sequence[Limit] | None = None,
+        tasks: Sequence[Task] | None = None,
     ) -> SolveResult:
-        """Run from the start until converged, with the scenario's method, damping and limits,
-        or these."""
+        """Run from the start until converged, with the scenario's method, damping, limits and
+        tasks, or these."""
         return solve(
             Configuration(self.model, self.start),
-            self.tasks,
+            self.tasks if tasks is None else tasks,
             self.limits if limits is None else limits,
             dt=self.dt,
             damping=self.damping if damping is None else damping,

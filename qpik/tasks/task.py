@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import abc
+import copy
 from collections.abc import Mapping
 from typing import Any, ClassVar, NamedTuple
 
@@ -109,6 +110,14 @@ class Task(abc.ABC):
     def priority(self) -> int:
         """The task's level, 0 the highest, read-only: make a new task to change it."""
         return self._priority
+
+    def at_priority(self, priority: int) -> Task:
+        """A copy of this task at level ``priority`` (an int >= 0), e.g. to run a hierarchy's
+        tasks weighted at one level. The copy is shallow: it shares the target until either's
+        ``set_target``."""
+        task = copy.copy(self)
+        task._priority = validate_priority(priority)
+        return task
 
     def goal_error(self, config: Configuration) -> tuple[float, float] | None:
         """Distance to the task's goal: position [m] and orientation [rad], or None.
