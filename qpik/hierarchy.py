@@ -45,6 +45,11 @@ from .problem import Problem
 if TYPE_CHECKING:
     from .methods import Solution
 
+MARGIN = 1e-9
+"""Slack [rad or m] added to the bounds' rows of a level below the top. Where the higher levels
+pin a direction between two bounds, this leaves the backend a sliver to work in (osqp failed to
+converge without it); the step is then clipped into the bounds, which moves it by at most this."""
+
 RANK_TOLERANCE = 1e-10
 """Singular values below this, relative to the largest, count as zero when the rows of the
 higher levels are reduced to an orthonormal basis; a bound's row :math:`Z_i` shorter than this
@@ -143,7 +148,7 @@ def reduced_problem(
     upper_dofs = np.flatnonzero(long_enough & np.isfinite(problem.upper))
     lower_dofs = np.flatnonzero(long_enough & np.isfinite(problem.lower))
     matrices = [basis[upper_dofs], -basis[lower_dofs]]
-    vectors = [(problem.upper - dq)[upper_dofs], (dq - problem.lower)[lower_dofs]]
+    vectors = [(problem.upper - dq)[upper_dofs] + MARGIN, (dq - problem.lower)[lower_dofs] + MARGIN]
     if problem.inequality is not None:
         rows_in = problem.inequality
         matrices.insert(0, rows_in.matrix @ basis)

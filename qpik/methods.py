@@ -90,12 +90,21 @@ it proxqp called feasible no-slip steps (a base's step at a corner of its speed 
 infeasible.
 """
 
-LEVEL_OPTIONS: dict[str, dict[str, Any]] = {"daqp": {"primal_tol": 1e-10}}
+LEVEL_OPTIONS: dict[str, dict[str, Any]] = {
+    "daqp": {"primal_tol": 1e-10},
+    "proxqp": {"eps_abs": 1e-12, "eps_rel": 0.0},
+    "clarabel": {"tol_gap_abs": 1e-11, "tol_gap_rel": 1e-11, "tol_feas": 1e-11},
+}
 """The backends' options for the levels of a hierarchy (:func:`qpik.hierarchy.strict_qp`) where
 they differ from :data:`SOLVER_OPTIONS`. A level below the top is solved in the freedom the
 higher levels leave, where bounds at which the higher levels saturate meet the level's rows at
 zero slack; there daqp reached a violation of about 3e-12 and, held to 1e-12, called such
-(feasible) levels infeasible. The step's overshoot stays below 1e-10 and is clipped."""
+(feasible) levels infeasible. The step's overshoot stays below 1e-10 and is clipped. clarabel,
+held to 1e-12, ended such levels "almost solved"; at 1e-11 it solves them, within 3e-6 of daqp's
+step.
+proxqp runs with its default ``mu_in``, with which it solves more levels than with
+:data:`SOLVER_OPTIONS`', but not a level whose free directions the bounds pin to a sliver (it
+calls them primal infeasible): proxqp is not yet a backend for strict priorities."""
 
 SPARSE_SOLVERS = ("osqp", "clarabel")
 
