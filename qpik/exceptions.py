@@ -13,10 +13,13 @@ class QpikError(Exception):
 class InvalidFrame(QpikError):
     """A frame name or kind the model does not have."""
 
-    def __init__(self, name: str, kind: str, valid: Iterable[str]) -> None:
+    def __init__(
+        self, name: str, kind: str, valid: Iterable[str], kinds: str | None = None
+    ) -> None:
         names = sorted(valid)
         shown = ", ".join(repr(n) for n in names) if names else "none"
-        super().__init__(f"the model has no {kind} named {name!r}; its {kind}s are: {shown}")
+        plural = kinds or f"{kind}s"
+        super().__init__(f"the model has no {kind} named {name!r}; its {plural} are: {shown}")
 
 
 class InvalidJoint(QpikError):
@@ -37,6 +40,14 @@ class NonFiniteValue(QpikError):
 
 class InvalidParameter(QpikError):
     """A scalar or choice outside its valid range: a cost, gain, damping, dt, method or solver."""
+
+
+class UnknownKeyframe(QpikError):
+    """A keyframe name the model does not have."""
+
+
+class InvalidConfiguration(QpikError):
+    """A configuration ``q`` that is no point of the model's manifold, such as a zero quaternion."""
 
 
 class InvalidTarget(QpikError):
@@ -65,3 +76,15 @@ class NoSolutionFound(QpikError):
         self.problem = problem
         self.solver = solver
         self.status = status
+
+
+class MissingDependency(QpikError):
+    """An optional package that a feature needs is not installed; the message names the extra."""
+
+
+class InvalidOutput(QpikError):
+    """An output file whose format is not supported or whose folder is missing or read-only."""
+
+
+class RenderingUnavailable(QpikError):
+    """No OpenGL backend for offscreen rendering, or no display for the interactive viewer."""

@@ -29,6 +29,7 @@ TOP_KEYS: dict[str, Any] = {
     "description": str,
     "robot": str,
     "start": list,
+    "keyframe": str,
     "dt": float,
     "steps": int,
     "damping": float,
@@ -141,7 +142,7 @@ def _build(path: Path, data: dict[str, Any]) -> Scenario:
     check_solver(values["solver"])
     model = load_robot(values["robot"])
     with _located(path, "start"):
-        start = Configuration(model, values.get("start")).q
+        start = Configuration(model, values.get("start"), values.get("keyframe")).q
     config = Configuration(model, start)
     tasks, limits = [], []
     for i, entry in enumerate(values["tasks"]):
@@ -223,7 +224,7 @@ def _check_keys(path: Path, where: str, table: dict[str, Any], schema: dict[str,
             )
         expected = schema[key] if isinstance(schema[key], tuple) else (schema[key],)
         accepted = expected + ((int,) if float in expected else ())
-        if isinstance(value, bool) or not isinstance(value, accepted):
+        if (isinstance(value, bool) and bool not in expected) or not isinstance(value, accepted):
             names = " or ".join(t.__name__ for t in expected)
             raise ScenarioError(f"{path}: {prefix}{key} must be a {names}, got {value!r}")
 

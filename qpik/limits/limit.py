@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any, ClassVar, NamedTuple
+from typing import Any, ClassVar, NamedTuple, cast
 
 import mujoco
 import numpy as np
 
-from .._schema import construct
+from .._schema import ScenarioSchema, construct
 from ..configuration import Configuration
 from ..exceptions import InvalidJoint, MissingLimits
 
@@ -46,7 +46,9 @@ class Inequality(NamedTuple):
 
     Attributes:
         matrix: :math:`M` ``(k, nv)``.
-        vector: :math:`v` ``(k,)``, each >= 0 so that :math:`\Delta q = 0` is always allowed.
+        vector: :math:`v` ``(k,)``, each >= 0 so that :math:`\Delta q = 0` is always allowed,
+            unless the limit means the step to undo a violation (a collision pair below its
+            margin asks to separate again).
         labels: A name per row for the binding-limit report, or None for ``"0"``, ``"1"``, ...
     """
 
@@ -55,7 +57,7 @@ class Inequality(NamedTuple):
     labels: tuple[str, ...] | None = None
 
 
-class Limit:
+class Limit(ScenarioSchema):
     """A constraint on the step: bounds on some degrees of freedom, equality rows, inequality rows.
 
     A limit implements the kinds it contributes; each of the others gives None, and adds nothing
@@ -70,17 +72,7 @@ class Limit:
 
     model: mujoco.MjModel | None = None
 
-    scenario_type: ClassVar[str | None] = None
-    """The limit's ``type`` in scenario files, or None for a limit they cannot name."""
-
-    scenario_keys: ClassVar[Mapping[str, Any]] = {}
-    """The keys a scenario table of this limit may hold besides ``type``, each with its accepted
-    TOML type or tuple of types (``float`` accepts integers too)."""
-
-    def __init_subclass__(cls, **kwargs: Any) -> None:
-        super().__init_subclass__(**kwargs)
-        if cls.__dict__.get("scenario_type"):
-            SCENARIO_LIMITS[cls.__dict__["scenario_type"]] = cls
+    registry: ClassVar[dict[str, type]] = {}
 
     @classmethod
     def from_scenario(cls, options: Mapping[str, Any], model: mujoco.MjModel) -> Limit:
@@ -141,7 +133,7 @@ class Limit:
         return None
 
 
-SCENARIO_LIMITS: dict[str, type[Limit]] = {}
+SCENARIO_LIMITS = cast("dict[str, type[Limit]]", Limit.registry)
 """Limit classes by their scenario ``type``, filled as the classes are defined."""
 
 
@@ -156,6 +148,17 @@ def scalar_joints(model: mujoco.MjModel) -> list[int]:
     """Indices of the hinge and slide joints, in model order."""
     scalar = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
     return [j for j in range(model.njnt) if int(model.jnt_type[j]) in scalar]
+
+
+def any_joint_index(model: mujoco.MjModel, name: str) -> int:
+    """Index of the joint ``name`` of any type, with an error that lists the valid names."""
+    index = (
+        mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name) if isinstance(name, str) else -1
+    )
+    if index < 0:
+        names = ", ".join(repr(model.joint(j).name) for j in range(model.njnt)) or "none"
+        raise InvalidJoint(f"no joint named {name!r}; the model's are: {names}")
+    return int(index)
 
 
 def joint_index(model: mujoco.MjModel, name: str) -> int:
