@@ -28,8 +28,9 @@ Below the top level the holds are not passed to the backend as equality rows: th
 levels leave free, and the level's QP is solved for :math:`z`, the bounds becoming rows
 :math:`Z_i z \le upper_i - \Delta q_{k-1, i}` (and likewise below). At a step that saturates
 speed limits, the held rows and the bounds active there are often linearly dependent, and with
-them as equality rows every backend tested (daqp, proxqp, quadprog, osqp, clarabel) reported
-feasible levels infeasible; in :math:`z` there are no such equality rows.
+them as equality rows daqp and proxqp called feasible levels infeasible and quadprog and osqp
+found no solution (on the floating-base scenario ``tasks/quad_panda_feet_first.toml``); in
+:math:`z` there are no such equality rows.
 """
 
 from __future__ import annotations
@@ -84,6 +85,11 @@ def strict_qp(problem: Problem, solve: Callable[[Problem], Solution]) -> Solutio
     top = level_problem(problem, levels[0])
     solution = solve(top)
     dq = solution.dq
+    solution = solution._replace(
+        bound_multipliers=top.bound_multipliers(
+            dq, solution.equality_multipliers, solution.inequality_multipliers
+        )
+    )
     for k in range(1, len(levels)):
         basis = free_basis(problem, np.concatenate(levels[:k]))
         if not basis.shape[1]:

@@ -116,17 +116,26 @@ def test_each_level_is_the_damped_least_squares_its_docstring_states(panda: mujo
 
 def test_levels_stay_bounded_at_a_singularity(panda: mujoco.MjModel) -> None:
     """At a singular top level (the hand asked along a direction it cannot move), each level's
-    step is bounded by its damping: |Δq_1| <= |b_1| / (2 λ)."""
+    step is bounded by the damping: |Δq_1| <= |b_1| / (2λ), and
+    |Δq_2|² <= |Δq_1|² + |A_2 Δq_1 − b_2|² / λ² (Δq_1 is feasible for level 2)."""
     config = qpik.Configuration(panda, np.zeros(7))  # stretched straight up: singular
     hand = config.frame_pose("ee", "site")[:3, 3] + [0.0, 0.0, 0.05]  # further up: out of reach
-    tasks = [position_task("ee", "site", hand, 0), qpik.PostureTask(panda, 1e-2, priority=1)]
-    tasks[1].set_target(np.zeros(7))
+    posture = qpik.PostureTask(panda, 1e-1, priority=1)
+    posture.set_target(np.full(7, 0.5))
+    tasks = [position_task("ee", "site", hand, 0), posture]
     for damping in (1e-1, 1e-2, 1e-3):
         result = qpik.step(config, tasks, dt=0.01, damping=damping)
-        top = result.problem.levels[0]
-        assert np.linalg.norm(result.dq) <= np.linalg.norm(result.problem.target[top]) / (
-            2 * damping
-        ) * (1 + 1e-9)
+        first = qpik.step(config, tasks[:1], dt=0.01, damping=damping).dq
+        problem = result.problem
+        top, lower = problem.levels
+        assert np.linalg.norm(first) <= np.linalg.norm(problem.target[top]) / (2 * damping) * (
+            1 + 1e-9
+        )
+        bound = first @ first + residual(problem, lower, first) ** 2 / damping**2
+        assert result.dq @ result.dq <= bound * (1 + 1e-9)
+        assert residual(problem, top, result.dq) == pytest.approx(
+            residual(problem, top, first), rel=1e-6
+        )
 
 
 def test_an_unmeetable_top_level_is_met_in_the_least_squares_sense(panda: mujoco.MjModel) -> None:
@@ -250,3 +259,15 @@ def test_at_priority_copies_and_checks() -> None:
     assert task.at_priority(0).priority == 0 and task.priority == 2
     with pytest.raises(qpik.InvalidParameter, match="priority must be an int >= 0"):
         task.at_priority(-1)
+
+
+def test_a_top_level_that_takes_every_freedom_leaves_the_rest_nothing(
+    panda: mujoco.MjModel,
+) -> None:
+    rng = np.random.default_rng(8)
+    config, (hand, elbow, posture) = hand_over_elbow(panda, rng, levels=(1, 2, 0))
+    limits = limits_of(panda)
+    result = qpik.step(config, [hand, elbow, posture], dt=0.01, limits=limits)
+    alone = qpik.step(config, [posture], dt=0.01, limits=limits)
+    np.testing.assert_allclose(result.dq, alone.dq, atol=1e-12)
+    assert [str(a) for a in result.active] == [str(a) for a in alone.active]
