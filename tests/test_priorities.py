@@ -271,3 +271,19 @@ def test_a_top_level_that_takes_every_freedom_leaves_the_rest_nothing(
     alone = qpik.step(config, [posture], dt=0.01, limits=limits)
     np.testing.assert_allclose(result.dq, alone.dq, atol=1e-12)
     assert [str(a) for a in result.active] == [str(a) for a in alone.active]
+
+
+def test_fixed_degrees_of_freedom_stay_fixed_in_every_level(panda: mujoco.MjModel) -> None:
+    rng = np.random.default_rng(9)
+    speeds = {f"joint{i}": 1.0 for i in range(1, 8)} | {"joint4": 0.0}
+    limits = [qpik.JointPositionLimit(panda), qpik.JointVelocityLimit(panda, speeds)]
+    for _ in range(5):
+        config, tasks = hand_over_elbow(panda, rng)
+        result = qpik.step(config, tasks, dt=0.01, limits=limits)
+        alone = qpik.step(config, tasks[:1], dt=0.01, limits=limits)
+        assert result.dq[3] == 0.0
+        top = result.problem.levels[0]
+        assert (
+            residual(result.problem, top, result.dq)
+            <= (1 + 1e-6) * residual(result.problem, top, alone.dq) + 1e-12
+        )
