@@ -91,13 +91,14 @@ class Scenario:
         method: Method | None = None,
         damping: float | AdaptiveDamping | None = None,
         limits: Sequence[Limit] | None = None,
+        tasks: Sequence[Task] | None = None,
         progress: Progress | None = None,
     ) -> SolveResult:
-        """Run from the start until converged, with the scenario's method, damping and limits,
-        or these; ``progress`` as for :func:`qpik.solve`."""
+        """Run from the start until converged, with the scenario's method, damping, limits and
+        tasks, or these; ``progress`` as for :func:`qpik.solve`."""
         return solve(
             self.configuration(),
-            self.tasks,
+            self.tasks if tasks is None else tasks,
             self.limits if limits is None else limits,
             dt=self.dt,
             damping=self.damping if damping is None else damping,
