@@ -287,3 +287,30 @@ def test_fixed_degrees_of_freedom_stay_fixed_in_every_level(panda: mujoco.MjMode
             residual(result.problem, top, result.dq)
             <= (1 + 1e-6) * residual(result.problem, top, alone.dq) + 1e-12
         )
+
+
+@pytest.mark.parametrize("strict", [True, False])
+def test_humanoid_feet_first_hold_under_an_unreachable_hand(strict: bool) -> None:
+    model = qpik.load_robot("humanoid")
+    config = qpik.Configuration(model)
+    feet = []
+    for site in ("left_foot", "right_foot"):
+        foot = qpik.PoseTask(site, "site", gain=1.0, priority=0)
+        foot.set_target_from_configuration(config)
+        feet.append(foot)
+    start = [config.frame_pose(foot.frame)[:3, 3] for foot in feet]
+    hand = position_task("right_hand", "site", np.array([1.5, -0.5, 1.2]), 1 if strict else 0)
+    posture = qpik.PostureTask(model, cost=1e-2, priority=2 if strict else 0)
+    hinges = [model.joint(j).name for j in range(1, model.njnt)]  # joint 0 is the free "root"
+    speeds = {**dict.fromkeys(hinges, 4.0), "root": (0.5, 2.0)}  # [rad/s], base [m/s, rad/s]
+    limits = [qpik.JointPositionLimit(model), qpik.JointVelocityLimit(model, speeds)]
+    worst = 0.0
+    for _ in range(100):
+        config.integrate(qpik.step(config, [*feet, hand, posture], 0.01, limits).dq)
+        moved = [config.frame_pose(f.frame)[:3, 3] - p for f, p in zip(feet, start, strict=True)]
+        worst = max(worst, *(float(np.linalg.norm(m)) for m in moved))
+    if strict:
+        assert worst <= 5e-3 and float(np.linalg.norm(moved[0])) <= 1e-3
+        assert float(np.linalg.norm(moved[1])) <= 1e-3
+    else:
+        assert worst > 1e-2, "weighted, the reach drags the feet"
