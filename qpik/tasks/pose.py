@@ -62,12 +62,8 @@ class PoseTask(Task):
         for key in ("frame", "position"):
             if key not in options:
                 raise InvalidParameter(f"(pose) needs {key!r}")
-        task = cls(**{k: v for k, v in options.items() if k not in ("position", "quaternion")})
-        target = config.frame_pose(task.frame, task.kind)
-        target[:3, 3] = finite_array(options["position"], "position", (3,))
-        if "quaternion" in options:
-            target[:3, :3] = se3.quaternion_to_rotation(options["quaternion"], "quaternion")
-        task.set_target(target)
+        task = cls(**{k: v for k, v in options.items() if k not in TARGET_KEYS})
+        task.set_target(scenario_target(options, config.frame_pose(task.frame, task.kind)))
         return task
 
     def __init__(
@@ -163,3 +159,18 @@ class PoseTask(Task):
         frame.jacobian(config.model, config.data, jacobian[:3], self._angular, frame.id)
         np.dot(se3.right_jacobian_inverse(error[3:]), self._angular, out=jacobian[3:])
         return jacobian
+
+
+TARGET_KEYS = ("position", "quaternion")
+"""A scenario table's keys of a frame target."""
+
+
+def scenario_target(options: Mapping[str, Any], start: np.ndarray) -> np.ndarray:
+    """The 4x4 target of a scenario table: ``start`` with the table's ``position`` [m] and
+    ``quaternion`` ``[w, x, y, z]`` where it gives them."""
+    target = start.copy()
+    if "position" in options:
+        target[:3, 3] = finite_array(options["position"], "position", (3,))
+    if "quaternion" in options:
+        target[:3, :3] = se3.quaternion_to_rotation(options["quaternion"], "quaternion")
+    return target

@@ -11,9 +11,10 @@ import numpy as np
 import numpy.typing as npt
 
 from .. import se3
-from .._validate import cost_vector, finite_array
+from .._validate import cost_vector
 from ..configuration import Configuration, Frame, FrameKind
 from ..exceptions import InvalidParameter, InvalidTarget
+from .pose import TARGET_KEYS, PoseTask, scenario_target
 from .task import Residual, Task
 
 
@@ -52,16 +53,9 @@ class RelativePoseTask(Task):
 
     scenario_type = "relative_pose"
     scenario_keys: ClassVar[Mapping[str, Any]] = {
-        "frame": str,
-        "kind": str,
+        **PoseTask.scenario_keys,
         "root": str,
         "root_kind": str,
-        "position_cost": (float, list),
-        "orientation_cost": (float, list),
-        "gain": float,
-        "priority": int,
-        "position": list,
-        "quaternion": list,
     }
 
     @classmethod
@@ -75,15 +69,10 @@ class RelativePoseTask(Task):
             if key not in options:
                 raise InvalidParameter(f"(relative_pose) needs {key!r}")
         arguments = {"kind": "site", "root_kind": "body"} | {
-            k: v for k, v in options.items() if k not in ("position", "quaternion")
+            k: v for k, v in options.items() if k not in TARGET_KEYS
         }
         task = cls(**arguments)
-        target = task.relative_pose(config)
-        if "position" in options:
-            target[:3, 3] = finite_array(options["position"], "position", (3,))
-        if "quaternion" in options:
-            target[:3, :3] = se3.quaternion_to_rotation(options["quaternion"], "quaternion")
-        task.set_target(target)
+        task.set_target(scenario_target(options, task.relative_pose(config)))
         return task
 
     def __init__(
