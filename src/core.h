@@ -1,0 +1,191 @@
+// The compiled step: task and limit kernels, the plan that assembles and solves them.
+#pragma once
+
+#include <mujoco/mujoco.h>
+
+#include <memory>
+#include <vector>
+
+namespace qpik {
+
+// An exit flag below this is a non-finite solution of DAQP's exit flag kNonFinite − flag.
+constexpr int kNonFinite = -1000;
+
+// Where a step is evaluated: the model, its data (kinematics current), and the timestep [s].
+struct State {
+  const mjModel* model;
+  mjData* data;
+  double dt;
+};
+
+// A task: error e (size rows) and Jacobian J (size x nv), weighted as Task._weigh does:
+// A = W J and b = g W e on the rows of nonzero cost.
+class TaskKernel {
+ public:
+  TaskKernel(std::vector<double> cost, double gain, bool regularizer);
+  virtual ~TaskKernel() = default;
+
+  int size() const { return static_cast<int>(cost_.size()); }
+  int rows() const { return static_cast<int>(kept_.size()); }
+  bool regularizer() const { return regularizer_; }
+
+  // e (size) and J (size x nv, row-major) at the state.
+  virtual void error(const State& state, double* error) = 0;
+  virtual void jacobian(const State& state, const double* error, double* jacobian) = 0;
+
+  // A (rows x nv) and b (rows) from e and J (scratch of size x nv).
+  void residual(const State& state, double* error, double* scratch, double* jacobian,
+                double* target);
+
+ protected:
+  std::vector<double> cost_;
+  double gain_;
+  bool regularizer_;
+  std::vector<int> kept_;  // rows of nonzero cost
+};
+
+// A limit: bounds on some DOFs, equality rows M dq = v, inequality rows M dq <= v.
+class LimitKernel {
+ public:
+  virtual ~LimitKernel() = default;
+  virtual int bounded() const { return 0; }  // DOFs bounded
+  virtual const int* dofs() const { return nullptr; }
+  virtual int equalities() const { return 0; }
+  virtual int inequalities() const { return 0; }
+  virtual void bounds(const State&, double* lower, double* upper) {}
+  virtual void equality(const State&, double* matrix, double* vector) {}
+  virtual void inequality(const State&, double* matrix, double* vector) {}
+};
+
+std::unique_ptr<TaskKernel> pose_task(int kind, int id, std::vector<double> cost, double gain,
+                                      bool has_orientation);
+void set_pose_target(TaskKernel& task, const double* position, const double* quaternion);
+
+std::unique_ptr<TaskKernel> posture_task(int nv, int nq, std::vector<double> cost, double gain);
+void set_posture_target(TaskKernel& task, const double* q);
+
+std::unique_ptr<TaskKernel> base_heading_task(const int* dofs, const int* qpos, double cost,
+                                              double bearing_gain, double heading_gain,
+                                              double blend_radius);
+void set_heading_goal(TaskKernel& task, const double* goal, bool heading_only);
+// The heading error eta [rad] of the base (what solve() judges convergence on).
+double heading_error(const TaskKernel& task, const State& state);
+
+std::unique_ptr<LimitKernel> joint_position_limit(std::vector<int> qpos, std::vector<int> dofs,
+                                                  std::vector<double> low,
+                                                  std::vector<double> high, double gain);
+std::unique_ptr<LimitKernel> joint_velocity_limit(std::vector<int> dofs,
+                                                  std::vector<double> max_velocity);
+std::unique_ptr<LimitKernel> diff_drive_limit(int nv, const int* dofs, int yaw_qpos,
+                                              double wheel_radius, double track_width,
+                                              double max_wheel_speed);
+
+// Each task's and limit's offsets in the record of a step (see Plan::record_size).
+struct Layout {
+  int nv = 0, errors = 0, rows = 0, equalities = 0, inequalities = 0, bounded = 0;
+  int dq = 0, error = 0, damping = 0, exitflag = 0, lower = 0, upper = 0, jacobian = 0,
+      target = 0, eq_matrix = 0, eq_vector = 0, in_matrix = 0, in_vector = 0, multipliers = 0,
+      own_bounds = 0, size = 0;
+};
+
+// The step's QP, assembled from the kernels into buffers sized once:
+//   min ½‖A dq − b‖² + ½λ²‖dq‖²  s.t.  lower ≤ dq ≤ upper,  M_eq dq = v_eq,  M_in dq ≤ v_in.
+class Plan {
+ public:
+  Plan(const mjModel* model, mjData* data);
+  Plan(const Plan&) = delete;
+  Plan& operator=(const Plan&) = delete;
+
+  void add_task(std::unique_ptr<TaskKernel> task) { tasks_.push_back(std::move(task)); }
+  void add_limit(std::unique_ptr<LimitKernel> limit) { limits_.push_back(std::move(limit)); }
+  void finish();  // sizes every buffer
+  TaskKernel& task(int index) { return *tasks_.at(index); }
+
+  const Layout& layout() const { return layout_; }
+  const mjModel* model() const { return model_; }
+  mjData* data() const { return data_; }
+
+  // One step into record (layout().size doubles); returns DAQP's exit flag (>= 1: solved).
+  // damping < 0 asks for adaptive damping with (threshold, max, min) = adaptive.
+  int step(double dt, double damping, const double* adaptive, double* record);
+
+ private:
+  void assemble(const State& state, double damping, const double* adaptive, double* record);
+  int solve_qp(double* record);
+  int solve_reduced(const double* jacobian, const double* target, int rows, const double* lower,
+                    const double* upper, const double* equality, const double* eq_vector,
+                    int neq, const double* inequality, const double* in_vector, int nin,
+                    int n, double damping, double* x, double* multipliers);
+
+  const mjModel* model_;
+  mjData* data_;
+  std::vector<std::unique_ptr<TaskKernel>> tasks_;
+  std::vector<std::unique_ptr<LimitKernel>> limits_;
+  Layout layout_;
+  // Scratch, sized by finish().
+  std::vector<double> scratch_, hessian_, linear_, matrix_, qp_upper_, qp_lower_, lam_,
+      free_jacobian_, free_target_, free_lower_, free_upper_, free_rows_, free_vectors_, x_,
+      goal_rows_, gram_;
+  std::vector<int> sense_, free_;
+};
+
+// Smallest of the min(k, n) singular values of a (k x n) matrix, 0 if empty.
+double smallest_singular_value(const double* matrix, int k, int n, double* gram);
+
+}  // namespace qpik
+
+namespace qpik {
+
+// What solve() iterates to: the plan's goal tasks and the tolerances on their errors.
+struct Goals {
+  std::vector<int> poses;          // plan task indices of PoseTasks
+  std::vector<char> position;      // whether each weighs its position
+  std::vector<char> orientation;   // and its orientation
+  std::vector<int> headings;       // plan task indices of BaseHeadingTasks
+  double position_tol = 1e-5, orientation_tol = 1e-5;
+};
+
+// Where restarts start: qpos0 with each limited hinge and slide joint at low + (high − low) u,
+// u drawn by the caller's generator (draw(k) gives the next k uniforms in [0, 1)).
+struct Restarts {
+  std::vector<int> qpos;
+  std::vector<double> low, high;
+  int count = 0;
+};
+
+struct Attempt {
+  double score = 0.0;
+  std::vector<double> history, trajectory, displacements, times, records;
+  int steps() const { return static_cast<int>(times.size()); }
+  void clear() {
+    history.clear(), trajectory.clear(), displacements.clear(), times.clear(), records.clear();
+  }
+};
+
+struct Solution {
+  Attempt best;
+  int attempts = 0, total_iterations = 0;
+  int exitflag = 1;              // < 1: a step failed; failed_record holds it
+  std::vector<double> failed_record;
+};
+
+constexpr int kStallIters = 20;      // step.STALL_ITERS
+constexpr double kStallFactor = 2.0;  // step.STALL_FACTOR
+
+template <class Draw>
+Solution solve(Plan& plan, const Goals& goals, const Restarts& restarts, double dt,
+               double damping, const double* adaptive, int max_iters, double deadline,
+               Draw&& draw);
+
+// Wall time [s] on the clock of Python's time.perf_counter.
+double now();
+
+// q ← q ⊕ dq, then kinematics: Configuration.integrate.
+void integrate(const mjModel* model, mjData* data, const double* dq);
+
+// Largest position [m] and orientation [rad] error over the goals.
+void goal_errors(Plan& plan, const Goals& goals, double* errors, double* scratch);
+
+}  // namespace qpik
+
+#include "solve.h"

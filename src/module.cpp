@@ -1,0 +1,176 @@
+// qpik._core: the compiled step and solve loop, driven by qpik/compiled.py.
+#include <nanobind/nanobind.h>
+#include <nanobind/ndarray.h>
+#include <nanobind/stl/optional.h>
+#include <nanobind/stl/vector.h>
+
+#include <cstdint>
+#include <limits>
+#include <optional>
+
+#include "core.h"
+
+namespace nb = nanobind;
+
+namespace {
+
+using Doubles = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using Ints = nb::ndarray<const int, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using Matrix = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
+using Array = nb::ndarray<nb::numpy, double>;
+
+std::vector<double> doubles(const Doubles& array) {
+  return {array.data(), array.data() + array.shape(0)};
+}
+
+std::vector<int> ints(const Ints& array) { return {array.data(), array.data() + array.shape(0)}; }
+
+// A fresh numpy array of shape (rows, columns), or (rows,) when columns < 0, owning its copy.
+Array fresh(const double* values, std::size_t rows, long columns = -1) {
+  const std::size_t count = rows * (columns < 0 ? 1 : static_cast<std::size_t>(columns));
+  double* data = new double[count ? count : 1];
+  std::copy(values, values + count, data);
+  nb::capsule owner(data, [](void* p) noexcept { delete[] static_cast<double*>(p); });
+  if (columns < 0) return Array(data, {rows}, owner);
+  return Array(data, {rows, static_cast<std::size_t>(columns)}, owner);
+}
+
+// The plan of one (configuration, tasks, limits): its kernels and buffers.
+class PyPlan {
+ public:
+  PyPlan(std::uintptr_t model, std::uintptr_t data)
+      : plan_(reinterpret_cast<const mjModel*>(model), reinterpret_cast<mjData*>(data)) {}
+
+  void add_pose(int kind, int id, const Doubles& cost, double gain, bool has_orientation) {
+    plan_.add_task(qpik::pose_task(kind, id, doubles(cost), gain, has_orientation));
+  }
+  void add_posture(const Doubles& cost, double gain) {
+    const mjModel* m = plan_.model();
+    plan_.add_task(qpik::posture_task(m->nv, m->nq, doubles(cost), gain));
+  }
+  void add_base_heading(const Ints& dofs, const Ints& qpos, double cost, double bearing_gain,
+                        double heading_gain, double blend_radius) {
+    plan_.add_task(qpik::base_heading_task(dofs.data(), qpos.data(), cost, bearing_gain,
+                                           heading_gain, blend_radius));
+  }
+  void add_joint_position(const Ints& qpos, const Ints& dofs, const Doubles& low,
+                          const Doubles& high, double gain) {
+    plan_.add_limit(qpik::joint_position_limit(ints(qpos), ints(dofs), doubles(low),
+                                               doubles(high), gain));
+  }
+  void add_joint_velocity(const Ints& dofs, const Doubles& max_velocity) {
+    plan_.add_limit(qpik::joint_velocity_limit(ints(dofs), doubles(max_velocity)));
+  }
+  void add_diff_drive(const Ints& dofs, int yaw_qpos, double wheel_radius, double track_width,
+                      double max_wheel_speed) {
+    plan_.add_limit(qpik::diff_drive_limit(plan_.model()->nv, dofs.data(), yaw_qpos,
+                                           wheel_radius, track_width, max_wheel_speed));
+  }
+
+  nb::dict finish() {
+    plan_.finish();
+    const qpik::Layout& l = plan_.layout();
+    nb::dict layout;
+    layout["nv"] = l.nv, layout["errors"] = l.errors, layout["rows"] = l.rows;
+    layout["equalities"] = l.equalities, layout["inequalities"] = l.inequalities;
+    layout["bounded"] = l.bounded, layout["dq"] = l.dq, layout["error"] = l.error;
+    layout["damping"] = l.damping, layout["exitflag"] = l.exitflag, layout["lower"] = l.lower;
+    layout["upper"] = l.upper, layout["jacobian"] = l.jacobian, layout["target"] = l.target;
+    layout["eq_matrix"] = l.eq_matrix, layout["eq_vector"] = l.eq_vector;
+    layout["in_matrix"] = l.in_matrix, layout["in_vector"] = l.in_vector;
+    layout["multipliers"] = l.multipliers, layout["own_bounds"] = l.own_bounds;
+    layout["size"] = l.size;
+    return layout;
+  }
+
+  // target: the 4x4 transform (its translation is read), quaternion: its rotation [w, x, y, z].
+  void set_pose_target(int index, const Matrix& target, const Doubles& quaternion) {
+    const double* t = target.data();
+    const double position[3] = {t[3], t[7], t[11]};
+    qpik::set_pose_target(plan_.task(index), position, quaternion.data());
+  }
+  void set_posture_target(int index, const Doubles& q) {
+    qpik::set_posture_target(plan_.task(index), q.data());
+  }
+  void set_heading_goal(int index, const Doubles& goal, bool heading_only) {
+    qpik::set_heading_goal(plan_.task(index), goal.data(), heading_only);
+  }
+
+  // One step; the record (see Layout) is a fresh array.
+  Array step(double dt, double damping, std::optional<Doubles> adaptive) {
+    const int size = plan_.layout().size;
+    double* record = new double[size];
+    nb::capsule owner(record, [](void* p) noexcept { delete[] static_cast<double*>(p); });
+    plan_.step(dt, damping, adaptive ? adaptive->data() : nullptr, record);
+    return Array(record, {static_cast<std::size_t>(size)}, owner);
+  }
+
+  nb::dict solve(const Ints& pose_tasks, const std::vector<bool>& position,
+                 const std::vector<bool>& orientation, const Ints& heading_tasks,
+                 double position_tol, double orientation_tol, const Ints& restart_qpos,
+                 const Doubles& restart_low, const Doubles& restart_high, int restarts,
+                 double dt, double damping, std::optional<Doubles> adaptive, int max_iters,
+                 double deadline, nb::callable draw) {
+    qpik::Goals goals;
+    goals.poses = ints(pose_tasks);
+    goals.position.assign(position.begin(), position.end());
+    goals.orientation.assign(orientation.begin(), orientation.end());
+    goals.headings = ints(heading_tasks);
+    goals.position_tol = position_tol, goals.orientation_tol = orientation_tol;
+    qpik::Restarts starts{ints(restart_qpos), doubles(restart_low), doubles(restart_high),
+                          restarts};
+    auto uniforms = [&draw](std::size_t count) {
+      Doubles drawn = nb::cast<Doubles>(draw(count));
+      return std::vector<double>(drawn.data(), drawn.data() + drawn.shape(0));
+    };
+    qpik::Solution s = qpik::solve(plan_, goals, starts, dt, damping,
+                                   adaptive ? adaptive->data() : nullptr, max_iters, deadline,
+                                   uniforms);
+    const mjModel* m = plan_.model();
+    const qpik::Attempt& best = s.best;
+    const std::size_t steps = best.steps();
+    nb::dict result;
+    result["exitflag"] = s.exitflag;
+    if (s.exitflag < 1) {
+      result["record"] = fresh(s.failed_record.data(), s.failed_record.size());
+      return result;
+    }
+    result["score"] = best.score;
+    result["attempts"] = s.attempts;
+    result["total_iterations"] = s.total_iterations;
+    result["error_history"] = fresh(best.history.data(), steps + 1, 2);
+    result["trajectory"] = fresh(best.trajectory.data(), steps + 1, m->nq);
+    result["displacements"] = fresh(best.displacements.data(), steps, m->nv);
+    result["step_times"] = fresh(best.times.data(), steps);
+    result["records"] = fresh(best.records.data(), steps, plan_.layout().size);
+    return result;
+  }
+
+ private:
+  qpik::Plan plan_;
+};
+
+}  // namespace
+
+NB_MODULE(_core, module) {
+  module.doc() = "qpik's compiled core: the step's kernels, its QP (DAQP) and the solve loop.";
+  module.attr("MUJOCO_HEADER_VERSION") = mjVERSION_HEADER;
+  module.def("mujoco_library_version", [] { return mj_version(); },
+             "mj_version() of the libmujoco this extension loaded.");
+  module.attr("NON_FINITE") = qpik::kNonFinite;
+  nb::class_<PyPlan>(module, "Plan")
+      .def(nb::init<std::uintptr_t, std::uintptr_t>(), nb::arg("model"), nb::arg("data"))
+      .def("add_pose", &PyPlan::add_pose)
+      .def("add_posture", &PyPlan::add_posture)
+      .def("add_base_heading", &PyPlan::add_base_heading)
+      .def("add_joint_position", &PyPlan::add_joint_position)
+      .def("add_joint_velocity", &PyPlan::add_joint_velocity)
+      .def("add_diff_drive", &PyPlan::add_diff_drive)
+      .def("finish", &PyPlan::finish)
+      .def("set_pose_target", &PyPlan::set_pose_target)
+      .def("set_posture_target", &PyPlan::set_posture_target)
+      .def("set_heading_goal", &PyPlan::set_heading_goal)
+      .def("step", &PyPlan::step, nb::arg("dt"), nb::arg("damping"),
+           nb::arg("adaptive").none())
+      .def("solve", &PyPlan::solve);
+}

@@ -1,0 +1,330 @@
+// Assembly of the step's QP from the kernels, and its solution by DAQP.
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+extern "C" {
+#include <api.h>
+}
+
+#include "core.h"
+
+namespace qpik {
+
+namespace {
+constexpr double kInfinity = std::numeric_limits<double>::infinity();
+constexpr int kDaqpEqual = 5;  // DAQP's sense of an equality row
+}  // namespace
+
+TaskKernel::TaskKernel(std::vector<double> cost, double gain, bool regularizer)
+    : cost_(std::move(cost)), gain_(gain), regularizer_(regularizer) {
+  for (int i = 0; i < size(); ++i) {
+    if (cost_[i] > 0.0) kept_.push_back(i);
+  }
+}
+
+// A = W J, b = g W e, on the rows of nonzero cost.
+void TaskKernel::residual(const State& state, double* error, double* scratch, double* jacobian,
+                          double* target) {
+  const int nv = state.model->nv;
+  this->error(state, error);
+  this->jacobian(state, error, scratch);
+  for (int r = 0; r < rows(); ++r) {
+    const int row = kept_[r];
+    const double weight = cost_[row];
+    for (int j = 0; j < nv; ++j) jacobian[r * nv + j] = scratch[row * nv + j] * weight;
+    target[r] = gain_ * weight * error[row];
+  }
+}
+
+Plan::Plan(const mjModel* model, mjData* data) : model_(model), data_(data) {}
+
+void Plan::finish() {
+  Layout& l = layout_;
+  const int nv = l.nv = model_->nv;
+  int largest = 1;
+  for (const auto& task : tasks_) {
+    l.errors += task->size();
+    l.rows += task->rows();
+    largest = std::max(largest, task->size());
+  }
+  for (const auto& limit : limits_) {
+    l.equalities += limit->equalities();
+    l.inequalities += limit->inequalities();
+    l.bounded += limit->bounded();
+  }
+  const int constraints = l.equalities + l.inequalities;
+  int at = 0;
+  auto take = [&at](int& offset, int count) { offset = at, at += count; };
+  take(l.dq, nv);
+  take(l.error, l.errors);
+  take(l.damping, 1);
+  take(l.exitflag, 1);
+  take(l.lower, nv);
+  take(l.upper, nv);
+  take(l.jacobian, l.rows * nv);
+  take(l.target, l.rows);
+  take(l.eq_matrix, l.equalities * nv);
+  take(l.eq_vector, l.equalities);
+  take(l.in_matrix, l.inequalities * nv);
+  take(l.in_vector, l.inequalities);
+  take(l.multipliers, nv + constraints);
+  take(l.own_bounds, 2 * l.bounded);
+  l.size = at;
+
+  scratch_.assign(largest * nv, 0.0);
+  hessian_.assign(nv * nv, 0.0);
+  linear_.assign(nv, 0.0);
+  matrix_.assign(std::max(1, constraints * nv), 0.0);
+  qp_upper_.assign(nv + constraints, 0.0);
+  qp_lower_.assign(nv + constraints, 0.0);
+  lam_.assign(nv + constraints, 0.0);
+  sense_.assign(nv + constraints, 0);
+  free_jacobian_.assign(std::max(1, l.rows * nv), 0.0);
+  free_target_.assign(std::max(1, l.rows), 0.0);
+  free_lower_.assign(nv, 0.0);
+  free_upper_.assign(nv, 0.0);
+  free_rows_.assign(std::max(1, constraints * nv), 0.0);
+  free_vectors_.assign(std::max(1, constraints), 0.0);
+  x_.assign(nv, 0.0);
+  free_.assign(nv, 0);
+  goal_rows_.assign(std::max(1, l.rows * nv), 0.0);
+  gram_.assign(std::max(1, std::max(l.rows, nv) * std::max(l.rows, nv)), 0.0);
+}
+
+int Plan::step(double dt, double damping, const double* adaptive, double* record) {
+  const State state{model_, data_, dt};
+  assemble(state, damping, adaptive, record);
+  const int exitflag = solve_qp(record);
+  record[layout_.exitflag] = exitflag;
+  return exitflag;
+}
+
+void Plan::assemble(const State& state, double damping, const double* adaptive,
+                    double* record) {
+  const Layout& l = layout_;
+  const int nv = l.nv;
+  double* error = record + l.error;
+  double* jacobian = record + l.jacobian;
+  double* target = record + l.target;
+  int goal_rows = 0;
+  for (const auto& task : tasks_) {
+    task->residual(state, error, scratch_.data(), jacobian, target);
+    if (adaptive != nullptr && !task->regularizer()) {
+      mju_copy(goal_rows_.data() + goal_rows * nv, jacobian, task->rows() * nv);
+      goal_rows += task->rows();
+    }
+    error += task->size();
+    jacobian += task->rows() * nv;
+    target += task->rows();
+  }
+  // Adaptive: λ² = λ_min² + max(0, 1 − (σ_min/ε)²) λ_max².
+  if (adaptive != nullptr) {
+    const double sigma = smallest_singular_value(goal_rows_.data(), goal_rows, nv, gram_.data());
+    const double ratio = sigma / adaptive[0];
+    const double ramp = std::max(0.0, 1.0 - ratio * ratio);
+    damping = std::sqrt(adaptive[2] * adaptive[2] + ramp * adaptive[1] * adaptive[1]);
+  }
+  record[l.damping] = damping;
+
+  double* lower = record + l.lower;
+  double* upper = record + l.upper;
+  std::fill(lower, lower + nv, -kInfinity);
+  std::fill(upper, upper + nv, kInfinity);
+  double* own = record + l.own_bounds;
+  double* eq_matrix = record + l.eq_matrix;
+  double* eq_vector = record + l.eq_vector;
+  double* in_matrix = record + l.in_matrix;
+  double* in_vector = record + l.in_vector;
+  for (const auto& limit : limits_) {
+    const int n = limit->bounded();
+    if (n > 0) {
+      limit->bounds(state, own, own + n);
+      const int* dofs = limit->dofs();
+      for (int i = 0; i < n; ++i) {
+        lower[dofs[i]] = std::fmax(lower[dofs[i]], own[i]);
+        upper[dofs[i]] = std::fmin(upper[dofs[i]], own[n + i]);
+      }
+      own += 2 * n;
+    }
+    if (limit->equalities() > 0) {
+      limit->equality(state, eq_matrix, eq_vector);
+      eq_matrix += limit->equalities() * nv;
+      eq_vector += limit->equalities();
+    }
+    if (limit->inequalities() > 0) {
+      limit->inequality(state, in_matrix, in_vector);
+      in_matrix += limit->inequalities() * nv;
+      in_vector += limit->inequalities();
+    }
+  }
+}
+
+// Fixed DOFs (lower == upper) are eliminated: x_fixed = lower, and the rest is solved with
+// b − A_fixed x_fixed and v − M_fixed x_fixed as right-hand sides.
+int Plan::solve_qp(double* record) {
+  const Layout& l = layout_;
+  const int nv = l.nv, rows = l.rows, neq = l.equalities, nin = l.inequalities;
+  const double* lower = record + l.lower;
+  const double* upper = record + l.upper;
+  const double* jacobian = record + l.jacobian;
+  const double* target = record + l.target;
+  const double* eq = record + l.eq_matrix;
+  const double* in = record + l.in_matrix;
+  double* dq = record + l.dq;
+  double* multipliers = record + l.multipliers;
+  const double damping = record[l.damping];
+
+  int n = 0;
+  for (int j = 0; j < nv; ++j) {
+    if (lower[j] != upper[j]) free_[n++] = j;
+  }
+  if (n == nv) {
+    return solve_reduced(jacobian, target, rows, lower, upper, eq, record + l.eq_vector, neq, in,
+                         record + l.in_vector, nin, nv, damping, dq, multipliers);
+  }
+  mju_copy(dq, lower, nv);
+  mju_zero(multipliers, nv + neq + nin);
+  int exitflag = 1;
+  if (n > 0) {
+    // A_free, b − A_fixed x_fixed (and likewise for the rows)
+    auto shift = [&](const double* matrix, const double* vector, int count, double* out_matrix,
+                     double* out_vector) {
+      for (int r = 0; r < count; ++r) {
+        const double* line = matrix + r * nv;
+        double fixed = 0.0;
+        for (int j = 0; j < nv; ++j) {
+          if (lower[j] == upper[j]) fixed += line[j] * dq[j];
+        }
+        out_vector[r] = vector[r] - fixed;
+        for (int k = 0; k < n; ++k) out_matrix[r * n + k] = line[free_[k]];
+      }
+    };
+    shift(jacobian, target, rows, free_jacobian_.data(), free_target_.data());
+    shift(eq, record + l.eq_vector, neq, free_rows_.data(), free_vectors_.data());
+    shift(in, record + l.in_vector, nin, free_rows_.data() + neq * n,
+          free_vectors_.data() + neq);
+    for (int k = 0; k < n; ++k) {
+      free_lower_[k] = lower[free_[k]];
+      free_upper_[k] = upper[free_[k]];
+    }
+    exitflag = solve_reduced(free_jacobian_.data(), free_target_.data(), rows, free_lower_.data(),
+                             free_upper_.data(), free_rows_.data(), free_vectors_.data(), neq,
+                             free_rows_.data() + neq * n, free_vectors_.data() + neq, nin, n,
+                             damping, x_.data(), lam_.data());
+    if (exitflag < 1) return exitflag;
+    for (int k = 0; k < n; ++k) {
+      dq[free_[k]] = x_[k];
+      multipliers[free_[k]] = lam_[k];
+    }
+    for (int r = 0; r < neq + nin; ++r) multipliers[nv + r] = lam_[n + r];
+  }
+  // A fixed DOF's multiplier balances the gradient there: −(AᵀA dq − Aᵀb + λ² dq + Mᵀ μ)_j.
+  for (int j = 0; j < nv; ++j) {
+    if (lower[j] != upper[j]) continue;
+    double gradient = damping * damping * dq[j];
+    for (int r = 0; r < rows; ++r) {
+      const double* line = jacobian + r * nv;
+      double residual = -target[r];
+      for (int k = 0; k < nv; ++k) residual += line[k] * dq[k];
+      gradient += line[j] * residual;
+    }
+    for (int r = 0; r < neq; ++r) gradient += eq[r * nv + j] * multipliers[nv + r];
+    for (int r = 0; r < nin; ++r) gradient += in[r * nv + j] * multipliers[nv + neq + r];
+    multipliers[j] = -gradient;
+  }
+  return exitflag;
+}
+
+// H = AᵀA + λ²I, c = −Aᵀb; DAQP with lower ≤ x ≤ upper as simple bounds and the rows
+// [M_eq; M_in] after them; x clipped into the bounds.
+int Plan::solve_reduced(const double* jacobian, const double* target, int rows,
+                        const double* lower, const double* upper, const double* equality,
+                        const double* eq_vector, int neq, const double* inequality,
+                        const double* in_vector, int nin, int n, double damping, double* x,
+                        double* multipliers) {
+  double* hessian = hessian_.data();
+  double* linear = linear_.data();
+  mju_mulMatTMat(hessian, jacobian, jacobian, rows, n, n);
+  for (int j = 0; j < n; ++j) hessian[j * n + j] += damping * damping;
+  mju_mulMatTVec(linear, jacobian, target, rows, n);
+  for (int j = 0; j < n; ++j) linear[j] = -linear[j];
+
+  const int constraints = neq + nin;
+  const int m = n + constraints;
+  for (int j = 0; j < n; ++j) {
+    qp_upper_[j] = upper[j], qp_lower_[j] = lower[j], sense_[j] = 0;
+  }
+  if (neq > 0 && equality != matrix_.data()) mju_copy(matrix_.data(), equality, neq * n);
+  if (nin > 0) mju_copy(matrix_.data() + neq * n, inequality, nin * n);
+  for (int r = 0; r < neq; ++r) {
+    qp_upper_[n + r] = qp_lower_[n + r] = eq_vector[r];
+    sense_[n + r] = kDaqpEqual;
+  }
+  for (int r = 0; r < nin; ++r) {
+    qp_upper_[n + neq + r] = in_vector[r];
+    qp_lower_[n + neq + r] = -kInfinity;
+    sense_[n + neq + r] = 0;
+  }
+  DAQPProblem problem{n,       m,
+                      n,       hessian,
+                      linear,  constraints > 0 ? matrix_.data() : nullptr,
+                      qp_upper_.data(), qp_lower_.data(),
+                      sense_.data(),    nullptr,
+                      0,       0};
+  DAQPSettings settings;
+  daqp_default_settings(&settings);
+  settings.primal_tol = 1e-12;  // methods.SOLVER_OPTIONS["daqp"]
+  DAQPResult result{x, multipliers, 0, 0, 0, 0, 0, 0, 0};
+  daqp_quadprog(&result, &problem, &settings);
+  if (result.exitflag < 1) return result.exitflag;
+  for (int j = 0; j < n; ++j) {
+    if (!std::isfinite(x[j])) return kNonFinite - result.exitflag;
+  }
+  for (int j = 0; j < n; ++j) x[j] = std::fmin(std::fmax(x[j], lower[j]), upper[j]);
+  return result.exitflag;
+}
+
+// σ_min from the eigenvalues of the smaller Gram matrix (AAᵀ or AᵀA), by cyclic Jacobi.
+double smallest_singular_value(const double* matrix, int k, int n, double* gram) {
+  if (k == 0 || n == 0) return 0.0;
+  const int size = std::min(k, n);
+  if (k <= n) {
+    mju_mulMatMatT(gram, matrix, matrix, k, n, k);
+  } else {
+    mju_mulMatTMat(gram, matrix, matrix, k, n, n);
+  }
+  for (int sweep = 0; sweep < 100; ++sweep) {
+    double off = 0.0, scale = 0.0;
+    for (int p = 0; p < size; ++p) {
+      scale += gram[p * size + p] * gram[p * size + p];
+      for (int q = p + 1; q < size; ++q) off += gram[p * size + q] * gram[p * size + q];
+    }
+    if (off <= 1e-30 * scale || off == 0.0) break;
+    for (int p = 0; p < size; ++p) {
+      for (int q = p + 1; q < size; ++q) {
+        const double apq = gram[p * size + q];
+        if (apq == 0.0) continue;
+        const double theta = (gram[q * size + q] - gram[p * size + p]) / (2.0 * apq);
+        const double t =
+            std::copysign(1.0, theta) / (std::fabs(theta) + std::sqrt(theta * theta + 1.0));
+        const double c = 1.0 / std::sqrt(t * t + 1.0), s = t * c;
+        for (int r = 0; r < size; ++r) {  // columns p, q
+          const double grp = gram[r * size + p], grq = gram[r * size + q];
+          gram[r * size + p] = c * grp - s * grq;
+          gram[r * size + q] = s * grp + c * grq;
+        }
+        for (int r = 0; r < size; ++r) {  // rows p, q
+          const double gpr = gram[p * size + r], gqr = gram[q * size + r];
+          gram[p * size + r] = c * gpr - s * gqr;
+          gram[q * size + r] = s * gpr + c * gqr;
+        }
+      }
+    }
+  }
+  double smallest = gram[0];
+  for (int p = 1; p < size; ++p) smallest = std::min(smallest, gram[p * size + p]);
+  return std::sqrt(std::max(smallest, 0.0));
+}
+
+}  // namespace qpik

@@ -1,0 +1,110 @@
+// solve(): steps and integrations until the goals meet their tolerances, with random restarts.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <utility>
+
+#include "core.h"
+
+namespace qpik {
+
+namespace detail {
+
+inline double score(const Goals& goals, const double* errors) {
+  return std::max(errors[0] / goals.position_tol, errors[1] / goals.orientation_tol);
+}
+
+// One attempt from the current configuration: until converged, out of budget or time, or
+// stalled (its score fell by less than kStallFactor over kStallIters steps).
+inline int attempt(Plan& plan, const Goals& goals, double dt, double damping,
+                   const double* adaptive, int budget, double deadline, bool may_stall,
+                   Attempt& run, std::vector<double>& scores, std::vector<double>& record,
+                   std::vector<double>& scratch) {
+  const mjModel* model = plan.model();
+  mjData* data = plan.data();
+  const int nq = model->nq, nv = model->nv, size = plan.layout().size;
+  run.clear();
+  scores.clear();
+  double errors[2];
+  goal_errors(plan, goals, errors, scratch.data());
+  run.history.insert(run.history.end(), errors, errors + 2);
+  run.trajectory.insert(run.trajectory.end(), data->qpos, data->qpos + nq);
+  scores.push_back(score(goals, errors));
+  while (scores.back() > 1.0 && run.steps() < budget && now() < deadline) {
+    const int n = static_cast<int>(scores.size());
+    if (may_stall && n > kStallIters && scores.back() * kStallFactor > scores[n - 1 - kStallIters])
+      break;
+    const double start = now();
+    const int exitflag = plan.step(dt, damping, adaptive, record.data());
+    run.times.push_back(now() - start);
+    if (exitflag < 1) return exitflag;
+    const double* dq = record.data() + plan.layout().dq;
+    integrate(model, data, dq);
+    run.displacements.insert(run.displacements.end(), dq, dq + nv);
+    run.records.insert(run.records.end(), record.data(), record.data() + size);
+    goal_errors(plan, goals, errors, scratch.data());
+    run.history.insert(run.history.end(), errors, errors + 2);
+    run.trajectory.insert(run.trajectory.end(), data->qpos, data->qpos + nq);
+    scores.push_back(score(goals, errors));
+  }
+  run.score = scores.back();
+  return 1;
+}
+
+}  // namespace detail
+
+template <class Draw>
+Solution solve(Plan& plan, const Goals& goals, const Restarts& restarts, double dt,
+               double damping, const double* adaptive, int max_iters, double deadline,
+               Draw&& draw) {
+  const mjModel* model = plan.model();
+  mjData* data = plan.data();
+  const int nq = model->nq;
+  Solution solution;
+  Attempt run;
+  std::vector<double> scores, record(plan.layout().size), scratch(64 + 6 * model->nv);
+  std::vector<double> uniforms;
+  std::size_t used = 0;
+  bool have_best = false;
+  int budget = max_iters;
+  for (int attempt = 0; attempt <= restarts.count; ++attempt) {
+    solution.attempts = attempt + 1;
+    if (attempt > 0) {
+      const std::size_t joints = restarts.qpos.size();
+      if (used + joints > uniforms.size()) {
+        uniforms = draw(8 * joints);
+        used = 0;
+      }
+      mju_copy(data->qpos, model->qpos0, nq);
+      for (std::size_t i = 0; i < joints; ++i) {
+        const double low = restarts.low[i], high = restarts.high[i];
+        data->qpos[restarts.qpos[i]] = low + (high - low) * uniforms[used++];
+      }
+      mj_kinematics(model, data);
+      mj_comPos(model, data);
+    }
+    const int exitflag =
+        detail::attempt(plan, goals, dt, damping, adaptive, budget, deadline,
+                        restarts.count > attempt, run, scores, record, scratch);
+    if (exitflag < 1) {
+      solution.exitflag = exitflag;
+      solution.failed_record = record;
+      return solution;
+    }
+    budget -= run.steps();
+    if (!have_best || run.score < solution.best.score) {
+      std::swap(run, solution.best);
+      have_best = true;
+    }
+    if (solution.best.score <= 1.0 || budget <= 0 || now() >= deadline) break;
+  }
+  solution.total_iterations = max_iters - budget;
+  const double* last = solution.best.trajectory.data() + solution.best.trajectory.size() - nq;
+  mju_copy(data->qpos, last, nq);
+  mj_kinematics(model, data);
+  mj_comPos(model, data);
+  return solution;
+}
+
+}  // namespace qpik

@@ -1,0 +1,134 @@
+// BaseHeadingTask: e = s(ρ) (α + p₃/(p₂+p₃) β) + (1 − s(ρ)) η, the seed's bearing and heading law.
+#include <cmath>
+
+#include "core.h"
+
+namespace qpik {
+namespace {
+
+// numpy's np.mod: the remainder with the divisor's sign.
+double python_mod(double a, double b) {
+  double mod = std::fmod(a, b);
+  if (mod != 0.0) {
+    if ((b < 0.0) != (mod < 0.0)) mod += b;
+  } else {
+    mod = std::copysign(0.0, b);
+  }
+  return mod;
+}
+
+// angle wrapped into (−π, π].
+double wrap_angle(double angle) {
+  const double wrapped = M_PI - python_mod(M_PI - angle, 2.0 * M_PI);
+  return wrapped > -M_PI ? wrapped : M_PI;
+}
+
+struct Polar {
+  double distance, bearing, approach, heading_error;
+};
+
+// ρ = ‖(x_g − x, y_g − y)‖, α = atan2(y_g − y, x_g − x) − θ + kπ ∈ (−π/2, π/2],
+// η = θ_g − θ, β = η − α (both wrapped into (−π, π]).
+Polar polar_coordinates(const double* pose, const double* goal) {
+  const double dx = goal[0] - pose[0], dy = goal[1] - pose[1];
+  double bearing = wrap_angle(std::atan2(dy, dx) - pose[2]);
+  if (bearing > 0.5 * M_PI) {
+    bearing = bearing - M_PI;
+  } else if (bearing <= -0.5 * M_PI) {
+    bearing = bearing + M_PI;
+  }
+  const double eta = wrap_angle(goal[2] - pose[2]);
+  return {std::hypot(dx, dy), bearing, wrap_angle(eta - bearing), eta};
+}
+
+class BaseHeadingTask final : public TaskKernel {
+ public:
+  BaseHeadingTask(const int* dofs, const int* qpos, double cost, double bearing_gain,
+                  double heading_gain, double blend_radius)
+      : TaskKernel({cost}, bearing_gain + heading_gain, false),
+        bearing_gain_(bearing_gain),
+        heading_gain_(heading_gain),
+        blend_radius_(blend_radius) {
+    for (int i = 0; i < 3; ++i) dofs_[i] = dofs[i], qpos_[i] = qpos[i];
+  }
+
+  void set_goal(const double* goal, bool heading_only) {
+    mju_copy3(goal_, goal);
+    heading_only_ = heading_only;
+  }
+
+  Polar polar(const State& state) const {
+    const double* q = state.data->qpos;
+    const double pose[3] = {q[qpos_[0]], q[qpos_[1]], q[qpos_[2]]};
+    const double moved[3] = {pose[0], pose[1], goal_[2]};
+    return polar_coordinates(pose, heading_only_ ? moved : goal_);
+  }
+
+  void error(const State& state, double* error) override {
+    const Polar p = polar(state);
+    const double blend = this->blend(p.distance);
+    error[0] = blend * far(p) + (1.0 - blend) * p.heading_error;
+  }
+
+  // −∂e/∂θ = 1; −∂e/∂(x, y) = s'(ρ)/ρ (ē − η)(d_x, d_y) − s(ρ) p₂/((p₂ + p₃) ρ²) (d_y, −d_x).
+  void jacobian(const State& state, const double*, double* jacobian) override {
+    const Polar p = polar(state);
+    mju_zero(jacobian, state.model->nv);
+    jacobian[dofs_[2]] = 1.0;
+    const double rho = p.distance;
+    if (rho > 0.0 && !heading_only_) {
+      const double* q = state.data->qpos;
+      const double dx = goal_[0] - q[qpos_[0]], dy = goal_[1] - q[qpos_[1]];
+      double blend_over_rho2, slope_over_rho;
+      ratios(rho, &blend_over_rho2, &slope_over_rho);
+      const double radial = slope_over_rho * (far(p) - p.heading_error);
+      const double bearing = blend_over_rho2 * bearing_gain_ / gain_;
+      jacobian[dofs_[0]] = radial * dx - bearing * dy;
+      jacobian[dofs_[1]] = radial * dy + bearing * dx;
+    }
+  }
+
+ private:
+  double far(const Polar& p) const { return p.bearing + heading_gain_ / gain_ * p.approach; }
+
+  // s(ρ)/ρ² and s'(ρ)/ρ: inside R, (3 − 2t)/R² and 6(1 − t)/R².
+  void ratios(double rho, double* blend_over_rho2, double* slope_over_rho) const {
+    const double t = rho / blend_radius_;
+    if (t >= 1.0) {
+      *blend_over_rho2 = 1.0 / (rho * rho), *slope_over_rho = 0.0;
+      return;
+    }
+    const double r2 = blend_radius_ * blend_radius_;
+    *blend_over_rho2 = (3.0 - 2.0 * t) / r2, *slope_over_rho = 6.0 * (1.0 - t) / r2;
+  }
+
+  // s(ρ) = 3t² − 2t³, t = min(ρ/R, 1).
+  double blend(double rho) const {
+    const double t = std::fmin(rho / blend_radius_, 1.0);
+    return t * t * (3.0 - 2.0 * t);
+  }
+
+  int dofs_[3], qpos_[3];
+  double bearing_gain_, heading_gain_, blend_radius_;
+  double goal_[3] = {0, 0, 0};
+  bool heading_only_ = false;
+};
+
+}  // namespace
+
+std::unique_ptr<TaskKernel> base_heading_task(const int* dofs, const int* qpos, double cost,
+                                              double bearing_gain, double heading_gain,
+                                              double blend_radius) {
+  return std::make_unique<BaseHeadingTask>(dofs, qpos, cost, bearing_gain, heading_gain,
+                                           blend_radius);
+}
+
+void set_heading_goal(TaskKernel& task, const double* goal, bool heading_only) {
+  static_cast<BaseHeadingTask&>(task).set_goal(goal, heading_only);
+}
+
+double heading_error(const TaskKernel& task, const State& state) {
+  return static_cast<const BaseHeadingTask&>(task).polar(state).heading_error;
+}
+
+}  // namespace qpik
