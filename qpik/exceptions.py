@@ -51,6 +51,11 @@ class ScenarioError(QpikError):
     """A scenario file that cannot be read or does not describe a valid run."""
 
 
+class CompiledCoreUnavailable(QpikError):
+    """qpik's compiled core cannot be used here: it failed to import, or it was built against
+    another MuJoCo. The message says why and how to reinstall."""
+
+
 class NoSolutionFound(QpikError):
     """The QP backend (or the closed-form DLS solve) returned no solution.
 

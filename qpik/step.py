@@ -12,6 +12,8 @@ import mujoco
 import numpy as np
 
 from . import methods
+from .compiled import compiled_solve, compiled_step
+from .compiled import trust_region as compiled_trust_region
 from ._validate import positive
 from .configuration import Configuration
 from .damping import AdaptiveDamping, resolve_damping
@@ -169,6 +171,22 @@ def step(
         raise InvalidParameter(f"method must be one of {methods.METHODS}, got {method!r}")
     _check_items(tasks, Task, "tasks")
     _check_items(limits, Limit, "limits")
+    # --- compiled core (qpik.compiled): built-in tasks and limits, "qp" with "daqp" ---
+    compiled = compiled_step(config, tasks, limits, dt, resolved, method, solver)
+    if compiled is not None:
+        return StepResult(
+            dq=compiled.dq,
+            dt=dt,
+            method=method,
+            solver=solver,
+            status="optimal",
+            task_errors=compiled.task_errors,
+            limits_ignored=False,
+            problem=compiled.problem,
+            limits=limits,
+            model=config.model,
+        )
+    # --- end of the compiled core's hook ---
     problem, errors = build_problem(config, tasks, limits, dt, resolved)
     if method == "qp":
         dq = methods.qp(problem, solver)
@@ -253,12 +271,36 @@ def solve(
         if isinstance(count, bool) or not isinstance(count, int) or count < 0:
             raise InvalidParameter(f"{name} must be an int >= 0, got {count!r}")
     if max_step is not None:
-        trust = JointVelocityLimit(
+        trust = compiled_trust_region(  # one object per (model, speed): the plan is kept
             config.model, positive(max_step, "max_step") / positive(dt, "dt")
         )
         limits = [*limits, trust]
     deadline = np.inf if max_time is None else time.perf_counter() + positive(max_time, "max_time")
     rng = np.random.default_rng(seed)
+    # --- compiled core (qpik.compiled): built-in tasks and limits, "qp" with "daqp" ---
+    found = compiled_solve(
+        config, tasks, limits, dt, damping, tolerance, max_iters, deadline, restarts, rng,
+        method, solver,
+    )  # fmt: skip
+    if found is not None:
+        return SolveResult(
+            q=found.q,
+            converged=found.converged,
+            iterations=found.iterations,
+            error_history=found.error_history,
+            trajectory=found.trajectory,
+            displacements=found.displacements,
+            steps=found.steps.as_results(  # type: ignore[arg-type]
+                lambda s: StepResult(
+                    s.dq, dt, method, solver, "optimal", s.task_errors, False, s.problem,
+                    limits, config.model,
+                )  # fmt: skip
+            ),
+            step_times=found.step_times,
+            attempts=found.attempts,
+            total_iterations=found.total_iterations,
+        )
+    # --- end of the compiled core's hook ---
     best: _Attempt | None = None
     budget = max_iters
     for attempt in range(restarts + 1):

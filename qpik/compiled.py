@@ -1,0 +1,529 @@
+"""The compiled path: steps and solves of the built-in tasks and limits in qpik's C++ core.
+
+:func:`compiled_step` and :func:`compiled_solve` run a step or a solve in ``qpik._core`` when
+every task and limit is exactly a built-in class (not a subclass), the method is "qp" and the
+solver "daqp"; otherwise they return None and the caller takes the Python reference path, which
+gives the same numbers (tests hold the two equal to 1e-12).
+
+A *plan* (the kernels and buffers of one configuration with one list of tasks and limits) is
+built on the first step and reused while the same objects come back; a task's target is copied
+into it only when :meth:`set_target` has replaced it.
+
+If the core cannot be used (it failed to import, or was built against another MuJoCo), the
+steps take the Python path and :data:`AVAILABLE` is False with :data:`REASON` saying why; a
+first such step warns once, and :func:`require` raises :class:`CompiledCoreUnavailable`.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+import weakref
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from .configuration import Configuration, frame_id
+from ._validate import positive
+from .damping import AdaptiveDamping, resolve_damping
+from .exceptions import CompiledCoreUnavailable, NoSolutionFound, QpikError
+from .limits.diff_drive import DiffDriveBase
+from .limits.joint_position import JointPositionLimit
+from .limits.joint_velocity import JointVelocityLimit
+from .limits.limit import Bounds, Equality, Inequality, Limit
+from .problem import Problem
+from .tasks.base_heading import BaseHeadingTask
+from .tasks.pose import PoseTask
+from .tasks.posture import PostureTask
+from .tasks.task import Task
+
+_REINSTALL = "reinstall qpik: pip install -e . --force-reinstall --no-deps (or pip install qpik)"
+
+_core: Any
+try:
+    from . import _core  # type: ignore[attr-defined,no-redef]
+except ImportError as error:
+    _core = None
+    REASON: str | None = f"qpik's compiled core failed to import ({error}); {_REINSTALL}"
+else:
+    if _core.MUJOCO_HEADER_VERSION != mujoco.mj_version():
+        REASON = (
+            f"qpik's compiled core was built against MuJoCo {_core.MUJOCO_HEADER_VERSION}, "
+            f"but MuJoCo {mujoco.mj_version()} is installed; {_REINSTALL}"
+        )
+        _core = None
+    else:
+        REASON = None
+AVAILABLE = _core is not None
+"""Whether the compiled core can be used; :data:`REASON` says why not."""
+
+SMALLEST_DT = 1e-9
+"""As :data:`qpik.step.SMALLEST_DT` (not imported: step.py imports this module)."""
+
+_TASKS = (PoseTask, PostureTask, BaseHeadingTask)
+_LIMITS = (JointPositionLimit, JointVelocityLimit, DiffDriveBase)
+_KINDS = {"body": int(mujoco.mjtObj.mjOBJ_BODY), "site": int(mujoco.mjtObj.mjOBJ_SITE)}
+_KINDS["geom"] = int(mujoco.mjtObj.mjOBJ_GEOM)
+_DAQP_STATUS = {
+    -1: "infeasible",
+    -2: "cycling detected",
+    -3: "unbounded",
+    -4: "iteration limit reached",
+    -5: "non-convex problem",
+    -6: "initial working set overdetermined",
+}
+_warned = False
+
+
+def require() -> None:
+    """Raise :class:`CompiledCoreUnavailable` (with the reason) unless the core can be used."""
+    if not AVAILABLE:
+        raise CompiledCoreUnavailable(str(REASON))
+
+
+def eligible(
+    tasks: Sequence[Task], limits: Sequence[Limit], method: str = "qp", solver: str = "daqp"
+) -> bool:
+    """Whether the compiled path takes these tasks and limits: built-in classes exactly (no
+    subclasses), at priority 0 where tasks have one, the "qp" method and the "daqp" solver."""
+    return (
+        method == "qp"
+        and solver == "daqp"
+        and len(tasks) > 0
+        and all(type(t) in _TASKS and getattr(t, "priority", 0) == 0 for t in tasks)
+        and all(type(limit) in _LIMITS for limit in limits)
+    )
+
+
+class CompiledStep:
+    """One compiled step: its displacement, the tasks' errors, and its QP on demand.
+
+    Everything is read from one record that the step filled and no later step touches.
+
+    Attributes:
+        dq: The displacement ``(nv,)``.
+        task_errors: Each task's unweighted error, in the order given.
+        damping: The λ used.
+    """
+
+    __slots__ = ("_plan", "_problem", "damping", "dq", "record", "task_errors")
+
+    def __init__(self, plan: _Plan, record: np.ndarray) -> None:
+        self._plan = plan
+        self.record = record
+        self.dq = record[: plan.nv]
+        self.task_errors = tuple(record[a:b] for a, b in plan.error_slices)
+        self.damping = float(record[plan.layout["damping"]])
+        self._problem: Problem | None = None
+
+    @property
+    def problem(self) -> Problem:
+        """The step's :class:`Problem`, built from the record on first access."""
+        if self._problem is None:
+            self._problem = self._plan.problem(self.record)
+        return self._problem
+
+    @property
+    def multipliers(self) -> np.ndarray:
+        """DAQP's multipliers ``(nv + equality rows + inequality rows,)``: the bounds', then
+        the equality and inequality rows' (a fixed DOF's balances the gradient there)."""
+        layout = self._plan.layout
+        start = layout["multipliers"]
+        return self.record[start : start + self._plan.nv + self._plan.constraints]
+
+    @property
+    def exitflag(self) -> int:
+        """DAQP's exit flag (>= 1: solved)."""
+        return int(self.record[self._plan.layout["exitflag"]])
+
+
+class _Plan:
+    """The core's plan for one configuration and one tuple of tasks and limits."""
+
+    def __init__(
+        self, config: Configuration, tasks: Sequence[Task], limits: Sequence[Limit]
+    ) -> None:
+        model = config.model
+        self.key = (*map(id, tasks), None, *map(id, limits))
+        self.tasks, self.limits = tuple(tasks), tuple(limits)
+        self.model, self.data = model, config.data  # the core holds their pointers
+        core = self.core = _core.Plan(model._address, config.data._address)
+        self.poses: list[tuple[int, PoseTask]] = []
+        self.postures: list[tuple[int, PostureTask]] = []
+        self.headings: list[tuple[int, BaseHeadingTask]] = []
+        self.frames: list[tuple[str, str]] = []
+        self.seen: list[object] = []
+        for index, task in enumerate(tasks):
+            self.seen.append(None)
+            if type(task) is PoseTask:
+                self.frames.append((task.frame, task.kind))
+                core.add_pose(
+                    _KINDS[task.kind],
+                    frame_id(model, task.frame, task.kind),
+                    task.cost,
+                    task.gain,
+                    task.has_orientation,
+                )
+                self.poses.append((index, task))
+            elif type(task) is PostureTask:
+                if task.model is not model:
+                    raise ValueError("a posture task of another model")
+                core.add_posture(task.cost, task.gain)
+                self.postures.append((index, task))
+            else:
+                assert type(task) is BaseHeadingTask
+                core.add_base_heading(
+                    np.asarray(task.dofs, dtype=np.intc),
+                    np.asarray(task.qpos, dtype=np.intc),
+                    float(task.cost[0]),
+                    task.bearing_gain,
+                    task.heading_gain,
+                    task.blend_radius,
+                )
+                self.headings.append((index, task))
+        self.wheels: list[tuple[DiffDriveBase, tuple[object, ...]]] = []
+        self.bounded: list[tuple[int, np.ndarray]] = []  # (limit index, dofs) of bounds
+        for index, limit in enumerate(limits):
+            if type(limit) is JointPositionLimit:
+                dofs = _indices(limit._dofs, model.nv)
+                core.add_joint_position(
+                    _indices(limit._qpos, model.nq), dofs, limit._low, limit._high, limit.gain
+                )
+                self.bounded.append((index, dofs.astype(int)))
+            elif type(limit) is JointVelocityLimit:
+                dofs = np.asarray(limit.dofs, dtype=np.intc)
+                core.add_joint_velocity(dofs, np.ascontiguousarray(limit.max_velocity))
+                self.bounded.append((index, dofs.astype(int)))
+            else:
+                assert type(limit) is DiffDriveBase
+                speed = limit.max_wheel_speed
+                radius, track = limit._wheel_data() if speed is not None else (0.0, 0.0)
+                core.add_diff_drive(
+                    np.asarray(limit.dofs, dtype=np.intc),
+                    limit._yaw_qpos,
+                    radius,
+                    track,
+                    -1.0 if speed is None else speed,
+                )
+                self.wheels.append((limit, _wheel_parameters(limit)))
+        self.layout = layout = core.finish()
+        self.nv = model.nv
+        self.constraints = layout["equalities"] + layout["inequalities"]
+        start, self.error_slices = layout["error"], []
+        for task in tasks:
+            size = len(task.cost)
+            self.error_slices.append((start, start + size))
+            start += size
+
+    def sync(self) -> bool:
+        """Copy changed targets into the core; False if the plan no longer fits (or a target
+        is missing: the Python path then raises its error)."""
+        seen, core = self.seen, self.core
+        for (index, task), (frame, kind) in zip(self.poses, self.frames, strict=True):
+            target = task._transform_target_to_world
+            if target is not seen[index]:
+                if target is None:
+                    return False
+                core.set_pose_target(index, target, task._target_quaternion)
+                seen[index] = target
+            if task.frame is not frame or task.kind is not kind:
+                return False
+        for index, posture in self.postures:
+            if posture._target is not seen[index]:
+                core.set_posture_target(index, posture._target)
+                seen[index] = posture._target
+        for index, heading in self.headings:
+            goal, only = heading._goal_vector, heading.heading_only
+            last = seen[index]
+            if last is None or last[0] is not goal or last[1] != only:  # type: ignore[index]
+                if goal is None:
+                    return False
+                core.set_heading_goal(index, goal, bool(only))
+                seen[index] = (goal, only)
+        for limit, parameters in self.wheels:
+            if _wheel_parameters(limit) != parameters:
+                return False
+        return True
+
+    def problem(self, record: np.ndarray) -> Problem:
+        """The :class:`Problem` stored in a step's record."""
+        layout, nv = self.layout, self.nv
+
+        def block(name: str, rows: int) -> np.ndarray:
+            start = layout[name]
+            return record[start : start + rows * nv].reshape(rows, nv)
+
+        def vector(name: str, size: int) -> np.ndarray:
+            return record[layout[name] : layout[name] + size]
+
+        bounds: list[Bounds | None] = [None] * len(self.limits)
+        start = layout["own_bounds"]
+        for index, dofs in self.bounded:
+            n = len(dofs)
+            bounds[index] = Bounds(dofs, record[start : start + n], record[start + n : start + 2 * n])
+            start += 2 * n
+        neq, nin = layout["equalities"], layout["inequalities"]
+        return Problem(
+            block("jacobian", layout["rows"]),
+            vector("target", layout["rows"]),
+            float(record[layout["damping"]]),
+            vector("lower", nv),
+            vector("upper", nv),
+            tuple(bounds),
+            Equality(block("eq_matrix", neq), vector("eq_vector", neq)) if neq else None,
+            Inequality(block("in_matrix", nin), vector("in_vector", nin)) if nin else None,
+        )
+
+    def raise_failure(self, record: np.ndarray) -> None:
+        exitflag = int(record[self.layout["exitflag"]])
+        if exitflag < _core.NON_FINITE:
+            exitflag = _core.NON_FINITE - exitflag
+        status = _DAQP_STATUS.get(exitflag, f"exit flag {exitflag}")
+        raise NoSolutionFound(self.problem(record), "daqp", status)
+
+
+_PLANS: weakref.WeakKeyDictionary[Configuration, _Plan] = weakref.WeakKeyDictionary()
+
+
+def plan_for(
+    config: Configuration, tasks: Sequence[Task], limits: Sequence[Limit]
+) -> _Plan | None:
+    """The cached plan of ``config`` with ``tasks`` and ``limits`` (built if they changed), its
+    targets current; None if the compiled path cannot take them."""
+    global _warned
+    plan = _PLANS.get(config)
+    if plan is None or plan.key != (*map(id, tasks), None, *map(id, limits)):
+        if not eligible(tasks, limits):
+            return None
+        if not AVAILABLE:
+            if not _warned:
+                warnings.warn(f"{REASON}; stepping in Python", RuntimeWarning, stacklevel=3)
+                _warned = True
+            return None
+        try:
+            plan = _Plan(config, tasks, limits)
+        except Exception:  # noqa: BLE001 - the Python path raises the user's error
+            return None
+        _PLANS[config] = plan
+    if not plan.sync():
+        del _PLANS[config]
+        return None
+    return plan
+
+
+def compiled_step(
+    config: Configuration,
+    tasks: Sequence[Task],
+    limits: Sequence[Limit],
+    dt: float,
+    damping: float | AdaptiveDamping,
+    method: str = "qp",
+    solver: str = "daqp",
+) -> CompiledStep | None:
+    """One step in the core, or None if it cannot take this one (the caller then steps in
+    Python). ``dt`` and ``damping`` must be validated already (``damping`` resolved).
+
+    Raises:
+        NoSolutionFound: as :func:`qpik.methods.qp` does.
+    """
+    if method != "qp" or solver != "daqp":
+        return None
+    plan = plan_for(config, tasks, limits)
+    if plan is None:
+        return None
+    adaptive = _adaptive(damping)
+    record = plan.core.step(dt, 0.0 if adaptive is not None else damping, adaptive)
+    if record[plan.layout["exitflag"]] < 1:
+        plan.raise_failure(record)
+    return CompiledStep(plan, record)
+
+
+def _adaptive(damping: float | AdaptiveDamping) -> np.ndarray | None:
+    if type(damping) is AdaptiveDamping:
+        return np.array([damping.threshold, damping.max_damping, damping.min_damping])
+    return None
+
+
+class CompiledSolve:
+    """What :func:`compiled_solve` found: the fields of :class:`qpik.SolveResult`, and the
+    steps of the returned attempt as :class:`CompiledStep` s, built on access."""
+
+    def __init__(self, plan: _Plan, found: dict[str, Any], q: np.ndarray) -> None:
+        self.q = q
+        self.converged = bool(found["score"] <= 1.0)
+        self.error_history: np.ndarray = found["error_history"]
+        self.trajectory: np.ndarray = found["trajectory"]
+        self.displacements: np.ndarray = found["displacements"]
+        self.step_times: np.ndarray = found["step_times"]
+        self.iterations = len(self.step_times)
+        self.attempts: int = found["attempts"]
+        self.total_iterations: int = found["total_iterations"]
+        self.steps = CompiledSteps(plan, found["records"])
+
+
+class CompiledSteps(Sequence[CompiledStep]):
+    """The steps of a solve, each a :class:`CompiledStep` made when first asked for."""
+
+    def __init__(self, plan: _Plan, records: np.ndarray) -> None:
+        self._plan, self._records = plan, records
+
+    def __len__(self) -> int:
+        return len(self._records)
+
+    def __getitem__(self, index: Any) -> Any:
+        if isinstance(index, slice):
+            return tuple(CompiledStep(self._plan, record) for record in self._records[index])
+        return CompiledStep(self._plan, self._records[index])
+
+    def __iter__(self) -> Iterator[CompiledStep]:
+        return (CompiledStep(self._plan, record) for record in self._records)
+
+    def as_results(self, make: Callable[[CompiledStep], Any]) -> LazySteps:
+        """These steps as the caller's result objects, each made by ``make`` when asked for."""
+        return LazySteps(self, make)
+
+
+class LazySteps(Sequence[Any]):
+    """A solve's steps as result objects (e.g. :class:`qpik.StepResult`), made on access."""
+
+    def __init__(self, steps: CompiledSteps, make: Callable[[CompiledStep], Any]) -> None:
+        self._steps, self._make = steps, make
+
+    def __len__(self) -> int:
+        return len(self._steps)
+
+    def __getitem__(self, index: Any) -> Any:
+        if isinstance(index, slice):
+            return tuple(self._make(step) for step in self._steps[index])
+        return self._make(self._steps[index])
+
+    def __iter__(self) -> Iterator[Any]:
+        return (self._make(step) for step in self._steps)
+
+    def __eq__(self, other: object) -> bool:
+        return tuple(self) == other if isinstance(other, tuple) else NotImplemented
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+def compiled_solve(
+    config: Configuration,
+    tasks: Sequence[Task],
+    limits: Sequence[Limit],
+    dt: float,
+    damping: object,
+    tolerance: tuple[float, float],
+    max_iters: int,
+    deadline: float,
+    restarts: int,
+    rng: np.random.Generator,
+    method: str = "qp",
+    solver: str = "daqp",
+) -> CompiledSolve | None:
+    """:func:`qpik.solve`'s loop in the core, or None if it cannot take it.
+
+    The arguments are validated already: ``limits`` include the trust region, ``deadline`` is
+    on :func:`time.perf_counter`'s clock (``inf`` for none), ``rng`` is
+    ``np.random.default_rng(seed)``; restarts draw from it exactly as
+    :func:`qpik.step.random_configuration` does. ``config`` ends at the returned configuration.
+
+    Raises:
+        NoSolutionFound: as :func:`qpik.step` does, for the step that failed.
+    """
+    if method != "qp" or solver != "daqp":
+        return None
+    try:  # step() checks these; a bad one takes the Python path, which raises as it always did
+        dt = positive(dt, "dt")
+        resolved = resolve_damping(damping)
+    except QpikError:
+        return None
+    if dt < SMALLEST_DT:
+        return None
+    plan = plan_for(config, tasks, limits)
+    if plan is None:
+        return None
+    poses = [(i, t) for i, t in plan.poses]
+    headings = [i for i, _ in plan.headings]
+    restart_qpos, low, high = _restart_joints(config.model)
+    found = plan.core.solve(
+        np.array([i for i, _ in poses], dtype=np.intc),
+        [t.has_position for _, t in poses],
+        [t.has_orientation for _, t in poses],
+        np.array(headings, dtype=np.intc),
+        tolerance[0],
+        tolerance[1],
+        restart_qpos,
+        low,
+        high,
+        restarts,
+        dt,
+        0.0 if type(resolved) is AdaptiveDamping else resolved,
+        _adaptive(resolved),
+        max_iters,
+        deadline,
+        _draw(rng),
+    )
+    if found["exitflag"] < 1:
+        plan.raise_failure(found["record"])
+    return CompiledSolve(plan, found, config.q)
+
+
+def _draw(rng: np.random.Generator) -> Callable[[int], np.ndarray]:
+    return lambda count: rng.random(count)
+
+
+_RESTARTS: weakref.WeakKeyDictionary[mujoco.MjModel, tuple[np.ndarray, ...]]
+_RESTARTS = weakref.WeakKeyDictionary()
+
+
+def _restart_joints(model: mujoco.MjModel) -> tuple[np.ndarray, ...]:
+    """qpos indices and ranges of the limited hinge and slide joints, in model order."""
+    try:
+        return _RESTARTS[model]
+    except (KeyError, TypeError):
+        pass
+    from .limits.limit import scalar_joints
+
+    joints = [j for j in scalar_joints(model) if model.jnt_limited[j]]
+    found = (
+        np.array(model.jnt_qposadr[joints], dtype=np.intc),
+        np.ascontiguousarray(model.jnt_range[joints, 0], dtype=float),
+        np.ascontiguousarray(model.jnt_range[joints, 1], dtype=float),
+    )
+    try:
+        _RESTARTS[model] = found
+    except TypeError:
+        pass
+    return found
+
+
+_TRUST: weakref.WeakKeyDictionary[mujoco.MjModel, dict[float, JointVelocityLimit]]
+_TRUST = weakref.WeakKeyDictionary()
+
+
+def trust_region(model: mujoco.MjModel, max_velocity: float) -> JointVelocityLimit:
+    """``JointVelocityLimit(model, max_velocity)``, the same object for the same arguments, so
+    that :func:`qpik.solve`'s trust region does not rebuild the plan on every call."""
+    try:
+        cache = _TRUST.setdefault(model, {})
+    except TypeError:
+        return JointVelocityLimit(model, max_velocity)
+    limit = cache.get(max_velocity)
+    if limit is None:
+        limit = cache[max_velocity] = JointVelocityLimit(model, max_velocity)
+    return limit
+
+
+def _indices(index: np.ndarray | slice, size: int) -> np.ndarray:
+    return np.ascontiguousarray(np.arange(size)[index], dtype=np.intc)
+
+
+def _wheel_parameters(limit: DiffDriveBase) -> tuple[object, ...]:
+    return (limit.wheel_radius, limit.track_width, limit.max_wheel_speed)
+
+
+def perf_deadline(max_time: float | None) -> float:
+    """The deadline on :func:`time.perf_counter`'s clock for a budget [s], ``inf`` for none."""
+    return float("inf") if max_time is None else time.perf_counter() + max_time
