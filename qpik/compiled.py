@@ -75,6 +75,7 @@ _DAQP_STATUS = {
     -6: "initial working set overdetermined",
 }
 _warned = False
+_UNSET = object()  # no target copied into the core yet
 
 
 def require() -> None:
@@ -156,7 +157,7 @@ class _Plan:
         self.frames: list[tuple[str, str]] = []
         self.seen: list[object] = []
         for index, task in enumerate(tasks):
-            self.seen.append(None)
+            self.seen.append(_UNSET)
             if type(task) is PoseTask:
                 self.frames.append((task.frame, task.kind))
                 core.add_pose(
@@ -237,7 +238,7 @@ class _Plan:
         for index, heading in self.headings:
             goal, only = heading._goal_vector, heading.heading_only
             last = seen[index]
-            if last is None or last[0] is not goal or last[1] != only:  # type: ignore[index]
+            if last is _UNSET or last[0] is not goal or last[1] != only:  # type: ignore[index]
                 if goal is None:
                     return False
                 core.set_heading_goal(index, goal, bool(only))
@@ -307,9 +308,15 @@ def plan_for(
         except Exception:  # noqa: BLE001 - the Python path raises the user's error
             return None
         _PLANS[config] = plan
-    if not plan.sync():
-        del _PLANS[config]
-        return None
+    if not plan.sync():  # a frame or wheel setting changed, or a target is missing
+        try:
+            plan = _Plan(config, tasks, limits)
+        except Exception:  # noqa: BLE001 - the Python path raises the user's error
+            plan = None
+        if plan is None or not plan.sync():
+            _PLANS.pop(config, None)
+            return None
+        _PLANS[config] = plan
     return plan
 
 

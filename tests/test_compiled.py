@@ -1,0 +1,352 @@
+"""The compiled core gives the Python reference's steps, errors and solves, to 1e-12."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import mujoco
+import numpy as np
+import pytest
+
+import qpik
+from qpik import compiled, methods
+from qpik.damping import resolve_damping
+from qpik.problem import Problem, build_problem
+from qpik.step import random_configuration
+
+TOL = 1e-12
+ROBOT_FRAMES = {
+    "panda": [("ee", "site"), ("link5", "body")],
+    "ur5e": [("ee", "site"), ("wrist_2_link", "body")],
+    "quad_panda": [("arm1_ee", "site"), ("arm3_ee", "site"), ("torso", "body")],
+    "diffdrive_arm": [("ee", "site"), ("base", "body")],
+}
+
+
+class PythonPose(qpik.PoseTask):
+    """A subclass: the compiled path leaves it, and whatever holds it, to Python."""
+
+
+def test_the_core_is_built_and_loads() -> None:
+    assert compiled.AVAILABLE, compiled.REASON
+    assert compiled._core.MUJOCO_HEADER_VERSION == mujoco.mj_version()
+
+
+def reference(
+    config: qpik.Configuration,
+    tasks: list[qpik.Task],
+    limits: list[qpik.Limit],
+    dt: float,
+    damping: object,
+) -> tuple[np.ndarray, tuple[np.ndarray, ...], Problem]:
+    problem, errors = build_problem(config, tasks, limits, dt, resolve_damping(damping))
+    return methods.qp(problem, "daqp"), errors, problem
+
+
+def assert_same_step(
+    config: qpik.Configuration,
+    tasks: list[qpik.Task],
+    limits: list[qpik.Limit],
+    dt: float = 0.01,
+    damping: object = 1e-2,
+) -> qpik.StepResult:
+    assert compiled.plan_for(config, tasks, limits) is not None, "must take the compiled path"
+    result = qpik.step(config, tasks, dt, limits, damping)  # type: ignore[arg-type]
+    dq, errors, problem = reference(config, tasks, limits, dt, damping)
+    scale = max(1.0, float(np.abs(dq).max()))  # 1e-12 of the step, or absolute below 1
+    np.testing.assert_allclose(result.dq, dq, rtol=0, atol=TOL * scale)
+    for ours, theirs in zip(result.task_errors, errors, strict=True):
+        np.testing.assert_allclose(ours, theirs, rtol=0, atol=TOL)
+    ours_problem = result.problem
+    for name in ("jacobian", "target", "lower", "upper"):
+        np.testing.assert_allclose(
+            getattr(ours_problem, name), getattr(problem, name), rtol=0, atol=TOL, err_msg=name
+        )
+    assert ours_problem.damping == pytest.approx(problem.damping, abs=TOL)
+    for ours_box, box in zip(ours_problem.bounds, problem.bounds, strict=True):
+        assert (ours_box is None) == (box is None)
+        if box is not None:
+            np.testing.assert_array_equal(ours_box.dofs, np.arange(config.model.nv)[box.dofs])
+            np.testing.assert_allclose(ours_box.lower, box.lower, rtol=0, atol=TOL)
+            np.testing.assert_allclose(ours_box.upper, box.upper, rtol=0, atol=TOL)
+    for kind in ("equality", "inequality"):
+        ours_rows, rows = getattr(ours_problem, kind), getattr(problem, kind)
+        assert (ours_rows is None) == (rows is None), kind
+        if rows is not None:
+            np.testing.assert_allclose(ours_rows.matrix, rows.matrix, rtol=0, atol=TOL)
+            np.testing.assert_allclose(ours_rows.vector, rows.vector, rtol=0, atol=TOL)
+    return result
+
+
+def near_pose(
+    config: qpik.Configuration,
+    frame: str,
+    kind: str,
+    rng: np.random.Generator,
+    scale: float = 0.3,
+) -> np.ndarray:
+    """The frame's pose in a configuration up to ``scale`` [rad, m] per joint from the current
+    one: a target a control loop would chase (a far one makes the undamped directions of H
+    ill-conditioned enough that BLAS's summation order shows beyond 1e-12)."""
+    model = config.model
+    q = config.q
+    mujoco.mj_integratePos(model, q, rng.uniform(-scale, scale, model.nv), 1.0)
+    nearby = qpik.Configuration(model, q)
+    return nearby.frame_pose(frame, kind)  # type: ignore[arg-type]
+
+
+def random_tasks(
+    config: qpik.Configuration, frames: list[tuple[str, str]], rng: np.random.Generator
+) -> list[qpik.Task]:
+    model = config.model
+    tasks: list[qpik.Task] = []
+    for index, (frame, kind) in enumerate(frames):
+        orientation = [0.0, [0.5, 0.0, 2.0], rng.uniform(0.1, 2.0)][index % 3]
+        task = qpik.PoseTask(
+            frame,
+            kind,  # type: ignore[arg-type]
+            position_cost=rng.uniform(0.1, 2.0, 3) if index else 1.0,
+            orientation_cost=orientation,  # type: ignore[arg-type]
+            gain=rng.uniform(0.1, 1.0),
+        )
+        task.set_target(near_pose(config, frame, kind, rng))
+        tasks.append(task)
+    cost = rng.uniform(0.0, 0.1, model.nv)
+    cost[rng.integers(model.nv)] = 0.0  # a dropped row
+    posture = qpik.PostureTask(model, cost=cost, gain=rng.uniform(0.1, 1.0))
+    posture.set_target(random_configuration(model, rng))
+    tasks.append(posture)
+    return tasks
+
+
+def base_heading(model: mujoco.MjModel, rng: np.random.Generator, index: int) -> qpik.Task:
+    heading = qpik.BaseHeadingTask(model, cost=rng.uniform(0.5, 2.0), blend_radius=0.3)
+    if index % 3 == 2:
+        heading.set_heading(rng.uniform(-np.pi, np.pi))
+    else:
+        scale = 0.2 if index % 3 else 3.0  # inside and beyond the blend radius
+        heading.set_goal(*rng.uniform(-scale, scale, 2), rng.uniform(-np.pi, np.pi))
+    return heading
+
+
+LIMITS: dict[str, Callable[[mujoco.MjModel], list[qpik.Limit]]] = {
+    "none": lambda model: [],
+    "loose": lambda model: [qpik.JointPositionLimit(model), qpik.JointVelocityLimit(model, 10.0)],
+    "binding": lambda model: [
+        qpik.JointPositionLimit(model, gain=0.3),
+        qpik.JointVelocityLimit(model, 0.5),
+    ],
+}
+
+
+@pytest.mark.parametrize("limits", list(LIMITS))
+@pytest.mark.parametrize("robot", list(ROBOT_FRAMES))
+def test_compiled_step_equals_the_reference(robot: str, limits: str) -> None:
+    model = qpik.load_robot(robot)
+    rng = np.random.default_rng(hash((robot, limits)) % 2**32)
+    config = qpik.Configuration(model)
+    binding = 0
+    for index in range(12):
+        config.update(random_configuration(model, rng))
+        tasks = random_tasks(config, ROBOT_FRAMES[robot], rng)
+        chosen = LIMITS[limits](model)
+        if robot == "diffdrive_arm":
+            tasks.append(base_heading(model, rng, index))
+            speed = None if index % 2 else rng.uniform(0.5, 5.0)
+            chosen.append(qpik.DiffDriveBase(model, max_wheel_speed=speed))
+        damping = "adaptive" if index % 4 == 3 else rng.uniform(1e-3, 0.1)
+        result = assert_same_step(config, tasks, chosen, damping=damping)
+        binding += bool(result.active)
+    if limits == "binding":
+        assert binding >= 6, "most of these steps must push against a bound"
+
+
+def test_fixed_dofs_and_joints_outside_their_ranges(panda: mujoco.MjModel) -> None:
+    rng = np.random.default_rng(3)
+    config = qpik.Configuration(panda)
+    for _ in range(10):
+        q = random_configuration(panda, rng)
+        q[:2] = panda.jnt_range[:2, 1] + [0.0, 0.05]  # at and past the upper end
+        config.update(q)
+        tasks = random_tasks(config, ROBOT_FRAMES["panda"], rng)
+        stopped = qpik.JointVelocityLimit(panda, {"joint3": 0.0, "joint5": 0.0})
+        assert_same_step(config, tasks, [qpik.JointPositionLimit(panda), stopped])
+    all_stopped = qpik.JointVelocityLimit(panda, 0.0)
+    result = assert_same_step(config, tasks, [all_stopped])
+    np.testing.assert_array_equal(result.dq, 0.0)
+
+
+def test_every_frame_kind(panda: mujoco.MjModel) -> None:
+    config = qpik.Configuration(panda)
+    rng = np.random.default_rng(5)
+    geom = next(panda.geom(i).name for i in range(panda.ngeom) if panda.geom(i).name)
+    for frame, kind in [("ee", "site"), ("hand", "body"), (geom, "geom")]:
+        task = qpik.PoseTask(frame, kind)  # type: ignore[arg-type]
+        task.set_target(near_pose(config, frame, kind, rng))
+        assert_same_step(config, [task], [qpik.JointPositionLimit(panda)])
+
+
+def test_multipliers_balance_the_gradient(panda: mujoco.MjModel) -> None:
+    rng = np.random.default_rng(7)
+    config = qpik.Configuration(panda, random_configuration(panda, rng))
+    tasks = random_tasks(config, ROBOT_FRAMES["panda"], rng)
+    limits = LIMITS["binding"](panda)
+    step = compiled.compiled_step(config, tasks, limits, 0.01, 1e-2)
+    assert step is not None and step.exitflag >= 1
+    problem = step.problem
+    gradient = problem.hessian @ step.dq + problem.linear
+    np.testing.assert_allclose(gradient + step.multipliers, 0.0, atol=1e-8)
+    assert np.abs(step.multipliers).max() > 1e-6, "some bound binds"
+
+
+def test_old_results_stay_valid(panda: mujoco.MjModel) -> None:
+    config = qpik.Configuration(panda)
+    task = qpik.PoseTask("ee")
+    target = config.frame_pose("ee", "site")
+    target[:3, 3] += 0.1
+    task.set_target(target)
+    first = qpik.step(config, [task], 0.01)
+    kept = (first.dq.copy(), first.problem.jacobian.copy())
+    config.integrate(first.dq)
+    qpik.step(config, [task], 0.01)
+    np.testing.assert_array_equal(first.dq, kept[0])
+    np.testing.assert_array_equal(first.problem.jacobian, kept[1])
+
+
+def test_a_new_target_between_steps_is_seen(panda: mujoco.MjModel) -> None:
+    config = qpik.Configuration(panda)
+    task, posture = qpik.PoseTask("ee"), qpik.PostureTask(panda)
+    rng = np.random.default_rng(11)
+    for _ in range(5):
+        task.set_target(near_pose(config, "ee", "site", rng))
+        posture.set_target(random_configuration(panda, rng))
+        result = assert_same_step(config, [task, posture], [qpik.JointPositionLimit(panda)])
+        config.integrate(result.dq)
+
+
+def test_a_new_heading_goal_between_steps_is_seen() -> None:
+    model = qpik.load_robot("diffdrive_arm")
+    config = qpik.Configuration(model)
+    heading = qpik.BaseHeadingTask(model)
+    base = qpik.DiffDriveBase(model, max_wheel_speed=3.0)
+    for goal in [(1.0, 0.5, 0.2), (-1.0, 0.2, 1.0)]:
+        heading.set_goal(*goal)
+        assert_same_step(config, [heading], [base])
+    heading.set_heading(0.7)
+    assert_same_step(config, [heading], [base])
+    base.max_wheel_speed = 1.0  # a public setting: the plan is rebuilt
+    assert_same_step(config, [heading], [base])
+
+
+def test_the_plan_follows_the_task_and_limit_lists(panda: mujoco.MjModel) -> None:
+    config = qpik.Configuration(panda)
+    task, posture = qpik.PoseTask("ee"), qpik.PostureTask(panda)
+    task.set_target_from_configuration(config)
+    limits: list[qpik.Limit] = [qpik.JointPositionLimit(panda)]
+    first = compiled.plan_for(config, [task], limits)
+    assert first is not None and compiled.plan_for(config, [task], limits) is first
+    second = compiled.plan_for(config, [task, posture], limits)
+    assert second is not None and second is not first and len(second.tasks) == 2
+    third = compiled.plan_for(config, [task, posture], [])
+    assert third is not None and third is not second and not third.limits
+    for tasks, chosen in [([task], limits), ([task, posture], limits), ([posture], [])]:
+        assert_same_step(config, tasks, chosen)  # type: ignore[arg-type]
+
+
+def test_other_tasks_limits_and_methods_take_the_python_path(panda: mujoco.MjModel) -> None:
+    config = qpik.Configuration(panda)
+    task = PythonPose("ee")
+    task.set_target_from_configuration(config)
+
+    class PythonLimit(qpik.JointPositionLimit):
+        pass
+
+    plain = qpik.PoseTask("ee")
+    plain.set_target_from_configuration(config)
+    assert compiled.compiled_step(config, [task], [], 0.01, 1e-2) is None
+    assert compiled.compiled_step(config, [plain], [PythonLimit(panda)], 0.01, 1e-2) is None
+    assert compiled.compiled_step(config, [plain], [], 0.01, 1e-2, solver="osqp") is None
+    assert compiled.compiled_step(config, [plain], [], 0.01, 1e-2, method="dls") is None
+    assert compiled.compiled_step(config, [], [], 0.01, 1e-2) is None
+    assert compiled.compiled_step(config, [plain], [], 0.01, 1e-2) is not None
+
+
+@pytest.mark.parametrize(
+    ("call", "error", "message"),
+    [
+        (lambda c, t: qpik.step(c, [t], 0.0), qpik.InvalidParameter, "dt must be > 0"),
+        (lambda c, t: qpik.step(c, [t], 1e-12), qpik.InvalidParameter, "dt must be >="),
+        (lambda c, t: qpik.step(c, [t], 0.01, damping=-1.0), qpik.InvalidParameter, "damping"),
+        (lambda c, t: qpik.step(c, [t], 0.01, damping="x"), qpik.InvalidParameter, "damping"),
+        (lambda c, t: qpik.step(c, [t], float("nan")), qpik.NonFiniteValue, "dt must be finite"),
+        (lambda c, t: qpik.step(c, [], 0.01), qpik.InvalidParameter, "at least one task"),
+        (lambda c, t: qpik.step(c, [t], 0.01, [1]), qpik.InvalidParameter, "limits must hold"),
+    ],
+)
+def test_the_same_errors_for_bad_input(
+    panda: mujoco.MjModel, call: Callable[..., object], error: type, message: str
+) -> None:
+    config = qpik.Configuration(panda)
+    task = qpik.PoseTask("ee")
+    task.set_target_from_configuration(config)
+    with pytest.raises(error, match=message):
+        call(config, task)
+
+
+def test_missing_targets_and_frames_raise_as_in_python(panda: mujoco.MjModel) -> None:
+    config = qpik.Configuration(panda)
+    task = qpik.PoseTask("ee")
+    with pytest.raises(qpik.InvalidTarget, match="PoseTask on site 'ee' has no target"):
+        qpik.step(config, [task], 0.01)
+    task.set_target_from_configuration(config)
+    qpik.step(config, [task], 0.01)
+    with pytest.raises(qpik.InvalidFrame, match="no site named 'nope'"):
+        qpik.step(config, [task, qpik.PoseTask("nope")], 0.01)
+    model = qpik.load_robot("diffdrive_arm")
+    with pytest.raises(qpik.InvalidTarget, match="BaseHeadingTask has no goal"):
+        qpik.step(qpik.Configuration(model), [qpik.BaseHeadingTask(model)], 0.01)
+
+
+@pytest.mark.parametrize("robot", ["panda", "ur5e"])
+def test_compiled_solve_equals_the_python_loop(robot: str) -> None:
+    model = qpik.load_robot(robot)
+    rng = np.random.default_rng(13)
+    limits = [qpik.JointPositionLimit(model)]
+    for index in range(4):
+        goal = qpik.Configuration(model, random_configuration(model, rng))
+        task, python = qpik.PoseTask("ee"), PythonPose("ee")
+        for t in (task, python):
+            t.set_target(goal.frame_pose("ee", "site"))
+        seed_q = model.jnt_range.mean(axis=1)
+        options = dict(limits=limits, tol=1e-6, max_iters=150, restarts=3, seed=index)
+        options.update(max_step=0.5, damping=5e-3 if index % 2 else "adaptive")
+        ours = qpik.solve(qpik.Configuration(model, seed_q), [task], **options)  # type: ignore[arg-type]
+        theirs = qpik.solve(qpik.Configuration(model, seed_q), [python], **options)  # type: ignore[arg-type]
+        assert (ours.attempts, ours.iterations, ours.converged) == (
+            theirs.attempts,
+            theirs.iterations,
+            theirs.converged,
+        )
+        assert ours.total_iterations == theirs.total_iterations
+        np.testing.assert_allclose(ours.trajectory, theirs.trajectory, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(ours.displacements, theirs.displacements, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(ours.error_history, theirs.error_history, rtol=0, atol=1e-9)
+        assert len(ours.steps) == ours.iterations
+        if ours.iterations:
+            np.testing.assert_array_equal(ours.steps[-1].dq, ours.displacements[-1])
+            assert ours.steps[0].problem.jacobian.shape == (6, model.nv)
+
+
+def test_restarts_draw_what_random_configuration_draws(panda: mujoco.MjModel) -> None:
+    task = qpik.PoseTask("ee")
+    target = np.eye(4)
+    target[:3, 3] = [5.0, 0.0, 0.0]  # out of reach: every attempt stalls and restarts
+    task.set_target(target)
+    config = qpik.Configuration(panda)
+    result = qpik.solve(config, [task], tol=1e-6, max_iters=400, restarts=3, seed=4)
+    assert result.attempts > 1 and not result.converged
+    rng = np.random.default_rng(4)
+    starts = [random_configuration(panda, rng) for _ in range(result.attempts - 1)]
+    assert any(np.array_equal(result.trajectory[0], q) for q in starts) or np.array_equal(
+        result.trajectory[0], qpik.Configuration(panda).q
+    )
