@@ -1,9 +1,11 @@
-"""Median time of one differential-IK step (step + integrate), qpik against mink, same problems.
+"""Median time of one differential-IK step (step + integrate): qpik against mink and PlaCo.
 
-Both libraries get the same MuJoCo model, the same pose targets moving on circles, a posture
+qpik and mink get the same MuJoCo model, the same pose targets moving on circles, a posture
 task, joint position limits and the model's joint speed limits, and daqp; qpik's damping λ is
-mink's damping λ² (mink adds its damping to H linearly). The two run alternately in one
-process, several repeats, and the table reports medians and the ratio qpik/mink.
+mink's damping λ² (mink adds its damping to H linearly). PlaCo (pinocchio, its own QP) gets
+robots/NAME.urdf, the same kinematics, with the same targets, posture weight, joint and speed
+limits; it runs where a URDF exists (not quad_panda). They run alternately in one process,
+several repeats, and the table reports medians and the ratios.
 
     python benchmarks/step_speed.py            # full run
     python benchmarks/step_speed.py --quick    # a short run (CI smoke test)
@@ -19,6 +21,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from importlib.metadata import version
 
+from pathlib import Path
+
 import mink
 import mujoco
 import numpy as np
@@ -26,6 +30,7 @@ from _common import machine, median, per_call_us
 
 import qpik
 
+ROBOTS_DIR = Path(__file__).resolve().parents[1] / "robots"
 DT = 0.01
 DAMPING = 1e-2
 POSTURE_COST = 1e-2
@@ -128,17 +133,65 @@ def mink_loop(case: Case, poses: list) -> Callable[[int], None]:
     return run
 
 
-def measure(case: Case, repeats: int, calls: int) -> tuple[float, float]:
+def placo_loop(case: Case, poses: list) -> Callable[[int], None] | None:
+    """PlaCo on robots/NAME.urdf, or None without a URDF (or without placo)."""
+    urdf = ROBOTS_DIR / f"{case.robot}.urdf"
+    try:
+        import placo
+    except ImportError:
+        return None
+    if not urdf.is_file():
+        return None
+    model = qpik.load_robot(case.robot)
+    home = qpik.Configuration(model).q
+    robot = placo.RobotWrapper(str(urdf), placo.Flags.ignore_collisions)
+    joints = {model.joint(j).name: float(home[model.jnt_qposadr[j]]) for j in range(model.njnt)}
+    for name, value in joints.items():
+        robot.set_joint(name, value)
+    robot.update_kinematics()
+    solver = placo.KinematicsSolver(robot)
+    solver.mask_fbase(True)
+    solver.enable_joint_limits(True)
+    solver.enable_velocity_limits(True)
+    solver.dt = DT
+    for name, speed in speed_limits(model).items():
+        robot.set_velocity_limit(name, speed)
+    tasks = []
+    for frame, _, cost in case.frames:
+        task = solver.add_frame_task(frame, robot.get_T_world_frame(frame))
+        task.configure(frame, "soft", 1.0, max(cost, 1e-12))
+        tasks.append(task)
+    posture = solver.add_joints_task()
+    posture.set_joints(joints)
+    posture.configure("posture", "soft", POSTURE_COST)
+    state = {"k": 0}
+
+    def run(calls: int) -> None:
+        for _ in range(calls):
+            for task, pose in zip(tasks, poses[state["k"] % len(poses)], strict=True):
+                task.T_world_frame = pose
+            solver.solve(True)
+            robot.update_kinematics()
+            state["k"] += 1
+
+    return run
+
+
+def measure(case: Case, repeats: int, calls: int) -> tuple[float, float, float | None]:
     config = qpik.Configuration(qpik.load_robot(case.robot))
     poses = targets(config, case.frames, 400)
-    ours, theirs = qpik_loop(case, poses), mink_loop(case, poses)
+    ours, theirs, placo = qpik_loop(case, poses), mink_loop(case, poses), placo_loop(case, poses)
     ours(50)
     theirs(50)
-    qpik_times, mink_times = [], []
+    if placo is not None:
+        placo(50)
+    qpik_times, mink_times, placo_times = [], [], []
     for _ in range(repeats):
         qpik_times.append(per_call_us(ours, calls))
         mink_times.append(per_call_us(theirs, calls))
-    return median(qpik_times), median(mink_times)
+        if placo is not None:
+            placo_times.append(per_call_us(placo, calls))
+    return median(qpik_times), median(mink_times), median(placo_times) if placo_times else None
 
 
 def main() -> None:
@@ -158,13 +211,25 @@ def main() -> None:
     repeats, calls = (3, 100) if args.quick else (15, 500)
     print(f"step + integrate, median of {repeats} repeats of {calls} steps; {machine()}")
     versions = f"qpik {qpik.__version__}, mink {version('mink')}, mujoco {mujoco.__version__}"
-    print(f"{versions}, daqp {version('daqp')} in both")
+    core = "compiled core" if qpik.compiled.AVAILABLE else f"Python ({qpik.compiled.REASON})"
+    print(f"{versions}, daqp {version('daqp')} in both; placo {_placo_version()}; qpik: {core}")
     print()
-    print("| problem | qpik [us] | mink [us] | qpik/mink |")
-    print("|---|---:|---:|---:|")
+    print("| problem | qpik [us] | mink [us] | placo [us] | qpik/mink | qpik/placo |")
+    print("|---|---:|---:|---:|---:|---:|")
     for case in CASES:
-        ours, theirs = measure(case, repeats, calls)
-        print(f"| {case.name} | {ours:.1f} | {theirs:.1f} | {ours / theirs:.2f} |")
+        ours, theirs, placo = measure(case, repeats, calls)
+        placo_cells = ("-", "-") if placo is None else (f"{placo:.1f}", f"{ours / placo:.2f}")
+        print(
+            f"| {case.name} | {ours:.1f} | {theirs:.1f} | {placo_cells[0]} "
+            f"| {ours / theirs:.2f} | {placo_cells[1]} |"
+        )
+
+
+def _placo_version() -> str:
+    try:
+        return version("placo")
+    except Exception:  # noqa: BLE001 - not installed
+        return "not installed"
 
 
 if __name__ == "__main__":

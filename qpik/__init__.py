@@ -1,11 +1,13 @@
 """qpik: differential inverse kinematics on MuJoCo, as damped least squares in a QP."""
 
 from . import baselines as baselines
+from . import compiled as compiled
 from .compare import Comparison as Comparison
 from .compare import RunSummary as RunSummary
 from .compare import compare as compare
 from .configuration import Configuration as Configuration
 from .damping import AdaptiveDamping as AdaptiveDamping
+from .exceptions import CompiledCoreUnavailable as CompiledCoreUnavailable
 from .exceptions import InvalidFrame as InvalidFrame
 from .exceptions import InvalidJoint as InvalidJoint
 from .exceptions import InvalidParameter as InvalidParameter
