@@ -20,7 +20,6 @@ import pstats
 from collections.abc import Callable
 from dataclasses import dataclass
 from importlib.metadata import version
-
 from pathlib import Path
 
 import mink
@@ -228,7 +227,7 @@ def main() -> None:
 def _placo_version() -> str:
     try:
         return version("placo")
-    except Exception:  # noqa: BLE001 - not installed
+    except Exception:
         return "not installed"
 
 

@@ -25,8 +25,8 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from ._validate import LARGEST, positive
 from .configuration import Configuration, frame_id
-from ._validate import positive
 from .damping import AdaptiveDamping, resolve_damping
 from .exceptions import CompiledCoreUnavailable, NoSolutionFound, QpikError
 from .limits.diff_drive import DiffDriveBase
@@ -41,21 +41,28 @@ from .tasks.task import Task
 
 _REINSTALL = "reinstall qpik: pip install -e . --force-reinstall --no-deps (or pip install qpik)"
 
-_core: Any
-try:
-    from . import _core  # type: ignore[attr-defined,no-redef]
-except ImportError as error:
-    _core = None
-    REASON: str | None = f"qpik's compiled core failed to import ({error}); {_REINSTALL}"
-else:
-    if _core.MUJOCO_HEADER_VERSION != mujoco.mj_version():
-        REASON = (
-            f"qpik's compiled core was built against MuJoCo {_core.MUJOCO_HEADER_VERSION}, "
-            f"but MuJoCo {mujoco.mj_version()} is installed; {_REINSTALL}"
+
+def unusable(extension: Any, installed: int) -> str | None:
+    """Why an imported core cannot be used with the installed MuJoCo, or None."""
+    if extension.MUJOCO_HEADER_VERSION != installed:
+        return (
+            f"qpik's compiled core was built against MuJoCo {extension.MUJOCO_HEADER_VERSION}, "
+            f"but MuJoCo {installed} is installed; {_REINSTALL}"
         )
-        _core = None
-    else:
-        REASON = None
+    return None
+
+
+_core: Any = None
+REASON: str | None = None
+"""Why the compiled core cannot be used, or None."""
+try:
+    from . import _core as _extension
+except ImportError as error:
+    REASON = f"qpik's compiled core failed to import ({error}); {_REINSTALL}"
+else:
+    REASON = unusable(_extension, mujoco.mj_version())
+    if REASON is None:
+        _core = _extension
 AVAILABLE = _core is not None
 """Whether the compiled core can be used; :data:`REASON` says why not."""
 
@@ -105,19 +112,24 @@ class CompiledStep:
 
     Attributes:
         dq: The displacement ``(nv,)``.
+        dt: The timestep [s].
         task_errors: Each task's unweighted error, in the order given.
-        damping: The λ used.
     """
 
-    __slots__ = ("_plan", "_problem", "damping", "dq", "record", "task_errors")
+    __slots__ = ("_plan", "_problem", "dq", "dt", "record", "task_errors")
 
-    def __init__(self, plan: _Plan, record: np.ndarray) -> None:
+    def __init__(self, plan: _Plan, record: np.ndarray, dt: float) -> None:
         self._plan = plan
         self.record = record
+        self.dt = dt
         self.dq = record[: plan.nv]
-        self.task_errors = tuple(record[a:b] for a, b in plan.error_slices)
-        self.damping = float(record[plan.layout["damping"]])
+        self.task_errors = tuple([record[a:b] for a, b in plan.error_slices])
         self._problem: Problem | None = None
+
+    @property
+    def damping(self) -> float:
+        """The λ used."""
+        return float(self.record[self._plan.layout["damping"]])
 
     @property
     def problem(self) -> Problem:
@@ -210,6 +222,7 @@ class _Plan:
                 )
                 self.wheels.append((limit, _wheel_parameters(limit)))
         self.layout = layout = core.finish()
+        self.exitflag = layout["exitflag"]
         self.nv = model.nv
         self.constraints = layout["equalities"] + layout["inequalities"]
         start, self.error_slices = layout["error"], []
@@ -263,7 +276,9 @@ class _Plan:
         start = layout["own_bounds"]
         for index, dofs in self.bounded:
             n = len(dofs)
-            bounds[index] = Bounds(dofs, record[start : start + n], record[start + n : start + 2 * n])
+            bounds[index] = Bounds(
+                dofs, record[start : start + n], record[start + n : start + 2 * n]
+            )
             start += 2 * n
         neq, nin = layout["equalities"], layout["inequalities"]
         return Problem(
@@ -288,9 +303,7 @@ class _Plan:
 _PLANS: weakref.WeakKeyDictionary[Configuration, _Plan] = weakref.WeakKeyDictionary()
 
 
-def plan_for(
-    config: Configuration, tasks: Sequence[Task], limits: Sequence[Limit]
-) -> _Plan | None:
+def plan_for(config: Configuration, tasks: Sequence[Task], limits: Sequence[Limit]) -> _Plan | None:
     """The cached plan of ``config`` with ``tasks`` and ``limits`` (built if they changed), its
     targets current; None if the compiled path cannot take them."""
     global _warned
@@ -305,13 +318,13 @@ def plan_for(
             return None
         try:
             plan = _Plan(config, tasks, limits)
-        except Exception:  # noqa: BLE001 - the Python path raises the user's error
+        except Exception:
             return None
         _PLANS[config] = plan
     if not plan.sync():  # a frame or wheel setting changed, or a target is missing
         try:
             plan = _Plan(config, tasks, limits)
-        except Exception:  # noqa: BLE001 - the Python path raises the user's error
+        except Exception:
             plan = None
         if plan is None or not plan.sync():
             _PLANS.pop(config, None)
@@ -324,30 +337,53 @@ def compiled_step(
     config: Configuration,
     tasks: Sequence[Task],
     limits: Sequence[Limit],
-    dt: float,
-    damping: float | AdaptiveDamping,
+    dt: object,
+    damping: object,
     method: str = "qp",
     solver: str = "daqp",
 ) -> CompiledStep | None:
-    """One step in the core, or None if it cannot take this one (the caller then steps in
-    Python). ``dt`` and ``damping`` must be validated already (``damping`` resolved).
+    """One step in the core, or None if it cannot take this one: the caller then steps in
+    Python, which also checks the arguments and raises its errors. The core takes ``dt`` and
+    ``damping`` only where those checks would pass: a float ``dt`` in
+    ``[SMALLEST_DT, LARGEST]``, and a float ``damping`` in ``[0, LARGEST]``, "adaptive" or an
+    :class:`AdaptiveDamping`.
 
     Raises:
         NoSolutionFound: as :func:`qpik.methods.qp` does.
     """
     if method != "qp" or solver != "daqp":
         return None
+    if not isinstance(dt, float) or not SMALLEST_DT <= dt <= LARGEST:  # False for NaN
+        return None
+    if isinstance(damping, float):
+        if not 0.0 <= damping <= LARGEST:
+            return None
+        adaptive = None
+    else:
+        adaptive = _adaptive(damping)
+        if adaptive is None:
+            return None
+        damping = 0.0
+    if type(tasks) not in (list, tuple) or type(limits) not in (list, tuple):
+        return None
     plan = plan_for(config, tasks, limits)
     if plan is None:
         return None
-    adaptive = _adaptive(damping)
-    record = plan.core.step(dt, 0.0 if adaptive is not None else damping, adaptive)
-    if record[plan.layout["exitflag"]] < 1:
+    dt = float(dt)
+    record = plan.core.step(dt, damping, adaptive)
+    step = CompiledStep(plan, record, dt)
+    if record[plan.exitflag] < 1.0:
         plan.raise_failure(record)
-    return CompiledStep(plan, record)
+    return step
 
 
-def _adaptive(damping: float | AdaptiveDamping) -> np.ndarray | None:
+_DEFAULT_ADAPTIVE = AdaptiveDamping()
+
+
+def _adaptive(damping: object) -> np.ndarray | None:
+    """(threshold, max_damping, min_damping) of an adaptive damping, else None."""
+    if isinstance(damping, str) and damping == "adaptive":
+        damping = _DEFAULT_ADAPTIVE
     if type(damping) is AdaptiveDamping:
         return np.array([damping.threshold, damping.max_damping, damping.min_damping])
     return None
@@ -357,7 +393,7 @@ class CompiledSolve:
     """What :func:`compiled_solve` found: the fields of :class:`qpik.SolveResult`, and the
     steps of the returned attempt as :class:`CompiledStep` s, built on access."""
 
-    def __init__(self, plan: _Plan, found: dict[str, Any], q: np.ndarray) -> None:
+    def __init__(self, plan: _Plan, found: dict[str, Any], q: np.ndarray, dt: float) -> None:
         self.q = q
         self.converged = bool(found["score"] <= 1.0)
         self.error_history: np.ndarray = found["error_history"]
@@ -367,25 +403,25 @@ class CompiledSolve:
         self.iterations = len(self.step_times)
         self.attempts: int = found["attempts"]
         self.total_iterations: int = found["total_iterations"]
-        self.steps = CompiledSteps(plan, found["records"])
+        self.steps = CompiledSteps(plan, found["records"], dt)
 
 
 class CompiledSteps(Sequence[CompiledStep]):
     """The steps of a solve, each a :class:`CompiledStep` made when first asked for."""
 
-    def __init__(self, plan: _Plan, records: np.ndarray) -> None:
-        self._plan, self._records = plan, records
+    def __init__(self, plan: _Plan, records: np.ndarray, dt: float) -> None:
+        self._plan, self._records, self._dt = plan, records, dt
 
     def __len__(self) -> int:
         return len(self._records)
 
     def __getitem__(self, index: Any) -> Any:
         if isinstance(index, slice):
-            return tuple(CompiledStep(self._plan, record) for record in self._records[index])
-        return CompiledStep(self._plan, self._records[index])
+            return tuple(CompiledStep(self._plan, r, self._dt) for r in self._records[index])
+        return CompiledStep(self._plan, self._records[index], self._dt)
 
     def __iter__(self) -> Iterator[CompiledStep]:
-        return (CompiledStep(self._plan, record) for record in self._records)
+        return (CompiledStep(self._plan, record, self._dt) for record in self._records)
 
     def as_results(self, make: Callable[[CompiledStep], Any]) -> LazySteps:
         """These steps as the caller's result objects, each made by ``make`` when asked for."""
@@ -474,7 +510,7 @@ def compiled_solve(
     )
     if found["exitflag"] < 1:
         plan.raise_failure(found["record"])
-    return CompiledSolve(plan, found, config.q)
+    return CompiledSolve(plan, found, config.q, dt)
 
 
 def _draw(rng: np.random.Generator) -> Callable[[int], np.ndarray]:
@@ -529,6 +565,20 @@ def _indices(index: np.ndarray | slice, size: int) -> np.ndarray:
 
 def _wheel_parameters(limit: DiffDriveBase) -> tuple[object, ...]:
     return (limit.wheel_radius, limit.track_width, limit.max_wheel_speed)
+
+
+def integrate(config: Configuration, dq: np.ndarray) -> None:
+    """:meth:`Configuration.integrate` in the core where ``dq`` is a float array ``(nv,)`` it
+    accepts; otherwise (or without the core) ``config.integrate(dq)``, which checks it."""
+    if (
+        _core is not None
+        and type(dq) is np.ndarray
+        and dq.dtype == np.float64
+        and dq.flags.c_contiguous
+        and _core.integrate(config.model._address, config.data._address, dq)
+    ):
+        return
+    config.integrate(dq)
 
 
 def perf_deadline(max_time: float | None) -> float:

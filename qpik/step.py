@@ -12,13 +12,12 @@ import mujoco
 import numpy as np
 
 from . import methods
+from ._validate import positive
 from .compiled import compiled_solve, compiled_step
 from .compiled import trust_region as compiled_trust_region
-from ._validate import positive
 from .configuration import Configuration
 from .damping import AdaptiveDamping, resolve_damping
 from .exceptions import InvalidParameter, NoSolutionFound
-from .limits.joint_velocity import JointVelocityLimit
 from .limits.limit import Limit, scalar_joints
 from .problem import Problem, build_problem
 from .tasks.base_heading import BaseHeadingTask
@@ -163,20 +162,12 @@ def step(
         InvalidParameter: for a bad dt, damping, method, solver, task or limit.
         NoSolutionFound: if the QP backend finds no solution.
     """
-    dt = positive(dt, "dt")
-    if dt < SMALLEST_DT:
-        raise InvalidParameter(f"dt must be >= {SMALLEST_DT:g} s, got {dt}")
-    resolved = resolve_damping(damping)
-    if method not in methods.METHODS:
-        raise InvalidParameter(f"method must be one of {methods.METHODS}, got {method!r}")
-    _check_items(tasks, Task, "tasks")
-    _check_items(limits, Limit, "limits")
     # --- compiled core (qpik.compiled): built-in tasks and limits, "qp" with "daqp" ---
-    compiled = compiled_step(config, tasks, limits, dt, resolved, method, solver)
+    compiled = compiled_step(config, tasks, limits, dt, damping, method, solver)
     if compiled is not None:
         return StepResult(
             dq=compiled.dq,
-            dt=dt,
+            dt=compiled.dt,
             method=method,
             solver=solver,
             status="optimal",
@@ -187,6 +178,14 @@ def step(
             model=config.model,
         )
     # --- end of the compiled core's hook ---
+    dt = positive(dt, "dt")
+    if dt < SMALLEST_DT:
+        raise InvalidParameter(f"dt must be >= {SMALLEST_DT:g} s, got {dt}")
+    resolved = resolve_damping(damping)
+    if method not in methods.METHODS:
+        raise InvalidParameter(f"method must be one of {methods.METHODS}, got {method!r}")
+    _check_items(tasks, Task, "tasks")
+    _check_items(limits, Limit, "limits")
     problem, errors = build_problem(config, tasks, limits, dt, resolved)
     if method == "qp":
         dq = methods.qp(problem, solver)
@@ -279,9 +278,19 @@ def solve(
     rng = np.random.default_rng(seed)
     # --- compiled core (qpik.compiled): built-in tasks and limits, "qp" with "daqp" ---
     found = compiled_solve(
-        config, tasks, limits, dt, damping, tolerance, max_iters, deadline, restarts, rng,
-        method, solver,
-    )  # fmt: skip
+        config,
+        tasks,
+        limits,
+        dt,
+        damping,
+        tolerance,
+        max_iters,
+        deadline,
+        restarts,
+        rng,
+        method,
+        solver,
+    )
     if found is not None:
         return SolveResult(
             q=found.q,
@@ -292,9 +301,17 @@ def solve(
             displacements=found.displacements,
             steps=found.steps.as_results(  # type: ignore[arg-type]
                 lambda s: StepResult(
-                    s.dq, dt, method, solver, "optimal", s.task_errors, False, s.problem,
-                    limits, config.model,
-                )  # fmt: skip
+                    s.dq,
+                    s.dt,
+                    method,
+                    solver,
+                    "optimal",
+                    s.task_errors,
+                    False,
+                    s.problem,
+                    limits,
+                    config.model,
+                )
             ),
             step_times=found.step_times,
             attempts=found.attempts,

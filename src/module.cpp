@@ -4,6 +4,7 @@
 #include <nanobind/stl/optional.h>
 #include <nanobind/stl/vector.h>
 
+#include <cmath>
 #include <cstdint>
 #include <limits>
 #include <optional>
@@ -158,6 +159,19 @@ NB_MODULE(_core, module) {
   module.def("mujoco_library_version", [] { return mj_version(); },
              "mj_version() of the libmujoco this extension loaded.");
   module.attr("NON_FINITE") = qpik::kNonFinite;
+  module.def(
+      "integrate",
+      [](std::uintptr_t model, std::uintptr_t data, const Doubles& dq) {
+        const mjModel* m = reinterpret_cast<const mjModel*>(model);
+        if (static_cast<int>(dq.shape(0)) != m->nv) return false;
+        for (std::size_t i = 0; i < dq.shape(0); ++i) {
+          if (!(std::fabs(dq.data()[i]) <= 1e100)) return false;  // _validate.LARGEST, NaN
+        }
+        qpik::integrate(m, reinterpret_cast<mjData*>(data), dq.data());
+        return true;
+      },
+      "q ← q ⊕ dq and kinematics, as Configuration.integrate; False (nothing done) for a dq "
+      "of the wrong size, non-finite or beyond 1e100.");
   nb::class_<PyPlan>(module, "Plan")
       .def(nb::init<std::uintptr_t, std::uintptr_t>(), nb::arg("model"), nb::arg("data"))
       .def("add_pose", &PyPlan::add_pose)

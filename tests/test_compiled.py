@@ -32,6 +32,39 @@ def test_the_core_is_built_and_loads() -> None:
     assert compiled._core.MUJOCO_HEADER_VERSION == mujoco.mj_version()
 
 
+def test_a_core_built_against_another_mujoco_is_refused_with_a_reinstall_hint() -> None:
+    class Extension:
+        MUJOCO_HEADER_VERSION = 3001002
+
+    reason = compiled.unusable(Extension(), mujoco.mj_version())
+    assert reason is not None and "built against MuJoCo 3001002" in reason
+    assert "pip install -e . --force-reinstall --no-deps" in reason
+    assert compiled.unusable(compiled._core, mujoco.mj_version()) is None
+    if compiled.AVAILABLE:
+        compiled.require()
+    else:
+        with pytest.raises(qpik.CompiledCoreUnavailable, match="reinstall qpik"):
+            compiled.require()
+
+
+def test_compiled_integrate_equals_configuration_integrate(panda: mujoco.MjModel) -> None:
+    rng = np.random.default_rng(2)
+    ours, theirs = qpik.Configuration(panda), qpik.Configuration(panda)
+    for _ in range(5):
+        dq = rng.uniform(-0.3, 0.3, panda.nv)
+        compiled.integrate(ours, dq)
+        theirs.integrate(dq)
+        np.testing.assert_array_equal(ours.q, theirs.q)
+        np.testing.assert_array_equal(ours.frame_pose("ee"), theirs.frame_pose("ee"))
+    for bad, error in [
+        (np.full(panda.nv, np.nan), qpik.NonFiniteValue),
+        (np.zeros(3), qpik.InvalidShape),
+    ]:
+        with pytest.raises(error):
+            compiled.integrate(ours, bad)
+    np.testing.assert_array_equal(ours.q, theirs.q)
+
+
 def reference(
     config: qpik.Configuration,
     tasks: list[qpik.Task],

@@ -1,0 +1,64 @@
+"""Types of qpik's compiled core (src/module.cpp); qpik/compiled.py is its only caller."""
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+MUJOCO_HEADER_VERSION: int
+NON_FINITE: int
+
+def mujoco_library_version() -> int: ...
+def integrate(model: int, data: int, dq: np.ndarray) -> bool: ...
+
+class Plan:
+    def __init__(self, model: int, data: int) -> None: ...
+    def add_pose(
+        self, kind: int, id: int, cost: np.ndarray, gain: float, has_orientation: bool
+    ) -> None: ...
+    def add_posture(self, cost: np.ndarray, gain: float) -> None: ...
+    def add_base_heading(
+        self,
+        dofs: np.ndarray,
+        qpos: np.ndarray,
+        cost: float,
+        bearing_gain: float,
+        heading_gain: float,
+        blend_radius: float,
+    ) -> None: ...
+    def add_joint_position(
+        self, qpos: np.ndarray, dofs: np.ndarray, low: np.ndarray, high: np.ndarray, gain: float
+    ) -> None: ...
+    def add_joint_velocity(self, dofs: np.ndarray, max_velocity: np.ndarray) -> None: ...
+    def add_diff_drive(
+        self,
+        dofs: np.ndarray,
+        yaw_qpos: int,
+        wheel_radius: float,
+        track_width: float,
+        max_wheel_speed: float,
+    ) -> None: ...
+    def finish(self) -> dict[str, int]: ...
+    def set_pose_target(self, index: int, target: np.ndarray, quaternion: np.ndarray) -> None: ...
+    def set_posture_target(self, index: int, q: np.ndarray) -> None: ...
+    def set_heading_goal(self, index: int, goal: np.ndarray, heading_only: bool) -> None: ...
+    def step(self, dt: float, damping: float, adaptive: np.ndarray | None) -> np.ndarray: ...
+    def solve(
+        self,
+        pose_tasks: np.ndarray,
+        position: list[bool],
+        orientation: list[bool],
+        heading_tasks: np.ndarray,
+        position_tol: float,
+        orientation_tol: float,
+        restart_qpos: np.ndarray,
+        restart_low: np.ndarray,
+        restart_high: np.ndarray,
+        restarts: int,
+        dt: float,
+        damping: float,
+        adaptive: np.ndarray | None,
+        max_iters: int,
+        deadline: float,
+        draw: Callable[[int], np.ndarray],
+    ) -> dict[str, Any]: ...
