@@ -221,6 +221,7 @@ class _Plan:
                     -1.0 if speed is None else speed,
                 )
                 self.wheels.append((limit, _wheel_parameters(limit)))
+        self.goals: tuple[Any, ...] | None = None  # solve()'s arguments, made once
         self.layout = layout = core.finish()
         self.exitflag = layout["exitflag"]
         self.nv = model.nv
@@ -461,15 +462,15 @@ def compiled_solve(
     max_iters: int,
     deadline: float,
     restarts: int,
-    rng: np.random.Generator,
+    seed: int | None,
     method: str = "qp",
     solver: str = "daqp",
 ) -> CompiledSolve | None:
     """:func:`qpik.solve`'s loop in the core, or None if it cannot take it.
 
-    The arguments are validated already: ``limits`` include the trust region, ``deadline`` is
-    on :func:`time.perf_counter`'s clock (``inf`` for none), ``rng`` is
-    ``np.random.default_rng(seed)``; restarts draw from it exactly as
+    ``tolerance``, ``max_iters`` and ``restarts`` are validated already, ``limits`` include the
+    trust region, ``deadline`` is on :func:`time.perf_counter`'s clock (``inf`` for none).
+    Restarts draw from ``np.random.default_rng(seed)`` (made at the first restart) exactly as
     :func:`qpik.step.random_configuration` does. ``config`` ends at the returned configuration.
 
     Raises:
@@ -487,14 +488,21 @@ def compiled_solve(
     plan = plan_for(config, tasks, limits)
     if plan is None:
         return None
-    poses = [(i, t) for i, t in plan.poses]
-    headings = [i for i, _ in plan.headings]
-    restart_qpos, low, high = _restart_joints(config.model)
+    goals = plan.goals
+    if goals is None:
+        goals = plan.goals = (
+            np.array([i for i, _ in plan.poses], dtype=np.intc),
+            [t.has_position for _, t in plan.poses],
+            [t.has_orientation for _, t in plan.poses],
+            np.array([i for i, _ in plan.headings], dtype=np.intc),
+            *_restart_joints(config.model),
+        )
+    pose_tasks, position, orientation, headings, restart_qpos, low, high = goals
     found = plan.core.solve(
-        np.array([i for i, _ in poses], dtype=np.intc),
-        [t.has_position for _, t in poses],
-        [t.has_orientation for _, t in poses],
-        np.array(headings, dtype=np.intc),
+        pose_tasks,
+        position,
+        orientation,
+        headings,
         tolerance[0],
         tolerance[1],
         restart_qpos,
@@ -506,15 +514,27 @@ def compiled_solve(
         _adaptive(resolved),
         max_iters,
         deadline,
-        _draw(rng),
+        _Draw(seed),
     )
     if found["exitflag"] < 1:
         plan.raise_failure(found["record"])
     return CompiledSolve(plan, found, config.q, dt)
 
 
-def _draw(rng: np.random.Generator) -> Callable[[int], np.ndarray]:
-    return lambda count: rng.random(count)
+class _Draw:
+    """Uniforms in [0, 1) from ``np.random.default_rng(seed)``, made when first needed."""
+
+    __slots__ = ("rng", "seed")
+
+    def __init__(self, seed: Any) -> None:
+        self.seed, self.rng = seed, None
+        if seed is not None and type(seed) is not int:  # a bad seed raises now, as in Python
+            self.rng = np.random.default_rng(seed)
+
+    def __call__(self, count: int) -> np.ndarray:
+        if self.rng is None:
+            self.rng = np.random.default_rng(self.seed)
+        return self.rng.random(count)
 
 
 _RESTARTS: weakref.WeakKeyDictionary[mujoco.MjModel, tuple[np.ndarray, ...]]

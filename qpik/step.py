@@ -275,7 +275,6 @@ def solve(
         )
         limits = [*limits, trust]
     deadline = np.inf if max_time is None else time.perf_counter() + positive(max_time, "max_time")
-    rng = np.random.default_rng(seed)
     # --- compiled core (qpik.compiled): built-in tasks and limits, "qp" with "daqp" ---
     found = compiled_solve(
         config,
@@ -287,7 +286,7 @@ def solve(
         max_iters,
         deadline,
         restarts,
-        rng,
+        seed,
         method,
         solver,
     )
@@ -318,6 +317,7 @@ def solve(
             total_iterations=found.total_iterations,
         )
     # --- end of the compiled core's hook ---
+    rng = np.random.default_rng(seed)
     best: _Attempt | None = None
     budget = max_iters
     for attempt in range(restarts + 1):
