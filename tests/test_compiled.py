@@ -371,15 +371,17 @@ def test_compiled_solve_equals_the_python_loop(robot: str) -> None:
 
 
 def test_restarts_draw_what_random_configuration_draws(panda: mujoco.MjModel) -> None:
-    task = qpik.PoseTask("ee")
     target = np.eye(4)
-    target[:3, 3] = [5.0, 0.0, 0.0]  # out of reach: every attempt stalls and restarts
-    task.set_target(target)
-    config = qpik.Configuration(panda)
-    result = qpik.solve(config, [task], tol=1e-6, max_iters=400, restarts=3, seed=4)
-    assert result.attempts > 1 and not result.converged
-    rng = np.random.default_rng(4)
-    starts = [random_configuration(panda, rng) for _ in range(result.attempts - 1)]
-    assert any(np.array_equal(result.trajectory[0], q) for q in starts) or np.array_equal(
-        result.trajectory[0], qpik.Configuration(panda).q
-    )
+    target[:3, 3] = [0.9, 0.0, 0.1]  # at the edge of reach: attempts stall and restart
+    results = []
+    for task in (qpik.PoseTask("ee"), PythonPose("ee")):
+        task.set_target(target)
+        config = qpik.Configuration(panda)
+        limits = [qpik.JointPositionLimit(panda)]
+        results.append(
+            qpik.solve(config, [task], limits, tol=1e-9, max_iters=300, restarts=4, seed=4)
+        )
+    ours, theirs = results
+    assert ours.attempts == theirs.attempts > 1
+    assert ours.total_iterations == theirs.total_iterations
+    np.testing.assert_allclose(ours.trajectory, theirs.trajectory, rtol=0, atol=1e-9)
