@@ -222,6 +222,7 @@ class _Plan:
                 )
                 self.wheels.append((limit, _wheel_parameters(limit)))
         self.goals: tuple[Any, ...] | None = None  # solve()'s arguments, made once
+        self._views: tuple[Any, ...] | None = None
         self.layout = layout = core.finish()
         self.exitflag = layout["exitflag"]
         self.nv = model.nv
@@ -263,34 +264,54 @@ class _Plan:
         return True
 
     def problem(self, record: np.ndarray) -> Problem:
-        """The :class:`Problem` stored in a step's record."""
+        """The :class:`Problem` stored in a step's record (views of it)."""
+        if self._views is None:
+            self._views = self._problem_views()
+        (jacobian, rows), target, damping, lower, upper, boxes, equality, inequality = self._views
+        bounds: list[Bounds | None] = [None] * len(self.limits)
+        for index, dofs, low, high in boxes:
+            bounds[index] = Bounds(dofs, record[low], record[high])
+
+        def block(part: tuple[slice, slice, tuple[int, int]] | None) -> Any:
+            if part is None:
+                return None
+            matrix, vector, shape = part
+            return (record[matrix].reshape(shape), record[vector])
+
+        eq, ineq = block(equality), block(inequality)
+        return Problem(
+            record[jacobian].reshape(rows, self.nv),
+            record[target],
+            float(record[damping]),
+            record[lower],
+            record[upper],
+            tuple(bounds),
+            None if eq is None else Equality(*eq),
+            None if ineq is None else Inequality(*ineq),
+        )
+
+    def _problem_views(self) -> tuple[Any, ...]:
+        """Where each part of the Problem lies in a record."""
         layout, nv = self.layout, self.nv
 
-        def block(name: str, rows: int) -> np.ndarray:
-            start = layout[name]
-            return record[start : start + rows * nv].reshape(rows, nv)
+        def span(name: str, size: int) -> slice:
+            return slice(layout[name], layout[name] + size)
 
-        def vector(name: str, size: int) -> np.ndarray:
-            return record[layout[name] : layout[name] + size]
-
-        bounds: list[Bounds | None] = [None] * len(self.limits)
-        start = layout["own_bounds"]
+        rows, neq, nin = layout["rows"], layout["equalities"], layout["inequalities"]
+        boxes, start = [], layout["own_bounds"]
         for index, dofs in self.bounded:
             n = len(dofs)
-            bounds[index] = Bounds(
-                dofs, record[start : start + n], record[start + n : start + 2 * n]
-            )
+            boxes.append((index, dofs, slice(start, start + n), slice(start + n, start + 2 * n)))
             start += 2 * n
-        neq, nin = layout["equalities"], layout["inequalities"]
-        return Problem(
-            block("jacobian", layout["rows"]),
-            vector("target", layout["rows"]),
-            float(record[layout["damping"]]),
-            vector("lower", nv),
-            vector("upper", nv),
-            tuple(bounds),
-            Equality(block("eq_matrix", neq), vector("eq_vector", neq)) if neq else None,
-            Inequality(block("in_matrix", nin), vector("in_vector", nin)) if nin else None,
+        return (
+            (span("jacobian", rows * nv), rows),
+            span("target", rows),
+            layout["damping"],
+            span("lower", nv),
+            span("upper", nv),
+            boxes,
+            (span("eq_matrix", neq * nv), span("eq_vector", neq), (neq, nv)) if neq else None,
+            (span("in_matrix", nin * nv), span("in_vector", nin), (nin, nv)) if nin else None,
         )
 
     def raise_failure(self, record: np.ndarray) -> None:
