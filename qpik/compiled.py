@@ -16,6 +16,7 @@ first such step warns once, and :func:`require` raises :class:`CompiledCoreUnava
 
 from __future__ import annotations
 
+import operator
 import time
 import warnings
 import weakref
@@ -159,7 +160,6 @@ class _Plan:
         self, config: Configuration, tasks: Sequence[Task], limits: Sequence[Limit]
     ) -> None:
         model = config.model
-        self.key = (*map(id, tasks), None, *map(id, limits))
         self.tasks, self.limits = tuple(tasks), tuple(limits)
         self.model, self.data = model, config.data  # the core holds their pointers
         core = self.core = _core.Plan(model._address, config.data._address)
@@ -232,6 +232,15 @@ class _Plan:
             size = len(task.cost)
             self.error_slices.append((start, start + size))
             start += size
+
+    def matches(self, tasks: Sequence[Task], limits: Sequence[Limit]) -> bool:
+        """Whether ``tasks`` and ``limits`` are this plan's objects, in its order."""
+        return (
+            len(tasks) == len(self.tasks)
+            and len(limits) == len(self.limits)
+            and all(map(operator.is_, tasks, self.tasks))
+            and all(map(operator.is_, limits, self.limits))
+        )
 
     def sync(self) -> bool:
         """Copy changed targets into the core; False if the plan no longer fits (or a target
@@ -329,8 +338,10 @@ def plan_for(config: Configuration, tasks: Sequence[Task], limits: Sequence[Limi
     """The cached plan of ``config`` with ``tasks`` and ``limits`` (built if they changed), its
     targets current; None if the compiled path cannot take them."""
     global _warned
-    plan = _PLANS.get(config)
-    if plan is None or plan.key != (*map(id, tasks), None, *map(id, limits)):
+    last, plan = _last
+    if last is None or last() is not config:
+        plan = _PLANS.get(config)
+    if plan is None or not plan.matches(tasks, limits):
         if not eligible(tasks, limits):
             return None
         if not AVAILABLE:
@@ -340,7 +351,7 @@ def plan_for(config: Configuration, tasks: Sequence[Task], limits: Sequence[Limi
             return None
         try:
             plan = _Plan(config, tasks, limits)
-        except Exception:
+        except Exception:  # the Python path raises the user's error
             return None
         _PLANS[config] = plan
     if not plan.sync():  # a frame or wheel setting changed, or a target is missing
@@ -350,9 +361,17 @@ def plan_for(config: Configuration, tasks: Sequence[Task], limits: Sequence[Limi
             plan = None
         if plan is None or not plan.sync():
             _PLANS.pop(config, None)
+            _last[:] = [None, None]
             return None
         _PLANS[config] = plan
+    if plan is not _last[1]:
+        _last[:] = [weakref.ref(config), plan]
     return plan
+
+
+_last: list[Any] = [None, None]
+"""A weak reference to the configuration stepped last, and its plan: the common loop's plan is
+found without hashing the configuration."""
 
 
 def compiled_step(
