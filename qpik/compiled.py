@@ -26,6 +26,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from . import se3
 from ._validate import LARGEST, positive
 from .configuration import Configuration, frame_id
 from .damping import AdaptiveDamping, resolve_damping
@@ -639,6 +640,26 @@ def integrate(config: Configuration, dq: np.ndarray) -> None:
     ):
         return
     config.integrate(dq)
+
+
+def pose_target(value: Any, name: str = "target") -> tuple[np.ndarray, np.ndarray]:
+    """:func:`qpik.se3.transform` (a checked copy of a 4x4 pose) and its rotation's quaternion
+    ``[w, x, y, z]``, what :meth:`PoseTask.set_target` needs, in the core for a float array;
+    anything else, and any pose it would reject, goes to ``se3.transform``, which raises."""
+    if (
+        _core is not None
+        and type(value) is np.ndarray
+        and value.dtype == np.float64
+        and value.shape == (4, 4)
+        and value.flags.c_contiguous
+    ):
+        quaternion = np.empty(4)
+        if _core.pose_target(value, quaternion):
+            return value.copy(), quaternion
+    matrix = se3.transform(value, name)
+    quaternion = np.empty(4)
+    mujoco.mju_mat2Quat(quaternion, matrix[:3, :3].flatten())
+    return matrix, quaternion
 
 
 def perf_deadline(max_time: float | None) -> float:

@@ -160,6 +160,31 @@ NB_MODULE(_core, module) {
              "mj_version() of the libmujoco this extension loaded.");
   module.attr("NON_FINITE") = qpik::kNonFinite;
   module.def(
+      "pose_target",
+      [](const Matrix& value, nb::ndarray<double, nb::shape<4>, nb::c_contig> quaternion) {
+        if (value.shape(0) != 4 || value.shape(1) != 4) return false;
+        const double* t = value.data();
+        for (int k = 0; k < 16; ++k) {
+          if (!(std::fabs(t[k]) <= 1e100)) return false;  // _validate.LARGEST, NaN
+        }
+        if (t[12] != 0.0 || t[13] != 0.0 || t[14] != 0.0 || t[15] != 1.0) return false;
+        // se3.transform's test, in its order of operations: det > 0, columns orthonormal.
+        const double a = t[0], b = t[1], c = t[2], d = t[4], e = t[5], f = t[6], g = t[8],
+                     h = t[9], i = t[10];
+        const double determinant = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g);
+        const double gram[6] = {a * a + d * d + g * g - 1.0, b * b + e * e + h * h - 1.0,
+                                c * c + f * f + i * i - 1.0, a * b + d * e + g * h,
+                                a * c + d * f + g * i,       b * c + e * f + h * i};
+        double largest = 0.0;
+        for (double x : gram) largest = std::fmax(largest, std::fabs(x));
+        if (determinant <= 0.0 || largest > 1e-6) return false;
+        const double rotation[9] = {a, b, c, d, e, f, g, h, i};
+        mju_mat2Quat(quaternion.data(), rotation);
+        return true;
+      },
+      "Whether a 4x4 pose passes se3.transform's checks; if so, its rotation's quaternion "
+      "[w, x, y, z] is written to quaternion.");
+  module.def(
       "integrate",
       [](std::uintptr_t model, std::uintptr_t data, const Doubles& dq) {
         const mjModel* m = reinterpret_cast<const mjModel*>(model);

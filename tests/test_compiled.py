@@ -385,3 +385,31 @@ def test_restarts_draw_what_random_configuration_draws(panda: mujoco.MjModel) ->
     assert ours.attempts == theirs.attempts > 1
     assert ours.total_iterations == theirs.total_iterations
     np.testing.assert_allclose(ours.trajectory, theirs.trajectory, rtol=0, atol=1e-9)
+
+
+def test_pose_target_checks_as_se3_transform_does(panda: mujoco.MjModel) -> None:
+    rng = np.random.default_rng(17)
+    config = qpik.Configuration(panda, random_configuration(panda, rng))
+    pose = config.frame_pose("ee", "site")
+    matrix, quaternion = compiled.pose_target(pose)
+    np.testing.assert_array_equal(matrix, qpik.se3.transform(pose))
+    expected = np.empty(4)
+    mujoco.mju_mat2Quat(expected, pose[:3, :3].flatten())
+    np.testing.assert_array_equal(quaternion, expected)
+    assert matrix is not pose
+    skewed = pose.copy()
+    skewed[0, 1] += 1e-3
+    last_row = pose.copy()
+    last_row[3, 3] = 2.0
+    mirrored = pose.copy()
+    mirrored[:3, 0] *= -1.0
+    for bad in [skewed, last_row, mirrored, np.full((4, 4), np.nan), np.eye(3)]:
+        try:
+            qpik.se3.transform(bad, "target")
+        except qpik.QpikError as error:
+            expected_error = error
+        with pytest.raises(type(expected_error)) as raised:
+            compiled.pose_target(bad)
+        assert str(raised.value) == str(expected_error)
+    matrix, _ = compiled.pose_target(pose.tolist())  # not an array: se3.transform's way
+    np.testing.assert_array_equal(matrix, pose)
