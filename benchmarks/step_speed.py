@@ -4,7 +4,9 @@ qpik and mink get the same MuJoCo model, the same pose targets moving on circles
 task, joint position limits and the model's joint speed limits, and daqp; qpik's damping λ is
 mink's damping λ² (mink adds its damping to H linearly). PlaCo (pinocchio, its own QP) gets
 robots/NAME.urdf, the same kinematics, with the same targets, posture weight, joint and speed
-limits; it runs where a URDF exists (not quad_panda). They run alternately in one process,
+limits; it runs where a URDF exists (not quad_panda). "core" is qpik's compiled core alone on
+the same steps, without the Python API around it (what a step costs before StepResult,
+Problem, argument checks and set_target's checks). They run alternately in one process,
 several repeats, and the table reports medians and the ratios.
 
     python benchmarks/step_speed.py            # full run
@@ -105,6 +107,38 @@ def qpik_loop(case: Case, poses: list) -> Callable[[int], None]:
     return run
 
 
+def core_loop(case: Case, poses: list) -> Callable[[int], None] | None:
+    """qpik's compiled core alone: the same step and integration without the Python API around
+    them (no StepResult or Problem, no argument checks; targets set without se3's checks)."""
+    if not qpik.compiled.AVAILABLE:
+        return None
+    model = qpik.load_robot(case.robot)
+    config = qpik.Configuration(model)
+    tasks: list[qpik.Task] = [
+        qpik.PoseTask(frame, kind, orientation_cost=cost)  # type: ignore[arg-type]
+        for frame, kind, cost in case.frames
+    ]
+    tasks.append(qpik.PostureTask(model, cost=POSTURE_COST))
+    for task in tasks[:-1]:
+        task.set_target_from_configuration(config)  # type: ignore[attr-defined]
+    limits = [qpik.JointPositionLimit(model), qpik.JointVelocityLimit(model)]
+    plan = qpik.compiled.plan_for(config, tasks, limits)
+    assert plan is not None
+    quaternions = [[qpik.compiled.pose_target(pose)[1] for pose in step] for step in poses]
+    state = {"k": 0}
+
+    def run(calls: int) -> None:
+        for _ in range(calls):
+            k = state["k"] % len(poses)
+            for index, (pose, quaternion) in enumerate(zip(poses[k], quaternions[k], strict=True)):
+                plan.core.set_pose_target(index, pose, quaternion)
+            record = plan.core.step(DT, DAMPING, None)
+            qpik.compiled.integrate(config, record[: model.nv])
+            state["k"] += 1
+
+    return run
+
+
 def mink_loop(case: Case, poses: list) -> Callable[[int], None]:
     model = qpik.load_robot(case.robot)
     config = mink.Configuration(model)
@@ -176,21 +210,21 @@ def placo_loop(case: Case, poses: list) -> Callable[[int], None] | None:
     return run
 
 
-def measure(case: Case, repeats: int, calls: int) -> tuple[float, float, float | None]:
+def measure(case: Case, repeats: int, calls: int) -> list[float | None]:
+    """Medians [us] of qpik, mink, PlaCo and qpik's core alone (None where one cannot run)."""
     config = qpik.Configuration(qpik.load_robot(case.robot))
     poses = targets(config, case.frames, 400)
-    ours, theirs, placo = qpik_loop(case, poses), mink_loop(case, poses), placo_loop(case, poses)
-    ours(50)
-    theirs(50)
-    if placo is not None:
-        placo(50)
-    qpik_times, mink_times, placo_times = [], [], []
+    loops = [qpik_loop(case, poses), mink_loop(case, poses)]
+    loops += [placo_loop(case, poses), core_loop(case, poses)]
+    for loop in loops:
+        if loop is not None:
+            loop(50)
+    times: list[list[float]] = [[] for _ in loops]
     for _ in range(repeats):
-        qpik_times.append(per_call_us(ours, calls))
-        mink_times.append(per_call_us(theirs, calls))
-        if placo is not None:
-            placo_times.append(per_call_us(placo, calls))
-    return median(qpik_times), median(mink_times), median(placo_times) if placo_times else None
+        for loop, samples in zip(loops, times, strict=True):
+            if loop is not None:
+                samples.append(per_call_us(loop, calls))
+    return [median(samples) if samples else None for samples in times]
 
 
 def main() -> None:
@@ -213,15 +247,15 @@ def main() -> None:
     core = "compiled core" if qpik.compiled.AVAILABLE else f"Python ({qpik.compiled.REASON})"
     print(f"{versions}, daqp {version('daqp')} in both; placo {_placo_version()}; qpik: {core}")
     print()
-    print("| problem | qpik [us] | mink [us] | placo [us] | qpik/mink | qpik/placo |")
-    print("|---|---:|---:|---:|---:|---:|")
+    print("| problem | qpik [us] | mink [us] | placo [us] | qpik/mink | qpik/placo | core [us] |")
+    print("|---|---:|---:|---:|---:|---:|---:|")
     for case in CASES:
-        ours, theirs, placo = measure(case, repeats, calls)
-        placo_cells = ("-", "-") if placo is None else (f"{placo:.1f}", f"{ours / placo:.2f}")
-        print(
-            f"| {case.name} | {ours:.1f} | {theirs:.1f} | {placo_cells[0]} "
-            f"| {ours / theirs:.2f} | {placo_cells[1]} |"
-        )
+        ours, theirs, placo, core = measure(case, repeats, calls)
+        assert ours is not None and theirs is not None
+        cells = [f"{ours:.1f}", f"{theirs:.1f}", "-" if placo is None else f"{placo:.1f}"]
+        cells += [f"{ours / theirs:.2f}", "-" if placo is None else f"{ours / placo:.2f}"]
+        cells.append("-" if core is None else f"{core:.1f}")
+        print(f"| {case.name} | {' | '.join(cells)} |")
 
 
 def _placo_version() -> str:
