@@ -347,7 +347,7 @@ def plan_for(config: Configuration, tasks: Sequence[Task], limits: Sequence[Limi
             return None
         if not AVAILABLE:
             if not _warned:
-                warnings.warn(f"{REASON}; stepping in Python", RuntimeWarning, stacklevel=3)
+                warnings.warn(f"{REASON}; stepping in Python", RuntimeWarning, stacklevel=4)
                 _warned = True
             return None
         try:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 from collections.abc import Callable
 
 import mujoco
@@ -413,3 +414,17 @@ def test_pose_target_checks_as_se3_transform_does(panda: mujoco.MjModel) -> None
         assert str(raised.value) == str(expected_error)
     matrix, _ = compiled.pose_target(pose.tolist())  # not an array: se3.transform's way
     np.testing.assert_array_equal(matrix, pose)
+
+
+def test_plans_go_with_their_configurations(panda: mujoco.MjModel) -> None:
+    task = qpik.PoseTask("ee")
+    task.set_target_from_configuration(qpik.Configuration(panda))
+    for _ in range(3):
+        config = qpik.Configuration(panda)
+        qpik.step(config, [task], 0.01)
+        assert config in compiled._PLANS
+    del config
+    gc.collect()
+    qpik.step(qpik.Configuration(panda), [task], 0.01)  # the last one held weakly, too
+    gc.collect()
+    assert len(compiled._PLANS) <= 1
