@@ -104,6 +104,7 @@ nanobind_add_module(_core NB_STATIC
   src/limits/joint_velocity.cpp
   src/limits/diff_drive.cpp)
 target_include_directories(_core PRIVATE src)
+target_compile_options(_core PRIVATE -Wall -Wextra)
 target_link_libraries(_core PRIVATE mujoco_wheel daqp_static)
 # The extension sits in site-packages/qpik/, beside site-packages/mujoco/.
 set_target_properties(_core PROPERTIES

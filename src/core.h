@@ -52,16 +52,17 @@ class LimitKernel {
   virtual const int* dofs() const { return nullptr; }
   virtual int equalities() const { return 0; }
   virtual int inequalities() const { return 0; }
-  virtual void bounds(const State&, double* lower, double* upper) {}
-  virtual void equality(const State&, double* matrix, double* vector) {}
-  virtual void inequality(const State&, double* matrix, double* vector) {}
+  // Each kind a limit does not contribute stays empty (count 0, nothing written).
+  virtual void bounds(const State&, double* /*lower*/, double* /*upper*/) {}
+  virtual void equality(const State&, double* /*matrix*/, double* /*vector*/) {}
+  virtual void inequality(const State&, double* /*matrix*/, double* /*vector*/) {}
 };
 
 std::unique_ptr<TaskKernel> pose_task(int kind, int id, std::vector<double> cost, double gain,
                                       bool has_orientation);
 void set_pose_target(TaskKernel& task, const double* position, const double* quaternion);
 
-std::unique_ptr<TaskKernel> posture_task(int nv, int nq, std::vector<double> cost, double gain);
+std::unique_ptr<TaskKernel> posture_task(int nq, std::vector<double> cost, double gain);
 void set_posture_target(TaskKernel& task, const double* q);
 
 std::unique_ptr<TaskKernel> base_heading_task(const int* dofs, const int* qpos, double cost,

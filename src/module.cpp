@@ -47,7 +47,7 @@ class PyPlan {
   }
   void add_posture(const Doubles& cost, double gain) {
     const mjModel* m = plan_.model();
-    plan_.add_task(qpik::posture_task(m->nv, m->nq, doubles(cost), gain));
+    plan_.add_task(qpik::posture_task(m->nq, doubles(cost), gain));
   }
   void add_base_heading(const Ints& dofs, const Ints& qpos, double cost, double bearing_gain,
                         double heading_gain, double blend_radius) {

@@ -255,7 +255,7 @@ int Plan::solve_reduced(const double* jacobian, const double* target, int rows,
   for (int j = 0; j < n; ++j) {
     qp_upper_[j] = upper[j], qp_lower_[j] = lower[j], sense_[j] = 0;
   }
-  if (neq > 0 && equality != matrix_.data()) mju_copy(matrix_.data(), equality, neq * n);
+  if (neq > 0) mju_copy(matrix_.data(), equality, neq * n);
   if (nin > 0) mju_copy(matrix_.data() + neq * n, inequality, nin * n);
   for (int r = 0; r < neq; ++r) {
     qp_upper_[n + r] = qp_lower_[n + r] = eq_vector[r];
@@ -266,12 +266,13 @@ int Plan::solve_reduced(const double* jacobian, const double* target, int rows,
     qp_lower_[n + neq + r] = -kInfinity;
     sense_[n + neq + r] = 0;
   }
-  DAQPProblem problem{n,       m,
-                      n,       hessian,
-                      linear,  constraints > 0 ? matrix_.data() : nullptr,
-                      qp_upper_.data(), qp_lower_.data(),
-                      sense_.data(),    nullptr,
-                      0,       0};
+  // min ½xᵀHx + cᵀx  s.t.  qp_lower ≤ [x; M x] ≤ qp_upper, the first n rows simple bounds
+  DAQPProblem problem{};
+  problem.n = n, problem.m = m, problem.ms = n;
+  problem.H = hessian, problem.f = linear;
+  problem.A = constraints > 0 ? matrix_.data() : nullptr;
+  problem.bupper = qp_upper_.data(), problem.blower = qp_lower_.data();
+  problem.sense = sense_.data();
   DAQPSettings settings;
   daqp_default_settings(&settings);
   settings.primal_tol = 1e-12;  // methods.SOLVER_OPTIONS["daqp"]

@@ -9,7 +9,9 @@ class PostureTask final : public TaskKernel {
   PostureTask(int nq, std::vector<double> cost, double gain)
       : TaskKernel(std::move(cost), gain, true), target_(nq) {}
 
-  void set_target(const double* q) { mju_copy(target_.data(), q, static_cast<int>(target_.size())); }
+  void set_target(const double* q) {
+    mju_copy(target_.data(), q, static_cast<int>(target_.size()));
+  }
 
   void error(const State& state, double* error) override {
     mj_differentiatePos(state.model, error, 1.0, state.data->qpos, target_.data());
@@ -27,8 +29,7 @@ class PostureTask final : public TaskKernel {
 
 }  // namespace
 
-std::unique_ptr<TaskKernel> posture_task(int nv, int nq, std::vector<double> cost, double gain) {
-  (void)nv;
+std::unique_ptr<TaskKernel> posture_task(int nq, std::vector<double> cost, double gain) {
   return std::make_unique<PostureTask>(nq, std::move(cost), gain);
 }
 
