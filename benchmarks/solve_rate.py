@@ -8,6 +8,7 @@ time over all targets, failures included, for each solver on the same targets.
 * qpik: ``qpik.solve`` (daqp, damping 5e-3) with joint position limits and a trust region of
   0.5 rad per joint and step (``max_step=0.5``), restarting from random configurations within
   the limits while the budget lasts.
+* qpik defaults: ``qpik.solve`` given only the limits, tolerance, budget and seed.
 * TRAC-IK: ``pytracik`` (Speed mode) on robots/NAME.urdf, the same kinematics as the MJCF;
   its own tolerance check is on its twist error, so every answer is re-checked here on the
   MJCF with the same test as the others.
@@ -82,6 +83,22 @@ def qpik_solver(
     return run
 
 
+def qpik_defaults_solver(
+    model: mujoco.MjModel, seed_q: np.ndarray
+) -> Callable[[np.ndarray, int], np.ndarray]:
+    """``qpik.solve`` with its defaults: only the limits, tolerance, budget and seed given."""
+    task = qpik.PoseTask("ee", "site")
+    limits = [qpik.JointPositionLimit(model)]
+    config = qpik.Configuration(model)
+
+    def run(target: np.ndarray, index: int) -> np.ndarray:
+        config.update(seed_q)
+        task.set_target(target)
+        return qpik.solve(config, [task], limits=limits, tol=TOL, max_time=BUDGET, seed=index).q
+
+    return run
+
+
 def tracik_solver(name: str, seed_q: np.ndarray) -> Callable[[np.ndarray, int], np.ndarray]:
     import pytracik
 
@@ -145,6 +162,7 @@ def main() -> None:
         seed_q = model.jnt_range.mean(axis=1)
         solvers = {
             "qpik.solve": qpik_solver(model, seed_q),
+            "qpik.solve, defaults": qpik_defaults_solver(model, seed_q),
             "TRAC-IK": tracik_solver(name, seed_q),
             "mink loop": mink_solver(model, seed_q),
         }
