@@ -142,8 +142,11 @@ class CompiledStep:
 
     @property
     def multipliers(self) -> np.ndarray:
-        """DAQP's multipliers ``(nv + equality rows + inequality rows,)``: the bounds', then
-        the equality and inequality rows' (a fixed DOF's balances the gradient there)."""
+        r"""DAQP's multipliers :math:`\mu` ``(nv + equality rows + inequality rows,)``: the
+        bounds', then the equality and inequality rows', with
+        :math:`H \Delta q + c + \mu_{bounds} + M_{eq}^\top \mu_{eq} + M_{in}^\top \mu_{in} = 0`:
+        > 0 at an upper bound or a binding row, < 0 at a lower bound, 0 where nothing binds (a
+        fixed DOF's is the one that balances the gradient there)."""
         layout = self._plan.layout
         start = layout["multipliers"]
         return self.record[start : start + self._plan.nv + self._plan.constraints]

@@ -231,6 +231,22 @@ def test_multipliers_balance_the_gradient(panda: mujoco.MjModel) -> None:
     gradient = problem.hessian @ step.dq + problem.linear
     np.testing.assert_allclose(gradient + step.multipliers, 0.0, atol=1e-8)
     assert np.abs(step.multipliers).max() > 1e-6, "some bound binds"
+    model = qpik.load_robot("diffdrive_arm")
+    config = qpik.Configuration(model)
+    base = qpik.PoseTask("base", "body", orientation_cost=0.0)
+    target = config.frame_pose("base", "body")
+    target[:3, 3] += [0.3, 0.5, 0.0]  # partly sideways: the no-slip row binds, and the wheels
+    base.set_target(target)
+    limits = [qpik.DiffDriveBase(model, max_wheel_speed=2.0), qpik.JointVelocityLimit(model)]
+    step = compiled.compiled_step(config, [base], limits, 0.01, 1e-2)
+    assert step is not None
+    problem = step.problem
+    assert problem.equality is not None and problem.inequality is not None
+    rows = np.vstack([problem.equality.matrix, problem.inequality.matrix])
+    bounds, multipliers = step.multipliers[: model.nv], step.multipliers[model.nv :]
+    gradient = problem.hessian @ step.dq + problem.linear
+    np.testing.assert_allclose(gradient + bounds + rows.T @ multipliers, 0.0, atol=1e-8)
+    assert np.abs(multipliers).max() > 1e-3
 
 
 def test_old_results_stay_valid(panda: mujoco.MjModel) -> None:
