@@ -84,8 +84,10 @@ file(GLOB QPIK_DAQP_SOURCES "${QPIK_DAQP_DIR}/csrc/src/*.c")
 add_library(daqp_static STATIC ${QPIK_DAQP_SOURCES})
 target_include_directories(daqp_static PUBLIC "${QPIK_DAQP_DIR}/csrc/include")
 set_target_properties(daqp_static PROPERTIES POSITION_INDEPENDENT_CODE ON C_VISIBILITY_PRESET hidden)
-# The flags of the daqp Python wheel, so that both give the same steps.
-target_compile_options(daqp_static PRIVATE -O3 -fassociative-math -fno-signed-zeros -fno-trapping-math -w)
+# The flags of the daqp Python wheel, so that both give the same steps; its allocations go to
+# the solving plan's arena (src/daqp_arena.h), so that a step allocates nothing on the heap.
+target_compile_options(daqp_static PRIVATE -O3 -fassociative-math -fno-signed-zeros -fno-trapping-math -w
+  -include "${CMAKE_CURRENT_SOURCE_DIR}/src/daqp_arena.h")
 
 # --- The extension ------------------------------------------------------------------------------
 execute_process(
@@ -94,6 +96,7 @@ execute_process(
 find_package(nanobind CONFIG REQUIRED)
 
 nanobind_add_module(_core NB_STATIC
+  src/arena.cpp
   src/module.cpp
   src/plan.cpp
   src/solve.cpp

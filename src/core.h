@@ -3,6 +3,8 @@
 
 #include <mujoco/mujoco.h>
 
+#include "arena.h"
+
 #include <memory>
 #include <vector>
 
@@ -104,6 +106,7 @@ class Plan {
 
   const Layout& layout() const { return layout_; }
   const mjModel* model() const { return model_; }
+  long daqp_heap_allocations() const { return arena_.heap_allocations(); }
   mjData* data() const { return data_; }
 
   // One step into record (layout().size doubles); returns DAQP's exit flag (>= 1: solved).
@@ -128,6 +131,7 @@ class Plan {
       free_jacobian_, free_target_, free_lower_, free_upper_, free_rows_, free_vectors_, x_,
       goal_rows_, gram_;
   std::vector<int> sense_, free_;
+  Arena arena_;  // DAQP's workspace
 };
 
 // Smallest of the min(k, n) singular values of a (k x n) matrix, 0 if empty.

@@ -68,6 +68,8 @@ class PyPlan {
                                            wheel_radius, track_width, max_wheel_speed));
   }
 
+  long daqp_heap_allocations() const { return plan_.daqp_heap_allocations(); }
+
   nb::dict finish() {
     plan_.finish();
     const qpik::Layout& l = plan_.layout();
@@ -211,5 +213,7 @@ NB_MODULE(_core, module) {
       .def("set_heading_goal", &PyPlan::set_heading_goal)
       .def("step", &PyPlan::step, nb::arg("dt"), nb::arg("damping"),
            nb::arg("adaptive").none())
-      .def("solve", &PyPlan::solve);
+      .def("solve", &PyPlan::solve)
+      .def("daqp_heap_allocations", &PyPlan::daqp_heap_allocations,
+           "Allocations DAQP took from the heap because the arena was too small (then grown).");
 }

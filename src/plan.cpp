@@ -90,6 +90,10 @@ void Plan::finish() {
   free_.assign(nv, 0);
   goal_rows_.assign(std::max(1, l.rows * nv), 0.0);
   gram_.assign(std::max(1, std::max(l.rows, nv) * std::max(l.rows, nv)), 0.0);
+  // DAQP's workspace for n variables and m constraints is O(n² + n m) doubles; a first solve
+  // that needs more grows the arena once.
+  const std::size_t n = nv + 1, m = nv + constraints + 1;
+  arena_ = Arena(sizeof(double) * (4 * n * n + 4 * n * m + 16 * m) + 4096);
 }
 
 int Plan::step(double dt, double damping, const double* adaptive, double* record) {
@@ -277,7 +281,10 @@ int Plan::solve_reduced(const double* jacobian, const double* target, int rows,
   daqp_default_settings(&settings);
   settings.primal_tol = 1e-12;  // methods.SOLVER_OPTIONS["daqp"]
   DAQPResult result{x, multipliers, 0, 0, 0, 0, 0, 0, 0};
-  daqp_quadprog(&result, &problem, &settings);
+  {
+    Arena::Scope scope(arena_);
+    daqp_quadprog(&result, &problem, &settings);
+  }
   if (result.exitflag < 1) return result.exitflag;
   for (int j = 0; j < n; ++j) {
     if (!std::isfinite(x[j])) return kNonFinite - result.exitflag;

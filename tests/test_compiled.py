@@ -444,3 +444,19 @@ def test_plans_go_with_their_configurations(panda: mujoco.MjModel) -> None:
     qpik.step(qpik.Configuration(panda), [task], 0.01)  # the last one held weakly, too
     gc.collect()
     assert len(compiled._PLANS) <= 1
+
+
+@pytest.mark.parametrize("robot", list(ROBOT_FRAMES))
+def test_daqp_solves_in_the_plans_arena(robot: str) -> None:
+    model = qpik.load_robot(robot)
+    rng = np.random.default_rng(19)
+    config = qpik.Configuration(model, random_configuration(model, rng))
+    tasks = random_tasks(config, ROBOT_FRAMES[robot], rng)
+    limits = LIMITS["binding"](model)
+    if robot == "diffdrive_arm":
+        limits.append(qpik.DiffDriveBase(model, max_wheel_speed=2.0))
+    for _ in range(30):
+        config.integrate(qpik.step(config, tasks, 0.01, limits).dq)
+    plan = compiled.plan_for(config, tasks, limits)
+    assert plan is not None
+    assert plan.core.daqp_heap_allocations() == 0, "DAQP's workspace must fit its arena"
