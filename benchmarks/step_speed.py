@@ -1,9 +1,13 @@
-"""Median time of one differential-IK step (step + integrate), qpik against mink, same problems.
+"""Median time of one differential-IK step (step + integrate): qpik against mink and PlaCo.
 
-Both libraries get the same MuJoCo model, the same pose targets moving on circles, a posture
+qpik and mink get the same MuJoCo model, the same pose targets moving on circles, a posture
 task, joint position limits and the model's joint speed limits, and daqp; qpik's damping λ is
-mink's damping λ² (mink adds its damping to H linearly). The two run alternately in one
-process, several repeats, and the table reports medians and the ratio qpik/mink.
+mink's damping λ² (mink adds its damping to H linearly). PlaCo (pinocchio, its own QP) gets
+robots/NAME.urdf, the same kinematics, with the same targets, posture weight, joint and speed
+limits; it runs where a URDF exists (not quad_panda). "core" is qpik's compiled core alone on
+the same steps, without the Python API around it (what a step costs before StepResult,
+Problem, argument checks and set_target's checks). They run alternately in one process,
+several repeats, and the table reports medians and the ratios.
 
     python benchmarks/step_speed.py            # full run
     python benchmarks/step_speed.py --quick    # a short run (CI smoke test)
@@ -18,6 +22,7 @@ import pstats
 from collections.abc import Callable
 from dataclasses import dataclass
 from importlib.metadata import version
+from pathlib import Path
 
 import mink
 import mujoco
@@ -26,6 +31,7 @@ from _common import machine, median, per_call_us
 
 import qpik
 
+ROBOTS_DIR = Path(__file__).resolve().parents[1] / "robots"
 DT = 0.01
 DAMPING = 1e-2
 POSTURE_COST = 1e-2
@@ -101,6 +107,38 @@ def qpik_loop(case: Case, poses: list) -> Callable[[int], None]:
     return run
 
 
+def core_loop(case: Case, poses: list) -> Callable[[int], None] | None:
+    """qpik's compiled core alone: the same step and integration without the Python API around
+    them (no StepResult or Problem, no argument checks; targets set without se3's checks)."""
+    if not qpik.compiled.AVAILABLE:
+        return None
+    model = qpik.load_robot(case.robot)
+    config = qpik.Configuration(model)
+    tasks: list[qpik.Task] = [
+        qpik.PoseTask(frame, kind, orientation_cost=cost)  # type: ignore[arg-type]
+        for frame, kind, cost in case.frames
+    ]
+    tasks.append(qpik.PostureTask(model, cost=POSTURE_COST))
+    for task in tasks[:-1]:
+        task.set_target_from_configuration(config)  # type: ignore[attr-defined]
+    limits = [qpik.JointPositionLimit(model), qpik.JointVelocityLimit(model)]
+    plan = qpik.compiled.plan_for(config, tasks, limits)
+    assert plan is not None
+    quaternions = [[qpik.compiled.pose_target(pose)[1] for pose in step] for step in poses]
+    state = {"k": 0}
+
+    def run(calls: int) -> None:
+        for _ in range(calls):
+            k = state["k"] % len(poses)
+            for index, (pose, quaternion) in enumerate(zip(poses[k], quaternions[k], strict=True)):
+                plan.core.set_pose_target(index, pose, quaternion)
+            record = plan.core.step(DT, DAMPING, None)
+            qpik.compiled.integrate(config, record[: model.nv])
+            state["k"] += 1
+
+    return run
+
+
 def mink_loop(case: Case, poses: list) -> Callable[[int], None]:
     model = qpik.load_robot(case.robot)
     config = mink.Configuration(model)
@@ -128,17 +166,65 @@ def mink_loop(case: Case, poses: list) -> Callable[[int], None]:
     return run
 
 
-def measure(case: Case, repeats: int, calls: int) -> tuple[float, float]:
+def placo_loop(case: Case, poses: list) -> Callable[[int], None] | None:
+    """PlaCo on robots/NAME.urdf, or None without a URDF (or without placo)."""
+    urdf = ROBOTS_DIR / f"{case.robot}.urdf"
+    try:
+        import placo
+    except ImportError:
+        return None
+    if not urdf.is_file():
+        return None
+    model = qpik.load_robot(case.robot)
+    home = qpik.Configuration(model).q
+    robot = placo.RobotWrapper(str(urdf), placo.Flags.ignore_collisions)
+    joints = {model.joint(j).name: float(home[model.jnt_qposadr[j]]) for j in range(model.njnt)}
+    for name, value in joints.items():
+        robot.set_joint(name, value)
+    robot.update_kinematics()
+    solver = placo.KinematicsSolver(robot)
+    solver.mask_fbase(True)
+    solver.enable_joint_limits(True)
+    solver.enable_velocity_limits(True)
+    solver.dt = DT
+    for name, speed in speed_limits(model).items():
+        robot.set_velocity_limit(name, speed)
+    tasks = []
+    for frame, _, cost in case.frames:
+        task = solver.add_frame_task(frame, robot.get_T_world_frame(frame))
+        task.configure(frame, "soft", 1.0, max(cost, 1e-12))
+        tasks.append(task)
+    posture = solver.add_joints_task()
+    posture.set_joints(joints)
+    posture.configure("posture", "soft", POSTURE_COST)
+    state = {"k": 0}
+
+    def run(calls: int) -> None:
+        for _ in range(calls):
+            for task, pose in zip(tasks, poses[state["k"] % len(poses)], strict=True):
+                task.T_world_frame = pose
+            solver.solve(True)
+            robot.update_kinematics()
+            state["k"] += 1
+
+    return run
+
+
+def measure(case: Case, repeats: int, calls: int) -> list[float | None]:
+    """Medians [us] of qpik, mink, PlaCo and qpik's core alone (None where one cannot run)."""
     config = qpik.Configuration(qpik.load_robot(case.robot))
     poses = targets(config, case.frames, 400)
-    ours, theirs = qpik_loop(case, poses), mink_loop(case, poses)
-    ours(50)
-    theirs(50)
-    qpik_times, mink_times = [], []
+    loops = [qpik_loop(case, poses), mink_loop(case, poses)]
+    loops += [placo_loop(case, poses), core_loop(case, poses)]
+    for loop in loops:
+        if loop is not None:
+            loop(50)
+    times: list[list[float]] = [[] for _ in loops]
     for _ in range(repeats):
-        qpik_times.append(per_call_us(ours, calls))
-        mink_times.append(per_call_us(theirs, calls))
-    return median(qpik_times), median(mink_times)
+        for loop, samples in zip(loops, times, strict=True):
+            if loop is not None:
+                samples.append(per_call_us(loop, calls))
+    return [median(samples) if samples else None for samples in times]
 
 
 def main() -> None:
@@ -158,13 +244,25 @@ def main() -> None:
     repeats, calls = (3, 100) if args.quick else (15, 500)
     print(f"step + integrate, median of {repeats} repeats of {calls} steps; {machine()}")
     versions = f"qpik {qpik.__version__}, mink {version('mink')}, mujoco {mujoco.__version__}"
-    print(f"{versions}, daqp {version('daqp')} in both")
+    core = "compiled core" if qpik.compiled.AVAILABLE else f"Python ({qpik.compiled.REASON})"
+    print(f"{versions}, daqp {version('daqp')} in both; placo {_placo_version()}; qpik: {core}")
     print()
-    print("| problem | qpik [us] | mink [us] | qpik/mink |")
-    print("|---|---:|---:|---:|")
+    print("| problem | qpik [us] | mink [us] | placo [us] | qpik/mink | qpik/placo | core [us] |")
+    print("|---|---:|---:|---:|---:|---:|---:|")
     for case in CASES:
-        ours, theirs = measure(case, repeats, calls)
-        print(f"| {case.name} | {ours:.1f} | {theirs:.1f} | {ours / theirs:.2f} |")
+        ours, theirs, placo, core = measure(case, repeats, calls)
+        assert ours is not None and theirs is not None
+        cells = [f"{ours:.1f}", f"{theirs:.1f}", "-" if placo is None else f"{placo:.1f}"]
+        cells += [f"{ours / theirs:.2f}", "-" if placo is None else f"{ours / placo:.2f}"]
+        cells.append("-" if core is None else f"{core:.1f}")
+        print(f"| {case.name} | {' | '.join(cells)} |")
+
+
+def _placo_version() -> str:
+    try:
+        return version("placo")
+    except Exception:
+        return "not installed"
 
 
 if __name__ == "__main__":

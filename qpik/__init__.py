@@ -1,7 +1,9 @@
 """qpik: differential inverse kinematics on MuJoCo, as damped least squares in a QP."""
 
+from . import compiled as compiled
 from .configuration import Configuration as Configuration
 from .damping import AdaptiveDamping as AdaptiveDamping
+from .exceptions import CompiledCoreUnavailable as CompiledCoreUnavailable
 from .exceptions import InvalidConfiguration as InvalidConfiguration
 from .exceptions import InvalidFrame as InvalidFrame
 from .exceptions import InvalidJoint as InvalidJoint

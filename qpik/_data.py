@@ -9,6 +9,6 @@ _PACKAGE = Path(__file__).resolve().parent
 
 def data_dir(name: str) -> Path:
     """The bundled folder ``name`` ("robots", "tasks"): ``qpik/data/NAME`` in an installed wheel
-    (pyproject.toml's force-include puts it there), the source tree's ``NAME/`` when editable."""
+    (CMakeLists.txt installs it there), the source tree's ``NAME/`` when editable."""
     wheel = _PACKAGE / "data" / name
     return wheel if wheel.is_dir() else _PACKAGE.parent / name

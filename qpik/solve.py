@@ -10,13 +10,13 @@ import mujoco
 import numpy as np
 
 from ._validate import positive
+from .compiled import compiled_solve, trust_region
 from .configuration import Configuration
 from .damping import AdaptiveDamping
 from .exceptions import InvalidParameter
-from .limits.joint_velocity import JointVelocityLimit
 from .limits.limit import Limit, scalar_joints
 from .methods import StepOptions
-from .step import Method, StepResult, check_items, step_options, step_with
+from .step import Method, StepResult, check_items, compiled_result, step_options, step_with
 from .tasks.task import Task
 
 Progress = Callable[[int, tuple[float, float]], None]
@@ -123,9 +123,29 @@ def solve(
     for name, count in (("max_iters", max_iters), ("restarts", restarts)):
         if isinstance(count, bool) or not isinstance(count, int) or count < 0:
             raise InvalidParameter(f"{name} must be an int >= 0, got {count!r}")
-    if max_step is not None:
-        limits = [*limits, JointVelocityLimit(config.model, positive(max_step, "max_step") / dt)]
+    if max_step is not None:  # one limit object per (model, speed): a compiled plan is kept
+        limits = [*limits, trust_region(config.model, positive(max_step, "max_step") / dt)]
     deadline = np.inf if max_time is None else time.perf_counter() + positive(max_time, "max_time")
+    if progress is None:
+        found = compiled_solve(
+            config, tasks, limits, dt, damping, tolerance, max_iters, deadline, restarts, seed,
+            method, solver,
+        )  # fmt: skip
+        if found is not None:
+            return SolveResult(
+                q=found.q,
+                converged=found.converged,
+                iterations=found.iterations,
+                error_history=found.error_history,
+                trajectory=found.trajectory,
+                displacements=found.displacements,
+                steps=found.steps.as_results(  # type: ignore[arg-type]
+                    lambda compiled: compiled_result(config, compiled, method, solver)
+                ),
+                step_times=found.step_times,
+                attempts=found.attempts,
+                total_iterations=found.total_iterations,
+            )
     rng = np.random.default_rng(seed)
     best: _Attempt | None = None
     budget = max_iters

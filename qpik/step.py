@@ -4,12 +4,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Literal, NamedTuple
+from typing import Literal, NamedTuple, Protocol
 
 import mujoco
 import numpy as np
 
 from ._validate import positive
+from .compiled import CompiledStep, compiled_step
 from .configuration import Configuration
 from .damping import AdaptiveDamping, resolve_damping
 from .exceptions import InvalidParameter
@@ -51,6 +52,21 @@ class ActiveLimit(NamedTuple):
         return f"{self.label} {self.side} ({self.limit})"
 
 
+class Computed(Protocol):
+    """What a step computed besides its displacement: its problem and the method's solution."""
+
+    @property
+    def problem(self) -> Problem: ...
+
+    @property
+    def solution(self) -> Solution: ...
+
+
+class _Computed(NamedTuple):
+    problem: Problem
+    solution: Solution
+
+
 @dataclass(eq=False, slots=True)
 class StepResult:
     """What one step computed.
@@ -63,9 +79,11 @@ class StepResult:
         status: "optimal" for the QP, "closed form" for the others.
         task_errors: Each task's unweighted error before the step, in the order given.
         limits_ignored: True for the unconstrained methods, which never see the limits.
-        problem: The assembled :class:`Problem`.
         model: The model stepped.
-        solution: The method's :class:`Solution`, with the QP's multipliers.
+
+    The assembled :attr:`problem` and the method's :attr:`solution` come from the step's
+    ``computed`` record: the Python path's, or the compiled core's, which builds them on first
+    access.
     """
 
     dq: np.ndarray
@@ -75,10 +93,19 @@ class StepResult:
     status: str
     task_errors: tuple[np.ndarray, ...]
     limits_ignored: bool
-    problem: Problem
     model: mujoco.MjModel
-    solution: Solution
+    computed: Computed = field(repr=False)
     _active: tuple[ActiveLimit, ...] | None = field(default=None, init=False, repr=False)
+
+    @property
+    def problem(self) -> Problem:
+        """The assembled :class:`Problem`."""
+        return self.computed.problem
+
+    @property
+    def solution(self) -> Solution:
+        """The method's :class:`Solution`, with the QP's multipliers."""
+        return self.computed.solution
 
     @property
     def velocity(self) -> np.ndarray:
@@ -134,10 +161,30 @@ def step(
         InvalidParameter: for a bad dt, damping, method, solver, task or limit.
         NoSolutionFound: if the QP backend finds no solution.
     """
+    compiled = compiled_step(config, tasks, limits, dt, damping, method, solver)
+    if compiled is not None:
+        return compiled_result(config, compiled, method, solver)
     options = step_options(dt, damping, method, solver, gamma)
     check_items(tasks, Task, "tasks")
     check_items(limits, Limit, "limits")
     return step_with(config, tasks, limits, options)
+
+
+def compiled_result(
+    config: Configuration, compiled: CompiledStep, method: str, solver: str
+) -> StepResult:
+    """The :class:`StepResult` of a step the compiled core took."""
+    return StepResult(
+        compiled.dq,
+        compiled.dt,
+        method,
+        solver,
+        "optimal",
+        compiled.task_errors,
+        False,
+        config.model,
+        compiled,
+    )
 
 
 def step_options(
@@ -183,9 +230,8 @@ def step_with(
         status=solution.status,
         task_errors=errors,
         limits_ignored=not method.sees_limits,
-        problem=problem,
         model=config.model,
-        solution=solution,
+        computed=_Computed(problem, solution),
     )
 
 

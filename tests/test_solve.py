@@ -223,7 +223,7 @@ def test_progress_is_called_after_every_step_of_every_attempt(panda: mujoco.MjMo
     last = calls[-result.iterations :] if result.iterations else []
     np.testing.assert_array_equal([e for _, e in last], result.error_history[-len(last) :])
     plain = qpik.solve(qpik.Configuration(panda), [task], limits, max_iters=150, restarts=5, seed=3)
-    np.testing.assert_array_equal(plain.q, result.q)
+    np.testing.assert_allclose(plain.q, result.q, rtol=0, atol=1e-9)  # compiled, the same path
 
 
 def test_step_and_solve_take_their_options_by_keyword(panda: mujoco.MjModel) -> None:

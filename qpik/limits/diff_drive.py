@@ -22,8 +22,10 @@ TRACK_WIDTH = "track_width"
 """A model carries the distance between its wheels [m] as ``<numeric name="track_width">``."""
 
 
-_NO_SLIP = ("no slip",)
-_WHEELS = ("left wheel forward", "right wheel forward", "left wheel back", "right wheel back")
+NO_SLIP = ("no slip",)
+"""The label of the no-slip equality row."""
+WHEELS = ("left wheel forward", "right wheel forward", "left wheel back", "right wheel back")
+"""The labels of the four wheel-speed inequality rows, in their order."""
 
 
 class BaseVelocity(NamedTuple):
@@ -142,7 +144,7 @@ class DiffDriveBase(Limit):
         theta = config.data.qpos[self._yaw_qpos]
         matrix = np.zeros((1, self._nv))
         matrix[0, self.dofs[:2]] = -np.sin(theta), np.cos(theta)
-        return Equality(matrix, np.zeros(1), _NO_SLIP)
+        return Equality(matrix, np.zeros(1), NO_SLIP)
 
     def inequality(self, config: Configuration, dt: float) -> Inequality | None:
         if self.max_wheel_speed is None:
@@ -154,7 +156,7 @@ class DiffDriveBase(Limit):
         )
         matrix = np.zeros((4, self._nv))
         matrix[:, self.dofs] = np.vstack([wheels, -wheels])
-        return Inequality(matrix, np.full(4, radius * self.max_wheel_speed * dt), _WHEELS)
+        return Inequality(matrix, np.full(4, radius * self.max_wheel_speed * dt), WHEELS)
 
     def velocity(self, q: npt.ArrayLike, dq: npt.ArrayLike, dt: float) -> BaseVelocity:
         r"""The base's velocity in the step ``dq`` ``(nv,)`` from ``q`` ``(nq,)`` over ``dt`` [s].
