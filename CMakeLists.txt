@@ -100,9 +100,13 @@ nanobind_add_module(_core NB_STATIC
   src/module.cpp
   src/plan.cpp
   src/solve.cpp
+  src/se3.cpp
   src/tasks/pose.cpp
   src/tasks/posture.cpp
   src/tasks/base_heading.cpp
+  src/tasks/com.cpp
+  src/tasks/damping.cpp
+  src/tasks/relative_pose.cpp
   src/limits/joint_position.cpp
   src/limits/joint_velocity.cpp
   src/limits/diff_drive.cpp)

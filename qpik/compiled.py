@@ -38,8 +38,11 @@ from .limits.limit import Bounds, Equality, Inequality, Limit
 from .methods import Solution
 from .problem import Problem
 from .tasks.base_heading import BaseHeadingTask
+from .tasks.com import ComTask
+from .tasks.damping import DampingTask
 from .tasks.pose import PoseTask
 from .tasks.posture import PostureTask
+from .tasks.relative_pose import RelativePoseTask
 from .tasks.task import Task
 
 _REINSTALL = "reinstall qpik: pip install -e . --force-reinstall --no-deps (or pip install qpik)"
@@ -72,7 +75,7 @@ AVAILABLE = _core is not None
 SMALLEST_DT = 1e-9
 """As :data:`qpik.step.SMALLEST_DT` (not imported: step.py imports this module)."""
 
-_TASKS = (PoseTask, PostureTask, BaseHeadingTask)
+_TASKS = (PoseTask, PostureTask, BaseHeadingTask, ComTask, DampingTask, RelativePoseTask)
 _LIMITS = (JointPositionLimit, JointVelocityLimit, DiffDriveBase)
 _KINDS = {"body": int(mujoco.mjtObj.mjOBJ_BODY), "site": int(mujoco.mjtObj.mjOBJ_SITE)}
 _KINDS["geom"] = int(mujoco.mjtObj.mjOBJ_GEOM)
@@ -110,26 +113,11 @@ def eligible(
 
 
 def _kernel_takes(item: Task | Limit) -> bool:
-    """Whether the item's kernel computes what its Python class does: a posture weighing only
-    degrees of freedom whose Jacobian row is the identity's (hinges, slides, a free joint's
-    translation), a position limit without limited ball joints."""
-    if type(item) is PostureTask:
-        return not _rotations(item.model)[item._rows].any()
+    """Whether the item's kernel computes what its Python class does: a position limit without
+    limited ball joints."""
     if type(item) is JointPositionLimit:
         return len(item.ball_joints) == 0
     return True
-
-
-def _rotations(model: mujoco.MjModel) -> np.ndarray:
-    """``(nv,)``: True at the rotational degrees of freedom of ball and free joints."""
-    rotation = np.zeros(model.nv, dtype=bool)
-    for joint in range(model.njnt):
-        start, kind = int(model.jnt_dofadr[joint]), int(model.jnt_type[joint])
-        if kind == mujoco.mjtJoint.mjJNT_BALL:
-            rotation[start : start + 3] = True
-        elif kind == mujoco.mjtJoint.mjJNT_FREE:
-            rotation[start + 3 : start + 6] = True
-    return rotation
 
 
 class CompiledStep:
@@ -209,7 +197,10 @@ class _Plan:
         self.poses: list[tuple[int, PoseTask]] = []
         self.postures: list[tuple[int, PostureTask]] = []
         self.headings: list[tuple[int, BaseHeadingTask]] = []
+        self.centres: list[tuple[int, ComTask]] = []
+        self.relatives: list[tuple[int, RelativePoseTask]] = []
         self.frames: list[tuple[str, str]] = []
+        self.relative_frames: list[tuple[str, str, str, str]] = []
         self.seen: list[object] = []
         for index, task in enumerate(tasks):
             self.seen.append(_UNSET)
@@ -226,8 +217,28 @@ class _Plan:
             elif type(task) is PostureTask:
                 if task.model is not model:
                     raise ValueError("a posture task of another model")
-                core.add_posture(task.cost, task.gain)
+                rotations = task._rotations if task._weighs_rotations else []
+                core.add_posture(task.cost, task.gain, np.asarray(rotations, dtype=np.intc))
                 self.postures.append((index, task))
+            elif type(task) is ComTask:
+                core.add_com(task.cost, task.gain)
+                self.centres.append((index, task))
+            elif type(task) is DampingTask:
+                if task.model is not model:
+                    raise ValueError("a damping task of another model")
+                core.add_damping(task.cost)
+            elif type(task) is RelativePoseTask:
+                self.relative_frames.append((task.frame, task.kind, task.root, task.root_kind))
+                core.add_relative_pose(
+                    _KINDS[task.kind],
+                    frame_id(model, task.frame, task.kind),
+                    _KINDS[task.root_kind],
+                    frame_id(model, task.root, task.root_kind),
+                    task.cost,
+                    task.gain,
+                    task.has_orientation,
+                )
+                self.relatives.append((index, task))
             else:
                 assert type(task) is BaseHeadingTask
                 core.add_base_heading(
@@ -307,6 +318,23 @@ class _Plan:
                 seen[index] = target
             if task.frame is not frame or task.kind is not kind:
                 return False
+        for (index, relative), frames in zip(self.relatives, self.relative_frames, strict=True):
+            target = relative._transform_target_to_root
+            if target is not seen[index]:
+                if target is None:
+                    return False
+                quaternion = np.empty(4)
+                mujoco.mju_mat2Quat(quaternion, target[:3, :3].flatten())
+                core.set_relative_pose_target(index, target, quaternion)
+                seen[index] = target
+            if (relative.frame, relative.kind, relative.root, relative.root_kind) != frames:
+                return False
+        for index, centre in self.centres:
+            if centre._target is not seen[index]:
+                if centre._target is None:
+                    return False
+                core.set_com_target(index, centre._target)
+                seen[index] = centre._target
         for index, posture in self.postures:
             if posture._target is not seen[index]:
                 core.set_posture_target(index, posture._target)
@@ -585,19 +613,22 @@ def compiled_solve(
         return None
     goals = plan.goals
     if goals is None:
+        poses: list[tuple[int, PoseTask | RelativePoseTask]] = [*plan.poses, *plan.relatives]
         goals = plan.goals = (
-            np.array([i for i, _ in plan.poses], dtype=np.intc),
-            [t.has_position for _, t in plan.poses],
-            [t.has_orientation for _, t in plan.poses],
+            np.array([i for i, _ in poses], dtype=np.intc),
+            [t.has_position for _, t in poses],
+            [t.has_orientation for _, t in poses],
             np.array([i for i, _ in plan.headings], dtype=np.intc),
+            np.array([i for i, _ in plan.centres], dtype=np.intc),
             *_restart_joints(config.model),
         )
-    pose_tasks, position, orientation, headings, restart_qpos, low, high = goals
+    pose_tasks, position, orientation, headings, centres, restart_qpos, low, high = goals
     found = plan.core.solve(
         pose_tasks,
         position,
         orientation,
         headings,
+        centres,
         tolerance[0],
         tolerance[1],
         restart_qpos,

@@ -20,6 +20,18 @@ struct State {
   double dt;
 };
 
+// A body, site or geom (kind an mjtObj) of the model.
+struct Frame {
+  int kind, id;
+  // Its world position (3) and rotation matrix (9, row-major) in the data.
+  void pose(const mjData* data, const double** position, const double** rotation) const;
+  // Its world Jacobian rows, linear and angular (each 3 x nv).
+  void jacobian(const State& state, double* linear, double* angular) const;
+};
+
+// J_r⁻¹(φ) (3 x 3, row-major): log(exp(φ) exp(x)) ≈ φ + J_r⁻¹(φ) x.
+void right_jacobian_inverse(const double* phi, double* out);
+
 // A task: error e (size rows) and Jacobian J (size x nv), weighted as Task._weigh does:
 // A = W J and b = g W e on the rows of nonzero cost.
 class TaskKernel {
@@ -64,8 +76,22 @@ std::unique_ptr<TaskKernel> pose_task(int kind, int id, std::vector<double> cost
                                       bool has_orientation);
 void set_pose_target(TaskKernel& task, const double* position, const double* quaternion);
 
-std::unique_ptr<TaskKernel> posture_task(int nq, std::vector<double> cost, double gain);
+std::unique_ptr<TaskKernel> posture_task(int nq, std::vector<double> cost, double gain,
+                                         std::vector<int> rotations);
 void set_posture_target(TaskKernel& task, const double* q);
+
+std::unique_ptr<TaskKernel> com_task(std::vector<double> cost, double gain);
+void set_com_target(TaskKernel& task, const double* xyz);
+// √(Σ e_i²) [m] over the rows the ComTask weighs (what solve() judges convergence on).
+double com_goal_error(TaskKernel& task, const State& state);
+
+std::unique_ptr<TaskKernel> damping_task(std::vector<double> cost);
+
+std::unique_ptr<TaskKernel> relative_pose_task(int nv, Frame frame, Frame root,
+                                               std::vector<double> cost, double gain,
+                                               bool has_orientation);
+void set_relative_pose_target(TaskKernel& task, const double* position,
+                              const double* quaternion);
 
 std::unique_ptr<TaskKernel> base_heading_task(const int* dofs, const int* qpos, double cost,
                                               double bearing_gain, double heading_gain,
@@ -143,10 +169,11 @@ namespace qpik {
 
 // What solve() iterates to: the plan's goal tasks and the tolerances on their errors.
 struct Goals {
-  std::vector<int> poses;          // plan task indices of PoseTasks
+  std::vector<int> poses;          // plan task indices of PoseTasks and RelativePoseTasks
   std::vector<char> position;      // whether each weighs its position
   std::vector<char> orientation;   // and its orientation
   std::vector<int> headings;       // plan task indices of BaseHeadingTasks
+  std::vector<int> centres;        // plan task indices of ComTasks
   double position_tol = 1e-5, orientation_tol = 1e-5;
 };
 

@@ -45,9 +45,18 @@ class PyPlan {
   void add_pose(int kind, int id, const Doubles& cost, double gain, bool has_orientation) {
     plan_.add_task(qpik::pose_task(kind, id, doubles(cost), gain, has_orientation));
   }
-  void add_posture(const Doubles& cost, double gain) {
+  void add_posture(const Doubles& cost, double gain, const Ints& rotations) {
     const mjModel* m = plan_.model();
-    plan_.add_task(qpik::posture_task(m->nq, doubles(cost), gain));
+    plan_.add_task(qpik::posture_task(m->nq, doubles(cost), gain, ints(rotations)));
+  }
+  void add_com(const Doubles& cost, double gain) {
+    plan_.add_task(qpik::com_task(doubles(cost), gain));
+  }
+  void add_damping(const Doubles& cost) { plan_.add_task(qpik::damping_task(doubles(cost))); }
+  void add_relative_pose(int kind, int id, int root_kind, int root_id, const Doubles& cost,
+                         double gain, bool has_orientation) {
+    plan_.add_task(qpik::relative_pose_task(plan_.model()->nv, {kind, id}, {root_kind, root_id},
+                                            doubles(cost), gain, has_orientation));
   }
   void add_base_heading(const Ints& dofs, const Ints& qpos, double cost, double bearing_gain,
                         double heading_gain, double blend_radius) {
@@ -92,6 +101,14 @@ class PyPlan {
     const double position[3] = {t[3], t[7], t[11]};
     qpik::set_pose_target(plan_.task(index), position, quaternion.data());
   }
+  void set_relative_pose_target(int index, const Matrix& target, const Doubles& quaternion) {
+    const double* t = target.data();
+    const double position[3] = {t[3], t[7], t[11]};
+    qpik::set_relative_pose_target(plan_.task(index), position, quaternion.data());
+  }
+  void set_com_target(int index, const Doubles& xyz) {
+    qpik::set_com_target(plan_.task(index), xyz.data());
+  }
   void set_posture_target(int index, const Doubles& q) {
     qpik::set_posture_target(plan_.task(index), q.data());
   }
@@ -110,7 +127,7 @@ class PyPlan {
 
   nb::dict solve(const Ints& pose_tasks, const std::vector<bool>& position,
                  const std::vector<bool>& orientation, const Ints& heading_tasks,
-                 double position_tol, double orientation_tol, const Ints& restart_qpos,
+                 const Ints& com_tasks, double position_tol, double orientation_tol, const Ints& restart_qpos,
                  const Doubles& restart_low, const Doubles& restart_high, int restarts,
                  double dt, double damping, std::optional<Doubles> adaptive, int max_iters,
                  double deadline, nb::callable draw) {
@@ -119,6 +136,7 @@ class PyPlan {
     goals.position.assign(position.begin(), position.end());
     goals.orientation.assign(orientation.begin(), orientation.end());
     goals.headings = ints(heading_tasks);
+    goals.centres = ints(com_tasks);
     goals.position_tol = position_tol, goals.orientation_tol = orientation_tol;
     qpik::Restarts starts{ints(restart_qpos), doubles(restart_low), doubles(restart_high),
                           restarts};
@@ -203,12 +221,17 @@ NB_MODULE(_core, module) {
       .def(nb::init<std::uintptr_t, std::uintptr_t>(), nb::arg("model"), nb::arg("data"))
       .def("add_pose", &PyPlan::add_pose)
       .def("add_posture", &PyPlan::add_posture)
+      .def("add_com", &PyPlan::add_com)
+      .def("add_damping", &PyPlan::add_damping)
+      .def("add_relative_pose", &PyPlan::add_relative_pose)
       .def("add_base_heading", &PyPlan::add_base_heading)
       .def("add_joint_position", &PyPlan::add_joint_position)
       .def("add_joint_velocity", &PyPlan::add_joint_velocity)
       .def("add_diff_drive", &PyPlan::add_diff_drive)
       .def("finish", &PyPlan::finish)
       .def("set_pose_target", &PyPlan::set_pose_target)
+      .def("set_relative_pose_target", &PyPlan::set_relative_pose_target)
+      .def("set_com_target", &PyPlan::set_com_target)
       .def("set_posture_target", &PyPlan::set_posture_target)
       .def("set_heading_goal", &PyPlan::set_heading_goal)
       .def("step", &PyPlan::step, nb::arg("dt"), nb::arg("damping"),

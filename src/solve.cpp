@@ -19,7 +19,7 @@ void integrate(const mjModel* model, mjData* data, const double* dq) {
   mj_comPos(model, data);
 }
 
-// Position: ‖e_p‖ of the tasks that weigh it; orientation: ‖e_R‖ likewise, and |η| of headings.
+// Position: ‖e_p‖ of the tasks that weigh it and the ComTasks' weighed rows; orientation: ‖e_R‖ likewise, and |η| of headings.
 void goal_errors(Plan& plan, const Goals& goals, double* errors, double* scratch) {
   const State state{plan.model(), plan.data(), 0.0};
   double position = 0.0, orientation = 0.0;
@@ -28,6 +28,9 @@ void goal_errors(Plan& plan, const Goals& goals, double* errors, double* scratch
     if (goals.position[i]) position = std::fmax(position, std::hypot(scratch[0], scratch[1], scratch[2]));
     if (goals.orientation[i])
       orientation = std::fmax(orientation, std::hypot(scratch[3], scratch[4], scratch[5]));
+  }
+  for (int index : goals.centres) {
+    position = std::fmax(position, com_goal_error(plan.task(index), state));
   }
   for (int index : goals.headings) {
     orientation = std::fmax(orientation, std::fabs(heading_error(plan.task(index), state)));

@@ -86,13 +86,19 @@ def assert_same_step(
     limits: list[qpik.Limit],
     dt: float = 0.01,
     damping: object = 1e-2,
+    conditioned: bool = False,
 ) -> qpik.StepResult:
+    """The step, its errors and its problem equal the reference's to 1e-12; ``conditioned``
+    allows the step itself the rounding of a backward-stable solve, κ(H) ε of it (the problems
+    must still agree to 1e-12)."""
     assert compiled.plan_for(config, tasks, limits) is not None, "must take the compiled path"
     result = qpik.step(config, tasks, dt, limits, damping=damping)  # type: ignore[arg-type]
     dq, errors, problem = reference(config, tasks, limits, dt, damping)
     python = step_with(config, tasks, limits, step_options(dt, damping, "qp", "daqp", None))
     assert sorted(map(str, result.active)) == sorted(map(str, python.active))
     scale = max(1.0, float(np.abs(dq).max()))  # 1e-12 of the step, or absolute below 1
+    if conditioned:
+        scale *= max(1.0, float(np.linalg.cond(problem.hessian)) * np.finfo(float).eps / TOL)
     np.testing.assert_allclose(result.dq, dq, rtol=0, atol=TOL * scale)
     for ours, theirs in zip(result.task_errors, errors, strict=True):
         np.testing.assert_allclose(ours, theirs, rtol=0, atol=TOL)
@@ -470,13 +476,6 @@ def test_daqp_solves_in_the_plans_arena(robot: str) -> None:
 
 
 def test_what_a_kernel_does_not_cover_takes_the_python_path() -> None:
-    model = qpik.load_robot("quad_panda")
-    config = qpik.Configuration(model)
-    hand = qpik.PoseTask("arm1_ee")
-    hand.set_target_from_configuration(config)
-    weighed = qpik.PostureTask(model, free_joints=True)  # rotation rows J_l^-1, not identity
-    assert compiled.plan_for(config, [hand, weighed], []) is None
-    assert compiled.plan_for(config, [hand, qpik.PostureTask(model)], []) is not None
     ball = mujoco.MjModel.from_xml_string(
         '<mujoco><worldbody><body><joint type="ball" range="0 30"/><geom size="0.1"/>'
         '<site name="tip" pos="0 0 0.3"/></body></worldbody></mujoco>'
@@ -486,3 +485,144 @@ def test_what_a_kernel_does_not_cover_takes_the_python_path() -> None:
     limit = qpik.JointPositionLimit(ball)
     assert compiled.plan_for(qpik.Configuration(ball), [tip], [limit]) is None
     assert not compiled.eligible([qpik.PoseTask("tip", priority=1)], [])
+
+
+BALLS = """
+<mujoco><worldbody>
+  <body name="base"><freejoint name="root"/><geom size="0.1"/>
+    <body name="upper" pos="0 0 0.2"><joint name="shoulder" type="ball"/><geom size="0.05"/>
+      <body name="lower" pos="0 0 0.3"><joint name="elbow" type="hinge" axis="0 1 0"
+          range="-2 2"/><geom size="0.04"/>
+        <body name="hand" pos="0 0 0.3"><joint name="wrist" type="ball"/><geom size="0.03"/>
+          <site name="tip" pos="0.05 0 0.1"/></body></body></body></body>
+</worldbody></mujoco>
+"""
+
+
+def whole_body_tasks(
+    config: qpik.Configuration,
+    rng: np.random.Generator,
+    frame: tuple[str, str],
+    root: tuple[str, str],
+) -> list[qpik.Task]:
+    """A RelativePoseTask, a ComTask, a DampingTask and a posture weighing every rotation."""
+    model = config.model
+    relative = qpik.RelativePoseTask(
+        *frame,  # type: ignore[arg-type]
+        *root,  # type: ignore[arg-type]
+        position_cost=rng.uniform(0.5, 2.0, 3),
+        orientation_cost=[0.0, rng.uniform(0.1, 1.0)][int(rng.integers(2))],
+        gain=rng.uniform(0.3, 1.0),
+    )
+    nearby = qpik.Configuration(model, config.q)
+    nearby.integrate(rng.uniform(-0.3, 0.3, model.nv))
+    relative.set_target(relative.relative_pose(nearby))
+    com = qpik.ComTask(cost=[1.0, rng.uniform(0.5, 2.0), 0.0], gain=rng.uniform(0.3, 1.0))
+    com.set_target(nearby.data.subtree_com[0])
+    posture = qpik.PostureTask(
+        model, cost=rng.uniform(0.0, 0.1, model.nv), gain=rng.uniform(0.3, 1.0), free_joints=True
+    )
+    posture.set_target(nearby.q)
+    damping = qpik.DampingTask(model, cost=rng.uniform(0.0, 0.05, model.nv))
+    return [relative, com, posture, damping]
+
+
+@pytest.mark.parametrize("limits", ["none", "binding"])
+def test_whole_body_tasks_on_ball_and_free_joints_equal_the_reference(limits: str) -> None:
+    model = mujoco.MjModel.from_xml_string(BALLS)
+    rng = np.random.default_rng(23 + len(limits))
+    config = qpik.Configuration(model)
+    binding = 0
+    for index in range(12):
+        q = random_configuration(model, rng)
+        q[3:7] = rng.normal(size=4)
+        q[3:7] /= np.linalg.norm(q[3:7])
+        config.update(q)
+        tasks = whole_body_tasks(config, rng, ("tip", "site"), ("upper", "body"))
+        chosen = [qpik.JointVelocityLimit(model, 0.5)] if limits == "binding" else []
+        damping = "adaptive" if index % 4 == 3 else rng.uniform(1e-3, 0.1)
+        result = assert_same_step(config, tasks, chosen, damping=damping)
+        binding += bool(result.active)
+    if limits == "binding":
+        assert binding >= 6
+
+
+@pytest.mark.parametrize("limits", list(LIMITS))
+def test_the_humanoid_problem_equals_the_reference(limits: str) -> None:
+    model = qpik.load_robot("humanoid")
+    rng = np.random.default_rng(29 + len(limits))
+    config = qpik.Configuration(model)
+    binding = 0
+    for index in range(10):
+        q = random_configuration(model, rng)
+        q[3:7] = [1.0, *rng.uniform(-0.2, 0.2, 3)]
+        q[3:7] /= np.linalg.norm(q[3:7])
+        config.update(q)
+        feet = [qpik.PoseTask(foot, "site", 10.0, 10.0) for foot in ("left_foot", "right_foot")]
+        for foot in feet:
+            foot.set_target(near_pose(config, foot.frame, "site", rng, 0.05))
+        tasks = [*feet, *whole_body_tasks(config, rng, ("right_hand", "site"), ("torso", "body"))]
+        chosen = LIMITS[limits](model)
+        if limits == "binding":
+            chosen[1] = qpik.JointVelocityLimit(
+                model,
+                {"root": (0.5, 1.0)} | {model.joint(j).name: 0.5 for j in range(1, model.njnt)},
+            )
+        damping = "adaptive" if index % 4 == 3 else rng.uniform(1e-3, 0.1)
+        result = assert_same_step(config, tasks, chosen, damping=damping, conditioned=True)
+        binding += bool(result.active)
+    if limits == "binding":
+        assert binding >= 5
+
+
+def test_com_and_relative_targets_between_steps_are_seen() -> None:
+    model = qpik.load_robot("humanoid")
+    config = qpik.Configuration(model)
+    rng = np.random.default_rng(31)
+    com = qpik.ComTask(cost=[1.0, 1.0, 0.0])
+    hand = qpik.RelativePoseTask("right_hand", "site", "torso", "body")
+    for _ in range(4):
+        com.set_target(config.data.subtree_com[0] + rng.uniform(-0.02, 0.02, 3))
+        pose = hand.relative_pose(config)
+        pose[:3, 3] += rng.uniform(-0.05, 0.05, 3)
+        hand.set_target(pose)
+        result = assert_same_step(config, [com, hand], [qpik.JointPositionLimit(model)])
+        config.integrate(result.dq)
+    hand.root = "pelvis"  # a public setting: the plan is rebuilt
+    assert_same_step(config, [com, hand], [])
+
+
+def test_missing_com_and_relative_targets_raise_as_in_python() -> None:
+    config = qpik.Configuration(qpik.load_robot("humanoid"))
+    with pytest.raises(qpik.InvalidTarget, match="ComTask has no target"):
+        qpik.step(config, [qpik.ComTask()], 0.01)
+    hand = qpik.RelativePoseTask("right_hand", "site", "torso", "body")
+    with pytest.raises(qpik.InvalidTarget, match="RelativePoseTask on site 'right_hand'"):
+        qpik.step(config, [hand], 0.01)
+    with pytest.raises(qpik.InvalidFrame, match="no body named 'nope'"):
+        qpik.step(config, [qpik.RelativePoseTask("right_hand", "site", "nope", "body")], 0.01)
+
+
+class PythonCom(qpik.ComTask):
+    """A subclass: the compiled path leaves it to Python."""
+
+
+def test_compiled_solve_with_com_and_relative_goals_equals_the_python_loop() -> None:
+    model = qpik.load_robot("humanoid")
+    start = qpik.Configuration(model)
+    results = []
+    for com in (qpik.ComTask(cost=[1.0, 1.0, 0.0]), PythonCom(cost=[1.0, 1.0, 0.0])):
+        com.set_target(start.data.subtree_com[0] + [0.03, -0.02, 0.0])
+        hand = qpik.RelativePoseTask("right_hand", "site", "torso", "body")
+        pose = hand.relative_pose(start)
+        pose[:3, 3] += [0.05, 0.0, 0.05]
+        hand.set_target(pose)
+        damping = qpik.DampingTask(model, cost=1e-3)  # a posture would pull against the goals
+        config = qpik.Configuration(model)
+        limits = [qpik.JointPositionLimit(model), qpik.JointVelocityLimit(model)]
+        results.append(qpik.solve(config, [com, hand, damping], limits, tol=1e-6, max_iters=80))
+    ours, theirs = results
+    assert (ours.iterations, ours.converged) == (theirs.iterations, theirs.converged)
+    assert ours.converged
+    np.testing.assert_allclose(ours.trajectory, theirs.trajectory, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(ours.error_history, theirs.error_history, rtol=0, atol=1e-9)

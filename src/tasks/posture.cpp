@@ -1,4 +1,5 @@
-// PostureTask: e = q_target ⊖ q (mj_differentiatePos), J = I.
+// PostureTask: e = q_target ⊖ q (mj_differentiatePos),
+// J = blockdiag(I, …, J_l⁻¹(φ_j), …) with J_l⁻¹(φ) = J_r⁻¹(φ)ᵀ on each ball or free rotation.
 #include "core.h"
 
 namespace qpik {
@@ -6,8 +7,8 @@ namespace {
 
 class PostureTask final : public TaskKernel {
  public:
-  PostureTask(int nq, std::vector<double> cost, double gain)
-      : TaskKernel(std::move(cost), gain, true), target_(nq) {}
+  PostureTask(int nq, std::vector<double> cost, double gain, std::vector<int> rotations)
+      : TaskKernel(std::move(cost), gain, true), target_(nq), rotations_(std::move(rotations)) {}
 
   void set_target(const double* q) {
     mju_copy(target_.data(), q, static_cast<int>(target_.size()));
@@ -17,20 +18,29 @@ class PostureTask final : public TaskKernel {
     mj_differentiatePos(state.model, error, 1.0, state.data->qpos, target_.data());
   }
 
-  void jacobian(const State& state, const double*, double* jacobian) override {
+  void jacobian(const State& state, const double* error, double* jacobian) override {
     const int nv = state.model->nv;
     mju_zero(jacobian, nv * nv);
     for (int i = 0; i < nv; ++i) jacobian[i * nv + i] = 1.0;
+    for (int dof : rotations_) {
+      double inverse[9];
+      right_jacobian_inverse(error + dof, inverse);
+      for (int r = 0; r < 3; ++r) {
+        for (int c = 0; c < 3; ++c) jacobian[(dof + r) * nv + dof + c] = inverse[c * 3 + r];
+      }
+    }
   }
 
  private:
   std::vector<double> target_;
+  std::vector<int> rotations_;  // first DOF of each rotation weighed
 };
 
 }  // namespace
 
-std::unique_ptr<TaskKernel> posture_task(int nq, std::vector<double> cost, double gain) {
-  return std::make_unique<PostureTask>(nq, std::move(cost), gain);
+std::unique_ptr<TaskKernel> posture_task(int nq, std::vector<double> cost, double gain,
+                                         std::vector<int> rotations) {
+  return std::make_unique<PostureTask>(nq, std::move(cost), gain, std::move(rotations));
 }
 
 void set_posture_target(TaskKernel& task, const double* q) {

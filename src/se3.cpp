@@ -1,0 +1,45 @@
+// Frames and the SO(3) maths the kernels share.
+#include <cmath>
+
+#include "core.h"
+
+namespace qpik {
+
+// J_r⁻¹(φ) = I + ½[φ]× + (1/θ² − cot(θ/2)/(2θ)) [φ]×², θ = ‖φ‖, series 1/12 + θ²/720 near 0.
+void right_jacobian_inverse(const double* phi, double* out) {
+  const double x = phi[0], y = phi[1], z = phi[2];
+  const double squared = x * x + y * y + z * z;
+  const double theta = std::sqrt(squared);
+  const double coefficient = theta < 1e-4
+                                 ? 1.0 / 12.0 + squared / 720.0
+                                 : 1.0 / squared - 1.0 / (2.0 * theta * std::tan(0.5 * theta));
+  // [φ]×² = φφᵀ − ‖φ‖² I
+  const double diagonal = 1.0 - coefficient * squared;
+  const double xy = coefficient * x * y, xz = coefficient * x * z, yz = coefficient * y * z;
+  const double matrix[9] = {diagonal + coefficient * x * x, xy - 0.5 * z, xz + 0.5 * y,
+                            xy + 0.5 * z, diagonal + coefficient * y * y, yz - 0.5 * x,
+                            xz - 0.5 * y, yz + 0.5 * x, diagonal + coefficient * z * z};
+  for (int i = 0; i < 9; ++i) out[i] = matrix[i];
+}
+
+void Frame::pose(const mjData* d, const double** position, const double** rotation) const {
+  if (kind == mjOBJ_BODY) {
+    *position = d->xpos + 3 * id, *rotation = d->xmat + 9 * id;
+  } else if (kind == mjOBJ_SITE) {
+    *position = d->site_xpos + 3 * id, *rotation = d->site_xmat + 9 * id;
+  } else {
+    *position = d->geom_xpos + 3 * id, *rotation = d->geom_xmat + 9 * id;
+  }
+}
+
+void Frame::jacobian(const State& state, double* linear, double* angular) const {
+  if (kind == mjOBJ_BODY) {
+    mj_jacBody(state.model, state.data, linear, angular, id);
+  } else if (kind == mjOBJ_SITE) {
+    mj_jacSite(state.model, state.data, linear, angular, id);
+  } else {
+    mj_jacGeom(state.model, state.data, linear, angular, id);
+  }
+}
+
+}  // namespace qpik
