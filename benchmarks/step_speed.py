@@ -1,7 +1,10 @@
 """Median time of one differential-IK step (step + integrate): qpik against mink and PlaCo.
 
 qpik and mink get the same MuJoCo model, the same pose targets moving on circles, a posture
-task, joint position limits and the model's joint speed limits, and daqp; qpik's damping λ is
+task, joint position limits and the model's joint speed limits, and daqp (the humanoid also
+holds its feet where they start, cost 10, and its centre of mass over them, cost [1, 1, 0], its
+posture weighing the joints only; mink's VelocityLimit takes no free joint, so its floating
+base has no speed limit); qpik's damping λ is
 mink's damping λ² (mink adds its damping to H linearly). PlaCo (pinocchio, its own QP) gets
 robots/NAME.urdf, the same kinematics, with the same targets, posture weight, joint and speed
 limits; it runs where a URDF exists (not quad_panda). "core" is qpik's compiled core alone on
@@ -35,13 +38,18 @@ ROBOTS_DIR = Path(__file__).resolve().parents[1] / "robots"
 DT = 0.01
 DAMPING = 1e-2
 POSTURE_COST = 1e-2
+FEET = ("left_foot", "right_foot")
+FOOT_COST = 10.0
+COM_COST = [1.0, 1.0, 0.0]
+BALANCE_POSTURE_COST = 1e-3
 
 
 @dataclass
 class Case:
     name: str
     robot: str
-    frames: list[tuple[str, str, float]]  # frame, kind, orientation cost
+    frames: list[tuple[str, str, float]]  # frame, kind, orientation cost (targets moving)
+    balance: bool = False  # feet held, centre of mass over them, posture on the joints only
 
 
 CASES = [
@@ -58,6 +66,12 @@ CASES = [
             ("torso", "body", 1.0),
             ("arm1_link4", "body", 0.0),
         ],
+    ),
+    Case(
+        "(d) humanoid, 37 DOF: hand + feet + CoM + posture",
+        "humanoid",
+        [("right_hand", "site", 1.0)],
+        balance=True,
     ),
 ]
 
@@ -78,21 +92,47 @@ def targets(config: qpik.Configuration, frames: list[tuple[str, str, float]], n:
     return sequence
 
 
-def speed_limits(model: mujoco.MjModel) -> dict[str, float]:
+def speed_limits(model: mujoco.MjModel) -> dict[str, np.ndarray]:
+    """qpik's default speed limits per joint, one per degree of freedom [rad/s or m/s]."""
     limit = qpik.JointVelocityLimit(model)
-    return {
-        model.joint(j).name: float(v) for j, v in zip(limit.joints, limit.max_velocity, strict=True)
-    }
+    by_dof = dict(zip(np.asarray(limit.dofs).tolist(), limit.max_velocity.tolist(), strict=True))
+    widths = {mujoco.mjtJoint.mjJNT_FREE: 6, mujoco.mjtJoint.mjJNT_BALL: 3}
+    speeds = {}
+    for joint in limit.joints:
+        start = int(model.jnt_dofadr[joint])
+        width = widths.get(model.jnt_type[joint], 1)
+        speeds[model.joint(joint).name] = np.array([by_dof[d] for d in range(start, start + width)])
+    return speeds
+
+
+def posture_cost(case: Case, model: mujoco.MjModel) -> float | list[float]:
+    """The posture's cost: on the joints only (not the floating base) for a balancing case."""
+    return [0.0] * 6 + [BALANCE_POSTURE_COST] * (model.nv - 6) if case.balance else POSTURE_COST
+
+
+def qpik_tasks(case: Case, config: qpik.Configuration) -> list[qpik.Task]:
+    """The moving frames' pose tasks first (in ``case.frames``' order), then the rest."""
+    model = config.model
+    tasks: list[qpik.Task] = [
+        qpik.PoseTask(frame, kind, orientation_cost=cost)  # type: ignore[arg-type]
+        for frame, kind, cost in case.frames
+    ]
+    if case.balance:
+        for foot in FEET:
+            task = qpik.PoseTask(foot, "site", FOOT_COST, FOOT_COST)
+            task.set_target_from_configuration(config)
+            tasks.append(task)
+        com = qpik.ComTask(cost=COM_COST)
+        com.set_target(config.data.subtree_com[0])
+        tasks.append(com)
+    tasks.append(qpik.PostureTask(model, cost=posture_cost(case, model)))
+    return tasks
 
 
 def qpik_loop(case: Case, poses: list) -> Callable[[int], None]:
     model = qpik.load_robot(case.robot)
     config = qpik.Configuration(model)
-    tasks: list[qpik.Task] = [
-        qpik.PoseTask(frame, kind, orientation_cost=cost)  # type: ignore[arg-type]
-        for frame, kind, cost in case.frames
-    ]
-    tasks.append(qpik.PostureTask(model, cost=POSTURE_COST))
+    tasks = qpik_tasks(case, config)
     limits = [qpik.JointPositionLimit(model), qpik.JointVelocityLimit(model)]
     state = {"k": 0}
 
@@ -114,16 +154,13 @@ def core_loop(case: Case, poses: list) -> Callable[[int], None] | None:
         return None
     model = qpik.load_robot(case.robot)
     config = qpik.Configuration(model)
-    tasks: list[qpik.Task] = [
-        qpik.PoseTask(frame, kind, orientation_cost=cost)  # type: ignore[arg-type]
-        for frame, kind, cost in case.frames
-    ]
-    tasks.append(qpik.PostureTask(model, cost=POSTURE_COST))
-    for task in tasks[:-1]:
+    tasks = qpik_tasks(case, config)
+    for task in tasks[: len(case.frames)]:
         task.set_target_from_configuration(config)  # type: ignore[attr-defined]
     limits = [qpik.JointPositionLimit(model), qpik.JointVelocityLimit(model)]
     plan = qpik.compiled.plan_for(config, tasks, limits)
-    assert plan is not None
+    if plan is None:  # a task the core does not cover
+        return None
     quaternions = [[qpik.compiled.pose_target(pose)[1] for pose in step] for step in poses]
     state = {"k": 0}
 
@@ -147,9 +184,21 @@ def mink_loop(case: Case, poses: list) -> Callable[[int], None]:
         mink.FrameTask(frame, kind, position_cost=1.0, orientation_cost=cost)
         for frame, kind, cost in case.frames
     ]
-    posture = mink.PostureTask(model, cost=POSTURE_COST)
+    held: list[mink.Task] = []
+    if case.balance:
+        for foot in FEET:
+            task = mink.FrameTask(foot, "site", position_cost=FOOT_COST, orientation_cost=FOOT_COST)
+            task.set_target_from_configuration(config)
+            held.append(task)
+        com = mink.ComTask(cost=COM_COST)
+        com.set_target(config.data.subtree_com[0].copy())
+        held.append(com)
+    posture = mink.PostureTask(model, cost=posture_cost(case, model))
     posture.set_target_from_configuration(config)
-    limits = [mink.ConfigurationLimit(model), mink.VelocityLimit(model, speed_limits(model))]
+    held.append(posture)
+    free = {model.joint(j).name for j in range(model.njnt) if model.jnt_type[j] == 0}
+    speeds = {name: v for name, v in speed_limits(model).items() if name not in free}
+    limits = [mink.ConfigurationLimit(model), mink.VelocityLimit(model, speeds)]  # no free joints
     se3 = [[mink.SE3.from_matrix(pose) for pose in step] for step in poses]
     state = {"k": 0}
 
@@ -158,7 +207,7 @@ def mink_loop(case: Case, poses: list) -> Callable[[int], None]:
             for task, pose in zip(tasks, se3[state["k"] % len(se3)], strict=True):
                 task.set_target(pose)
             velocity = mink.solve_ik(
-                config, [*tasks, posture], DT, "daqp", damping=DAMPING**2, limits=limits
+                config, [*tasks, *held], DT, "daqp", damping=DAMPING**2, limits=limits
             )
             config.integrate_inplace(velocity, DT)
             state["k"] += 1
@@ -188,7 +237,7 @@ def placo_loop(case: Case, poses: list) -> Callable[[int], None] | None:
     solver.enable_velocity_limits(True)
     solver.dt = DT
     for name, speed in speed_limits(model).items():
-        robot.set_velocity_limit(name, speed)
+        robot.set_velocity_limit(name, float(speed[0]))
     tasks = []
     for frame, _, cost in case.frames:
         task = solver.add_frame_task(frame, robot.get_T_world_frame(frame))
