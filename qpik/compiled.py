@@ -32,6 +32,7 @@ from .configuration import Configuration, frame_id
 from .damping import AdaptiveDamping, resolve_damping
 from .exceptions import CompiledCoreUnavailable, NoSolutionFound, QpikError
 from .limits.diff_drive import NO_SLIP, WHEELS, DiffDriveBase
+from .limits.equality_constraint import EqualityConstraintLimit
 from .limits.joint_position import JointPositionLimit
 from .limits.joint_velocity import JointVelocityLimit
 from .limits.limit import Bounds, Equality, Inequality, Limit
@@ -76,7 +77,12 @@ SMALLEST_DT = 1e-9
 """As :data:`qpik.step.SMALLEST_DT` (not imported: step.py imports this module)."""
 
 _TASKS = (PoseTask, PostureTask, BaseHeadingTask, ComTask, DampingTask, RelativePoseTask)
-_LIMITS = (JointPositionLimit, JointVelocityLimit, DiffDriveBase)
+_LIMITS = (JointPositionLimit, JointVelocityLimit, DiffDriveBase, EqualityConstraintLimit)
+_EQUATIONS = {
+    "connect": int(mujoco.mjtEq.mjEQ_CONNECT),
+    "weld": int(mujoco.mjtEq.mjEQ_WELD),
+    "joint": int(mujoco.mjtEq.mjEQ_JOINT),
+}
 _KINDS = {"body": int(mujoco.mjtObj.mjOBJ_BODY), "site": int(mujoco.mjtObj.mjOBJ_SITE)}
 _KINDS["geom"] = int(mujoco.mjtObj.mjOBJ_GEOM)
 _DAQP_STATUS = {
@@ -269,6 +275,14 @@ class _Plan:
                 dofs = np.asarray(limit.dofs, dtype=np.intc)
                 core.add_joint_velocity(dofs, np.ascontiguousarray(limit.max_velocity))
                 self.bounded.append((index, dofs.astype(int)))
+            elif type(limit) is EqualityConstraintLimit:
+                equations = [
+                    (c.eq_id, _EQUATIONS[c.kind], c.sites, c.rotation) for c in limit.constraints
+                ]
+                core.add_equality_constraint(
+                    np.asarray(equations, dtype=np.intc).reshape(-1), limit.gain
+                )
+                self.equality_sources += tuple((limit.name, row) for row in limit.labels)
             else:
                 assert type(limit) is DiffDriveBase
                 speed = limit.max_wheel_speed

@@ -105,6 +105,14 @@ std::unique_ptr<LimitKernel> joint_position_limit(std::vector<int> qpos, std::ve
                                                   std::vector<double> high, double gain);
 std::unique_ptr<LimitKernel> joint_velocity_limit(std::vector<int> dofs,
                                                   std::vector<double> max_velocity);
+// One equality of EqualityConstraintLimit: its index, mjtEq type, whether it joins sites, and
+// whether a weld constrains rotation (torquescale != 0).
+struct Equation {
+  int id, kind;
+  bool sites, rotation;
+};
+std::unique_ptr<LimitKernel> equality_constraint_limit(int nv, std::vector<Equation> equations,
+                                                       double gain);
 std::unique_ptr<LimitKernel> diff_drive_limit(int nv, const int* dofs, int yaw_qpos,
                                               double wheel_radius, double track_width,
                                               double max_wheel_speed);

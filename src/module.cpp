@@ -71,6 +71,15 @@ class PyPlan {
   void add_joint_velocity(const Ints& dofs, const Doubles& max_velocity) {
     plan_.add_limit(qpik::joint_velocity_limit(ints(dofs), doubles(max_velocity)));
   }
+  // equations: (id, mjtEq type, sites, rotation) of each equality, flattened.
+  void add_equality_constraint(const Ints& equations, double gain) {
+    std::vector<qpik::Equation> list;
+    for (std::size_t i = 0; i + 4 <= equations.shape(0); i += 4) {
+      const int* e = equations.data() + i;
+      list.push_back({e[0], e[1], e[2] != 0, e[3] != 0});
+    }
+    plan_.add_limit(qpik::equality_constraint_limit(plan_.model()->nv, std::move(list), gain));
+  }
   void add_diff_drive(const Ints& dofs, int yaw_qpos, double wheel_radius, double track_width,
                       double max_wheel_speed) {
     plan_.add_limit(qpik::diff_drive_limit(plan_.model()->nv, dofs.data(), yaw_qpos,
@@ -227,6 +236,7 @@ NB_MODULE(_core, module) {
       .def("add_base_heading", &PyPlan::add_base_heading)
       .def("add_joint_position", &PyPlan::add_joint_position)
       .def("add_joint_velocity", &PyPlan::add_joint_velocity)
+      .def("add_equality_constraint", &PyPlan::add_equality_constraint)
       .def("add_diff_drive", &PyPlan::add_diff_drive)
       .def("finish", &PyPlan::finish)
       .def("set_pose_target", &PyPlan::set_pose_target)

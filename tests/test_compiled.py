@@ -8,6 +8,7 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 import pytest
+from test_equality import FOUR_BAR, TWO_ARMS, random_two_arms_q
 
 import qpik
 from qpik import compiled, methods
@@ -626,3 +627,28 @@ def test_compiled_solve_with_com_and_relative_goals_equals_the_python_loop() -> 
     assert ours.converged
     np.testing.assert_allclose(ours.trajectory, theirs.trajectory, rtol=0, atol=1e-9)
     np.testing.assert_allclose(ours.error_history, theirs.error_history, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    "names", [None, ["hands"], ["sites", "mimic", "fixed"], ["loose", "pin"], ["tips", "mimic"]]
+)
+def test_equality_constraints_equal_the_reference(names: list[str] | None) -> None:
+    model = mujoco.MjModel.from_xml_string(FOUR_BAR if names is None else TWO_ARMS)
+    rng = np.random.default_rng(41 + len(names or []))
+    config = qpik.Configuration(model)
+    for index in range(8):
+        if names is not None:
+            config.update(random_two_arms_q(model, rng))
+        else:
+            config.update(rng.uniform(-1.0, 1.0, model.nq))
+        frame = "mid" if names is None else "s1"
+        task = qpik.PoseTask(frame, orientation_cost=0.0 if names is None else 0.5)
+        task.set_target(near_pose(config, frame, "site", rng, 0.1))
+        posture = qpik.PostureTask(model, cost=0.05, free_joints=True)
+        limit = qpik.EqualityConstraintLimit(model, gain=rng.uniform(0.3, 1.0), names=names)
+        limits: list[qpik.Limit] = [limit]  # (a speed limit could not close a random chain)
+        damping = "adaptive" if index % 4 == 3 else rng.uniform(1e-2, 0.1)
+        result = assert_same_step(config, [task, posture], limits, damping=damping)
+        assert result.problem.equality_sources == tuple(
+            (limit.name, label) for label in limit.labels
+        )
