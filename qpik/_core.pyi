@@ -40,7 +40,20 @@ class Plan:
         blend_radius: float,
     ) -> None: ...
     def add_joint_position(
-        self, qpos: np.ndarray, dofs: np.ndarray, low: np.ndarray, high: np.ndarray, gain: float
+        self,
+        qpos: np.ndarray,
+        dofs: np.ndarray,
+        low: np.ndarray,
+        high: np.ndarray,
+        gain: float,
+        ball_qpos: np.ndarray,
+        ball_dofs: np.ndarray,
+        ball_max: np.ndarray,
+        ball_tilt: np.ndarray,
+        ball_band: np.ndarray,
+        margin: float,
+        slide: float,
+        axis_angle: float,
     ) -> None: ...
     def add_joint_velocity(self, dofs: np.ndarray, max_velocity: np.ndarray) -> None: ...
     def add_equality_constraint(self, equations: np.ndarray, gain: float) -> None: ...

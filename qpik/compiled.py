@@ -33,7 +33,7 @@ from .damping import AdaptiveDamping, resolve_damping
 from .exceptions import CompiledCoreUnavailable, NoSolutionFound, QpikError
 from .limits.diff_drive import NO_SLIP, WHEELS, DiffDriveBase
 from .limits.equality_constraint import EqualityConstraintLimit
-from .limits.joint_position import JointPositionLimit
+from .limits.joint_position import BALL_AXIS_ANGLE, BALL_SLIDE, JointPositionLimit
 from .limits.joint_velocity import JointVelocityLimit
 from .limits.limit import Bounds, Equality, Inequality, Limit
 from .methods import Solution
@@ -107,23 +107,14 @@ def eligible(
     tasks: Sequence[Task], limits: Sequence[Limit], method: str = "qp", solver: str = "daqp"
 ) -> bool:
     """Whether the compiled path takes these tasks and limits: built-in classes exactly (no
-    subclasses), at priority 0, in the cases their kernels cover (:func:`_kernel_takes`), the
-    "qp" method and the "daqp" solver."""
+    subclasses), at priority 0, the "qp" method and the "daqp" solver."""
     return (
         method == "qp"
         and solver == "daqp"
         and len(tasks) > 0
-        and all(type(t) in _TASKS and t.priority == 0 and _kernel_takes(t) for t in tasks)
-        and all(type(limit) in _LIMITS and _kernel_takes(limit) for limit in limits)
+        and all(type(t) in _TASKS and t.priority == 0 for t in tasks)
+        and all(type(limit) in _LIMITS for limit in limits)
     )
-
-
-def _kernel_takes(item: Task | Limit) -> bool:
-    """Whether the item's kernel computes what its Python class does: a position limit without
-    limited ball joints."""
-    if type(item) is JointPositionLimit:
-        return len(item.ball_joints) == 0
-    return True
 
 
 class CompiledStep:
@@ -182,7 +173,8 @@ class CompiledStep:
         fixed DOF's is the one that balances the gradient there)."""
         layout = self._plan.layout
         start = layout["multipliers"]
-        return self.record[start : start + self._plan.nv + self._plan.constraints]
+        constraints = layout["equalities"] + int(self.record[layout["in_count"]])
+        return self.record[start : start + self._plan.nv + constraints]
 
     @property
     def exitflag(self) -> int:
@@ -258,7 +250,7 @@ class _Plan:
                 self.headings.append((index, task))
         self.wheels: list[tuple[DiffDriveBase, tuple[object, ...]]] = []
         self.equality_sources: tuple[tuple[str, str], ...] = ()
-        self.inequality_sources: tuple[tuple[str, str], ...] = ()
+        self.inequality_labels: tuple[tuple[str, str], ...] = ()  # each limit's, in order
         self.bounded: list[tuple[int, np.ndarray]] = []  # (limit index, dofs) of bounds
         for index, limit in enumerate(limits):
             if type(limit) is JointPositionLimit:
@@ -269,8 +261,17 @@ class _Plan:
                     limit._low + limit.margin,
                     limit._high - limit.margin,
                     limit.gain,
+                    np.asarray(limit._ball_qpos, dtype=np.intc),
+                    np.asarray(limit._ball_dofs, dtype=np.intc),
+                    np.ascontiguousarray(limit._ball_max, dtype=float),
+                    np.ascontiguousarray(limit._ball_tilt, dtype=float),
+                    np.ascontiguousarray(limit._ball_band, dtype=float),
+                    limit.margin,
+                    BALL_SLIDE,
+                    BALL_AXIS_ANGLE,
                 )
                 self.bounded.append((index, dofs.astype(int)))
+                self.inequality_labels += tuple((limit.name, row) for row in limit._ball_labels)
             elif type(limit) is JointVelocityLimit:
                 dofs = np.asarray(limit.dofs, dtype=np.intc)
                 core.add_joint_velocity(dofs, np.ascontiguousarray(limit.max_velocity))
@@ -297,13 +298,12 @@ class _Plan:
                 self.wheels.append((limit, _wheel_parameters(limit)))
                 self.equality_sources += tuple((limit.name, row) for row in NO_SLIP)
                 if speed is not None:
-                    self.inequality_sources += tuple((limit.name, row) for row in WHEELS)
+                    self.inequality_labels += tuple((limit.name, row) for row in WHEELS)
         self.goals: tuple[Any, ...] | None = None  # solve()'s arguments, made once
         self._views: tuple[Any, ...] | None = None
         self.layout = layout = core.finish()
         self.exitflag = layout["exitflag"]
         self.nv = model.nv
-        self.constraints = layout["equalities"] + layout["inequalities"]
         start, self.error_slices = layout["error"], []
         for task in tasks:
             size = len(task.cost)
@@ -370,18 +370,15 @@ class _Plan:
         """The :class:`Problem` stored in a step's record (views of it)."""
         if self._views is None:
             self._views = self._problem_views()
-        (jacobian, rows), target, damping, lower, upper, boxes, equality, inequality = self._views
+        (jacobian, rows), target, damping, lower, upper, boxes, equality = self._views
         bounds: list[Bounds | None] = [None] * len(self.limits)
         for index, dofs, low, high in boxes:
             bounds[index] = Bounds(dofs, record[low], record[high])
-
-        def block(part: tuple[slice, slice, tuple[int, int]] | None) -> Any:
-            if part is None:
-                return None
-            matrix, vector, shape = part
-            return (record[matrix].reshape(shape), record[vector])
-
-        eq, ineq = block(equality), block(inequality)
+        eq = None
+        if equality is not None:
+            matrix, vector, shape = equality
+            eq = (record[matrix].reshape(shape), record[vector])
+        ineq, inequality_sources = self._inequality(record)
         return Problem(
             record[jacobian].reshape(rows, self.nv),
             record[target],
@@ -390,11 +387,27 @@ class _Plan:
             record[upper],
             tuple(bounds),
             None if eq is None else Equality(*eq),
-            None if ineq is None else Inequality(*ineq),
+            ineq,
             tuple(limit.name for limit in self.limits),
             self.equality_sources,
-            self.inequality_sources,
+            inequality_sources,
         )
+
+    def _inequality(
+        self, record: np.ndarray
+    ) -> tuple[Inequality | None, tuple[tuple[str, str], ...]]:
+        """The step's inequality rows (as many as its limits gave) and their sources."""
+        layout, nv = self.layout, self.nv
+        count = int(record[layout["in_count"]])
+        if count == 0:
+            return None, ()
+        matrix, vector, labels = layout["in_matrix"], layout["in_vector"], layout["in_labels"]
+        rows = Inequality(
+            record[matrix : matrix + count * nv].reshape(count, nv),
+            record[vector : vector + count],
+        )
+        found = record[labels : labels + count].astype(int)
+        return rows, tuple(self.inequality_labels[i] for i in found)
 
     def _problem_views(self) -> tuple[Any, ...]:
         """Where each part of the Problem lies in a record."""
@@ -403,7 +416,7 @@ class _Plan:
         def span(name: str, size: int) -> slice:
             return slice(layout[name], layout[name] + size)
 
-        rows, neq, nin = layout["rows"], layout["equalities"], layout["inequalities"]
+        rows, neq = layout["rows"], layout["equalities"]
         boxes, start = [], layout["own_bounds"]
         for index, dofs in self.bounded:
             n = len(dofs)
@@ -417,7 +430,6 @@ class _Plan:
             span("upper", nv),
             boxes,
             (span("eq_matrix", neq * nv), span("eq_vector", neq), (neq, nv)) if neq else None,
-            (span("in_matrix", nin * nv), span("in_vector", nin), (nin, nv)) if nin else None,
         )
 
     def raise_failure(self, record: np.ndarray) -> None:

@@ -65,11 +65,16 @@ class LimitKernel {
   virtual int bounded() const { return 0; }  // DOFs bounded
   virtual const int* dofs() const { return nullptr; }
   virtual int equalities() const { return 0; }
-  virtual int inequalities() const { return 0; }
+  virtual int inequalities() const { return 0; }  // the most inequality rows of a step
+  // How many labels its inequality rows draw from (the Python class's, in its order).
+  virtual int inequality_labels() const { return inequalities(); }
   // Each kind a limit does not contribute stays empty (count 0, nothing written).
   virtual void bounds(const State&, double* /*lower*/, double* /*upper*/) {}
   virtual void equality(const State&, double* /*matrix*/, double* /*vector*/) {}
-  virtual void inequality(const State&, double* /*matrix*/, double* /*vector*/) {}
+  // This step's inequality rows and each one's label index; returns how many.
+  virtual int inequality(const State&, double* /*matrix*/, double* /*vector*/, int* /*labels*/) {
+    return 0;
+  }
 };
 
 std::unique_ptr<TaskKernel> pose_task(int kind, int id, std::vector<double> cost, double gain,
@@ -100,9 +105,17 @@ void set_heading_goal(TaskKernel& task, const double* goal, bool heading_only);
 // The heading error eta [rad] of the base (what solve() judges convergence on).
 double heading_error(const TaskKernel& task, const State& state);
 
+// JointPositionLimit's limited ball joints: qpos and first DOF of each, largest angle θ_max,
+// tilt β and band w of its rows; the margin m, BALL_SLIDE s and BALL_AXIS_ANGLE θ_axis.
+struct Balls {
+  std::vector<int> qpos, dofs;
+  std::vector<double> max, tilt, band;
+  double margin = 0.0, slide = 0.0, axis_angle = 0.0;
+};
 std::unique_ptr<LimitKernel> joint_position_limit(std::vector<int> qpos, std::vector<int> dofs,
                                                   std::vector<double> low,
-                                                  std::vector<double> high, double gain);
+                                                  std::vector<double> high, double gain,
+                                                  Balls balls);
 std::unique_ptr<LimitKernel> joint_velocity_limit(std::vector<int> dofs,
                                                   std::vector<double> max_velocity);
 // One equality of EqualityConstraintLimit: its index, mjtEq type, whether it joins sites, and
@@ -119,10 +132,12 @@ std::unique_ptr<LimitKernel> diff_drive_limit(int nv, const int* dofs, int yaw_q
 
 // Each task's and limit's offsets in the record of a step (see Plan::record_size).
 struct Layout {
+  // inequalities: the most rows; a step's own count is at in_count, its rows' labels (indices
+  // into the plan's labels, limit by limit) at in_labels.
   int nv = 0, errors = 0, rows = 0, equalities = 0, inequalities = 0, bounded = 0;
   int dq = 0, error = 0, damping = 0, exitflag = 0, lower = 0, upper = 0, jacobian = 0,
       target = 0, eq_matrix = 0, eq_vector = 0, in_matrix = 0, in_vector = 0, multipliers = 0,
-      own_bounds = 0, size = 0;
+      own_bounds = 0, in_count = 0, in_labels = 0, size = 0;
 };
 
 // The step's QP, assembled from the kernels into buffers sized once:
@@ -164,7 +179,7 @@ class Plan {
   std::vector<double> scratch_, hessian_, linear_, matrix_, qp_upper_, qp_lower_, lam_,
       free_jacobian_, free_target_, free_lower_, free_upper_, free_rows_, free_vectors_, x_,
       goal_rows_, gram_;
-  std::vector<int> sense_, free_;
+  std::vector<int> sense_, free_, labels_;
   Arena arena_;  // DAQP's workspace
 };
 

@@ -64,9 +64,14 @@ class PyPlan {
                                            heading_gain, blend_radius));
   }
   void add_joint_position(const Ints& qpos, const Ints& dofs, const Doubles& low,
-                          const Doubles& high, double gain) {
+                          const Doubles& high, double gain, const Ints& ball_qpos,
+                          const Ints& ball_dofs, const Doubles& ball_max,
+                          const Doubles& ball_tilt, const Doubles& ball_band, double margin,
+                          double slide, double axis_angle) {
+    qpik::Balls balls{ints(ball_qpos),  ints(ball_dofs), doubles(ball_max), doubles(ball_tilt),
+                      doubles(ball_band), margin,          slide,             axis_angle};
     plan_.add_limit(qpik::joint_position_limit(ints(qpos), ints(dofs), doubles(low),
-                                               doubles(high), gain));
+                                               doubles(high), gain, std::move(balls)));
   }
   void add_joint_velocity(const Ints& dofs, const Doubles& max_velocity) {
     plan_.add_limit(qpik::joint_velocity_limit(ints(dofs), doubles(max_velocity)));
@@ -100,6 +105,7 @@ class PyPlan {
     layout["eq_matrix"] = l.eq_matrix, layout["eq_vector"] = l.eq_vector;
     layout["in_matrix"] = l.in_matrix, layout["in_vector"] = l.in_vector;
     layout["multipliers"] = l.multipliers, layout["own_bounds"] = l.own_bounds;
+    layout["in_count"] = l.in_count, layout["in_labels"] = l.in_labels;
     layout["size"] = l.size;
     return layout;
   }

@@ -70,6 +70,8 @@ void Plan::finish() {
   take(l.in_vector, l.inequalities);
   take(l.multipliers, nv + constraints);
   take(l.own_bounds, 2 * l.bounded);
+  take(l.in_count, 1);
+  take(l.in_labels, l.inequalities);
   l.size = at;
 
   scratch_.assign(largest * nv, 0.0);
@@ -80,6 +82,7 @@ void Plan::finish() {
   qp_lower_.assign(nv + constraints, 0.0);
   lam_.assign(nv + constraints, 0.0);
   sense_.assign(nv + constraints, 0);
+  labels_.assign(std::max(1, l.inequalities), 0);
   free_jacobian_.assign(std::max(1, l.rows * nv), 0.0);
   free_target_.assign(std::max(1, l.rows), 0.0);
   free_lower_.assign(nv, 0.0);
@@ -140,6 +143,8 @@ void Plan::assemble(const State& state, double damping, const double* adaptive,
   double* eq_vector = record + l.eq_vector;
   double* in_matrix = record + l.in_matrix;
   double* in_vector = record + l.in_vector;
+  double* in_labels = record + l.in_labels;
+  int inequalities = 0, first_label = 0;
   for (const auto& limit : limits_) {
     const int n = limit->bounded();
     if (n > 0) {
@@ -157,18 +162,22 @@ void Plan::assemble(const State& state, double damping, const double* adaptive,
       eq_vector += limit->equalities();
     }
     if (limit->inequalities() > 0) {
-      limit->inequality(state, in_matrix, in_vector);
-      in_matrix += limit->inequalities() * nv;
-      in_vector += limit->inequalities();
+      const int n = limit->inequality(state, in_matrix, in_vector, labels_.data());
+      for (int r = 0; r < n; ++r) in_labels[r] = first_label + labels_[r];
+      in_matrix += n * nv, in_vector += n, in_labels += n;
+      inequalities += n;
+      first_label += limit->inequality_labels();
     }
   }
+  record[l.in_count] = inequalities;
 }
 
 // Fixed DOFs (lower == upper) are eliminated: x_fixed = lower, and the rest is solved with
 // b − A_fixed x_fixed and v − M_fixed x_fixed as right-hand sides.
 int Plan::solve_qp(double* record) {
   const Layout& l = layout_;
-  const int nv = l.nv, rows = l.rows, neq = l.equalities, nin = l.inequalities;
+  const int nv = l.nv, rows = l.rows, neq = l.equalities;
+  const int nin = static_cast<int>(record[l.in_count]);
   const double* lower = record + l.lower;
   const double* upper = record + l.upper;
   const double* jacobian = record + l.jacobian;

@@ -476,22 +476,15 @@ def test_daqp_solves_in_the_plans_arena(robot: str) -> None:
     assert plan.core.daqp_heap_allocations() == 0, "DAQP's workspace must fit its arena"
 
 
-def test_what_a_kernel_does_not_cover_takes_the_python_path() -> None:
-    ball = mujoco.MjModel.from_xml_string(
-        '<mujoco><worldbody><body><joint type="ball" range="0 30"/><geom size="0.1"/>'
-        '<site name="tip" pos="0 0 0.3"/></body></worldbody></mujoco>'
-    )
-    tip = qpik.PoseTask("tip")
-    tip.set_target_from_configuration(qpik.Configuration(ball))
-    limit = qpik.JointPositionLimit(ball)
-    assert compiled.plan_for(qpik.Configuration(ball), [tip], [limit]) is None
+def test_priorities_take_the_python_path() -> None:
     assert not compiled.eligible([qpik.PoseTask("tip", priority=1)], [])
 
 
 BALLS = """
 <mujoco><worldbody>
   <body name="base"><freejoint name="root"/><geom size="0.1"/>
-    <body name="upper" pos="0 0 0.2"><joint name="shoulder" type="ball"/><geom size="0.05"/>
+    <body name="upper" pos="0 0 0.2"><joint name="shoulder" type="ball" range="0 40"/>
+      <geom size="0.05"/>
       <body name="lower" pos="0 0 0.3"><joint name="elbow" type="hinge" axis="0 1 0"
           range="-2 2"/><geom size="0.04"/>
         <body name="hand" pos="0 0 0.3"><joint name="wrist" type="ball"/><geom size="0.03"/>
@@ -652,3 +645,30 @@ def test_equality_constraints_equal_the_reference(names: list[str] | None) -> No
         assert result.problem.equality_sources == tuple(
             (limit.name, label) for label in limit.labels
         )
+
+
+@pytest.mark.parametrize("gain", [1.0, 0.4])
+def test_limited_ball_joints_equal_the_reference(gain: float) -> None:
+    model = mujoco.MjModel.from_xml_string(BALLS)
+    shoulder = model.joint("shoulder")
+    largest = float(shoulder.range[1])
+    rng = np.random.default_rng(43 if gain == 1.0 else 47)
+    config = qpik.Configuration(model)
+    rows = 0
+    for index in range(16):
+        q = random_configuration(model, rng)
+        axis = rng.normal(size=3)
+        angle = largest * rng.uniform(0.8, 1.05)  # inside, at and past the limit
+        q[shoulder.qposadr[0] : shoulder.qposadr[0] + 4] = [
+            np.cos(angle / 2),
+            *(np.sin(angle / 2) * axis / np.linalg.norm(axis)),
+        ]
+        config.update(q)
+        tip = qpik.PoseTask("tip", orientation_cost=0.3)
+        tip.set_target(near_pose(config, "tip", "site", rng, 0.4))
+        limits: list[qpik.Limit] = [qpik.JointPositionLimit(model, gain=gain, margin=0.01)]
+        if index % 2:
+            limits.append(qpik.JointVelocityLimit(model, 3.0))
+        result = assert_same_step(config, [tip], limits, damping=rng.uniform(1e-2, 0.1))
+        rows += result.problem.inequality is not None
+    assert rows >= 4, "the rows near the limit must show up"

@@ -29,7 +29,7 @@ class DiffDriveBase final : public LimitKernel {
     vector[0] = 0.0;
   }
 
-  void inequality(const State& state, double* matrix, double* vector) override {
+  int inequality(const State& state, double* matrix, double* vector, int* labels) override {
     const double theta = state.data->qpos[yaw_qpos_];
     const double cos = std::cos(theta), sin = std::sin(theta);
     mju_zero(matrix, 4 * nv_);
@@ -41,7 +41,9 @@ class DiffDriveBase final : public LimitKernel {
       line[dofs_[1]] = sign * sin;
       line[dofs_[2]] = sign * (side * track_width_ / 2.0);
       vector[row] = wheel_radius_ * max_wheel_speed_ * state.dt;
+      labels[row] = row;
     }
+    return 4;
   }
 
  private:
