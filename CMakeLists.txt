@@ -110,7 +110,8 @@ nanobind_add_module(_core NB_STATIC
   src/limits/joint_position.cpp
   src/limits/joint_velocity.cpp
   src/limits/diff_drive.cpp
-  src/limits/equality_constraint.cpp)
+  src/limits/equality_constraint.cpp
+  src/limits/collision_avoidance.cpp)
 target_include_directories(_core PRIVATE src)
 target_compile_options(_core PRIVATE -Wall -Wextra)
 target_link_libraries(_core PRIVATE mujoco_wheel daqp_static)

@@ -57,6 +57,16 @@ class Plan:
     ) -> None: ...
     def add_joint_velocity(self, dofs: np.ndarray, max_velocity: np.ndarray) -> None: ...
     def add_equality_constraint(self, equations: np.ndarray, gain: float) -> None: ...
+    def add_collision_avoidance(
+        self,
+        geoms: np.ndarray,
+        bounded: np.ndarray,
+        radii: np.ndarray,
+        minimum_distance: float,
+        detection_distance: float,
+        gain: float,
+        max_step: float,
+    ) -> None: ...
     def add_diff_drive(
         self,
         dofs: np.ndarray,

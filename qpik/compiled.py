@@ -31,6 +31,7 @@ from ._validate import LARGEST, positive
 from .configuration import Configuration, frame_id
 from .damping import AdaptiveDamping, resolve_damping
 from .exceptions import CompiledCoreUnavailable, NoSolutionFound, QpikError
+from .limits.collision_avoidance import _AXES, CollisionAvoidanceLimit
 from .limits.diff_drive import NO_SLIP, WHEELS, DiffDriveBase
 from .limits.equality_constraint import EqualityConstraintLimit
 from .limits.joint_position import BALL_AXIS_ANGLE, BALL_SLIDE, JointPositionLimit
@@ -77,7 +78,13 @@ SMALLEST_DT = 1e-9
 """As :data:`qpik.step.SMALLEST_DT` (not imported: step.py imports this module)."""
 
 _TASKS = (PoseTask, PostureTask, BaseHeadingTask, ComTask, DampingTask, RelativePoseTask)
-_LIMITS = (JointPositionLimit, JointVelocityLimit, DiffDriveBase, EqualityConstraintLimit)
+_LIMITS = (
+    JointPositionLimit,
+    JointVelocityLimit,
+    DiffDriveBase,
+    EqualityConstraintLimit,
+    CollisionAvoidanceLimit,
+)
 _EQUATIONS = {
     "connect": int(mujoco.mjtEq.mjEQ_CONNECT),
     "weld": int(mujoco.mjtEq.mjEQ_WELD),
@@ -249,6 +256,7 @@ class _Plan:
                 )
                 self.headings.append((index, task))
         self.wheels: list[tuple[DiffDriveBase, tuple[object, ...]]] = []
+        self.collisions: list[tuple[CollisionAvoidanceLimit, tuple[object, ...]]] = []
         self.equality_sources: tuple[tuple[str, str], ...] = ()
         self.inequality_labels: tuple[tuple[str, str], ...] = ()  # each limit's, in order
         self.bounded: list[tuple[int, np.ndarray]] = []  # (limit index, dofs) of bounds
@@ -276,6 +284,8 @@ class _Plan:
                 dofs = np.asarray(limit.dofs, dtype=np.intc)
                 core.add_joint_velocity(dofs, np.ascontiguousarray(limit.max_velocity))
                 self.bounded.append((index, dofs.astype(int)))
+            elif type(limit) is CollisionAvoidanceLimit:
+                self._add_collision_avoidance(limit)
             elif type(limit) is EqualityConstraintLimit:
                 equations = [
                     (c.eq_id, _EQUATIONS[c.kind], c.sites, c.rotation) for c in limit.constraints
@@ -309,6 +319,22 @@ class _Plan:
             size = len(task.cost)
             self.error_slices.append((start, start + size))
             start += size
+
+    def _add_collision_avoidance(self, limit: CollisionAvoidanceLimit) -> None:
+        geoms = np.stack([limit._geoms_a, limit._geoms_b, limit._bodies_a, limit._bodies_b], 1)
+        self.core.add_collision_avoidance(
+            np.ascontiguousarray(geoms, dtype=np.intc).reshape(-1),
+            np.ascontiguousarray(limit._bounded, dtype=np.intc),
+            np.ascontiguousarray(limit._radii, dtype=float),
+            limit.minimum_distance,
+            limit.detection_distance,
+            limit.gain,
+            limit.max_step,
+        )
+        self.collisions.append((limit, _collision_parameters(limit)))
+        for label in limit.labels:
+            rows = (label, *(f"{label} step {s}{axis}" for s in "+-" for axis in _AXES))
+            self.inequality_labels += tuple((limit.name, row) for row in rows)
 
     def matches(self, tasks: Sequence[Task], limits: Sequence[Limit]) -> bool:
         """Whether ``tasks`` and ``limits`` are this plan's objects, in its order."""
@@ -363,6 +389,9 @@ class _Plan:
                 seen[index] = (goal, only)
         for limit, parameters in self.wheels:
             if _wheel_parameters(limit) != parameters:
+                return False
+        for collision, parameters in self.collisions:
+            if _collision_parameters(collision) != parameters:
                 return False
         return True
 
@@ -737,6 +766,10 @@ def _indices(index: np.ndarray | slice, size: int) -> np.ndarray:
 
 def _wheel_parameters(limit: DiffDriveBase) -> tuple[object, ...]:
     return (limit.wheel_radius, limit.track_width, limit.max_wheel_speed)
+
+
+def _collision_parameters(limit: CollisionAvoidanceLimit) -> tuple[object, ...]:
+    return (limit.minimum_distance, limit.detection_distance, limit.max_step)
 
 
 def integrate(config: Configuration, dq: np.ndarray) -> None:

@@ -126,6 +126,17 @@ struct Equation {
 };
 std::unique_ptr<LimitKernel> equality_constraint_limit(int nv, std::vector<Equation> equations,
                                                        double gain);
+// One pair of CollisionAvoidanceLimit: its geoms, their bodies, whether both have bounding
+// spheres, and the sum of their radii.
+struct GeomPair {
+  int geom_a, geom_b, body_a, body_b;
+  bool bounded;
+  double radii;
+};
+std::unique_ptr<LimitKernel> collision_avoidance_limit(int nv, std::vector<GeomPair> pairs,
+                                                       double minimum_distance,
+                                                       double detection_distance, double gain,
+                                                       double max_step);
 std::unique_ptr<LimitKernel> diff_drive_limit(int nv, const int* dofs, int yaw_qpos,
                                               double wheel_radius, double track_width,
                                               double max_wheel_speed);

@@ -85,6 +85,19 @@ class PyPlan {
     }
     plan_.add_limit(qpik::equality_constraint_limit(plan_.model()->nv, std::move(list), gain));
   }
+  // geoms: (geom a, geom b, body a, body b) of each pair, flattened; bounded and radii per pair.
+  void add_collision_avoidance(const Ints& geoms, const Ints& bounded, const Doubles& radii,
+                               double minimum_distance, double detection_distance, double gain,
+                               double max_step) {
+    std::vector<qpik::GeomPair> pairs;
+    for (std::size_t i = 0; i < radii.shape(0); ++i) {
+      const int* g = geoms.data() + 4 * i;
+      pairs.push_back({g[0], g[1], g[2], g[3], bounded.data()[i] != 0, radii.data()[i]});
+    }
+    plan_.add_limit(qpik::collision_avoidance_limit(plan_.model()->nv, std::move(pairs),
+                                                    minimum_distance, detection_distance, gain,
+                                                    max_step));
+  }
   void add_diff_drive(const Ints& dofs, int yaw_qpos, double wheel_radius, double track_width,
                       double max_wheel_speed) {
     plan_.add_limit(qpik::diff_drive_limit(plan_.model()->nv, dofs.data(), yaw_qpos,
@@ -243,6 +256,7 @@ NB_MODULE(_core, module) {
       .def("add_joint_position", &PyPlan::add_joint_position)
       .def("add_joint_velocity", &PyPlan::add_joint_velocity)
       .def("add_equality_constraint", &PyPlan::add_equality_constraint)
+      .def("add_collision_avoidance", &PyPlan::add_collision_avoidance)
       .def("add_diff_drive", &PyPlan::add_diff_drive)
       .def("finish", &PyPlan::finish)
       .def("set_pose_target", &PyPlan::set_pose_target)

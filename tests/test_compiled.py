@@ -672,3 +672,28 @@ def test_limited_ball_joints_equal_the_reference(gain: float) -> None:
         result = assert_same_step(config, [tip], limits, damping=rng.uniform(1e-2, 0.1))
         rows += result.problem.inequality is not None
     assert rows >= 4, "the rows near the limit must show up"
+
+
+@pytest.mark.parametrize("detection", [0.1, 2.0])
+def test_collision_avoidance_equals_the_reference(detection: float) -> None:
+    model = qpik.load_robot("humanoid")
+    config = qpik.Configuration(model)
+    hand = qpik.RelativePoseTask("left_hand", "site", "head", "geom", 1.0, 0.0)
+    hand.set_target(np.eye(4))  # the centre of the head: the margin must hold it off
+    margin = qpik.CollisionAvoidanceLimit(
+        model,
+        [(["left_hand", "left_forearm"], ["head", "chest", "torso", "pelvis"])],
+        minimum_distance=0.02,
+        detection_distance=detection,
+    )
+    limits = [qpik.JointPositionLimit(model), qpik.JointVelocityLimit(model), margin]
+    tasks = [hand, qpik.PostureTask(model, cost=1e-2)]
+    near = binding = 0
+    for _ in range(60):
+        result = assert_same_step(config, tasks, limits, conditioned=True)
+        near += result.problem.inequality is not None
+        binding += any(a.limit == margin.name for a in result.active)
+        config.integrate(result.dq)
+    assert near >= 20 and binding >= 5, "pairs come near, and their rows bind"
+    plan = compiled.plan_for(config, tasks, limits)
+    assert plan is not None and plan.core.daqp_heap_allocations() == 0
