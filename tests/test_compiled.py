@@ -697,3 +697,16 @@ def test_collision_avoidance_equals_the_reference(detection: float) -> None:
     assert near >= 20 and binding >= 5, "pairs come near, and their rows bind"
     plan = compiled.plan_for(config, tasks, limits)
     assert plan is not None and plan.core.daqp_heap_allocations() == 0
+
+
+def test_a_changed_collision_setting_rebuilds_the_plan() -> None:
+    model = qpik.load_robot("humanoid")
+    config = qpik.Configuration(model)
+    hand = qpik.RelativePoseTask("left_hand", "site", "head", "geom", 1.0, 0.0)
+    hand.set_target(np.eye(4))
+    margin = qpik.CollisionAvoidanceLimit(model, [(["left_hand"], ["head"])], 0.02, 2.0)
+    first = assert_same_step(config, [hand], [margin])
+    margin.minimum_distance = 0.5  # far beyond the hand: its distance row now pushes it away
+    second = assert_same_step(config, [hand], [margin])
+    assert second.problem.inequality is not None and first.problem.inequality is not None
+    assert second.problem.inequality.vector[0] != first.problem.inequality.vector[0]
