@@ -209,106 +209,14 @@ class _Plan:
         self.seen: list[object] = []
         for index, task in enumerate(tasks):
             self.seen.append(_UNSET)
-            if type(task) is PoseTask:
-                self.frames.append((task.frame, task.kind))
-                core.add_pose(
-                    _KINDS[task.kind],
-                    frame_id(model, task.frame, task.kind),
-                    task.cost,
-                    task.gain,
-                    task.has_orientation,
-                )
-                self.poses.append((index, task))
-            elif type(task) is PostureTask:
-                if task.model is not model:
-                    raise ValueError("a posture task of another model")
-                rotations = task._rotations if task._weighs_rotations else []
-                core.add_posture(task.cost, task.gain, np.asarray(rotations, dtype=np.intc))
-                self.postures.append((index, task))
-            elif type(task) is ComTask:
-                core.add_com(task.cost, task.gain)
-                self.centres.append((index, task))
-            elif type(task) is DampingTask:
-                if task.model is not model:
-                    raise ValueError("a damping task of another model")
-                core.add_damping(task.cost)
-            elif type(task) is RelativePoseTask:
-                self.relative_frames.append((task.frame, task.kind, task.root, task.root_kind))
-                core.add_relative_pose(
-                    _KINDS[task.kind],
-                    frame_id(model, task.frame, task.kind),
-                    _KINDS[task.root_kind],
-                    frame_id(model, task.root, task.root_kind),
-                    task.cost,
-                    task.gain,
-                    task.has_orientation,
-                )
-                self.relatives.append((index, task))
-            else:
-                assert type(task) is BaseHeadingTask
-                core.add_base_heading(
-                    np.asarray(task.dofs, dtype=np.intc),
-                    np.asarray(task.qpos, dtype=np.intc),
-                    float(task.cost[0]),
-                    task.bearing_gain,
-                    task.heading_gain,
-                    task.blend_radius,
-                )
-                self.headings.append((index, task))
+            self._add_task(index, task)
         self.wheels: list[tuple[DiffDriveBase, tuple[object, ...]]] = []
         self.collisions: list[tuple[CollisionAvoidanceLimit, tuple[object, ...]]] = []
         self.equality_sources: tuple[tuple[str, str], ...] = ()
         self.inequality_labels: tuple[tuple[str, str], ...] = ()  # each limit's, in order
         self.bounded: list[tuple[int, np.ndarray]] = []  # (limit index, dofs) of bounds
         for index, limit in enumerate(limits):
-            if type(limit) is JointPositionLimit:
-                dofs = _indices(limit._dofs, model.nv)
-                core.add_joint_position(
-                    _indices(limit._qpos, model.nq),
-                    dofs,
-                    limit._low + limit.margin,
-                    limit._high - limit.margin,
-                    limit.gain,
-                    np.asarray(limit._ball_qpos, dtype=np.intc),
-                    np.asarray(limit._ball_dofs, dtype=np.intc),
-                    np.ascontiguousarray(limit._ball_max, dtype=float),
-                    np.ascontiguousarray(limit._ball_tilt, dtype=float),
-                    np.ascontiguousarray(limit._ball_band, dtype=float),
-                    limit.margin,
-                    BALL_SLIDE,
-                    BALL_AXIS_ANGLE,
-                )
-                self.bounded.append((index, dofs.astype(int)))
-                self.inequality_labels += tuple((limit.name, row) for row in limit._ball_labels)
-            elif type(limit) is JointVelocityLimit:
-                dofs = np.asarray(limit.dofs, dtype=np.intc)
-                core.add_joint_velocity(dofs, np.ascontiguousarray(limit.max_velocity))
-                self.bounded.append((index, dofs.astype(int)))
-            elif type(limit) is CollisionAvoidanceLimit:
-                self._add_collision_avoidance(limit)
-            elif type(limit) is EqualityConstraintLimit:
-                equations = [
-                    (c.eq_id, _EQUATIONS[c.kind], c.sites, c.rotation) for c in limit.constraints
-                ]
-                core.add_equality_constraint(
-                    np.asarray(equations, dtype=np.intc).reshape(-1), limit.gain
-                )
-                self.equality_sources += tuple((limit.name, row) for row in limit.labels)
-            else:
-                assert type(limit) is DiffDriveBase
-                speed = limit.max_wheel_speed
-                radius, track = limit._wheel_data() if speed is not None else (0.0, 0.0)
-                core.add_diff_drive(
-                    np.asarray(limit.dofs, dtype=np.intc),
-                    limit._yaw_qpos,
-                    radius,
-                    track,
-                    -1.0 if speed is None else speed,
-                )
-                self.wheels.append((limit, _wheel_parameters(limit)))
-                self.equality_sources += tuple((limit.name, row) for row in NO_SLIP)
-                if speed is not None:
-                    self.inequality_labels += tuple((limit.name, row) for row in WHEELS)
+            self._add_limit(index, limit)
         self.goals: tuple[Any, ...] | None = None  # solve()'s arguments, made once
         self._views: tuple[Any, ...] | None = None
         self.layout = layout = core.finish()
@@ -319,6 +227,106 @@ class _Plan:
             size = len(task.cost)
             self.error_slices.append((start, start + size))
             start += size
+
+    def _add_task(self, index: int, task: Task) -> None:
+        model, core = self.model, self.core
+        if type(task) is PoseTask:
+            self.frames.append((task.frame, task.kind))
+            core.add_pose(
+                _KINDS[task.kind],
+                frame_id(model, task.frame, task.kind),
+                task.cost,
+                task.gain,
+                task.has_orientation,
+            )
+            self.poses.append((index, task))
+        elif type(task) is PostureTask:
+            if task.model is not model:
+                raise ValueError("a posture task of another model")
+            rotations = task._rotations if task._weighs_rotations else []
+            core.add_posture(task.cost, task.gain, np.asarray(rotations, dtype=np.intc))
+            self.postures.append((index, task))
+        elif type(task) is ComTask:
+            core.add_com(task.cost, task.gain)
+            self.centres.append((index, task))
+        elif type(task) is DampingTask:
+            if task.model is not model:
+                raise ValueError("a damping task of another model")
+            core.add_damping(task.cost)
+        elif type(task) is RelativePoseTask:
+            self.relative_frames.append((task.frame, task.kind, task.root, task.root_kind))
+            core.add_relative_pose(
+                _KINDS[task.kind],
+                frame_id(model, task.frame, task.kind),
+                _KINDS[task.root_kind],
+                frame_id(model, task.root, task.root_kind),
+                task.cost,
+                task.gain,
+                task.has_orientation,
+            )
+            self.relatives.append((index, task))
+        else:
+            assert type(task) is BaseHeadingTask
+            core.add_base_heading(
+                np.asarray(task.dofs, dtype=np.intc),
+                np.asarray(task.qpos, dtype=np.intc),
+                float(task.cost[0]),
+                task.bearing_gain,
+                task.heading_gain,
+                task.blend_radius,
+            )
+            self.headings.append((index, task))
+
+    def _add_limit(self, index: int, limit: Limit) -> None:
+        model, core = self.model, self.core
+        if type(limit) is JointPositionLimit:
+            dofs = _indices(limit._dofs, model.nv)
+            core.add_joint_position(
+                _indices(limit._qpos, model.nq),
+                dofs,
+                limit._low + limit.margin,
+                limit._high - limit.margin,
+                limit.gain,
+                np.asarray(limit._ball_qpos, dtype=np.intc),
+                np.asarray(limit._ball_dofs, dtype=np.intc),
+                np.ascontiguousarray(limit._ball_max, dtype=float),
+                np.ascontiguousarray(limit._ball_tilt, dtype=float),
+                np.ascontiguousarray(limit._ball_band, dtype=float),
+                limit.margin,
+                BALL_SLIDE,
+                BALL_AXIS_ANGLE,
+            )
+            self.bounded.append((index, dofs.astype(int)))
+            self.inequality_labels += tuple((limit.name, row) for row in limit._ball_labels)
+        elif type(limit) is JointVelocityLimit:
+            dofs = np.asarray(limit.dofs, dtype=np.intc)
+            core.add_joint_velocity(dofs, np.ascontiguousarray(limit.max_velocity))
+            self.bounded.append((index, dofs.astype(int)))
+        elif type(limit) is CollisionAvoidanceLimit:
+            self._add_collision_avoidance(limit)
+        elif type(limit) is EqualityConstraintLimit:
+            equations = [
+                (c.eq_id, _EQUATIONS[c.kind], c.sites, c.rotation) for c in limit.constraints
+            ]
+            core.add_equality_constraint(
+                np.asarray(equations, dtype=np.intc).reshape(-1), limit.gain
+            )
+            self.equality_sources += tuple((limit.name, row) for row in limit.labels)
+        else:
+            assert type(limit) is DiffDriveBase
+            speed = limit.max_wheel_speed
+            radius, track = limit._wheel_data() if speed is not None else (0.0, 0.0)
+            core.add_diff_drive(
+                np.asarray(limit.dofs, dtype=np.intc),
+                limit._yaw_qpos,
+                radius,
+                track,
+                -1.0 if speed is None else speed,
+            )
+            self.wheels.append((limit, _wheel_parameters(limit)))
+            self.equality_sources += tuple((limit.name, row) for row in NO_SLIP)
+            if speed is not None:
+                self.inequality_labels += tuple((limit.name, row) for row in WHEELS)
 
     def _add_collision_avoidance(self, limit: CollisionAvoidanceLimit) -> None:
         geoms = np.stack([limit._geoms_a, limit._geoms_b, limit._bodies_a, limit._bodies_b], 1)
@@ -335,6 +343,20 @@ class _Plan:
         for label in limit.labels:
             rows = (label, *(f"{label} step {s}{axis}" for s in "+-" for axis in _AXES))
             self.inequality_labels += tuple((limit.name, row) for row in rows)
+
+    def solve_goals(self) -> tuple[Any, ...]:
+        """What the core's solve() judges and restarts from: the indices of the pose and
+        relative pose tasks with what each weighs, of the heading and centre-of-mass tasks,
+        and the restart joints (:func:`_restart_joints`)."""
+        poses: list[tuple[int, PoseTask | RelativePoseTask]] = [*self.poses, *self.relatives]
+        return (
+            np.array([i for i, _ in poses], dtype=np.intc),
+            [t.has_position for _, t in poses],
+            [t.has_orientation for _, t in poses],
+            np.array([i for i, _ in self.headings], dtype=np.intc),
+            np.array([i for i, _ in self.centres], dtype=np.intc),
+            *_restart_joints(self.model),
+        )
 
     def matches(self, tasks: Sequence[Task], limits: Sequence[Limit]) -> bool:
         """Whether ``tasks`` and ``limits`` are this plan's objects, in its order."""
@@ -668,15 +690,7 @@ def compiled_solve(
         return None
     goals = plan.goals
     if goals is None:
-        poses: list[tuple[int, PoseTask | RelativePoseTask]] = [*plan.poses, *plan.relatives]
-        goals = plan.goals = (
-            np.array([i for i, _ in poses], dtype=np.intc),
-            [t.has_position for _, t in poses],
-            [t.has_orientation for _, t in poses],
-            np.array([i for i, _ in plan.headings], dtype=np.intc),
-            np.array([i for i, _ in plan.centres], dtype=np.intc),
-            *_restart_joints(config.model),
-        )
+        goals = plan.goals = plan.solve_goals()
     pose_tasks, position, orientation, headings, centres, restart_qpos, low, high = goals
     found = plan.core.solve(
         pose_tasks,

@@ -29,6 +29,9 @@ struct Frame {
   void jacobian(const State& state, double* linear, double* angular) const;
 };
 
+// log(R_target Rᵀ) (3) of a target quaternion [w, x, y, z] and a rotation matrix (9, row-major).
+void orientation_error(const double* quaternion_target, const double* rotation, double* error);
+
 // J_r⁻¹(φ) (3 x 3, row-major): log(exp(φ) exp(x)) ≈ φ + J_r⁻¹(φ) x.
 void right_jacobian_inverse(const double* phi, double* out);
 

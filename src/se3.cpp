@@ -22,6 +22,15 @@ void right_jacobian_inverse(const double* phi, double* out) {
   for (int i = 0; i < 9; ++i) out[i] = matrix[i];
 }
 
+// log(R_target Rᵀ) as the rotation vector of q_target q⁻¹.
+void orientation_error(const double* quaternion_target, const double* rotation, double* error) {
+  double quaternion[4];
+  mju_mat2Quat(quaternion, rotation);
+  mju_negQuat(quaternion, quaternion);
+  mju_mulQuat(quaternion, quaternion_target, quaternion);
+  mju_quat2Vel(error, quaternion, 1.0);
+}
+
 void Frame::pose(const mjData* d, const double** position, const double** rotation) const {
   if (kind == mjOBJ_BODY) {
     *position = d->xpos + 3 * id, *rotation = d->xmat + 9 * id;

@@ -23,11 +23,7 @@ class PoseTask final : public TaskKernel {
     const double* rotation;
     frame_.pose(state.data, &position, &rotation);
     mju_sub3(error, position_, position);
-    double quaternion[4];
-    mju_mat2Quat(quaternion, rotation);
-    mju_negQuat(quaternion, quaternion);
-    mju_mulQuat(quaternion, quaternion_, quaternion);
-    mju_quat2Vel(error + 3, quaternion, 1.0);
+    orientation_error(quaternion_, rotation, error + 3);
   }
 
   void jacobian(const State& state, const double* error, double* jacobian) override {

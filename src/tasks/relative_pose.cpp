@@ -28,15 +28,12 @@ class RelativePoseTask final : public TaskKernel {
     const double *frame_position, *frame_rotation, *root_position, *root_rotation;
     frame_.pose(state.data, &frame_position, &frame_rotation);
     root_.pose(state.data, &root_position, &root_rotation);
-    double offset[3], position[3], rotation[9], quaternion[4];
+    double offset[3], position[3], rotation[9];
     mju_sub3(offset, frame_position, root_position);
     mju_mulMatTVec3(position, root_rotation, offset);
     mju_sub3(error, position_, position);
     mju_mulMatTMat(rotation, root_rotation, frame_rotation, 3, 3, 3);
-    mju_mat2Quat(quaternion, rotation);
-    mju_negQuat(quaternion, quaternion);
-    mju_mulQuat(quaternion, quaternion_, quaternion);
-    mju_quat2Vel(error + 3, quaternion, 1.0);
+    orientation_error(quaternion_, rotation, error + 3);
   }
 
   void jacobian(const State& state, const double* error, double* jacobian) override {
