@@ -124,7 +124,7 @@ def core_loop(case: Case, poses: list) -> Callable[[int], None] | None:
     limits = [qpik.JointPositionLimit(model), qpik.JointVelocityLimit(model)]
     plan = qpik.compiled.plan_for(config, tasks, limits)
     assert plan is not None
-    quaternions = [[qpik.compiled.pose_target(pose)[1] for pose in step] for step in poses]
+    quaternions = [[qpik.se3.transform_and_quaternion(pose)[1] for pose in step] for step in poses]
     state = {"k": 0}
 
     def run(calls: int) -> None:
@@ -133,7 +133,7 @@ def core_loop(case: Case, poses: list) -> Callable[[int], None] | None:
             for index, (pose, quaternion) in enumerate(zip(poses[k], quaternions[k], strict=True)):
                 plan.core.set_pose_target(index, pose, quaternion)
             record = plan.core.step(DT, DAMPING, None)
-            qpik.compiled.integrate(config, record[: model.nv])
+            config.integrate(record[: model.nv])
             state["k"] += 1
 
     return run

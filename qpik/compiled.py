@@ -26,7 +26,10 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from . import se3
+from ._native import AVAILABLE as AVAILABLE
+from ._native import REASON as REASON
+from ._native import core as _core
+from ._native import unusable as unusable
 from ._validate import LARGEST, positive
 from .configuration import Configuration, frame_id
 from .damping import AdaptiveDamping, resolve_damping
@@ -41,33 +44,6 @@ from .tasks.base_heading import BaseHeadingTask
 from .tasks.pose import PoseTask
 from .tasks.posture import PostureTask
 from .tasks.task import Task
-
-_REINSTALL = "reinstall qpik: pip install -e . --force-reinstall --no-deps (or pip install qpik)"
-
-
-def unusable(extension: Any, installed: int) -> str | None:
-    """Why an imported core cannot be used with the installed MuJoCo, or None."""
-    if extension.MUJOCO_HEADER_VERSION != installed:
-        return (
-            f"qpik's compiled core was built against MuJoCo {extension.MUJOCO_HEADER_VERSION}, "
-            f"but MuJoCo {installed} is installed; {_REINSTALL}"
-        )
-    return None
-
-
-_core: Any = None
-REASON: str | None = None
-"""Why the compiled core cannot be used, or None."""
-try:
-    from . import _core as _extension
-except ImportError as error:
-    REASON = f"qpik's compiled core failed to import ({error}); {_REINSTALL}"
-else:
-    REASON = unusable(_extension, mujoco.mj_version())
-    if REASON is None:
-        _core = _extension
-AVAILABLE = _core is not None
-"""Whether the compiled core can be used; :data:`REASON` says why not."""
 
 SMALLEST_DT = 1e-9
 """As :data:`qpik.step.SMALLEST_DT` (not imported: step.py imports this module)."""
@@ -680,40 +656,6 @@ def _indices(index: np.ndarray | slice, size: int) -> np.ndarray:
 
 def _wheel_parameters(limit: DiffDriveBase) -> tuple[object, ...]:
     return (limit.wheel_radius, limit.track_width, limit.max_wheel_speed)
-
-
-def integrate(config: Configuration, dq: np.ndarray) -> None:
-    """:meth:`Configuration.integrate` in the core where ``dq`` is a float array ``(nv,)`` it
-    accepts; otherwise (or without the core) ``config.integrate(dq)``, which checks it."""
-    if (
-        _core is not None
-        and type(dq) is np.ndarray
-        and dq.dtype == np.float64
-        and dq.flags.c_contiguous
-        and _core.integrate(config.model._address, config.data._address, dq)
-    ):
-        return
-    config.integrate(dq)
-
-
-def pose_target(value: Any, name: str = "target") -> tuple[np.ndarray, np.ndarray]:
-    """:func:`qpik.se3.transform` (a checked copy of a 4x4 pose) and its rotation's quaternion
-    ``[w, x, y, z]``, what :meth:`PoseTask.set_target` needs, in the core for a float array;
-    anything else, and any pose it would reject, goes to ``se3.transform``, which raises."""
-    if (
-        _core is not None
-        and type(value) is np.ndarray
-        and value.dtype == np.float64
-        and value.shape == (4, 4)
-        and value.flags.c_contiguous
-    ):
-        quaternion = np.empty(4)
-        if _core.pose_target(value, quaternion):
-            return value.copy(), quaternion
-    matrix = se3.transform(value, name)
-    quaternion = np.empty(4)
-    mujoco.mju_mat2Quat(quaternion, matrix[:3, :3].flatten())
-    return matrix, quaternion
 
 
 def perf_deadline(max_time: float | None) -> float:

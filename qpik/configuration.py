@@ -11,6 +11,7 @@ import mujoco
 import numpy as np
 import numpy.typing as npt
 
+from ._native import core
 from ._validate import finite_array
 from .exceptions import (
     InvalidConfiguration,
@@ -255,6 +256,15 @@ class Configuration:
 
     def integrate(self, dq: npt.ArrayLike) -> None:
         r"""Move by the tangent displacement ``dq`` ``(nv,)``: :math:`q \gets q \oplus \Delta q`."""
+        if (  # the compiled core checks and integrates a float array in one call
+            core is not None
+            and type(dq) is np.ndarray
+            and dq.dtype == np.float64
+            and dq.ndim == 1
+            and dq.flags.c_contiguous
+            and core.integrate(self.model._address, self.data._address, dq)
+        ):
+            return
         displacement = finite_array(dq, "dq", (self.model.nv,))
         mujoco.mj_integratePos(self.model, self.data.qpos, displacement, 1.0)
         self._kinematics()

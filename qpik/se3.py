@@ -8,6 +8,7 @@ import mujoco
 import numpy as np
 import numpy.typing as npt
 
+from ._native import core
 from ._validate import finite_array
 from .exceptions import InvalidParameter, InvalidTarget
 
@@ -78,6 +79,27 @@ def pose(
         matrix[:3, :3] = finite_array(rotation, "rotation", (3, 3))
         transform(matrix, "pose(rotation=...)")
     return matrix
+
+
+def transform_and_quaternion(
+    value: npt.ArrayLike, name: str = "transform"
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`transform` and the quaternion ``[w, x, y, z]`` of its rotation, checked in the
+    compiled core for a float 4x4 array (the same checks); anything else, and any pose the core
+    rejects, goes to :func:`transform`, which raises."""
+    quaternion = np.empty(4)
+    if (
+        core is not None
+        and type(value) is np.ndarray
+        and value.dtype == np.float64
+        and value.shape == (4, 4)
+        and value.flags.c_contiguous
+        and core.pose_target(value, quaternion)
+    ):
+        return value.copy(), quaternion
+    matrix = transform(value, name)
+    mujoco.mju_mat2Quat(quaternion, matrix[:3, :3].flatten())
+    return matrix, quaternion
 
 
 def quaternion_to_rotation(quat: npt.ArrayLike, name: str = "quaternion") -> np.ndarray:

@@ -51,22 +51,25 @@ def test_a_core_built_against_another_mujoco_is_refused_with_a_reinstall_hint() 
             compiled.require()
 
 
-def test_compiled_integrate_equals_configuration_integrate(panda: mujoco.MjModel) -> None:
+def test_integrate_in_the_core_equals_mujocos(panda: mujoco.MjModel) -> None:
     rng = np.random.default_rng(2)
-    ours, theirs = qpik.Configuration(panda), qpik.Configuration(panda)
+    config = qpik.Configuration(panda)
+    q = config.q
     for _ in range(5):
         dq = rng.uniform(-0.3, 0.3, panda.nv)
-        compiled.integrate(ours, dq)
-        theirs.integrate(dq)
-        np.testing.assert_array_equal(ours.q, theirs.q)
-        np.testing.assert_array_equal(ours.frame_pose("ee"), theirs.frame_pose("ee"))
+        config.integrate(dq)  # the core's, for a float array
+        mujoco.mj_integratePos(panda, q, dq, 1.0)
+        np.testing.assert_array_equal(config.q, q)
+        np.testing.assert_array_equal(
+            config.frame_pose("ee"), qpik.Configuration(panda, q).frame_pose("ee")
+        )
     for bad, error in [
         (np.full(panda.nv, np.nan), qpik.NonFiniteValue),
         (np.zeros(3), qpik.InvalidShape),
     ]:
         with pytest.raises(error):
-            compiled.integrate(ours, bad)
-    np.testing.assert_array_equal(ours.q, theirs.q)
+            config.integrate(bad)
+    np.testing.assert_array_equal(config.q, q)
 
 
 def reference(
@@ -411,11 +414,11 @@ def test_restarts_draw_what_random_configuration_draws(panda: mujoco.MjModel) ->
     np.testing.assert_allclose(ours.trajectory, theirs.trajectory, rtol=0, atol=1e-9)
 
 
-def test_pose_target_checks_as_se3_transform_does(panda: mujoco.MjModel) -> None:
+def test_the_cores_pose_checks_are_se3_transforms(panda: mujoco.MjModel) -> None:
     rng = np.random.default_rng(17)
     config = qpik.Configuration(panda, random_configuration(panda, rng))
     pose = config.frame_pose("ee", "site")
-    matrix, quaternion = compiled.pose_target(pose)
+    matrix, quaternion = qpik.se3.transform_and_quaternion(pose)
     np.testing.assert_array_equal(matrix, qpik.se3.transform(pose))
     expected = np.empty(4)
     mujoco.mju_mat2Quat(expected, pose[:3, :3].flatten())
@@ -433,9 +436,11 @@ def test_pose_target_checks_as_se3_transform_does(panda: mujoco.MjModel) -> None
         except qpik.QpikError as error:
             expected_error = error
         with pytest.raises(type(expected_error)) as raised:
-            compiled.pose_target(bad)
+            qpik.se3.transform_and_quaternion(bad, "target")
         assert str(raised.value) == str(expected_error)
-    matrix, _ = compiled.pose_target(pose.tolist())  # not an array: se3.transform's way
+    matrix, _ = qpik.se3.transform_and_quaternion(
+        pose.tolist()
+    )  # not an array: se3.transform's way
     np.testing.assert_array_equal(matrix, pose)
 
 

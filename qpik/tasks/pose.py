@@ -102,12 +102,11 @@ class PoseTask(Task):
         ``task.set_target(qpik.pose([0.3, 0.2, 0.4], quaternion=[0, 1, 0, 0]))`` (``[w, x, y,
         z]``, MuJoCo's order) or ``qpik.pose(position, rotation=R)`` with a 3x3 rotation ``R``.
         """
-        target = se3.transform(transform_target_to_world, "target")
+        target, quaternion = se3.transform_and_quaternion(transform_target_to_world, "target")
         target.flags.writeable = False
         self._transform_target_to_world = target
         self._target_position = target[:3, 3]
-        self._target_quaternion = np.empty(4)
-        mujoco.mju_mat2Quat(self._target_quaternion, target[:3, :3].flatten())
+        self._target_quaternion = quaternion
 
     def set_target_from_configuration(self, config: Configuration) -> None:
         """Set the target to the frame's current pose in ``config``."""
