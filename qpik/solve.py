@@ -63,17 +63,17 @@ def solve(
     limits: Sequence[Limit] = (),
     *,
     dt: float = 0.01,
-    damping: float | Literal["adaptive"] | AdaptiveDamping = 1e-2,
+    damping: float | Literal["adaptive"] | AdaptiveDamping = 5e-3,
     method: Method = "qp",
     solver: str = "daqp",
     tol: float = 1e-5,
     position_tol: float | None = None,
     orientation_tol: float | None = None,
-    max_iters: int = 1000,
+    max_iters: int | None = None,
     max_time: float | None = None,
-    restarts: int = 0,
+    restarts: int | None = None,
     seed: int | None = None,
-    max_step: float | None = None,
+    max_step: float | None = 0.5,
     gamma: float | None = None,
     progress: Progress | None = None,
 ) -> SolveResult:
@@ -91,20 +91,27 @@ def solve(
         tol: Tolerance on the position [m] and orientation [rad] errors of every pose task.
         position_tol: Position tolerance [m], overriding ``tol``.
         orientation_tol: Orientation tolerance [rad], overriding ``tol``.
-        max_iters: Most steps to take in all attempts together.
+        max_iters: Most steps to take in all attempts together; None for 10000 with a
+            ``max_time``, 1000 without.
         max_time: Wall-time budget [s] for all attempts together, or None. Results then
             depend on the machine's speed; with ``max_iters`` alone they are repeatable.
-        restarts: Most restarts from random configurations after the first attempt.
+        restarts: Most restarts from random configurations after the first attempt; None for
+            as many as the budget allows (1000) with a ``max_time``, none without.
         seed: Seed of the random restarts.
         max_step: A trust region: at most this much [rad or m] per hinge and slide joint and
-            step, on top of ``limits`` (a :class:`JointVelocityLimit` of ``max_step / dt``).
-            Full Newton steps from far seeds wander into joint-limit traps; 0.5 rad suits
-            arms solving for far targets.
+            step, on top of ``limits`` (a :class:`JointVelocityLimit` of ``max_step / dt``),
+            or None. Full Newton steps from far seeds wander into joint-limit traps; 0.5 rad
+            suits arms solving for far targets.
+        progress: Called after every step, or None (see :data:`Progress`).
 
-    The other arguments are those of :func:`step`. Convergence is judged on the
-    :class:`PoseTask` s among ``tasks``, on the parts they weigh (a position-only task has no
-    orientation error), and on the heading error of the :class:`BaseHeadingTask` s, as an
-    orientation error; other tasks shape the path but are not goals.
+    With a time budget, the defaults make a global position-IK solver
+    (``benchmarks/solve_rate.py``: the TRAC-IK protocol is ``solve(config, [pose],
+    limits=[JointPositionLimit(model)], tol=1e-5, max_time=0.005, seed=i)`` with nothing else
+    given): damping 5e-3, a 0.5 rad trust region, and as many restarts as the budget allows.
+    Without one, ``solve`` descends from ``config`` alone and repeatably (no restarts unless
+    asked for); ``max_step=None`` takes full steps. The other arguments are those of
+    :func:`step`. Convergence is judged by every task's :meth:`Task.goal_error`; tasks without a
+    goal (posture, damping) shape the path but are not goals.
     """
     options = step_options(dt, damping, method, solver, gamma)
     check_items(tasks, Task, "tasks")
@@ -120,6 +127,11 @@ def solve(
         positive(tol if position_tol is None else position_tol, "position_tol"),
         positive(tol if orientation_tol is None else orientation_tol, "orientation_tol"),
     )
+    budgeted = max_time is not None
+    if max_iters is None:
+        max_iters = 10_000 if budgeted else 1000
+    if restarts is None:
+        restarts = 1000 if budgeted else 0
     for name, count in (("max_iters", max_iters), ("restarts", restarts)):
         if isinstance(count, bool) or not isinstance(count, int) or count < 0:
             raise InvalidParameter(f"{name} must be an int >= 0, got {count!r}")

@@ -62,7 +62,7 @@ def test_solve_records_its_path(panda: mujoco.MjModel) -> None:
     )
     np.testing.assert_array_equal(config.q, result.q)
     assert np.all(result.error_history[-1] <= 1e-6)
-    assert np.all(result.error_history[-2] > 1e-6)
+    assert np.any(result.error_history[-2] > 1e-6), "the step before was not converged"
 
 
 def test_separate_tolerances_and_budget(panda: mujoco.MjModel) -> None:
@@ -216,13 +216,16 @@ def test_progress_is_called_after_every_step_of_every_attempt(panda: mujoco.MjMo
         max_iters=150,
         restarts=5,
         seed=3,
+        max_step=None,
         progress=lambda k, errors: calls.append((k, errors)),
     )
     assert result.attempts > 1, "the count runs on through the restarts"
     assert [k for k, _ in calls] == list(range(1, result.total_iterations + 1))
     last = calls[-result.iterations :] if result.iterations else []
     np.testing.assert_array_equal([e for _, e in last], result.error_history[-len(last) :])
-    plain = qpik.solve(qpik.Configuration(panda), [task], limits, max_iters=150, restarts=5, seed=3)
+    plain = qpik.solve(
+        qpik.Configuration(panda), [task], limits, max_iters=150, restarts=5, seed=3, max_step=None
+    )
     np.testing.assert_allclose(plain.q, result.q, rtol=0, atol=1e-9)  # compiled, the same path
 
 
@@ -238,3 +241,22 @@ def test_step_and_solve_take_their_options_by_keyword(panda: mujoco.MjModel) -> 
         qpik.step(config, [task], 0.01, limits, 1e-2)  # type: ignore[misc]
     with pytest.raises(TypeError, match="positional"):
         qpik.solve(config, [task], limits, 0.01)  # type: ignore[misc]
+
+
+def test_with_a_time_budget_the_defaults_solve_far_targets(panda: mujoco.MjModel) -> None:
+    """The TRAC-IK protocol's call, nothing else given: restarts and a trust region by default."""
+    limits = [qpik.JointPositionLimit(panda)]
+    solved = 0
+    for i, target in enumerate(random_targets(panda, 20)):
+        task = qpik.PoseTask("ee")
+        task.set_target(target)
+        result = qpik.solve(
+            qpik.Configuration(panda), [task], limits, tol=1e-5, max_time=0.05, seed=i
+        )
+        solved += result.converged
+        assert limits[0].range_violation(result.q) == 0.0
+    assert solved >= 19
+    task = qpik.PoseTask("ee")
+    task.set_target(random_targets(panda, 1)[0])
+    descent = qpik.solve(qpik.Configuration(panda), [task], limits, max_iters=50)
+    assert descent.attempts == 1, "without a time budget, one repeatable descent"

@@ -94,8 +94,9 @@ class Scenario:
         tasks: Sequence[Task] | None = None,
         progress: Progress | None = None,
     ) -> SolveResult:
-        """Run from the start until converged, with the scenario's method, damping, limits and
-        tasks, or these; ``progress`` as for :func:`qpik.solve`."""
+        """Run from the start until converged (one descent, no trust region but the scenario's
+        limits), with the scenario's method, damping, limits and tasks, or these;
+        ``progress`` as for :func:`qpik.solve`."""
         return solve(
             self.configuration(),
             self.tasks if tasks is None else tasks,
@@ -106,6 +107,7 @@ class Scenario:
             solver=self.solver,
             tol=self.tol,
             max_iters=self.steps,
+            max_step=None,
             gamma=self.gamma,
             progress=progress,
         )
