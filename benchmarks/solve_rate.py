@@ -5,10 +5,9 @@ forward-kinematics poses as targets, the mid-range configuration as seed, a 1e-5
 (position [m] and orientation [rad]) and a 5 ms budget per target. Success rate and mean wall
 time over all targets, failures included, for each solver on the same targets.
 
-* qpik: ``qpik.solve`` (daqp, damping 5e-3) with joint position limits and a trust region of
-  0.5 rad per joint and step (``max_step=0.5``), restarting from random configurations within
-  the limits while the budget lasts.
-* qpik defaults: ``qpik.solve`` given only the limits, tolerance, budget and seed.
+* qpik: ``qpik.solve`` given only the joint position limits, tolerance, budget and seed; its
+  defaults with a time budget are daqp, damping 5e-3, a trust region of 0.5 rad per joint and
+  step, and restarts from random configurations within the limits while the budget lasts.
 * TRAC-IK: ``pytracik`` (Speed mode) on robots/NAME.urdf, the same kinematics as the MJCF;
   its own tolerance check is on its twist error, so every answer is re-checked here on the
   MJCF with the same test as the others.
@@ -37,7 +36,6 @@ ROBOTS_DIR = Path(__file__).resolve().parents[1] / "robots"
 TOL = 1e-5
 BUDGET = 5e-3
 ROBOTS = {"panda": "link0", "ur5e": "base"}
-TRUST_RADIUS = 0.5
 
 
 def pose_error(config: qpik.Configuration, q: np.ndarray, target: np.ndarray) -> float:
@@ -54,33 +52,6 @@ def within_limits(model: mujoco.MjModel, q: np.ndarray) -> bool:
     return bool(
         np.all(q >= model.jnt_range[:, 0] - 1e-9) and np.all(q <= model.jnt_range[:, 1] + 1e-9)
     )
-
-
-def qpik_solver(
-    model: mujoco.MjModel, seed_q: np.ndarray
-) -> Callable[[np.ndarray, int], np.ndarray]:
-    task = qpik.PoseTask("ee", "site")
-    limits = [qpik.JointPositionLimit(model)]
-    config = qpik.Configuration(model)
-
-    def run(target: np.ndarray, index: int) -> np.ndarray:
-        config.update(seed_q)
-        task.set_target(target)
-        result = qpik.solve(
-            config,
-            [task],
-            limits=limits,
-            damping=5e-3,
-            max_step=TRUST_RADIUS,
-            tol=TOL,
-            max_iters=10_000,
-            max_time=BUDGET,
-            restarts=1000,
-            seed=index,
-        )
-        return result.q
-
-    return run
 
 
 def qpik_defaults_solver(
@@ -161,8 +132,7 @@ def main() -> None:
             targets.append(check.frame_pose("ee", "site"))
         seed_q = model.jnt_range.mean(axis=1)
         solvers = {
-            "qpik.solve": qpik_solver(model, seed_q),
-            "qpik.solve, defaults": qpik_defaults_solver(model, seed_q),
+            "qpik.solve": qpik_defaults_solver(model, seed_q),
             "TRAC-IK": tracik_solver(name, seed_q),
             "mink loop": mink_solver(model, seed_q),
         }
