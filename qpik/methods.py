@@ -13,10 +13,12 @@ import numpy as np
 import qpsolvers
 import scipy.sparse
 
+from .conditioning import QuadraticProgram, condition
 from .damping import AdaptiveDamping
 from .exceptions import InvalidParameter, NoSolutionFound
 from .limits.limit import Equality, Inequality
 from .problem import Problem
+from .verification import broken
 
 
 @dataclass(frozen=True, slots=True)
@@ -72,8 +74,13 @@ SOLVER_OPTIONS: dict[str, dict[str, Any]] = {
     "daqp": {"primal_tol": 1e-12},
     "quadprog": {},
     "osqp": {"eps_abs": 1e-12, "eps_rel": 1e-12, "polish": True, "max_iter": 100_000},
-    "clarabel": {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12},
-    "proxqp": {"eps_abs": 1e-12, "eps_rel": 0.0, "mu_in": 1e-3},
+    "clarabel": {
+        "tol_gap_abs": 1e-16,
+        "tol_gap_rel": 1e-16,
+        "tol_feas": 1e-14,
+        "tol_ktratio": 1e-12,
+    },
+    "proxqp": {"eps_abs": 1e-12, "eps_rel": 0.0, "mu_in": 1e-3, "max_iter": 1000},
 }
 """Tolerances under which every backend gives the same step (to 1e-6 or better); any other
 installed qpsolvers backend runs with its defaults.
@@ -103,27 +110,130 @@ def qp(problem: Problem, solver: str = "daqp") -> Solution:
     qpsolvers (:func:`qp_qpsolvers`). Both give the same step and multipliers.
 
     Degrees of freedom whose bounds meet (a zero speed limit, a joint at its range's end
-    asked to move out) are fixed and eliminated first, which some backends need.
+    asked to move out) are fixed and eliminated first, which some backends need. The backend
+    sees the conditioned QP (:func:`qpik.conditioning.condition`: same minimizer, numbers near
+    1), and its answer is verified against the original bounds, rows and optimality
+    conditions (:func:`qpik.verification.broken`). An answer that fails, or a refusal, is
+    retried once (:class:`Retry`, :data:`RETRIES`); if that fails too,
+    :class:`NoSolutionFound` says what each try gave. An accepted step is never silently
+    wrong.
 
     The solution is clipped into the bounds. The clip only removes a backend's round-off or
-    tolerance-level overshoot (below 1e-9 with :data:`SOLVER_OPTIONS`), so that limits hold
-    exactly after integration.
+    tolerance-level overshoot (below 1e-9 with :data:`SOLVER_OPTIONS`, checked), so that limits
+    hold exactly after integration.
 
     Raises:
         InvalidParameter: if ``solver`` is not installed.
-        NoSolutionFound: if the backend reports no solution or a non-finite one.
+        NoSolutionFound: if the backend, retried, reports no solution or one that breaks the
+            QP's bounds, rows or optimality conditions.
     """
     fixed = problem.lower == problem.upper
-    if fixed.any():
+    if fixed.any() or not fixed.size:
         return _qp_with_fixed_dofs(problem, solver, fixed)
-    solution = qp_daqp(problem) if solver == "daqp" else qp_qpsolvers(problem, solver)
-    np.maximum(solution.dq, problem.lower, out=solution.dq)
-    np.minimum(solution.dq, problem.upper, out=solution.dq)
-    return solution
+    return _verified(problem, _program(problem), solver)
 
 
-def qp_daqp(problem: Problem) -> Solution:
-    """Solve the QP with one direct call to daqp, bounds passed as daqp's simple bounds."""
+class Retry(NamedTuple):
+    r"""How a backend retries once, after a refusal or an answer that fails verification.
+
+    Attributes:
+        settings: Backend settings that replace :data:`SOLVER_OPTIONS`' for the retry.
+        regularization: :math:`\epsilon` added to the conditioned Hessian's unit diagonal,
+            :math:`DHD + \epsilon I`: a relative change of the curvature by :math:`\epsilon`,
+            within what double precision resolves when large costs and a small damping
+            make :math:`H` numerically singular. The answer is still verified against the
+            original QP.
+    """
+
+    settings: dict[str, Any]
+    regularization: float
+
+
+RETRIES: dict[str, Retry] = {
+    "daqp": Retry({"eps_prox": 1e-6}, 0.0),
+    "clarabel": Retry({"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12}, 0.0),
+    "proxqp": Retry({"mu_in": 1e-1}, 1e-12),
+}
+"""The one retry of each backend: daqp runs proximal-point iterations, which converge to the
+same minimizer where a nearly singular Hessian makes its active-set steps cycle or call a
+feasible problem infeasible; clarabel, which may stop short of its tightest tolerances
+("AlmostSolved"), runs to looser ones; proxqp goes back to its default ``mu_in`` on a
+regularized Hessian. Any other backend retries with :data:`DEFAULT_RETRY`."""
+
+DEFAULT_RETRY = Retry({}, 1e-12)
+"""The retry of a backend not in :data:`RETRIES`: a regularized Hessian (quadprog's Cholesky
+factorization refuses a numerically singular one)."""
+
+
+def _program(problem: Problem | QuadraticProgram) -> QuadraticProgram:
+    return QuadraticProgram(
+        problem.hessian,
+        problem.linear,
+        problem.lower,
+        problem.upper,
+        problem.equality,
+        problem.inequality,
+    )
+
+
+def _verified(problem: Problem, program: QuadraticProgram, solver: str) -> Solution:
+    """The backend's verified solution of ``program`` (``problem``'s, maybe reduced): tried
+    conditioned, then once more as :data:`RETRIES` says."""
+    failures = []
+    for retry in (None, RETRIES.get(solver, DEFAULT_RETRY)):
+        attempt = "conditioned" if retry is None else f"retried ({_describe(retry)})"
+        try:
+            solution = _conditioned(program, solver, retry)
+        except NoSolutionFound as error:
+            failures.append(f"{attempt}: {error.status}")
+            continue
+        np.maximum(solution.dq, program.lower, out=solution.dq)
+        np.minimum(solution.dq, program.upper, out=solution.dq)
+        fault = broken(
+            program, solution.dq, solution.equality_multipliers, solution.inequality_multipliers
+        )
+        if fault is None:
+            return solution._replace(status="optimal")
+        failures.append(f"{attempt}: {solution.status}, {fault}")
+    raise NoSolutionFound(problem, solver, "; ".join(failures))
+
+
+def _describe(retry: Retry) -> str:
+    parts = [f"{key}={value:g}" for key, value in retry.settings.items()]
+    if retry.regularization:
+        parts.append(f"Hessian regularized by {retry.regularization:g}")
+    return ", ".join(parts)
+
+
+def _conditioned(program: QuadraticProgram, solver: str, retry: Retry | None) -> Solution:
+    """One backend call on ``program`` conditioned; the answer in ``program``'s terms."""
+    scaled, scaling = condition(program)
+    settings: dict[str, Any] = {}
+    if retry is not None:
+        settings = retry.settings
+        if retry.regularization:
+            hessian = scaled.hessian.copy()
+            hessian.ravel()[:: hessian.shape[0] + 1] += retry.regularization
+            scaled = scaled._replace(hessian=hessian)
+    if solver == "daqp":
+        solution = qp_daqp(scaled, **settings)
+    else:
+        solution = qp_qpsolvers(scaled, solver, **settings)
+    return Solution(
+        solution.dq * scaling.columns,
+        solution.status,
+        _rescaled(solution.equality_multipliers, scaling.equality_rows),
+        _rescaled(solution.inequality_multipliers, scaling.inequality_rows),
+    )
+
+
+def _rescaled(values: np.ndarray | None, scale: np.ndarray | None) -> np.ndarray | None:
+    return None if values is None or scale is None else values * scale
+
+
+def qp_daqp(problem: Problem | QuadraticProgram, **settings: Any) -> Solution:
+    """Solve the QP with one direct call to daqp, bounds passed as daqp's simple bounds;
+    ``settings`` override :data:`SOLVER_OPTIONS`'s."""
     nv = problem.lower.size
     upper, lower, sense = problem.upper, problem.lower, _SENSES.get(nv)
     if sense is None:
@@ -144,7 +254,13 @@ def qp_daqp(problem: Problem) -> Solution:
         rows, upper = np.concatenate(matrices), np.concatenate(uppers)
         lower, sense = np.concatenate(lowers), np.concatenate(senses)
     x, _, exitflag, info = daqp.solve(
-        problem.hessian, problem.linear, rows, upper, lower, sense, **SOLVER_OPTIONS["daqp"]
+        problem.hessian,
+        problem.linear,
+        rows,
+        upper,
+        lower,
+        sense,
+        **{**SOLVER_OPTIONS["daqp"], **settings},
     )
     if exitflag < 1 or not np.isfinite(x).all():
         raise NoSolutionFound(problem, "daqp", _DAQP_STATUS.get(exitflag, f"exit flag {exitflag}"))
@@ -166,12 +282,16 @@ def _qp_with_fixed_dofs(problem: Problem, solver: str, fixed: np.ndarray) -> Sol
     x = problem.lower.copy()
     free = ~fixed
     if not free.any():
-        return Solution(
+        solution = Solution(
             x,
             "optimal",
             None if problem.equality is None else np.zeros(problem.equality.vector.size),
             None if problem.inequality is None else np.zeros(problem.inequality.vector.size),
         )
+        fault = broken(_program(problem), x, *solution[2:])
+        if fault is not None:
+            raise NoSolutionFound(problem, solver, f"every degree of freedom fixed: {fault}")
+        return solution
 
     def shifted(rows: _Rows | None) -> _Rows | None:
         if rows is None:
@@ -187,10 +307,7 @@ def _qp_with_fixed_dofs(problem: Problem, solver: str, fixed: np.ndarray) -> Sol
         equality=shifted(problem.equality),
         inequality=shifted(problem.inequality),
     )
-    try:
-        solution = qp(reduced, solver)
-    except NoSolutionFound as error:
-        raise NoSolutionFound(problem, error.solver, error.status) from error
+    solution = _verified(problem, _program(reduced), solver)
     x[free] = solution.dq
     return solution._replace(dq=x)
 
@@ -209,10 +326,13 @@ _DAQP_STATUS = {
 }
 
 
-def qp_qpsolvers(problem: Problem, solver: str) -> Solution:
-    """Solve the QP with a backend through qpsolvers.
+def qp_qpsolvers(problem: Problem | QuadraticProgram, solver: str, **settings: Any) -> Solution:
+    """Solve the QP with a backend through qpsolvers; ``settings`` override
+    :data:`SOLVER_OPTIONS`'.
 
     The limits' equality and inequality rows go to the backend as its ``A, b`` and ``G, h``.
+    A finite answer the backend does not call solved (clarabel's "AlmostSolved", an iteration
+    cap) comes back with the backend's status in place of "optimal", for :func:`qp` to verify.
     """
     check_solver(solver)
     matrix = scipy.sparse.csc_matrix if solver in SPARSE_SOLVERS else np.asarray
@@ -230,15 +350,15 @@ def qp_qpsolvers(problem: Problem, solver: str) -> Solution:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         try:
-            options = SOLVER_OPTIONS.get(solver, {})
+            options = {**SOLVER_OPTIONS.get(solver, {}), **settings}
             solution = qpsolvers.solve_problem(qp_problem, solver=solver, **options)
         except qpsolvers.QPError as error:
             raise NoSolutionFound(problem, solver, f"{type(error).__name__}: {error}") from error
-    if not solution.found or solution.x is None or not np.all(np.isfinite(solution.x)):
+    if solution.x is None or not np.all(np.isfinite(solution.x)):
         raise NoSolutionFound(problem, solver, _status(solution))
     return Solution(
         np.array(solution.x, dtype=float),
-        "optimal",
+        "optimal" if solution.found else _status(solution),
         _multipliers(solution.y, equality),
         _multipliers(solution.z, inequality),
     )
