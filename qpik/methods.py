@@ -187,14 +187,15 @@ def _verified(problem: Problem, program: QuadraticProgram, solver: str) -> Solut
         except NoSolutionFound as error:
             failures.append(f"{attempt}: {error.status}")
             continue
-        np.maximum(solution.dq, program.lower, out=solution.dq)
-        np.minimum(solution.dq, program.upper, out=solution.dq)
         fault = broken(
             program, solution.dq, solution.equality_multipliers, solution.inequality_multipliers
         )
         if fault is None:
+            np.maximum(solution.dq, program.lower, out=solution.dq)
+            np.minimum(solution.dq, program.upper, out=solution.dq)
             return solution._replace(status="optimal")
-        failures.append(f"{attempt}: {solution.status}, {fault}")
+        told = "" if solution.status == "optimal" else f"{solution.status}, "
+        failures.append(f"{attempt}: {told}{fault}")
     raise NoSolutionFound(problem, solver, "; ".join(failures))
 
 
@@ -352,7 +353,7 @@ def qp_qpsolvers(problem: Problem | QuadraticProgram, solver: str, **settings: A
         try:
             options = {**SOLVER_OPTIONS.get(solver, {}), **settings}
             solution = qpsolvers.solve_problem(qp_problem, solver=solver, **options)
-        except qpsolvers.QPError as error:
+        except Exception as error:  # the backend's own errors (QPError, OSQPException, ...)
             raise NoSolutionFound(problem, solver, f"{type(error).__name__}: {error}") from error
     if solution.x is None or not np.all(np.isfinite(solution.x)):
         raise NoSolutionFound(problem, solver, _status(solution))

@@ -12,6 +12,7 @@ from .configuration import Configuration
 from .damping import AdaptiveDamping
 from .exceptions import InvalidParameter
 from .limits.limit import Bounds, Equality, Inequality, Limit
+from .protocol import checked_bounds, checked_residual, checked_rows, trusted
 from .tasks.task import Residual, Task
 
 
@@ -93,8 +94,13 @@ def build_problem(
     """
     if not tasks:
         raise InvalidParameter("a step needs at least one task")
-    residuals = [task.residual(config) for task in tasks]
     nv = config.model.nv
+    residuals = [
+        task.residual(config)
+        if trusted(task)
+        else checked_residual(type(task).__name__, task.residual(config), nv)
+        for task in tasks
+    ]
     if len(residuals) == 1:
         jacobian, target = residuals[0].jacobian, residuals[0].target
     else:
@@ -107,7 +113,7 @@ def build_problem(
     equalities: list[tuple[Equality, str]] = []
     inequalities: list[tuple[Inequality, str]] = []
     for limit in limits:
-        box = limit.bounds(config, dt)
+        box, equality, inequality = _limit_outputs(limit, config, dt, nv)
         if box is not None:
             dofs = box.dofs
             if isinstance(dofs, slice):
@@ -117,10 +123,8 @@ def build_problem(
                 lower[dofs] = np.maximum(lower[dofs], box.lower)
                 upper[dofs] = np.minimum(upper[dofs], box.upper)
         bounds.append(box)
-        equality = limit.equality(config, dt)
         if equality is not None and len(equality.vector):
             equalities.append((equality, limit.name))
-        inequality = limit.inequality(config, dt)
         if inequality is not None and len(inequality.vector):
             inequalities.append((inequality, limit.name))
     stacked_equality, equality_sources = _stack(equalities, Equality)
@@ -139,6 +143,25 @@ def build_problem(
         inequality_sources,
     )
     return problem, tuple(r.error for r in residuals)
+
+
+def _limit_outputs(
+    limit: Limit, config: Configuration, dt: float, nv: int
+) -> tuple[Bounds | None, Equality | None, Inequality | None]:
+    """A limit's bounds and rows, checked (:mod:`qpik.protocol`) unless it is a built-in."""
+    box, equality, inequality = (
+        limit.bounds(config, dt),
+        limit.equality(config, dt),
+        limit.inequality(config, dt),
+    )
+    if trusted(limit):
+        return box, equality, inequality
+    name = limit.name
+    return (
+        checked_bounds(name, box, nv),
+        checked_rows(name, equality, nv, Equality),
+        checked_rows(name, inequality, nv, Inequality),
+    )
 
 
 def goal_jacobian(

@@ -10,13 +10,14 @@ import mujoco
 import numpy as np
 
 from ._validate import positive
+from .compatibility import check_same_model
 from .configuration import Configuration
 from .damping import AdaptiveDamping
 from .exceptions import InvalidParameter
 from .limits.joint_velocity import JointVelocityLimit
 from .limits.limit import Limit, scalar_joints
 from .methods import StepOptions
-from .step import Method, StepResult, check_items, step_options, step_with
+from .step import Method, StepResult, check_configuration, check_items, step_options, step_with
 from .tasks.task import Task
 
 
@@ -100,8 +101,10 @@ def solve(
     orientation error; other tasks shape the path but are not goals.
     """
     options = step_options(dt, damping, method, solver, gamma)
+    check_configuration(config)
     check_items(tasks, Task, "tasks")
     check_items(limits, Limit, "limits")
+    check_same_model(config.model, tasks, limits)
     goals = [task for task in tasks if task.goal_error(config) is not None]
     if not goals:
         raise InvalidParameter(
@@ -140,7 +143,9 @@ def solve(
         iterations=len(best.steps),
         error_history=np.array(best.history),
         trajectory=np.array(best.trajectory),
-        displacements=np.array([s.dq for s in best.steps]).reshape(-1, config.model.nv),
+        displacements=np.array([s.dq for s in best.steps]).reshape(
+            len(best.steps), config.model.nv
+        ),
         steps=tuple(best.steps),
         step_times=np.array(best.times),
         attempts=attempt + 1,

@@ -10,6 +10,7 @@ import mujoco
 import numpy as np
 
 from ._validate import positive
+from .compatibility import check_same_model
 from .configuration import Configuration
 from .damping import AdaptiveDamping, resolve_damping
 from .exceptions import InvalidParameter
@@ -127,10 +128,14 @@ def step(
         gamma: Step length of "transpose"; None picks the best one along :math:`A^\top b`.
 
     Raises:
-        InvalidParameter: for a bad dt, damping, method, solver, task or limit.
+        InvalidParameter: for a bad dt, damping, method, solver, task or limit, or a task or
+            limit of another model than ``config``'s (:func:`qpik.compatibility.signature`).
+        InvalidShape, NonFiniteValue: if a custom task or limit returns arrays of the wrong
+            shape, NaN, or bounds and rows that forbid no motion (:mod:`qpik.protocol`).
         NoSolutionFound: if the QP backend finds no solution.
     """
     options = step_options(dt, damping, method, solver, gamma)
+    check_configuration(config)
     check_items(tasks, Task, "tasks")
     check_items(limits, Limit, "limits")
     return step_with(config, tasks, limits, options)
@@ -167,7 +172,9 @@ def step_options(
 def step_with(
     config: Configuration, tasks: Sequence[Task], limits: Sequence[Limit], options: StepOptions
 ) -> StepResult:
-    """:func:`step` with its options checked already."""
+    """:func:`step` with its options checked already; the tasks' and limits' models are checked
+    here (:func:`qpik.compatibility.check_same_model`, cached)."""
+    check_same_model(config.model, tasks, limits)
     problem, errors = build_problem(config, tasks, limits, options.dt, options.damping)
     method = METHODS[options.method]
     solution = method.solve(problem, options)
@@ -183,6 +190,12 @@ def step_with(
         model=config.model,
         solution=solution,
     )
+
+
+def check_configuration(config: object) -> None:
+    """Raise :class:`InvalidParameter` unless ``config`` is a :class:`Configuration`."""
+    if not isinstance(config, Configuration):
+        raise InvalidParameter(f"config must be a qpik.Configuration, got {config!r}")
 
 
 def check_items(items: Sequence[object], kind: type, name: str) -> None:

@@ -81,11 +81,11 @@ def _not_optimal(
     wrong[at_upper & at_lower] = 0.0
     worst = float(wrong.max(initial=0.0))
     if worst > allowed:
-        return f"not optimal: stationarity off by {worst:.3g} (tolerance {allowed:.3g})"
+        return f"not a minimum: stationarity off by {worst:.3g} (tolerance {allowed:.3g})"
     if qp.inequality is not None and inequality is not None and binds is not None:
         scale = np.abs(qp.inequality.matrix).max(axis=1, initial=0.0)
         sign_or_slack = np.where(binds, np.maximum(-inequality, 0.0), np.abs(inequality))
         worst = float((sign_or_slack * scale).max(initial=0.0))
         if worst > allowed:
-            return f"not optimal: an inequality multiplier off by {worst:.3g}"
+            return f"not a minimum: an inequality multiplier off by {worst:.3g}"
     return None

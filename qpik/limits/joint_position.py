@@ -56,6 +56,8 @@ class JointPositionLimit(Limit):
             upper *= self.gain
         np.minimum(lower, 0.0, out=lower)
         np.maximum(upper, 0.0, out=upper)
+        _inside(q, lower, self._low, 1.0)
+        _inside(q, upper, self._high, -1.0)
         return Bounds(self._dofs, lower, upper)
 
     def range_violation(self, q: np.ndarray) -> float:
@@ -70,3 +72,19 @@ class JointPositionLimit(Limit):
         after = q.copy()
         after[self._qpos] += dq[self._dofs]
         return {"range viol [rad]": max(self.range_violation(q), self.range_violation(after))}
+
+
+def _inside(q: np.ndarray, bound: np.ndarray, end: np.ndarray, direction: float) -> None:
+    """Move ``bound`` (a step from ``q`` toward the range's ``end``) by ulps of the larger of
+    the two toward ``direction`` until ``q + bound`` rounds to no further than ``end``, where
+    ``q`` is inside the range: the difference ``end - q`` can round so that a step of it ends
+    one ulp past the end."""
+    for _ in range(4):
+        past = direction * (end - (q + bound)) > 0.0
+        past &= direction * (end - q) <= 0.0
+        if not past.any():
+            return
+        ulp = np.spacing(np.maximum(np.abs(q[past]), np.abs(bound[past])))
+        bound[past] += direction * ulp
+        clamp = np.maximum if direction < 0.0 else np.minimum
+        clamp(bound, 0.0, out=bound)  # no motion stays allowed

@@ -91,8 +91,6 @@ class PoseTask(Task):
         self.has_position = bool(np.any(self.cost[:3] > 0.0))
         self.has_orientation = bool(np.any(self.cost[3:] > 0.0))
         self._transform_target_to_world: np.ndarray | None = None
-        self._quaternion = np.empty(4)
-        self._angular = np.empty((3, 0))
 
     @property
     def transform_target_to_world(self) -> np.ndarray | None:
@@ -140,7 +138,7 @@ class PoseTask(Task):
             )
         error = np.empty(6)
         np.subtract(self._target_position, frame.position, out=error[:3])
-        quaternion = self._quaternion
+        quaternion = np.empty(4)  # per call, not a shared buffer: a task may serve many threads
         mujoco.mju_mat2Quat(quaternion, frame.rotation)
         mujoco.mju_negQuat(quaternion, quaternion)
         mujoco.mju_mulQuat(quaternion, self._target_quaternion, quaternion)
@@ -153,8 +151,7 @@ class PoseTask(Task):
         if not self.has_orientation:
             config.frame_jacobian_into(frame, jacobian)
             return jacobian
-        if self._angular.shape[1] != nv:
-            self._angular = np.empty((3, nv))
-        frame.jacobian(config.model, config.data, jacobian[:3], self._angular, frame.id)
-        np.dot(se3.right_jacobian_inverse(error[3:]), self._angular, out=jacobian[3:])
+        angular = np.empty((3, nv))
+        frame.jacobian(config.model, config.data, jacobian[:3], angular, frame.id)
+        np.dot(se3.right_jacobian_inverse(error[3:]), angular, out=jacobian[3:])
         return jacobian

@@ -1,0 +1,296 @@
+"""Never silently wrong: foreign objects, malformed custom limits and tasks, hard QPs, threads."""
+
+from __future__ import annotations
+
+import threading
+
+import mujoco
+import numpy as np
+import pytest
+from helpers import random_q, solver_params
+
+import qpik
+from qpik import methods
+from qpik.limits.limit import Bounds, Equality, Inequality
+from qpik.solve import random_configuration
+from qpik.tasks.task import Residual
+
+ZERO_DOF = "<mujoco><worldbody><body><geom size='.1'/><site name='ee'/></body></worldbody></mujoco>"
+
+
+def reach(config: qpik.Configuration, cost: float = 1.0, offset: float = 0.3) -> qpik.PoseTask:
+    task = qpik.PoseTask("ee", "site", cost, cost)
+    target = config.frame_pose("ee")
+    target[:3, 3] += offset
+    task.set_target(target)
+    return task
+
+
+# Objects from another model
+
+
+@pytest.mark.parametrize("other", ["planar_2link", "ur5e"])
+def test_limits_and_tasks_of_another_model_are_refused_naming_both(
+    panda: mujoco.MjModel, other: str
+) -> None:
+    foreign = qpik.load_robot(other)
+    config = qpik.Configuration(panda)
+    task = reach(config)
+    for tasks, limits in (
+        ([task], [qpik.JointPositionLimit(foreign)]),
+        ([task], [qpik.JointVelocityLimit(foreign, 1.0)]),
+        ([task, qpik.PostureTask(foreign)], []),
+    ):
+        with pytest.raises(qpik.InvalidParameter, match="another model") as info:
+            qpik.step(config, tasks, 0.01, limits=limits)
+        assert f"nq={panda.nq}" in str(info.value) and f"nq={foreign.nq}" in str(info.value)
+        with pytest.raises(qpik.InvalidParameter, match="another model"):
+            qpik.solve(config, tasks, limits=limits, max_iters=3)
+
+
+def test_a_second_load_of_the_same_robot_is_accepted(panda: mujoco.MjModel) -> None:
+    again = qpik.load_robot("panda")
+    config = qpik.Configuration(panda)
+    limits = [qpik.JointPositionLimit(again), qpik.JointVelocityLimit(again, 1.0)]
+    result = qpik.step(config, [reach(config), qpik.PostureTask(again)], 0.01, limits=limits)
+    assert np.isfinite(result.dq).all()
+
+
+def test_a_configuration_of_another_model_keeps_its_joints_inside(panda: mujoco.MjModel) -> None:
+    ur5e = qpik.load_robot("ur5e")
+    config = qpik.Configuration(ur5e)
+    with pytest.raises(qpik.InvalidParameter, match="another model"):
+        qpik.step(config, [qpik.PostureTask(ur5e)], 0.01, limits=[qpik.JointPositionLimit(panda)])
+
+
+# Malformed custom limits and tasks
+
+
+class Custom(qpik.Limit):
+    """A limit returning whatever it is given."""
+
+    def __init__(self, bounds: object = None, equality: object = None, inequality: object = None):
+        super().__init__()
+        self.given = (bounds, equality, inequality)
+
+    def bounds(self, config: qpik.Configuration, dt: float) -> Bounds | None:
+        return self.given[0]  # type: ignore[return-value]
+
+    def equality(self, config: qpik.Configuration, dt: float) -> Equality | None:
+        return self.given[1]  # type: ignore[return-value]
+
+    def inequality(self, config: qpik.Configuration, dt: float) -> Inequality | None:
+        return self.given[2]  # type: ignore[return-value]
+
+
+NV = 9  # the Panda's
+
+
+@pytest.mark.parametrize(
+    "limit",
+    [
+        Custom(bounds=Bounds(slice(0, 2), np.array([np.nan, -1.0]), np.ones(2))),
+        Custom(bounds=Bounds(slice(0, 2), -np.ones(3), np.ones(3))),
+        Custom(bounds=Bounds(np.array([0, 40]), -np.ones(2), np.ones(2))),
+        Custom(bounds=Bounds(slice(0, 1), np.array([0.1]), np.ones(1))),
+        Custom(equality=Equality(np.ones((1, NV)), np.array([np.nan]))),
+        Custom(equality=Equality(np.ones((1, NV + 3)), np.zeros(1))),
+        Custom(equality=Equality(np.ones((2, NV)), np.zeros(1))),
+        Custom(inequality=Inequality(np.ones((1, 2)), np.ones(1))),
+        Custom(inequality=Inequality(np.full((1, NV), np.inf), np.ones(1))),
+        Custom(inequality=Inequality(np.ones((1, NV)), -np.ones(1))),
+        Custom(inequality=(np.ones((1, NV)), np.ones(1))),
+    ],
+)
+@pytest.mark.parametrize("solver", ["daqp", "osqp"])
+def test_malformed_custom_limits_raise_a_qpik_error_naming_them(
+    panda: mujoco.MjModel, limit: Custom, solver: str
+) -> None:
+    config = qpik.Configuration(panda)
+    with pytest.raises((qpik.InvalidShape, qpik.NonFiniteValue), match="Custom"):
+        qpik.step(config, [reach(config)], 0.01, limits=[limit], solver=solver)
+
+
+class BadTask(qpik.Task):
+    def __init__(self, residual: Residual) -> None:
+        super().__init__(1.0, 1.0, 1)
+        self.given = residual
+
+    def error(self, config: qpik.Configuration) -> np.ndarray:
+        return self.given.error
+
+    def jacobian(self, config: qpik.Configuration) -> np.ndarray:
+        return self.given.jacobian
+
+    def residual(self, config: qpik.Configuration) -> Residual:
+        return self.given
+
+
+@pytest.mark.parametrize(
+    "residual",
+    [
+        Residual(np.ones((1, NV)), np.array([np.nan]), np.zeros(1)),
+        Residual(np.ones((1, NV - 1)), np.zeros(1), np.zeros(1)),
+        Residual(np.ones((2, NV)), np.zeros(1), np.zeros(1)),
+    ],
+)
+def test_malformed_custom_task_residuals_raise_a_qpik_error(
+    panda: mujoco.MjModel, residual: Residual
+) -> None:
+    config = qpik.Configuration(panda)
+    with pytest.raises((qpik.InvalidShape, qpik.NonFiniteValue), match="BadTask"):
+        qpik.step(config, [BadTask(residual)], 0.01)
+
+
+# Hard QPs: conditioned, verified, retried
+
+
+def mobile_steps(cost: float, count: int, solver: str = "daqp") -> list[tuple[object, ...]]:
+    model = qpik.load_robot("diffdrive_arm")
+    base = qpik.DiffDriveBase(model, max_wheel_speed=10.0)
+    limits = [qpik.JointPositionLimit(model), qpik.JointVelocityLimit(model), base]
+    rng = np.random.default_rng(0)
+    results = []
+    for _ in range(count):
+        q = random_configuration(model, rng)
+        q[:3] = rng.uniform(-2, 2, 3)
+        config = qpik.Configuration(model, q)
+        task = reach(config, cost, offset=rng.uniform(-0.5, 0.5))
+        posture = qpik.PostureTask(model, 1e-3)
+        try:
+            result = qpik.step(config, [task, posture], 0.01, limits=limits, solver=solver)
+        except qpik.NoSolutionFound as error:
+            results.append((config, None, error))
+            continue
+        results.append((config, result, base))
+    return results
+
+
+@pytest.mark.parametrize("solver", solver_params())
+def test_large_costs_keep_the_no_slip_and_wheel_rows_or_raise(solver: str) -> None:
+    # At pose cost 3e7 daqp used to slip 1.4 cm and overspeed the wheels by 9 rad/s, "optimal".
+    for config, result, base in mobile_steps(3e7, 20, solver):
+        if result is None:
+            continue
+        q, dq = config.q, result.dq  # type: ignore[attr-defined]
+        velocity = base.velocity(q, dq, 0.01)  # type: ignore[attr-defined]
+        assert abs(velocity.lateral * 0.01) <= 1e-9
+        wheels = base.wheel_speeds(q, dq, 0.01)  # type: ignore[attr-defined]
+        assert max(abs(wheels.left), abs(wheels.right)) <= 10.0 + 1e-6  # [rad/s]
+
+
+def test_daqp_finds_every_feasible_step_at_large_costs_and_small_damping(
+    panda: mujoco.MjModel,
+) -> None:
+    # Before conditioning daqp refused about 43 % of these steps ("infeasible", "cycling").
+    rng = np.random.default_rng(0)
+    limits = [qpik.JointPositionLimit(panda), qpik.JointVelocityLimit(panda, 2.0)]
+    for cost, damping in ((1e4, 1e-2), (1.0, 1e-6), (1e8, 1e-8)):
+        for _ in range(30):
+            config = qpik.Configuration(panda, random_q(panda, rng))
+            task = reach(config, cost, offset=rng.uniform(-0.5, 0.5))
+            posture = qpik.PostureTask(panda, 1e-3)
+            result = qpik.step(config, [task, posture], 0.01, limits=limits, damping=damping)
+            assert np.isfinite(result.dq).all()
+
+
+def test_a_broken_backend_answer_raises_no_solution_found(
+    panda: mujoco.MjModel, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    config = qpik.Configuration(panda)
+    limits = [qpik.JointVelocityLimit(panda, 1.0)]
+    honest = methods.qp_daqp
+
+    def slipping(problem: object, **settings: object) -> methods.Solution:
+        solution = honest(problem, **settings)  # type: ignore[arg-type]
+        return solution._replace(dq=solution.dq + 0.5)
+
+    monkeypatch.setattr(methods, "qp_daqp", slipping)
+    with pytest.raises(qpik.NoSolutionFound, match="bound broken") as info:
+        qpik.step(config, [reach(config)], 0.01, limits=limits)
+    assert "retried" in info.value.status
+
+
+@pytest.mark.parametrize("solver", ["osqp", "clarabel", "proxqp", "quadprog"])
+def test_backends_agree_with_daqp_to_1e6_on_hard_steps(panda: mujoco.MjModel, solver: str) -> None:
+    if solver not in qpik.methods.qpsolvers.available_solvers:
+        pytest.skip(f"{solver} is not installed")
+    rng = np.random.default_rng(3)
+    limits = [qpik.JointPositionLimit(panda), qpik.JointVelocityLimit(panda, 1.0)]
+    for cost in (1e-3, 1.0, 1e3, 1e5):
+        for _ in range(8):
+            config = qpik.Configuration(panda, random_q(panda, rng))
+            tasks = [reach(config, cost, rng.uniform(-0.8, 0.8)), qpik.PostureTask(panda, 1e-3)]
+            reference = qpik.step(config, tasks, 0.01, limits=limits).dq
+            try:
+                dq = qpik.step(config, tasks, 0.01, limits=limits, solver=solver).dq
+            except qpik.NoSolutionFound:
+                continue  # a refusal is allowed, a wrong step is not
+            np.testing.assert_allclose(dq, reference, atol=1e-6)
+
+
+# Threads
+
+
+def test_a_pose_task_shared_by_threads_gives_each_its_own_step(panda: mujoco.MjModel) -> None:
+    task = qpik.PoseTask("ee")
+    task.set_target(qpik.Configuration(panda).frame_pose("ee"))
+    rng = np.random.default_rng(0)
+    configs = [qpik.Configuration(panda, random_q(panda, rng)) for _ in range(4)]
+    expected = [qpik.step(c, [task], 0.01).dq for c in configs]
+    wrong = []
+
+    def work(k: int) -> None:
+        for _ in range(1500):
+            if not np.array_equal(qpik.step(configs[k], [task], 0.01).dq, expected[k]):
+                wrong.append(k)
+
+    threads = [threading.Thread(target=work, args=(k,)) for k in range(4)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    assert not wrong
+
+
+# Smaller: bounds to the ulp, zero degrees of freedom, wrong argument types
+
+
+def test_a_step_to_the_range_end_never_rounds_past_it(panda: mujoco.MjModel) -> None:
+    high = panda.jnt_range[0, 1]
+    rng = np.random.default_rng(0)
+    limit = qpik.JointPositionLimit(panda)
+    tried = 0
+    while tried < 20:
+        q0 = rng.uniform(-high, high)
+        if q0 + (high - q0) <= high:
+            continue  # only the configurations where the difference rounds up
+        tried += 1
+        config = qpik.Configuration(panda)
+        q = config.q
+        q[0] = q0
+        config.update(q)
+        posture = qpik.PostureTask(panda, 1.0)
+        target = q.copy()
+        target[0] = high + 1.0
+        posture.set_target(target)
+        config.integrate(qpik.step(config, [posture], 0.01, limits=[limit], damping=0.0).dq)
+        assert config.q[0] <= high
+
+
+@pytest.mark.parametrize("solver", solver_params())
+def test_a_model_without_degrees_of_freedom_steps_by_nothing(solver: str) -> None:
+    model = mujoco.MjModel.from_xml_string(ZERO_DOF)
+    config = qpik.Configuration(model)
+    task = qpik.PoseTask("ee")
+    task.set_target(np.eye(4) @ np.diag([1.0, 1.0, 1.0, 1.0]) + np.eye(4) * 0)
+    assert qpik.step(config, [task], 0.01, solver=solver).dq.shape == (0,)
+    result = qpik.solve(config, [task], solver=solver, max_iters=3)
+    assert result.displacements.shape == (0, 0) or result.displacements.shape[1] == 0
+
+
+def test_a_configuration_of_the_wrong_type_raises_a_qpik_error() -> None:
+    with pytest.raises(qpik.InvalidParameter, match="Configuration"):
+        qpik.step("panda", [qpik.PoseTask("ee")], 0.01)  # type: ignore[arg-type]
+    with pytest.raises(qpik.InvalidParameter, match="Configuration"):
+        qpik.solve(None, [qpik.PoseTask("ee")])  # type: ignore[arg-type]
