@@ -111,8 +111,9 @@ def qp(problem: Problem, solver: str = "daqp") -> Solution:
 
     Degrees of freedom whose bounds meet (a zero speed limit, a joint at its range's end
     asked to move out) are fixed and eliminated first, which some backends need. The backend
-    sees the conditioned QP (:func:`qpik.conditioning.condition`: same minimizer, numbers near
-    1), and its answer is verified against the original bounds, rows and optimality
+    sees the QP as it is where it is well scaled, else conditioned
+    (:func:`qpik.conditioning.condition`: same minimizer, numbers near 1), and its answer is
+    verified against the original bounds, rows and optimality
     conditions (:func:`qpik.verification.broken`). An answer that fails, or a refusal, is
     retried once (:class:`Retry`, :data:`RETRIES`); if that fails too,
     :class:`NoSolutionFound` says what each try gave. An accepted step is never silently
@@ -177,26 +178,46 @@ def _program(problem: Problem | QuadraticProgram) -> QuadraticProgram:
 
 
 def _verified(problem: Problem, program: QuadraticProgram, solver: str) -> Solution:
-    """The backend's verified solution of ``program`` (``problem``'s, maybe reduced): tried
-    conditioned, then once more as :data:`RETRIES` says."""
+    """The backend's verified solution of ``program`` (``problem``'s, maybe reduced): tried as
+    it is where it is well scaled (:data:`WELL_SCALED`), else conditioned; then once more,
+    conditioned, as :data:`RETRIES` says."""
     failures = []
+    lowest, highest = WELL_SCALED
+    diagonal = program.hessian.diagonal()
+    scaled = bool(lowest <= diagonal.min() and diagonal.max() <= highest)
     for retry in (None, RETRIES.get(solver, DEFAULT_RETRY)):
-        attempt = "conditioned" if retry is None else f"retried ({_describe(retry)})"
+        attempt = "as given" if scaled else "conditioned"
+        if retry is not None:
+            attempt, scaled = f"retried conditioned ({_describe(retry)})", False
         try:
-            solution = _conditioned(program, solver, retry)
+            solution = _conditioned(program, solver, retry, condition_it=not scaled)
         except NoSolutionFound as error:
             failures.append(f"{attempt}: {error.status}")
             continue
         fault = broken(
-            program, solution.dq, solution.equality_multipliers, solution.inequality_multipliers
+            program,
+            solution.dq,
+            solution.equality_multipliers,
+            solution.inequality_multipliers,
+            optimality=solver not in EXACT_SOLVERS,
         )
         if fault is None:
             np.maximum(solution.dq, program.lower, out=solution.dq)
             np.minimum(solution.dq, program.upper, out=solution.dq)
-            return solution._replace(status="optimal")
+            return solution if solution.status == "optimal" else solution._replace(status="optimal")
         told = "" if solution.status == "optimal" else f"{solution.status}, "
         failures.append(f"{attempt}: {told}{fault}")
     raise NoSolutionFound(problem, solver, "; ".join(failures))
+
+
+WELL_SCALED = (1e-6, 1e6)
+"""Range of the Hessian's diagonal within which a QP first goes to the backend as it is;
+outside it, or on the retry, conditioned (:func:`qpik.conditioning.condition`)."""
+
+EXACT_SOLVERS = ("daqp",)
+"""Active-set backends, whose answer solves the KKT system of its final working set and whose
+multipliers they check for sign: their steps are verified for feasibility only. The other
+backends' are verified for optimality too (:data:`qpik.verification.OPTIMALITY_TOLERANCE`)."""
 
 
 def _describe(retry: Retry) -> str:
@@ -206,8 +227,12 @@ def _describe(retry: Retry) -> str:
     return ", ".join(parts)
 
 
-def _conditioned(program: QuadraticProgram, solver: str, retry: Retry | None) -> Solution:
-    """One backend call on ``program`` conditioned; the answer in ``program``'s terms."""
+def _conditioned(
+    program: QuadraticProgram, solver: str, retry: Retry | None, condition_it: bool
+) -> Solution:
+    """One backend call on ``program``, conditioned or not; the answer in ``program``'s terms."""
+    if not condition_it:
+        return _call(program, solver, {})
     scaled, scaling = condition(program)
     settings: dict[str, Any] = {}
     if retry is not None:
@@ -216,16 +241,19 @@ def _conditioned(program: QuadraticProgram, solver: str, retry: Retry | None) ->
             hessian = scaled.hessian.copy()
             hessian.ravel()[:: hessian.shape[0] + 1] += retry.regularization
             scaled = scaled._replace(hessian=hessian)
-    if solver == "daqp":
-        solution = qp_daqp(scaled, **settings)
-    else:
-        solution = qp_qpsolvers(scaled, solver, **settings)
+    solution = _call(scaled, solver, settings)
     return Solution(
         solution.dq * scaling.columns,
         solution.status,
         _rescaled(solution.equality_multipliers, scaling.equality_rows),
         _rescaled(solution.inequality_multipliers, scaling.inequality_rows),
     )
+
+
+def _call(program: QuadraticProgram, solver: str, settings: dict[str, Any]) -> Solution:
+    if solver == "daqp":
+        return qp_daqp(program, **settings)
+    return qp_qpsolvers(program, solver, **settings)
 
 
 def _rescaled(values: np.ndarray | None, scale: np.ndarray | None) -> np.ndarray | None:

@@ -22,7 +22,8 @@ class JointPositionLimit(Limit):
 
     Inside the range this is :math:`g(q_{min} - q) \le \Delta q \le g(q_{max} - q)`; a joint
     already outside its range may move back in but not further out, so this limit alone never
-    makes the QP infeasible.
+    makes the QP infeasible. Each bound is moved an ulp or two toward zero, so that a step to it
+    ends inside the range in floating point too (``q + (q_max - q)`` may round past ``q_max``).
 
     Args:
         model: The MuJoCo model; joints whose range is set (``limited``) are bounded.
@@ -41,6 +42,11 @@ class JointPositionLimit(Limit):
         self._dofs = compact_index(model.jnt_dofadr[self.joints])
         self._low = model.jnt_range[self.joints, 0].copy()
         self._high = model.jnt_range[self.joints, 1].copy()
+        self._ends = np.stack([self._low, self._high])
+        # The gain, and a shrink toward zero by at least one ulp: the rounded q_max - q can
+        # exceed the exact difference by half an ulp, and q + (q_max - q) then round to one
+        # ulp past q_max; x (1 - 2^-52) lies one or two ulps inside x, and q + it cannot.
+        self._factor = self._gain * (1.0 - 2.0**-52)
 
     @property
     def gain(self) -> float:
@@ -48,16 +54,11 @@ class JointPositionLimit(Limit):
         return self._gain
 
     def bounds(self, config: Configuration, dt: float) -> Bounds:
-        q = config.data.qpos[self._qpos]
-        lower = np.subtract(self._low, q)
-        upper = np.subtract(self._high, q)
-        if self.gain != 1.0:
-            lower *= self.gain
-            upper *= self.gain
+        steps = self._ends - config.data.qpos[self._qpos]  # (2, n): to the low and high ends
+        steps *= self._factor
+        lower, upper = steps
         np.minimum(lower, 0.0, out=lower)
         np.maximum(upper, 0.0, out=upper)
-        _inside(q, lower, self._low, 1.0)
-        _inside(q, upper, self._high, -1.0)
         return Bounds(self._dofs, lower, upper)
 
     def range_violation(self, q: np.ndarray) -> float:
@@ -72,19 +73,3 @@ class JointPositionLimit(Limit):
         after = q.copy()
         after[self._qpos] += dq[self._dofs]
         return {"range viol [rad]": max(self.range_violation(q), self.range_violation(after))}
-
-
-def _inside(q: np.ndarray, bound: np.ndarray, end: np.ndarray, direction: float) -> None:
-    """Move ``bound`` (a step from ``q`` toward the range's ``end``) by ulps of the larger of
-    the two toward ``direction`` until ``q + bound`` rounds to no further than ``end``, where
-    ``q`` is inside the range: the difference ``end - q`` can round so that a step of it ends
-    one ulp past the end."""
-    for _ in range(4):
-        past = direction * (end - (q + bound)) > 0.0
-        past &= direction * (end - q) <= 0.0
-        if not past.any():
-            return
-        ulp = np.spacing(np.maximum(np.abs(q[past]), np.abs(bound[past])))
-        bound[past] += direction * ulp
-        clamp = np.maximum if direction < 0.0 else np.minimum
-        clamp(bound, 0.0, out=bound)  # no motion stays allowed
