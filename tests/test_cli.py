@@ -151,3 +151,16 @@ def test_non_utf8_file_and_empty_speed_mapping(
     )
     assert main(["run", str(path)]) == 0
     assert "converged:       yes" in capsys.readouterr().out
+
+
+def test_endless_files_and_unwritable_outputs_are_one_line_errors(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["run", "/dev/zero"]) == 2
+    assert "larger than" in capsys.readouterr().err
+    seed = str(ROOT / "tasks" / "planar_2link_seed.toml")
+    missing = tmp_path / "missing" / "out"
+    for option in ("--csv", "--plot"):
+        assert main(["compare", seed, "--methods", "qp", option, str(missing)]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("qpik: error: cannot write") and len(err.splitlines()) == 1

@@ -54,6 +54,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             from .plot import plot_comparison
 
             plot_comparison(comparison, args.plot)
+    except OSError as error:
+        print(
+            f"qpik: error: cannot write {error.filename or 'the output'}: {error.strerror}",
+            file=sys.stderr,
+        )
+        return 2
     except QpikError as error:
         print(f"qpik: {args.command} failed: {error}", file=sys.stderr)
         return 1

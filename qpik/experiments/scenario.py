@@ -95,6 +95,10 @@ class Scenario:
         )
 
 
+MAX_SCENARIO_BYTES = 1 << 20
+"""Largest scenario file read [bytes]: more is not a scenario (``/dev/zero`` never ends)."""
+
+
 def load_scenario(path: str | Path) -> Scenario:
     """Read and check a scenario file.
 
@@ -103,7 +107,14 @@ def load_scenario(path: str | Path) -> Scenario:
     """
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text())
+        with path.open("rb") as file:
+            raw = file.read(MAX_SCENARIO_BYTES + 1)
+        if len(raw) > MAX_SCENARIO_BYTES:
+            raise ScenarioError(
+                f"{path}: larger than {MAX_SCENARIO_BYTES} bytes; a scenario file is a short TOML "
+                "text"
+            )
+        data = tomllib.loads(raw.decode("utf-8"))
     except OSError as error:
         raise ScenarioError(f"{path}: cannot read the file ({error.strerror})") from error
     except UnicodeDecodeError as error:
