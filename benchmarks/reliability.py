@@ -1,11 +1,16 @@
 """Reliability: random valid and broken inputs through the public API, outcomes counted.
 
-Each trial builds a pose task, a posture task, joint position and speed limits and one step
-on a bundled robot, from a random configuration (inside or outside the joint ranges), with
-every argument valid or, in most trials, one argument replaced by junk (NaN, infinity, wrong
-shapes and types, negative or out-of-range numbers, skewed rotations). An accepted call must
-return a finite step inside its bounds that keeps the configuration within its ranges (or
-brings it no further out); a refused one must raise a ``qpik.QpikError`` subclass.
+Half the trials ("arguments") build a pose task, a posture task, joint position and speed
+limits and one step on a bundled robot, from a random configuration (inside or outside the
+joint ranges), with every argument valid or, in most trials, one argument replaced by junk
+(NaN, infinity, wrong shapes and types, negative or out-of-range numbers, skewed rotations).
+The others draw one of these classes (``trials.py``): "copies" (a deep copy or pickle of the
+configuration must step as the original), "foreign" (a task or limit of another robot, to be
+refused), "malformed" (a custom limit returning NaN or arrays of the wrong shape, to be
+refused), "extreme" (costs 1e-6 to 1e8, damping down to 1e-8, on the arms and the mobile
+base), "zero-DOF" (a model without joints). An accepted call must return a finite step inside
+its bounds and rows that keeps the configuration within its ranges (or brings it no further
+out); a refused one must raise a ``qpik.QpikError`` subclass.
 
     python benchmarks/reliability.py              # 20,000 trials
     python benchmarks/reliability.py --quick      # 1,000 trials
@@ -19,6 +24,7 @@ from typing import NamedTuple
 
 import numpy as np
 from _common import machine, progress
+from trials import EXTRA_CLASSES
 
 import qpik
 from qpik.methods import METHODS, SOLVER_OPTIONS
@@ -153,12 +159,17 @@ def trial(
 
 def fuzz(trials: int, seed: int = 0, report_progress: bool = False) -> Report:
     rng = np.random.default_rng(seed)
-    models = {name: qpik.load_robot(name) for name in ROBOTS}
+    models = {name: qpik.load_robot(name) for name in (*ROBOTS, "diffdrive_arm")}
     outcomes: Counter[str] = Counter()
     broken: Counter[str] = Counter()
     violations = non_finite = 0
+    classes = list(EXTRA_CLASSES)
     for _ in range(trials):
-        violated, bad, which = trial(rng, models, outcomes)
+        if rng.random() < 0.5:
+            violated, bad, which = trial(rng, models, outcomes)
+        else:
+            which = classes[rng.integers(len(classes))]
+            violated, bad = EXTRA_CLASSES[which](rng, models, outcomes, SOLVERS)
         violations += violated
         non_finite += bad
         broken[which] += 1
@@ -181,11 +192,11 @@ def main() -> None:
     print("|---|---:|")
     for outcome, count in report.outcomes.most_common():
         print(f"| {outcome} | {count} |")
-    print(f"| limit violated by an accepted qp step | {report.violations} |")
+    print(f"| limit violated or wrong step accepted (silent wrong answer) | {report.violations} |")
     print(f"| non-finite value returned | {report.non_finite} |")
     print()
     print(
-        "Argument broken per trial: "
+        "Trials per class, or argument broken in the 'arguments' class: "
         + ", ".join(f"{k} {v}" for k, v in sorted(report.broken.items()))
     )
 

@@ -23,10 +23,13 @@ def test_short_soak_keeps_limits_finite_values_and_flat_memory(robot: str) -> No
 
 def test_short_fuzz_raises_only_qpik_errors_and_returns_only_sound_steps() -> None:
     report = fuzz(trials=400, seed=2)
-    assert not [o for o in report.outcomes if o.startswith("not a QpikError")], report.outcomes
+    assert not [o for o in report.outcomes if "not a QpikError" in o], report.outcomes
     assert not [o for o in report.outcomes if o.startswith("valid input refused")], report.outcomes
     assert report.violations == 0 and report.non_finite == 0
-    assert report.outcomes["finite step returned"] >= 100
+    assert report.outcomes["finite step returned"] >= 50
+    for kind in ("copies", "foreign", "malformed", "extreme", "zero-DOF"):
+        assert report.broken[kind] >= 20, report.broken
+    assert not report.outcomes["foreign: accepted"] and not report.outcomes["malformed: accepted"]
     assert sum(report.outcomes.values()) == 400
 
 
