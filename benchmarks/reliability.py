@@ -184,7 +184,8 @@ def main() -> None:
     args = parser.parse_args()
     report = fuzz(1_000 if args.quick else 20_000, report_progress=True)
     print(
-        f"{report.trials} trials on {', '.join(ROBOTS)}, methods {', '.join(METHODS)}, "
+        f"{report.trials} trials on {', '.join(ROBOTS)} (and diffdrive_arm and a zero-DOF model "
+        f"in the extra classes), methods {', '.join(METHODS)}, "
         f"backends {', '.join(SOLVERS)}; {machine()}"
     )
     print()

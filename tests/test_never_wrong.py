@@ -213,20 +213,29 @@ def test_a_broken_backend_answer_raises_no_solution_found(
 
 @pytest.mark.parametrize("solver", ["osqp", "clarabel", "proxqp", "quadprog"])
 def test_backends_agree_with_daqp_to_1e6_on_hard_steps(panda: mujoco.MjModel, solver: str) -> None:
+    # Before, clarabel's steps were up to 4.9e-6 off daqp's here (small costs and damping).
     if solver not in qpik.methods.qpsolvers.available_solvers:
         pytest.skip(f"{solver} is not installed")
-    rng = np.random.default_rng(3)
-    limits = [qpik.JointPositionLimit(panda), qpik.JointVelocityLimit(panda, 1.0)]
-    for cost in (1e-3, 1.0, 1e3, 1e5):
-        for _ in range(8):
-            config = qpik.Configuration(panda, random_q(panda, rng))
-            tasks = [reach(config, cost, rng.uniform(-0.8, 0.8)), qpik.PostureTask(panda, 1e-3)]
-            reference = qpik.step(config, tasks, 0.01, limits=limits).dq
-            try:
-                dq = qpik.step(config, tasks, 0.01, limits=limits, solver=solver).dq
-            except qpik.NoSolutionFound:
-                continue  # a refusal is allowed, a wrong step is not
-            np.testing.assert_allclose(dq, reference, atol=1e-6)
+    rng = np.random.default_rng(1)
+    for _ in range(150):
+        cost = 10.0 ** rng.uniform(-3, 6)
+        config = qpik.Configuration(panda, random_configuration(panda, rng))
+        task = reach(config, cost, 0.0)
+        target = config.frame_pose("ee")
+        target[:3, 3] += rng.uniform(-0.8, 0.8, 3)
+        task.set_target(target)
+        limits = [
+            qpik.JointPositionLimit(panda),
+            qpik.JointVelocityLimit(panda, rng.uniform(0.1, 3)),
+        ]
+        tasks = [task, qpik.PostureTask(panda, 1e-3)]
+        damping = 10.0 ** rng.uniform(-6, -1)
+        reference = qpik.step(config, tasks, 0.01, limits=limits, damping=damping).dq
+        try:
+            dq = qpik.step(config, tasks, 0.01, limits=limits, damping=damping, solver=solver).dq
+        except qpik.NoSolutionFound:
+            continue  # a refusal is allowed, a wrong step is not
+        np.testing.assert_allclose(dq, reference, rtol=0.0, atol=1e-6)
 
 
 # Threads
