@@ -115,6 +115,9 @@ def step(
     "dls" is its closed form without limits, :math:`A^\top(AA^\top + \lambda^2 I)^{-1} b`;
     "pinv" is :math:`A^+ b`; "transpose" is :math:`\gamma A^\top b`.
 
+    Threads may share tasks and limits (a step only reads them); each steps its own
+    :class:`Configuration`, which holds MuJoCo data and must not be shared while stepping.
+
     Args:
         config: The current configuration (not changed).
         tasks: Tasks to achieve, at least one.
