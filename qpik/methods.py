@@ -139,26 +139,32 @@ class Retry(NamedTuple):
 
     Attributes:
         settings: Backend settings that replace :data:`SOLVER_OPTIONS`' for the retry.
-        regularization: :math:`\epsilon` added to the conditioned Hessian's unit diagonal,
+        regularization: :math:`\epsilon` added to the conditioned Hessian's unit diagonal
+            (only when ``conditioned``),
             :math:`DHD + \epsilon I`: a relative change of the curvature by :math:`\epsilon`,
             within what double precision resolves when large costs and a small damping
             make :math:`H` numerically singular. The answer is still verified against the
             original QP.
+        conditioned: Whether the retry sees the conditioned QP or the QP as it is.
     """
 
     settings: dict[str, Any]
     regularization: float
+    conditioned: bool = True
 
 
 RETRIES: dict[str, Retry] = {
     "daqp": Retry({"eps_prox": 1e-6}, 0.0),
-    "clarabel": Retry({"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12}, 0.0),
+    "clarabel": Retry(
+        {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12}, 0.0, conditioned=False
+    ),
     "proxqp": Retry({"mu_in": 1e-1}, 1e-12),
 }
 """The one retry of each backend: daqp runs proximal-point iterations, which converge to the
 same minimizer where a nearly singular Hessian makes its active-set steps cycle or call a
 feasible problem infeasible; clarabel, which may stop short of its tightest tolerances
-("AlmostSolved"), runs to looser ones; proxqp goes back to its default ``mu_in`` on a
+("AlmostSolved"), runs to looser ones on the QP as it is (its own equilibration then does
+better than on the conditioned one); proxqp goes back to its default ``mu_in`` on a
 regularized Hessian. Any other backend retries with :data:`DEFAULT_RETRY`."""
 
 DEFAULT_RETRY = Retry({}, 1e-12)
@@ -188,7 +194,9 @@ def _verified(problem: Problem, program: QuadraticProgram, solver: str) -> Solut
     for retry in (None, RETRIES.get(solver, DEFAULT_RETRY)):
         attempt = "as given" if scaled else "conditioned"
         if retry is not None:
-            attempt, scaled = f"retried conditioned ({_describe(retry)})", False
+            scaled = not retry.conditioned
+            how = "as given" if scaled else "conditioned"
+            attempt = f"retried {how} ({_describe(retry)})"
         try:
             solution = _conditioned(program, solver, retry, condition_it=not scaled)
         except NoSolutionFound as error:
@@ -232,7 +240,7 @@ def _conditioned(
 ) -> Solution:
     """One backend call on ``program``, conditioned or not; the answer in ``program``'s terms."""
     if not condition_it:
-        return _call(program, solver, {})
+        return _call(program, solver, {} if retry is None else retry.settings)
     scaled, scaling = condition(program)
     settings: dict[str, Any] = {}
     if retry is not None:
