@@ -118,6 +118,8 @@ def solve(
     for name, count in (("max_iters", max_iters), ("restarts", restarts)):
         if isinstance(count, bool) or not isinstance(count, int) or count < 0:
             raise InvalidParameter(f"{name} must be an int >= 0, got {count!r}")
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int | np.integer)):
+        raise InvalidParameter(f"seed must be an int or None, got {seed!r}")
     if max_step is not None:
         limits = [*limits, JointVelocityLimit(config.model, positive(max_step, "max_step") / dt)]
     deadline = np.inf if max_time is None else time.perf_counter() + positive(max_time, "max_time")

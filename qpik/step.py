@@ -159,7 +159,7 @@ def step_options(
     dt = positive(dt, "dt")
     if dt < SMALLEST_DT:
         raise InvalidParameter(f"dt must be >= {SMALLEST_DT:g} s, got {dt}")
-    if method not in METHODS:
+    if not isinstance(method, str) or method not in METHODS:
         raise InvalidParameter(f"method must be one of {tuple(METHODS)}, got {method!r}")
     if METHODS[method].sees_limits:
         check_solver(solver)

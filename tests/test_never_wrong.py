@@ -303,3 +303,12 @@ def test_a_configuration_of_the_wrong_type_raises_a_qpik_error() -> None:
         qpik.step("panda", [qpik.PoseTask("ee")], 0.01)  # type: ignore[arg-type]
     with pytest.raises(qpik.InvalidParameter, match="Configuration"):
         qpik.solve(None, [qpik.PoseTask("ee")])  # type: ignore[arg-type]
+
+
+def test_arguments_of_the_wrong_type_raise_qpik_errors(panda: mujoco.MjModel) -> None:
+    config = qpik.Configuration(panda)
+    task = reach(config)
+    with pytest.raises(qpik.InvalidParameter, match="method"):
+        qpik.step(config, [task], 0.01, method=["qp"])  # type: ignore[arg-type]
+    with pytest.raises(qpik.InvalidParameter, match="seed"):
+        qpik.solve(config, [task], seed="x", max_iters=2)  # type: ignore[arg-type]
