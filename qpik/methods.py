@@ -80,7 +80,7 @@ SOLVER_OPTIONS: dict[str, dict[str, Any]] = {
         "tol_feas": 1e-14,
         "tol_ktratio": 1e-12,
     },
-    "proxqp": {"eps_abs": 1e-12, "eps_rel": 0.0, "mu_in": 1e-3, "max_iter": 1000},
+    "proxqp": {"eps_abs": 1e-12, "eps_rel": 0.0, "mu_in": 1e-3, "max_iter": 100},
 }
 """Tolerances under which every backend gives the same step (to 1e-6 or better); any other
 installed qpsolvers backend runs with its defaults.
@@ -88,7 +88,11 @@ installed qpsolvers backend runs with its defaults.
 daqp's primal tolerance is tightened from 1e-6 so that clipping its answer into the bounds cannot
 break an equality row by more than roundoff; proxqp's ``mu_in`` is lowered from 0.1 because with
 it proxqp called feasible no-slip steps (a base's step at a corner of its speed box) primal
-infeasible.
+infeasible. clarabel's gap and KKT tolerances are tightened below 1e-12: with 1e-12 its steps
+were up to 5e-6 off daqp's at small costs and damping. proxqp's iterations are capped at 100:
+on numerically hopeless problems (pose cost 1e20) it spent 85 s on one step, now under a
+second; a well-posed step takes it a few tens. Every answer is verified anyway
+(:func:`qpik.verification.broken`).
 """
 
 SPARSE_SOLVERS = ("osqp", "clarabel")
