@@ -312,3 +312,33 @@ def test_arguments_of_the_wrong_type_raise_qpik_errors(panda: mujoco.MjModel) ->
         qpik.step(config, [task], 0.01, method=["qp"])  # type: ignore[arg-type]
     with pytest.raises(qpik.InvalidParameter, match="seed"):
         qpik.solve(config, [task], seed="x", max_iters=2)  # type: ignore[arg-type]
+
+
+def test_conditioning_keeps_the_objective_the_feasible_set_and_the_minimizer(
+    panda: mujoco.MjModel,
+) -> None:
+    from qpik.conditioning import condition
+
+    rng = np.random.default_rng(4)
+    config = qpik.Configuration(panda, random_q(panda, rng))
+    limits = [qpik.JointPositionLimit(panda), qpik.JointVelocityLimit(panda, 1.0)]
+    tasks = [reach(config, 10.0), qpik.PostureTask(panda, 1e-3)]
+    problem = qpik.step(config, tasks, 0.01, limits=limits).problem
+    rows = Inequality(rng.normal(size=(2, panda.nv)), np.array([0.01, 0.02]))
+    program = methods.QuadraticProgram(
+        problem.hessian, problem.linear, problem.lower, problem.upper, None, rows
+    )
+    scaled, scaling = condition(program)
+    np.testing.assert_allclose(scaled.hessian.diagonal(), 1.0)
+    x = rng.normal(size=panda.nv)
+    dq = scaling.columns * x
+    value = 0.5 * dq @ program.hessian @ dq + program.linear @ dq
+    scaled_value = 0.5 * x @ scaled.hessian @ x + scaled.linear @ x
+    np.testing.assert_allclose(scaled_value, value, rtol=1e-12)
+    np.testing.assert_allclose(
+        scaled.inequality.matrix @ x - scaled.inequality.vector,
+        scaling.inequality_rows * (rows.matrix @ dq - rows.vector),
+        rtol=1e-12,
+    )
+    direct = methods.qp_daqp(program).dq
+    np.testing.assert_allclose(scaling.columns * methods.qp_daqp(scaled).dq, direct, atol=1e-9)
