@@ -95,12 +95,7 @@ def build_problem(
     if not tasks:
         raise InvalidParameter("a step needs at least one task")
     nv = config.model.nv
-    residuals = [
-        task.residual(config)
-        if trusted(task)
-        else checked_residual(type(task).__name__, task.residual(config), nv)
-        for task in tasks
-    ]
+    residuals = [_residual(task, config, nv) for task in tasks]
     if len(residuals) == 1:
         jacobian, target = residuals[0].jacobian, residuals[0].target
     else:
@@ -143,6 +138,12 @@ def build_problem(
         inequality_sources,
     )
     return problem, tuple(r.error for r in residuals)
+
+
+def _residual(task: Task, config: Configuration, nv: int) -> Residual:
+    """A task's residual, checked (:mod:`qpik.protocol`) unless it is a built-in."""
+    residual = task.residual(config)
+    return residual if trusted(task) else checked_residual(type(task).__name__, residual, nv)
 
 
 def _limit_outputs(
