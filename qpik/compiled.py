@@ -31,9 +31,10 @@ from ._native import REASON as REASON
 from ._native import core as _core
 from ._native import unusable as unusable
 from ._validate import LARGEST, positive
+from .compatibility import check_same_model
 from .configuration import Configuration, frame_id
 from .damping import AdaptiveDamping, resolve_damping
-from .exceptions import CompiledCoreUnavailable, NoSolutionFound, QpikError
+from .exceptions import CompiledCoreUnavailable, QpikError
 from .limits.collision_avoidance import _AXES, CollisionAvoidanceLimit
 from .limits.diff_drive import NO_SLIP, WHEELS, DiffDriveBase
 from .limits.equality_constraint import EqualityConstraintLimit
@@ -68,14 +69,6 @@ _EQUATIONS = {
 }
 _KINDS = {"body": int(mujoco.mjtObj.mjOBJ_BODY), "site": int(mujoco.mjtObj.mjOBJ_SITE)}
 _KINDS["geom"] = int(mujoco.mjtObj.mjOBJ_GEOM)
-_DAQP_STATUS = {
-    -1: "infeasible",
-    -2: "cycling detected",
-    -3: "unbounded",
-    -4: "iteration limit reached",
-    -5: "non-convex problem",
-    -6: "initial working set overdetermined",
-}
 _warned = False
 _UNSET = object()  # no target copied into the core yet
 
@@ -172,6 +165,7 @@ class _Plan:
         self, config: Configuration, tasks: Sequence[Task], limits: Sequence[Limit]
     ) -> None:
         model = config.model
+        check_same_model(model, tasks, limits)  # raises: the Python path then says so
         self.tasks, self.limits = tuple(tasks), tuple(limits)
         self.model, self.data = model, config.data  # the core holds their pointers
         core = self.core = _core.Plan(model._address, config.data._address)
@@ -217,8 +211,6 @@ class _Plan:
             )
             self.poses.append((index, task))
         elif type(task) is PostureTask:
-            if task.model is not model:
-                raise ValueError("a posture task of another model")
             rotations = task._rotations if task._weighs_rotations else []
             core.add_posture(task.cost, task.gain, np.asarray(rotations, dtype=np.intc))
             self.postures.append((index, task))
@@ -226,8 +218,6 @@ class _Plan:
             core.add_com(task.cost, task.gain)
             self.centres.append((index, task))
         elif type(task) is DampingTask:
-            if task.model is not model:
-                raise ValueError("a damping task of another model")
             core.add_damping(task.cost)
         elif type(task) is RelativePoseTask:
             self.relative_frames.append((task.frame, task.kind, task.root, task.root_kind))
@@ -459,13 +449,6 @@ class _Plan:
             (span("eq_matrix", neq * nv), span("eq_vector", neq), (neq, nv)) if neq else None,
         )
 
-    def raise_failure(self, record: np.ndarray) -> None:
-        exitflag = int(record[self.layout["exitflag"]])
-        if exitflag < _core.NON_FINITE:
-            exitflag = _core.NON_FINITE - exitflag
-        status = _DAQP_STATUS.get(exitflag, f"exit flag {exitflag}")
-        raise NoSolutionFound(self.problem(record), "daqp", status)
-
 
 _PLANS: weakref.WeakKeyDictionary[Configuration, _Plan] = weakref.WeakKeyDictionary()
 
@@ -519,14 +502,12 @@ def compiled_step(
     method: str = "qp",
     solver: str = "daqp",
 ) -> CompiledStep | None:
-    """One step in the core, or None if it cannot take this one: the caller then steps in
-    Python, which also checks the arguments and raises its errors. The core takes ``dt`` and
+    """One step in the core, or None if it cannot take this one (or DAQP's answer fails, or
+    breaks a row): the caller then steps in Python, which also checks the arguments, conditions
+    and retries the QP, and raises its errors. The core takes ``dt`` and
     ``damping`` only where those checks would pass: a float ``dt`` in
     ``[SMALLEST_DT, LARGEST]``, and a float ``damping`` in ``[0, LARGEST]``, "adaptive" or an
     :class:`AdaptiveDamping`.
-
-    Raises:
-        NoSolutionFound: as :func:`qpik.methods.qp` does.
     """
     if method != "qp" or solver != "daqp":
         return None
@@ -541,17 +522,20 @@ def compiled_step(
         if adaptive is None:
             return None
         damping = 0.0
-    if type(tasks) not in (list, tuple) or type(limits) not in (list, tuple):
+    if (
+        type(config) is not Configuration
+        or type(tasks) not in (list, tuple)
+        or type(limits) not in (list, tuple)
+    ):
         return None
     plan = plan_for(config, tasks, limits)
     if plan is None:
         return None
     dt = float(dt)
     record = plan.core.step(dt, damping, adaptive)
-    step = CompiledStep(plan, record, dt)
     if record[plan.exitflag] < 1.0:
-        plan.raise_failure(record)
-    return step
+        return None  # Python conditions the problem, retries, and raises if it still fails
+    return CompiledStep(plan, record, dt)
 
 
 _DEFAULT_ADAPTIVE = AdaptiveDamping()
@@ -649,8 +633,8 @@ def compiled_solve(
     Restarts draw from ``np.random.default_rng(seed)`` (made at the first restart) exactly as
     :func:`qpik.step.random_configuration` does. ``config`` ends at the returned configuration.
 
-    Raises:
-        NoSolutionFound: as :func:`qpik.step` does, for the step that failed.
+    A step the core cannot solve, or whose answer breaks a row, sends the whole solve back to
+    Python (``config`` back at its start), which conditions such problems.
     """
     if method != "qp" or solver != "daqp":
         return None
@@ -659,7 +643,7 @@ def compiled_solve(
         resolved = resolve_damping(damping)
     except QpikError:
         return None
-    if dt < SMALLEST_DT:
+    if dt < SMALLEST_DT or type(config) is not Configuration:
         return None
     plan = plan_for(config, tasks, limits)
     if plan is None:
@@ -667,6 +651,7 @@ def compiled_solve(
     goals = plan.goals
     if goals is None:
         goals = plan.goals = plan.solve_goals()
+    start = config.q
     pose_tasks, position, orientation, headings, centres, restart_qpos, low, high = goals
     found = plan.core.solve(
         pose_tasks,
@@ -687,8 +672,9 @@ def compiled_solve(
         deadline,
         _Draw(seed),
     )
-    if found["exitflag"] < 1:
-        plan.raise_failure(found["record"])
+    if found["exitflag"] < 1:  # Python conditions the problem, retries, and raises if it fails
+        config.update(start)
+        return None
     return CompiledSolve(plan, found, config.q, dt)
 
 

@@ -13,12 +13,14 @@ import numpy as np
 import qpsolvers
 import scipy.sparse
 
+from .conditioning import QuadraticProgram, condition
 from .damping import AdaptiveDamping
 from .exceptions import InvalidParameter, NoSolutionFound
 from .hierarchy import strict_qp
 from .limits.limit import Equality, Inequality
 from .nullspace import nullspace
 from .problem import Problem
+from .verification import broken
 
 
 @dataclass(frozen=True, slots=True)
@@ -78,8 +80,13 @@ SOLVER_OPTIONS: dict[str, dict[str, Any]] = {
     "daqp": {"primal_tol": 1e-12},
     "quadprog": {},
     "osqp": {"eps_abs": 1e-12, "eps_rel": 1e-12, "polish": True, "max_iter": 100_000},
-    "clarabel": {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12},
-    "proxqp": {"eps_abs": 1e-12, "eps_rel": 0.0, "mu_in": 1e-3},
+    "clarabel": {
+        "tol_gap_abs": 1e-16,
+        "tol_gap_rel": 1e-16,
+        "tol_feas": 1e-14,
+        "tol_ktratio": 1e-12,
+    },
+    "proxqp": {"eps_abs": 1e-12, "eps_rel": 0.0, "mu_in": 1e-3, "max_iter": 100},
 }
 """Tolerances under which every backend gives the same step (to 1e-6 or better); any other
 installed qpsolvers backend runs with its defaults.
@@ -87,23 +94,26 @@ installed qpsolvers backend runs with its defaults.
 daqp's primal tolerance is tightened from 1e-6 so that clipping its answer into the bounds cannot
 break an equality row by more than roundoff; proxqp's ``mu_in`` is lowered from 0.1 because with
 it proxqp called feasible no-slip steps (a base's step at a corner of its speed box) primal
-infeasible.
+infeasible. clarabel's gap and KKT tolerances are tightened below 1e-12: with 1e-12 its steps
+were up to 5e-6 off daqp's at small costs and damping. proxqp's iterations are capped at 100:
+on numerically hopeless problems (pose cost 1e20) it spent 85 s on one step, now under a
+second; a well-posed step takes it a few tens. Every answer is verified anyway
+(:func:`qpik.verification.broken`).
 """
 
 LEVEL_OPTIONS: dict[str, dict[str, Any]] = {
     "daqp": {"primal_tol": 1e-10},
-    "proxqp": {"eps_abs": 1e-12, "eps_rel": 0.0},
+    "proxqp": {"eps_abs": 1e-12, "eps_rel": 0.0, "mu_in": 1e-1},
     "clarabel": {"tol_gap_abs": 1e-11, "tol_gap_rel": 1e-11, "tol_feas": 1e-11},
 }
-"""The backends' options for the levels of a hierarchy (:func:`qpik.hierarchy.strict_qp`) where
-they differ from :data:`SOLVER_OPTIONS`. A level below the top is solved in the freedom the
-higher levels leave, where bounds at which the higher levels saturate meet the level's rows at
-zero slack; there daqp reached a violation of about 3e-12 and, held to 1e-12, called such
-(feasible) levels infeasible. The step's overshoot stays below 1e-10 and is clipped. clarabel,
-held to 1e-12, ended such levels "almost solved"; at 1e-11 it solves them, within 3e-6 of daqp's
-step.
-proxqp runs with its default ``mu_in``, with which it solves more levels than with
-:data:`SOLVER_OPTIONS`', but not a level whose free directions the bounds pin to a sliver (it
+"""The backends' options for the levels of a hierarchy (:func:`qpik.hierarchy.strict_qp`) where they
+differ from :data:`SOLVER_OPTIONS` (they override its entries). A level below the top is solved in
+the freedom the higher levels leave, where bounds at which the higher levels saturate meet the
+level's rows at zero slack; there daqp reached a violation of about 3e-12 and, held to 1e-12,
+called such (feasible) levels infeasible. The step's overshoot stays below 1e-10 and is clipped.
+clarabel, held to 1e-12, ended such levels "almost solved"; at 1e-11 it solves them, within 3e-6 of
+daqp's step. proxqp runs with its default ``mu_in`` (0.1), with which it solves more levels than
+with :data:`SOLVER_OPTIONS`', but not a level whose free directions the bounds pin to a sliver (it
 calls them primal infeasible): proxqp is not yet a backend for strict priorities."""
 
 SPARSE_SOLVERS = ("osqp", "clarabel")
@@ -125,34 +135,174 @@ def qp(problem: Problem, solver: str = "daqp", options: dict[str, Any] | None = 
     qpsolvers (:func:`qp_qpsolvers`). Both give the same step and multipliers.
 
     Degrees of freedom whose bounds meet (a zero speed limit, a joint at its range's end
-    asked to move out) are fixed and eliminated first, which some backends need.
+    asked to move out) are fixed and eliminated first, which some backends need. The backend
+    sees the QP as it is where it is well scaled, else conditioned
+    (:func:`qpik.conditioning.condition`: same minimizer, numbers near 1), and its answer is
+    verified against the original bounds, rows and optimality
+    conditions (:func:`qpik.verification.broken`). An answer that fails, or a refusal, is
+    retried once (:class:`Retry`, :data:`RETRIES`); if that fails too,
+    :class:`NoSolutionFound` says what each try gave. An accepted step is never silently
+    wrong.
 
     The solution is clipped into the bounds. The clip only removes a backend's round-off or
-    tolerance-level overshoot (below 1e-9 with :data:`SOLVER_OPTIONS`), so that limits hold
-    exactly after integration.
+    tolerance-level overshoot (below 1e-9 with :data:`SOLVER_OPTIONS`, checked), so that limits
+    hold exactly after integration.
 
-    ``options`` replace the backend's :data:`SOLVER_OPTIONS`.
+    ``options`` override the backend's :data:`SOLVER_OPTIONS` (a retry's override both).
 
     Raises:
         InvalidParameter: if ``solver`` is not installed.
-        NoSolutionFound: if the backend reports no solution or a non-finite one.
+        NoSolutionFound: if the backend, retried, reports no solution or one that breaks the
+            QP's bounds, rows or optimality conditions.
     """
     fixed = problem.lower == problem.upper
-    if fixed.any():
-        return _qp_with_fixed_dofs(problem, solver, fixed, options)
-    if options is None:
-        options = SOLVER_OPTIONS.get(solver, {})
+    if fixed.any() or not fixed.size:
+        return _qp_with_fixed_dofs(problem, solver, fixed, options or {})
+    return _verified(problem, _program(problem), solver, options or {})
+
+
+class Retry(NamedTuple):
+    r"""How a backend retries once, after a refusal or an answer that fails verification.
+
+    Attributes:
+        settings: Backend settings that replace :data:`SOLVER_OPTIONS`' for the retry.
+        regularization: :math:`\epsilon` added to the conditioned Hessian's unit diagonal
+            (only when ``conditioned``),
+            :math:`DHD + \epsilon I`: a relative change of the curvature by :math:`\epsilon`,
+            within what double precision resolves when large costs and a small damping
+            make :math:`H` numerically singular. The answer is still verified against the
+            original QP.
+        conditioned: Whether the retry sees the conditioned QP or the QP as it is.
+    """
+
+    settings: dict[str, Any]
+    regularization: float
+    conditioned: bool = True
+
+
+RETRIES: dict[str, Retry] = {
+    "daqp": Retry({"eps_prox": 1e-6}, 0.0),
+    "clarabel": Retry(
+        {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12}, 0.0, conditioned=False
+    ),
+    "proxqp": Retry({"mu_in": 1e-1}, 1e-12),
+}
+"""The one retry of each backend: daqp runs proximal-point iterations, which converge to the
+same minimizer where a nearly singular Hessian makes its active-set steps cycle or call a
+feasible problem infeasible; clarabel, which may stop short of its tightest tolerances
+("AlmostSolved"), runs to looser ones on the QP as it is (its own equilibration then does
+better than on the conditioned one); proxqp goes back to its default ``mu_in`` on a
+regularized Hessian. Any other backend retries with :data:`DEFAULT_RETRY`."""
+
+DEFAULT_RETRY = Retry({}, 1e-12)
+"""The retry of a backend not in :data:`RETRIES`: a regularized Hessian (quadprog's Cholesky
+factorization refuses a numerically singular one)."""
+
+
+def _program(problem: Problem | QuadraticProgram) -> QuadraticProgram:
+    return QuadraticProgram(
+        problem.hessian,
+        problem.linear,
+        problem.lower,
+        problem.upper,
+        problem.equality,
+        problem.inequality,
+    )
+
+
+def _verified(
+    problem: Problem, program: QuadraticProgram, solver: str, options: dict[str, Any]
+) -> Solution:
+    """The backend's verified solution of ``program`` (``problem``'s, maybe reduced): tried as
+    it is where it is well scaled (:data:`WELL_SCALED`), else conditioned; then once more,
+    conditioned, as :data:`RETRIES` says."""
+    failures = []
+    lowest, highest = WELL_SCALED
+    diagonal = program.hessian.diagonal()
+    scaled = bool(lowest <= diagonal.min() and diagonal.max() <= highest)
+    for retry in (None, RETRIES.get(solver, DEFAULT_RETRY)):
+        attempt = "as given" if scaled else "conditioned"
+        if retry is not None:
+            scaled = not retry.conditioned
+            how = "as given" if scaled else "conditioned"
+            attempt = f"retried {how} ({_describe(retry)})"
+        try:
+            solution = _conditioned(program, solver, options, retry, condition_it=not scaled)
+        except NoSolutionFound as error:
+            failures.append(f"{attempt}: {error.status}")
+            continue
+        fault = broken(
+            program,
+            solution.dq,
+            solution.equality_multipliers,
+            solution.inequality_multipliers,
+            optimality=solver not in EXACT_SOLVERS,
+        )
+        if fault is None:
+            np.maximum(solution.dq, program.lower, out=solution.dq)
+            np.minimum(solution.dq, program.upper, out=solution.dq)
+            return solution if solution.status == "optimal" else solution._replace(status="optimal")
+        told = "" if solution.status == "optimal" else f"{solution.status}, "
+        failures.append(f"{attempt}: {told}{fault}")
+    raise NoSolutionFound(problem, solver, "; ".join(failures))
+
+
+WELL_SCALED = (1e-6, 1e6)
+"""Range of the Hessian's diagonal within which a QP first goes to the backend as it is;
+outside it, or on the retry, conditioned (:func:`qpik.conditioning.condition`)."""
+
+EXACT_SOLVERS = ("daqp",)
+"""Active-set backends, whose answer solves the KKT system of its final working set and whose
+multipliers they check for sign: their steps are verified for feasibility only. The other
+backends' are verified for optimality too (:data:`qpik.verification.OPTIMALITY_TOLERANCE`)."""
+
+
+def _describe(retry: Retry) -> str:
+    parts = [f"{key}={value:g}" for key, value in retry.settings.items()]
+    if retry.regularization:
+        parts.append(f"Hessian regularized by {retry.regularization:g}")
+    return ", ".join(parts)
+
+
+def _conditioned(
+    program: QuadraticProgram,
+    solver: str,
+    options: dict[str, Any],
+    retry: Retry | None,
+    condition_it: bool,
+) -> Solution:
+    """One backend call on ``program``, conditioned or not; the answer in ``program``'s terms."""
+    settings = options if retry is None else {**options, **retry.settings}
+    if not condition_it:
+        return _call(program, solver, settings)
+    scaled, scaling = condition(program)
+    if retry is not None:
+        if retry.regularization:
+            hessian = scaled.hessian.copy()
+            hessian.ravel()[:: hessian.shape[0] + 1] += retry.regularization
+            scaled = scaled._replace(hessian=hessian)
+    solution = _call(scaled, solver, settings)
+    return Solution(
+        solution.dq * scaling.columns,
+        solution.status,
+        _rescaled(solution.equality_multipliers, scaling.equality_rows),
+        _rescaled(solution.inequality_multipliers, scaling.inequality_rows),
+    )
+
+
+def _call(program: QuadraticProgram, solver: str, settings: dict[str, Any]) -> Solution:
     if solver == "daqp":
-        solution = qp_daqp(problem, options)
-    else:
-        solution = qp_qpsolvers(problem, solver, options)
-    np.maximum(solution.dq, problem.lower, out=solution.dq)
-    np.minimum(solution.dq, problem.upper, out=solution.dq)
-    return solution
+        return qp_daqp(program, **settings)
+    return qp_qpsolvers(program, solver, **settings)
 
 
-def qp_daqp(problem: Problem, options: dict[str, Any] = SOLVER_OPTIONS["daqp"]) -> Solution:
-    """Solve the QP with one direct call to daqp, bounds passed as daqp's simple bounds."""
+def _rescaled(values: np.ndarray | None, scale: np.ndarray | None) -> np.ndarray | None:
+    return None if values is None or scale is None else values * scale
+
+
+def qp_daqp(problem: Problem | QuadraticProgram, **settings: Any) -> Solution:
+    """Solve the QP with one direct call to daqp, bounds passed as daqp's simple bounds;
+    ``settings`` override :data:`SOLVER_OPTIONS`'s."""
     nv = problem.lower.size
     upper, lower, sense = problem.upper, problem.lower, _SENSES.get(nv)
     if sense is None:
@@ -173,7 +323,13 @@ def qp_daqp(problem: Problem, options: dict[str, Any] = SOLVER_OPTIONS["daqp"]) 
         rows, upper = np.concatenate(matrices), np.concatenate(uppers)
         lower, sense = np.concatenate(lowers), np.concatenate(senses)
     x, _, exitflag, info = daqp.solve(
-        problem.hessian, problem.linear, rows, upper, lower, sense, **options
+        problem.hessian,
+        problem.linear,
+        rows,
+        upper,
+        lower,
+        sense,
+        **{**SOLVER_OPTIONS["daqp"], **settings},
     )
     if exitflag < 1 or not np.isfinite(x).all():
         raise NoSolutionFound(problem, "daqp", _DAQP_STATUS.get(exitflag, f"exit flag {exitflag}"))
@@ -191,18 +347,24 @@ _Rows = TypeVar("_Rows", Equality, Inequality)
 
 
 def _qp_with_fixed_dofs(
-    problem: Problem, solver: str, fixed: np.ndarray, options: dict[str, Any] | None
+    problem: Problem, solver: str, fixed: np.ndarray, options: dict[str, Any]
 ) -> Solution:
     """Solve for the free degrees of freedom with the fixed ones moved to the right-hand sides."""
     x = problem.lower.copy()
     free = ~fixed
     if not free.any():
-        return Solution(
+        solution = Solution(
             x,
             "optimal",
             None if problem.equality is None else np.zeros(problem.equality.vector.size),
             None if problem.inequality is None else np.zeros(problem.inequality.vector.size),
         )
+        fault = broken(
+            _program(problem), x, solution.equality_multipliers, solution.inequality_multipliers
+        )
+        if fault is not None:
+            raise NoSolutionFound(problem, solver, f"every degree of freedom fixed: {fault}")
+        return solution
 
     def shifted(rows: _Rows | None) -> _Rows | None:
         if rows is None:
@@ -218,10 +380,7 @@ def _qp_with_fixed_dofs(
         equality=shifted(problem.equality),
         inequality=shifted(problem.inequality),
     )
-    try:
-        solution = qp(reduced, solver, options)
-    except NoSolutionFound as error:
-        raise NoSolutionFound(problem, error.solver, error.status) from error
+    solution = _verified(problem, _program(reduced), solver, options)
     x[free] = solution.dq
     return solution._replace(dq=x)
 
@@ -240,10 +399,13 @@ _DAQP_STATUS = {
 }
 
 
-def qp_qpsolvers(problem: Problem, solver: str, options: dict[str, Any] | None = None) -> Solution:
-    """Solve the QP with a backend through qpsolvers.
+def qp_qpsolvers(problem: Problem | QuadraticProgram, solver: str, **settings: Any) -> Solution:
+    """Solve the QP with a backend through qpsolvers; ``settings`` override
+    :data:`SOLVER_OPTIONS`'.
 
     The limits' equality and inequality rows go to the backend as its ``A, b`` and ``G, h``.
+    A finite answer the backend does not call solved (clarabel's "AlmostSolved", an iteration
+    cap) comes back with the backend's status in place of "optimal", for :func:`qp` to verify.
     """
     check_solver(solver)
     matrix = scipy.sparse.csc_matrix if solver in SPARSE_SOLVERS else np.asarray
@@ -261,16 +423,15 @@ def qp_qpsolvers(problem: Problem, solver: str, options: dict[str, Any] | None =
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         try:
-            if options is None:
-                options = SOLVER_OPTIONS.get(solver, {})
+            options = {**SOLVER_OPTIONS.get(solver, {}), **settings}
             solution = qpsolvers.solve_problem(qp_problem, solver=solver, **options)
-        except qpsolvers.QPError as error:
+        except Exception as error:  # the backend's own errors (QPError, OSQPException, ...)
             raise NoSolutionFound(problem, solver, f"{type(error).__name__}: {error}") from error
-    if not solution.found or solution.x is None or not np.all(np.isfinite(solution.x)):
+    if solution.x is None or not np.all(np.isfinite(solution.x)):
         raise NoSolutionFound(problem, solver, _status(solution))
     return Solution(
         np.array(solution.x, dtype=float),
-        "optimal",
+        "optimal" if solution.found else _status(solution),
         _multipliers(solution.y, equality),
         _multipliers(solution.z, inequality),
     )
@@ -342,7 +503,7 @@ def _status(solution: qpsolvers.Solution) -> str:
 def _qp_method(problem: Problem, options: StepOptions) -> Solution:
     """The QP; with several priority levels, one QP per level (:func:`qpik.hierarchy.strict_qp`)."""
     if problem.levels:
-        settings = LEVEL_OPTIONS.get(options.solver, SOLVER_OPTIONS.get(options.solver, {}))
+        settings = LEVEL_OPTIONS.get(options.solver, {})
         return strict_qp(problem, lambda level: qp(level, options.solver, settings))
     return qp(problem, options.solver)
 

@@ -12,6 +12,7 @@ from .configuration import Configuration
 from .damping import AdaptiveDamping
 from .exceptions import InvalidParameter
 from .limits.limit import Bounds, Equality, Inequality, Limit
+from .protocol import checked_bounds, checked_residual, checked_rows, trusted
 from .tasks.task import Residual, Task
 
 
@@ -116,8 +117,8 @@ def build_problem(
     """
     if not tasks:
         raise InvalidParameter("a step needs at least one task")
-    residuals = [task.residual(config) for task in tasks]
     nv = config.model.nv
+    residuals = [_residual(task, config, nv) for task in tasks]
     if len(residuals) == 1:
         jacobian, target = residuals[0].jacobian, residuals[0].target
     else:
@@ -130,7 +131,7 @@ def build_problem(
     equalities: list[tuple[Equality, str]] = []
     inequalities: list[tuple[Inequality, str]] = []
     for limit in limits:
-        box = limit.bounds(config, dt)
+        box, equality, inequality = _limit_outputs(limit, config, dt, nv)
         if box is not None:
             dofs = box.dofs
             if isinstance(dofs, slice):
@@ -140,10 +141,8 @@ def build_problem(
                 lower[dofs] = np.maximum(lower[dofs], box.lower)
                 upper[dofs] = np.minimum(upper[dofs], box.upper)
         bounds.append(box)
-        equality = limit.equality(config, dt)
         if equality is not None and len(equality.vector):
             equalities.append((equality, limit.name))
-        inequality = limit.inequality(config, dt)
         if inequality is not None and len(inequality.vector):
             inequalities.append((inequality, limit.name))
     stacked_equality, equality_sources = _stack(equalities, Equality)
@@ -177,6 +176,31 @@ def priority_levels(tasks: Sequence[Task], residuals: Sequence[Residual]) -> tup
     return tuple(
         np.concatenate([s for s, p in zip(spans, priorities, strict=True) if p == level])
         for level in sorted(set(priorities))
+    )
+
+
+def _residual(task: Task, config: Configuration, nv: int) -> Residual:
+    """A task's residual, checked (:mod:`qpik.protocol`) unless it is a built-in."""
+    residual = task.residual(config)
+    return residual if trusted(task) else checked_residual(type(task).__name__, residual, nv)
+
+
+def _limit_outputs(
+    limit: Limit, config: Configuration, dt: float, nv: int
+) -> tuple[Bounds | None, Equality | None, Inequality | None]:
+    """A limit's bounds and rows, checked (:mod:`qpik.protocol`) unless it is a built-in."""
+    box, equality, inequality = (
+        limit.bounds(config, dt),
+        limit.equality(config, dt),
+        limit.inequality(config, dt),
+    )
+    if trusted(limit):
+        return box, equality, inequality
+    name = limit.name
+    return (
+        checked_bounds(name, box, nv),
+        checked_rows(name, equality, nv, Equality),
+        checked_rows(name, inequality, nv, Inequality),
     )
 
 

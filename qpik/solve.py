@@ -10,13 +10,22 @@ import mujoco
 import numpy as np
 
 from ._validate import positive
+from .compatibility import check_same_model
 from .compiled import compiled_solve, trust_region
 from .configuration import Configuration
 from .damping import AdaptiveDamping
 from .exceptions import InvalidParameter
 from .limits.limit import Limit, scalar_joints
 from .methods import StepOptions
-from .step import Method, StepResult, check_items, compiled_result, step_options, step_with
+from .step import (
+    Method,
+    StepResult,
+    check_configuration,
+    check_items,
+    compiled_result,
+    step_options,
+    step_with,
+)
 from .tasks.task import Task
 
 Progress = Callable[[int, tuple[float, float]], None]
@@ -114,9 +123,11 @@ def solve(
     goal (posture, damping) shape the path but are not goals.
     """
     options = step_options(dt, damping, method, solver, gamma)
+    check_configuration(config)
     check_items(tasks, Task, "tasks")
     check_items(limits, Limit, "limits")
     config.warn_outside_ranges(stacklevel=2)
+    check_same_model(config.model, tasks, limits)
     goals = [task for task in tasks if task.goal_error(config) is not None]
     if not goals:
         raise InvalidParameter(
@@ -135,6 +146,8 @@ def solve(
     for name, count in (("max_iters", max_iters), ("restarts", restarts)):
         if isinstance(count, bool) or not isinstance(count, int) or count < 0:
             raise InvalidParameter(f"{name} must be an int >= 0, got {count!r}")
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int | np.integer)):
+        raise InvalidParameter(f"seed must be an int or None, got {seed!r}")
     if max_step is not None:  # one limit object per (model, speed): a compiled plan is kept
         limits = [*limits, trust_region(config.model, positive(max_step, "max_step") / dt)]
     deadline = np.inf if max_time is None else time.perf_counter() + positive(max_time, "max_time")
@@ -189,7 +202,9 @@ def solve(
         iterations=len(best.steps),
         error_history=np.array(best.history),
         trajectory=np.array(best.trajectory),
-        displacements=np.array([s.dq for s in best.steps]).reshape(-1, config.model.nv),
+        displacements=np.array([s.dq for s in best.steps]).reshape(
+            len(best.steps), config.model.nv
+        ),
         steps=tuple(best.steps),
         step_times=np.array(best.times),
         attempts=attempt + 1,

@@ -10,6 +10,7 @@ import mujoco
 import numpy as np
 
 from ._validate import positive
+from .compatibility import check_same_model
 from .compiled import CompiledStep, compiled_step
 from .configuration import Configuration
 from .damping import AdaptiveDamping, resolve_damping
@@ -145,6 +146,9 @@ def step(
     "dls" is its closed form without limits, :math:`A^\top(AA^\top + \lambda^2 I)^{-1} b`;
     "pinv" is :math:`A^+ b`; "transpose" is :math:`\gamma A^\top b`.
 
+    Threads may share tasks and limits (a step only reads them); each steps its own
+    :class:`Configuration`, which holds MuJoCo data and must not be shared while stepping.
+
     Args:
         config: The current configuration (not changed).
         tasks: Tasks to achieve, at least one.
@@ -158,13 +162,17 @@ def step(
         gamma: Step length of "transpose"; None picks the best one along :math:`A^\top b`.
 
     Raises:
-        InvalidParameter: for a bad dt, damping, method, solver, task or limit.
+        InvalidParameter: for a bad dt, damping, method, solver, task or limit, or a task or
+            limit of another model than ``config``'s (:func:`qpik.compatibility.signature`).
+        InvalidShape, NonFiniteValue: if a custom task or limit returns arrays of the wrong
+            shape, NaN, or bounds and rows that forbid no motion (:mod:`qpik.protocol`).
         NoSolutionFound: if the QP backend finds no solution.
     """
     compiled = compiled_step(config, tasks, limits, dt, damping, method, solver)
     if compiled is not None:
         return compiled_result(config, compiled, method, solver)
     options = step_options(dt, damping, method, solver, gamma)
+    check_configuration(config)
     check_items(tasks, Task, "tasks")
     check_items(limits, Limit, "limits")
     return step_with(config, tasks, limits, options)
@@ -202,7 +210,7 @@ def step_options(
     dt = positive(dt, "dt")
     if dt < SMALLEST_DT:
         raise InvalidParameter(f"dt must be >= {SMALLEST_DT:g} s, got {dt}")
-    if method not in METHODS:
+    if not isinstance(method, str) or method not in METHODS:
         raise InvalidParameter(f"method must be one of {tuple(METHODS)}, got {method!r}")
     if METHODS[method].sees_limits:
         check_solver(solver)
@@ -218,7 +226,9 @@ def step_options(
 def step_with(
     config: Configuration, tasks: Sequence[Task], limits: Sequence[Limit], options: StepOptions
 ) -> StepResult:
-    """:func:`step` with its options checked already."""
+    """:func:`step` with its options checked already; the tasks' and limits' models are checked
+    here (:func:`qpik.compatibility.check_same_model`, cached)."""
+    check_same_model(config.model, tasks, limits)
     problem, errors = build_problem(config, tasks, limits, options.dt, options.damping)
     method = METHODS[options.method]
     solution = method.solve(problem, options)
@@ -233,6 +243,12 @@ def step_with(
         model=config.model,
         computed=_Computed(problem, solution),
     )
+
+
+def check_configuration(config: object) -> None:
+    """Raise :class:`InvalidParameter` unless ``config`` is a :class:`Configuration`."""
+    if not isinstance(config, Configuration):
+        raise InvalidParameter(f"config must be a qpik.Configuration, got {config!r}")
 
 
 def check_items(items: Sequence[object], kind: type, name: str) -> None:

@@ -12,6 +12,8 @@ namespace qpik {
 
 // An exit flag below this is a non-finite solution of DAQP's exit flag kNonFinite − flag.
 constexpr int kNonFinite = -1000;
+// The exit flag of a DAQP answer that breaks a row beyond the tolerance of qpik.verification.
+constexpr int kUnverified = -2000;
 
 // Where a step is evaluated: the model, its data (kinematics current), and the timestep [s].
 struct State {

@@ -299,6 +299,17 @@ int Plan::solve_reduced(const double* jacobian, const double* target, int rows,
     if (!std::isfinite(x[j])) return kNonFinite - result.exitflag;
   }
   for (int j = 0; j < n; ++j) x[j] = std::fmin(std::fmax(x[j], lower[j]), upper[j]);
+  // Every row must hold (qpik.verification's test): |m x − v| (equality), m x − v (inequality)
+  // ≤ 1e-9 max(1, |v|, Σ|m_j x_j|); else the step is unverified and Python conditions it.
+  for (int r = 0; r < constraints; ++r) {
+    const bool equal = r < neq;
+    const double* line = equal ? equality + r * n : inequality + (r - neq) * n;
+    const double v = equal ? eq_vector[r] : in_vector[r - neq];
+    double value = 0.0, size = 0.0;
+    for (int j = 0; j < n; ++j) value += line[j] * x[j], size += std::fabs(line[j] * x[j]);
+    const double residual = equal ? std::fabs(value - v) : value - v;
+    if (!(residual <= 1e-9 * std::fmax(std::fmax(1.0, std::fabs(v)), size))) return kUnverified;
+  }
   return result.exitflag;
 }
 

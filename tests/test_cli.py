@@ -332,3 +332,16 @@ def test_a_step_that_fails_exits_1_with_one_line(
         capsys.readouterr().err
         == "qpik: run failed: 'daqp' found no solution (status: infeasible)\n"
     )
+
+
+def test_endless_files_and_unwritable_outputs_are_one_line_errors(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["run", "/dev/zero"]) == 2
+    assert "larger than" in capsys.readouterr().err
+    seed = str(ROOT / "tasks" / "planar_2link_seed.toml")
+    missing = tmp_path / "missing" / "out"
+    for option in ("--csv", "--plot"):
+        assert main(["compare", seed, "--methods", "qp", option, str(missing)]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("qpik: error: cannot write") and len(err.splitlines()) == 1

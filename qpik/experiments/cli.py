@@ -58,6 +58,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             if args.command == "run":
                 return run_command(scenario, args, bar)
             return compare_command(scenario, labels, args, bar)
+        except OSError as error:  # an output that became unwritable during the run
+            print(
+                f"qpik: error: cannot write {error.filename or 'the output'}: {error.strerror}",
+                file=sys.stderr,
+            )
+            return BAD_INPUT
         except QpikError as error:
             if bar is not None:
                 bar.finish()

@@ -113,6 +113,10 @@ class Scenario:
         )
 
 
+MAX_SCENARIO_BYTES = 1 << 20
+"""Largest scenario file read [bytes]: more is not a scenario (``/dev/zero`` never ends)."""
+
+
 def load_scenario(path: str | Path) -> Scenario:
     """Read and check a scenario file, or a bundled scenario by name ("panda_reach").
 
@@ -124,7 +128,14 @@ def load_scenario(path: str | Path) -> Scenario:
     """
     path = find_scenario(path)
     try:
-        data = tomllib.loads(path.read_text())
+        with path.open("rb") as file:
+            raw = file.read(MAX_SCENARIO_BYTES + 1)
+        if len(raw) > MAX_SCENARIO_BYTES:
+            raise ScenarioError(
+                f"{path}: larger than {MAX_SCENARIO_BYTES} bytes; a scenario file is a short TOML "
+                "text"
+            )
+        data = tomllib.loads(raw.decode("utf-8"))
     except OSError as error:
         raise ScenarioError(f"{path}: cannot read the file ({error.strerror})") from error
     except UnicodeDecodeError as error:

@@ -86,6 +86,9 @@ class JointPositionLimit(Limit):
     limit, for a 30° range). Below :data:`BALL_AXIS_ANGLE` the box alone holds the joint
     (since :math:`\sqrt3\, s < 1`). Ball joints whose largest angle is at least π are left free.
 
+    Each scalar bound is moved an ulp or two toward zero, so that a step to it ends inside the
+    range in floating point too (``q + (q_max - q)`` may round past ``q_max``).
+
     Args:
         model: The MuJoCo model; joints whose range is set (``limited``) are bounded.
         gain: Fraction of the distance to a bound allowed in one step, in (0, 1].
@@ -144,6 +147,11 @@ class JointPositionLimit(Limit):
                     f"margin {margin} leaves no range for joint {model.joint(joint).name!r} "
                     f"(range width {width:g}); the margin must be < {min(widths)[0] / 2:g}"
                 )
+        self._ends = np.stack([self._low + self._margin, self._high - self._margin])
+        # The gain, and a shrink toward zero by at least one ulp: the rounded q_max - q can
+        # exceed the exact difference by half an ulp, and q + (q_max - q) then round to one
+        # ulp past q_max; x (1 - 2^-52) lies one or two ulps inside x, and q + it cannot.
+        self._factor = self._gain * (1.0 - 2.0**-52)
 
     @property
     def gain(self) -> float:
@@ -157,13 +165,9 @@ class JointPositionLimit(Limit):
 
     def bounds(self, config: Configuration, dt: float) -> Bounds:
         q = config.data.qpos
-        margin = self._margin
-        values = q[self._qpos]
-        lower = np.subtract(self._low + margin, values) if margin else self._low - values
-        upper = np.subtract(self._high - margin, values) if margin else self._high - values
-        if self.gain != 1.0:
-            lower *= self.gain
-            upper *= self.gain
+        steps = self._ends - q[self._qpos]  # (2, n): to the low and high ends, less the margin
+        steps *= self._factor
+        lower, upper = steps
         np.minimum(lower, 0.0, out=lower)
         np.maximum(upper, 0.0, out=upper)
         if not self._ball_qpos:

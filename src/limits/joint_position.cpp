@@ -32,8 +32,9 @@ class JointPositionLimit final : public LimitKernel {
     const double* q = state.data->qpos;
     const int scalars = static_cast<int>(qpos_.size());
     for (int i = 0; i < scalars; ++i) {
-      double below = low_[i] - q[qpos_[i]], above = high_[i] - q[qpos_[i]];
-      if (gain_ != 1.0) below *= gain_, above *= gain_;
+      // g (1 − 2⁻⁵²)(q_end − q): one or two ulps inside, so q + Δq cannot round past the end
+      const double shrink = gain_ * (1.0 - 0x1p-52);
+      const double below = shrink * (low_[i] - q[qpos_[i]]), above = shrink * (high_[i] - q[qpos_[i]]);
       lower[i] = std::fmin(below, 0.0);
       upper[i] = std::fmax(above, 0.0);
     }
