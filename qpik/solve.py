@@ -138,16 +138,7 @@ def solve(
         positive(tol if position_tol is None else position_tol, "position_tol"),
         positive(tol if orientation_tol is None else orientation_tol, "orientation_tol"),
     )
-    budgeted = max_time is not None
-    if max_iters is None:
-        max_iters = 10_000 if budgeted else 1000
-    if restarts is None:
-        restarts = 1000 if budgeted else 0
-    for name, count in (("max_iters", max_iters), ("restarts", restarts)):
-        if isinstance(count, bool) or not isinstance(count, int) or count < 0:
-            raise InvalidParameter(f"{name} must be an int >= 0, got {count!r}")
-    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int | np.integer)):
-        raise InvalidParameter(f"seed must be an int or None, got {seed!r}")
+    max_iters, restarts = _budget(max_time, max_iters, restarts, seed)
     if max_step is not None:  # one limit object per (model, speed): a compiled plan is kept
         limits = [*limits, trust_region(config.model, positive(max_step, "max_step") / dt)]
     deadline = np.inf if max_time is None else time.perf_counter() + positive(max_time, "max_time")
@@ -171,45 +162,81 @@ def solve(
                 attempts=found.attempts,
                 total_iterations=found.total_iterations,
             )
-    rng = np.random.default_rng(seed)
-    best: _Attempt | None = None
-    budget = max_iters
-    for attempt in range(restarts + 1):
-        if attempt:
-            config.update(random_configuration(config.model, rng))
-        run = _attempt(
-            config,
-            tasks,
-            limits,
-            options,
-            goals,
-            tolerance,
-            (max_iters - budget, budget),
-            deadline,
-            restarts > attempt,
-            progress,
+    attempts = _Attempts(config, tasks, limits, options, goals, tolerance, deadline, progress)
+    return attempts.run(max_iters, restarts, np.random.default_rng(seed))
+
+
+def _budget(
+    max_time: float | None, max_iters: int | None, restarts: int | None, seed: object
+) -> tuple[int, int]:
+    """``max_iters`` and ``restarts`` with their defaults (by whether there is a time budget),
+    checked, and ``seed`` checked."""
+    budgeted = max_time is not None
+    if max_iters is None:
+        max_iters = 10_000 if budgeted else 1000
+    if restarts is None:
+        restarts = 1000 if budgeted else 0
+    for name, count in (("max_iters", max_iters), ("restarts", restarts)):
+        if isinstance(count, bool) or not isinstance(count, int) or count < 0:
+            raise InvalidParameter(f"{name} must be an int >= 0, got {count!r}")
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int | np.integer)):
+        raise InvalidParameter(f"seed must be an int or None, got {seed!r}")
+    return max_iters, restarts
+
+
+class _Attempts(NamedTuple):
+    """The Python loop of :func:`solve`: attempts from ``config`` and random restarts."""
+
+    config: Configuration
+    tasks: Sequence[Task]
+    limits: Sequence[Limit]
+    options: StepOptions
+    goals: list[Task]
+    tolerance: tuple[float, float]
+    deadline: float
+    progress: Progress | None
+
+    def run(self, max_iters: int, restarts: int, rng: np.random.Generator) -> SolveResult:
+        """Descend, restarting while attempts stall and the budget lasts; the best attempt."""
+        config = self.config
+        best: _Attempt | None = None
+        budget = max_iters
+        for attempt in range(restarts + 1):
+            if attempt:
+                config.update(random_configuration(config.model, rng))
+            run = _attempt(
+                config,
+                self.tasks,
+                self.limits,
+                self.options,
+                self.goals,
+                self.tolerance,
+                (max_iters - budget, budget),
+                self.deadline,
+                restarts > attempt,
+                self.progress,
+            )
+            budget -= len(run.steps)
+            if best is None or run.score < best.score:
+                best = run
+            if best.score <= 1.0 or budget <= 0 or time.perf_counter() >= self.deadline:
+                break
+        assert best is not None
+        config.update(best.trajectory[-1])
+        return SolveResult(
+            q=config.q,
+            converged=best.score <= 1.0,
+            iterations=len(best.steps),
+            error_history=np.array(best.history),
+            trajectory=np.array(best.trajectory),
+            displacements=np.array([s.dq for s in best.steps]).reshape(
+                len(best.steps), config.model.nv
+            ),
+            steps=tuple(best.steps),
+            step_times=np.array(best.times),
+            attempts=attempt + 1,
+            total_iterations=max_iters - budget,
         )
-        budget -= len(run.steps)
-        if best is None or run.score < best.score:
-            best = run
-        if best.score <= 1.0 or budget <= 0 or time.perf_counter() >= deadline:
-            break
-    assert best is not None
-    config.update(best.trajectory[-1])
-    return SolveResult(
-        q=config.q,
-        converged=best.score <= 1.0,
-        iterations=len(best.steps),
-        error_history=np.array(best.history),
-        trajectory=np.array(best.trajectory),
-        displacements=np.array([s.dq for s in best.steps]).reshape(
-            len(best.steps), config.model.nv
-        ),
-        steps=tuple(best.steps),
-        step_times=np.array(best.times),
-        attempts=attempt + 1,
-        total_iterations=max_iters - budget,
-    )
 
 
 STALL_ITERS = 20
