@@ -72,19 +72,38 @@ def frame_id(model: mujoco.MjModel, name: str, kind: str) -> int:
     return int(index)
 
 
-def joints_outside_ranges(model: mujoco.MjModel, q: np.ndarray) -> list[str]:
-    """The limited hinge and slide joints of ``model`` that ``q`` ``(nq,)`` puts outside their
-    range by more than :data:`RANGE_TOLERANCE`, each as "name = value (range [low, high])"."""
+class LimitedJoints(NamedTuple):
+    """A model's limited hinge and slide joints: indices, ``qpos`` addresses, range ends."""
+
+    joints: np.ndarray
+    qpos: np.ndarray
+    low: np.ndarray
+    high: np.ndarray
+
+
+def limited_joints(model: mujoco.MjModel) -> LimitedJoints:
+    """The limited hinge and slide joints of ``model``, looked up once per configuration."""
     scalar = np.isin(model.jnt_type, (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE))
     joints = np.flatnonzero(scalar & (model.jnt_limited != 0))
-    values = q[model.jnt_qposadr[joints]]
     low, high = model.jnt_range[joints].T
-    outside = (values < low - RANGE_TOLERANCE) | (values > high + RANGE_TOLERANCE)
+    return LimitedJoints(
+        joints, model.jnt_qposadr[joints], low - RANGE_TOLERANCE, high + RANGE_TOLERANCE
+    )
+
+
+def joints_outside_ranges(
+    model: mujoco.MjModel, limited: LimitedJoints, q: np.ndarray
+) -> list[str]:
+    """The ``limited`` joints of ``model`` that ``q`` ``(nq,)`` puts outside their range by more
+    than :data:`RANGE_TOLERANCE`, each as "name = value (range [low, high])"."""
+    values = q[limited.qpos]
+    outside = (values < limited.low) | (values > limited.high)
+    if not outside.any():
+        return []
+    low, high = model.jnt_range[limited.joints[outside]].T
     return [
         f"{model.joint(j).name or f'joint {j}'} = {v:.4g} (range [{a:.4g}, {b:.4g}])"
-        for j, v, a, b in zip(
-            joints[outside], values[outside], low[outside], high[outside], strict=True
-        )
+        for j, v, a, b in zip(limited.joints[outside], values[outside], low, high, strict=True)
     ]
 
 
@@ -171,6 +190,7 @@ class Configuration:
         self._quaternions = quaternion_addresses(model)
         self.update(start_configuration(model, keyframe) if q is None else q)
         self._range_warned: np.ndarray | None = None
+        self._limited = limited_joints(model)
         self.warn_outside_ranges(stacklevel=2)
 
     def __getstate__(self) -> dict[str, Any]:
@@ -198,7 +218,7 @@ class Configuration:
         """
         if self._range_warned is not None and np.array_equal(self._range_warned, self.data.qpos):
             return
-        outside = joints_outside_ranges(self.model, self.data.qpos)
+        outside = joints_outside_ranges(self.model, self._limited, self.data.qpos)
         if outside:
             self._range_warned = self.q
             warnings.warn(
