@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import numpy.typing as npt
 
@@ -60,7 +62,7 @@ def scalar(value: float, name: str) -> float:
         number = float(value)
     except (TypeError, ValueError, OverflowError) as error:
         raise InvalidParameter(f"{name} must be a number, got {value!r}") from error
-    if not np.isfinite(number):
+    if not math.isfinite(number):
         raise NonFiniteValue(f"{name} must be finite, got {number}")
     if abs(number) > LARGEST:
         raise NonFiniteValue(f"{name} must be at most {LARGEST:g} in magnitude, got {number}")
