@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import gc
+import zlib
 from collections.abc import Callable
 
 import mujoco
@@ -194,7 +195,7 @@ LIMITS: dict[str, Callable[[mujoco.MjModel], list[qpik.Limit]]] = {
 @pytest.mark.parametrize("robot", list(ROBOT_FRAMES))
 def test_compiled_step_equals_the_reference(robot: str, limits: str) -> None:
     model = qpik.load_robot(robot)
-    rng = np.random.default_rng(hash((robot, limits)) % 2**32)
+    rng = np.random.default_rng(zlib.crc32(f"{robot} {limits}".encode()))  # not hash(): salted
     config = qpik.Configuration(model)
     binding = 0
     for index in range(12):
@@ -206,7 +207,7 @@ def test_compiled_step_equals_the_reference(robot: str, limits: str) -> None:
             speed = None if index % 2 else rng.uniform(0.5, 5.0)
             chosen.append(qpik.DiffDriveBase(model, max_wheel_speed=speed))
         damping = "adaptive" if index % 4 == 3 else rng.uniform(1e-3, 0.1)
-        result = assert_same_step(config, tasks, chosen, damping=damping)
+        result = assert_same_step(config, tasks, chosen, damping=damping, conditioned=True)
         binding += bool(result.active)
     if limits == "binding":
         assert binding >= 6, "most of these steps must push against a bound"
@@ -540,7 +541,7 @@ def test_whole_body_tasks_on_ball_and_free_joints_equal_the_reference(limits: st
         tasks = whole_body_tasks(config, rng, ("tip", "site"), ("upper", "body"))
         chosen = [qpik.JointVelocityLimit(model, 0.5)] if limits == "binding" else []
         damping = "adaptive" if index % 4 == 3 else rng.uniform(1e-3, 0.1)
-        result = assert_same_step(config, tasks, chosen, damping=damping)
+        result = assert_same_step(config, tasks, chosen, damping=damping, conditioned=True)
         binding += bool(result.active)
     if limits == "binding":
         assert binding >= 6
