@@ -56,7 +56,7 @@ def gain(value: float, name: str = "gain") -> float:
 
 def scalar(value: float, name: str) -> float:
     """Return ``value`` as a finite float."""
-    if isinstance(value, bool):
+    if isinstance(value, bool | str | bytes):
         raise InvalidParameter(f"{name} must be a number, got {value!r}")
     try:
         number = float(value)

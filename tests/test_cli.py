@@ -345,3 +345,16 @@ def test_endless_files_and_unwritable_outputs_are_one_line_errors(
         assert main(["compare", seed, "--methods", "qp", option, str(missing)]) == 2
         err = capsys.readouterr().err
         assert err.startswith("qpik: error: cannot write") and len(err.splitlines()) == 1
+
+
+def test_a_closed_pipe_ends_the_output_quietly() -> None:
+    qpik_script = shutil.which("qpik")
+    if qpik_script is None:
+        pytest.skip("the qpik console script is not on PATH (install the package with pip)")
+    listing = subprocess.Popen(
+        [qpik_script, "list"], stdout=subprocess.PIPE, stderr=subprocess.PIPE
+    )
+    assert listing.stdout is not None
+    listing.stdout.close()  # the reader goes away before qpik writes
+    _, err = listing.communicate()
+    assert listing.returncode == 0 and b"Traceback" not in err, err

@@ -27,6 +27,7 @@ def reaching() -> tuple[qpik.Configuration, qpik.PoseTask]:
         ({"dt": 0.0}, qpik.InvalidParameter, "dt must be > 0"),
         ({"dt": -0.01}, qpik.InvalidParameter, "dt must be > 0"),
         ({"dt": float("nan")}, qpik.NonFiniteValue, "dt must be finite"),
+        ({"dt": "0.1"}, qpik.InvalidParameter, "dt must be a number"),
         ({"damping": -1e-3}, qpik.InvalidParameter, "damping must be >= 0"),
         ({"damping": float("inf")}, qpik.NonFiniteValue, "damping"),
         ({"method": "newton"}, qpik.InvalidParameter, "'qp', 'dls', 'pinv', 'transpose'"),

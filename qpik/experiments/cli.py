@@ -9,6 +9,7 @@ before anything runs. ``view`` exits 0 when its window closes.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import warnings
 from collections.abc import Callable, Iterator, Sequence
@@ -37,7 +38,17 @@ SCENARIO_HELP = "a scenario file (TOML), or the name of a bundled one (see qpik 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit code: :data:`CONVERGED`, :data:`NOT_CONVERGED` or
-    :data:`BAD_INPUT`."""
+    :data:`BAD_INPUT`. A reader that closes the pipe early (``qpik list | head``) ends the output
+    quietly."""
+    try:
+        return command(argv)
+    except BrokenPipeError:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no flush error at exit
+        return CONVERGED
+
+
+def command(argv: Sequence[str] | None) -> int:
+    """Parse ``argv`` and run the command it names."""
     args = parser().parse_args(argv)
     if args.command == "list":
         print(listing())
