@@ -17,7 +17,6 @@ first such step warns once, and :func:`require` raises :class:`CompiledCoreUnava
 from __future__ import annotations
 
 import operator
-import time
 import warnings
 import weakref
 from collections.abc import Callable, Iterator, Sequence
@@ -32,7 +31,7 @@ from ._native import core as _core
 from ._native import unusable as unusable
 from ._validate import LARGEST, positive
 from .compatibility import check_same_model
-from .configuration import Configuration, frame_id
+from .configuration import Configuration, frame_id, limited_joints
 from .damping import AdaptiveDamping, resolve_damping
 from .exceptions import CompiledCoreUnavailable, QpikError
 from .limits.collision_avoidance import _AXES, CollisionAvoidanceLimit
@@ -704,13 +703,11 @@ def _restart_joints(model: mujoco.MjModel) -> tuple[np.ndarray, ...]:
         return _RESTARTS[model]
     except (KeyError, TypeError):
         pass
-    from .limits.limit import scalar_joints
-
-    joints = [j for j in scalar_joints(model) if model.jnt_limited[j]]
+    limited = limited_joints(model)
     found = (
-        np.array(model.jnt_qposadr[joints], dtype=np.intc),
-        np.ascontiguousarray(model.jnt_range[joints, 0], dtype=float),
-        np.ascontiguousarray(model.jnt_range[joints, 1], dtype=float),
+        limited.qpos.astype(np.intc),
+        np.ascontiguousarray(limited.low),
+        np.ascontiguousarray(limited.high),
     )
     try:
         _RESTARTS[model] = found
@@ -746,8 +743,3 @@ def _wheel_parameters(limit: DiffDriveBase) -> tuple[object, ...]:
 
 def _collision_parameters(limit: CollisionAvoidanceLimit) -> tuple[object, ...]:
     return (limit.minimum_distance, limit.detection_distance, limit.max_step)
-
-
-def perf_deadline(max_time: float | None) -> float:
-    """The deadline on :func:`time.perf_counter`'s clock for a budget [s], ``inf`` for none."""
-    return float("inf") if max_time is None else time.perf_counter() + max_time

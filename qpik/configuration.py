@@ -82,13 +82,11 @@ class LimitedJoints(NamedTuple):
 
 
 def limited_joints(model: mujoco.MjModel) -> LimitedJoints:
-    """The limited hinge and slide joints of ``model``, looked up once per configuration."""
+    """The limited hinge and slide joints of ``model``, in model order, with their ranges."""
     scalar = np.isin(model.jnt_type, (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE))
     joints = np.flatnonzero(scalar & (model.jnt_limited != 0))
     low, high = model.jnt_range[joints].T
-    return LimitedJoints(
-        joints, model.jnt_qposadr[joints], low - RANGE_TOLERANCE, high + RANGE_TOLERANCE
-    )
+    return LimitedJoints(joints, model.jnt_qposadr[joints], low.copy(), high.copy())
 
 
 def joints_outside_ranges(
@@ -97,10 +95,10 @@ def joints_outside_ranges(
     """The ``limited`` joints of ``model`` that ``q`` ``(nq,)`` puts outside their range by more
     than :data:`RANGE_TOLERANCE`, each as "name = value (range [low, high])"."""
     values = q[limited.qpos]
-    outside = (values < limited.low) | (values > limited.high)
+    outside = (values < limited.low - RANGE_TOLERANCE) | (values > limited.high + RANGE_TOLERANCE)
     if not outside.any():
         return []
-    low, high = model.jnt_range[limited.joints[outside]].T
+    low, high = limited.low[outside], limited.high[outside]
     return [
         f"{model.joint(j).name or f'joint {j}'} = {v:.4g} (range [{a:.4g}, {b:.4g}])"
         for j, v, a, b in zip(limited.joints[outside], values[outside], low, high, strict=True)
