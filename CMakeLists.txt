@@ -1,6 +1,7 @@
 # qpik's compiled core: the extension module qpik._core (nanobind), linked against the libmujoco
 # of the installed mujoco wheel and compiled with DAQP's C sources, taken from its sdist at
-# configure time (no third-party source is kept in this repository).
+# configure time, and with Eigen's headers from the cmeel-eigen wheel (no third-party source is
+# kept in this repository).
 cmake_minimum_required(VERSION 3.18)
 project(qpik_core LANGUAGES NONE)
 
@@ -89,6 +90,20 @@ set_target_properties(daqp_static PROPERTIES POSITION_INDEPENDENT_CODE ON C_VISI
 target_compile_options(daqp_static PRIVATE -O3 -fassociative-math -fno-signed-zeros -fno-trapping-math -w
   -include "${CMAKE_CURRENT_SOURCE_DIR}/src/daqp_arena.h")
 
+# --- Eigen: the headers of the cmeel-eigen wheel in the build environment (header-only) --------
+execute_process(
+  COMMAND "${Python_EXECUTABLE}" -c
+    "import pathlib, sys; print(next(p.as_posix() for p in (pathlib.Path(s, 'cmeel.prefix', 'include', 'eigen3') for s in sys.path) if (p / 'Eigen' / 'Core').is_file()))"
+  OUTPUT_VARIABLE QPIK_EIGEN_DIR OUTPUT_STRIP_TRAILING_WHITESPACE
+  RESULT_VARIABLE QPIK_EIGEN_FOUND ERROR_QUIET)
+if(NOT QPIK_EIGEN_FOUND EQUAL 0)
+  message(FATAL_ERROR
+    "qpik's core compiles against Eigen's headers from the cmeel-eigen package, which "
+    "'${Python_EXECUTABLE}' does not see: add cmeel-eigen==3.4.1 to the build environment "
+    "(pip does so from pyproject.toml's build-system requires).")
+endif()
+message(STATUS "qpik: Eigen from ${QPIK_EIGEN_DIR}")
+
 # --- The extension ------------------------------------------------------------------------------
 execute_process(
   COMMAND "${Python_EXECUTABLE}" -m nanobind --cmake_dir
@@ -100,6 +115,7 @@ nanobind_add_module(_core NB_STATIC
   src/module.cpp
   src/plan.cpp
   src/solve.cpp
+  src/hierarchy.cpp
   src/se3.cpp
   src/tasks/pose.cpp
   src/tasks/posture.cpp
@@ -113,6 +129,7 @@ nanobind_add_module(_core NB_STATIC
   src/limits/equality_constraint.cpp
   src/limits/collision_avoidance.cpp)
 target_include_directories(_core PRIVATE src)
+target_include_directories(_core SYSTEM PRIVATE "${QPIK_EIGEN_DIR}")
 target_compile_options(_core PRIVATE -Wall -Wextra)
 target_link_libraries(_core PRIVATE mujoco_wheel daqp_static)
 # The extension sits in site-packages/qpik/, beside site-packages/mujoco/.
@@ -122,6 +139,7 @@ set_target_properties(_core PROPERTIES
 
 install(TARGETS _core LIBRARY DESTINATION qpik)
 install(FILES "${QPIK_DAQP_DIR}/LICENSE" DESTINATION qpik/_licenses RENAME DAQP-LICENSE)
+install(FILES src/Eigen-NOTICE DESTINATION qpik/_licenses)
 if(NOT SKBUILD_STATE STREQUAL "editable")
   install(DIRECTORY robots/ DESTINATION qpik/data/robots)
   install(DIRECTORY tasks/ DESTINATION qpik/data/tasks FILES_MATCHING PATTERN "*.toml")

@@ -3,7 +3,8 @@
 :func:`compiled_step` and :func:`compiled_solve` run a step or a solve in ``qpik._core`` when
 every task and limit is exactly a built-in class (not a subclass), the method is "qp" and the
 solver "daqp"; otherwise they return None and the caller takes the Python reference path, which
-gives the same numbers (tests hold the two equal to 1e-12).
+gives the same numbers (tests hold the two equal to 1e-12; with strict priority levels, whose
+null-space bases come from another SVD, to 1e-9).
 
 A *plan* (the kernels and buffers of one configuration with one list of tasks and limits) is
 built on the first step and reused while the same objects come back; a task's target is copied
@@ -41,7 +42,7 @@ from .limits.joint_position import BALL_AXIS_ANGLE, BALL_SLIDE, JointPositionLim
 from .limits.joint_velocity import JointVelocityLimit
 from .limits.limit import Bounds, Equality, Inequality, Limit
 from .methods import Solution
-from .problem import Problem
+from .problem import Problem, priority_levels
 from .tasks.base_heading import BaseHeadingTask
 from .tasks.com import ComTask
 from .tasks.damping import DampingTask
@@ -82,12 +83,12 @@ def eligible(
     tasks: Sequence[Task], limits: Sequence[Limit], method: str = "qp", solver: str = "daqp"
 ) -> bool:
     """Whether the compiled path takes these tasks and limits: built-in classes exactly (no
-    subclasses), at priority 0, the "qp" method and the "daqp" solver."""
+    subclasses), at any priorities, the "qp" method and the "daqp" solver."""
     return (
         method == "qp"
         and solver == "daqp"
         and len(tasks) > 0
-        and all(type(t) in _TASKS and t.priority == 0 for t in tasks)
+        and all(type(t) in _TASKS for t in tasks)
         and all(type(limit) in _LIMITS for limit in limits)
     )
 
@@ -188,7 +189,12 @@ class _Plan:
             self._add_limit(index, limit)
         self.goals: tuple[Any, ...] | None = None  # solve()'s arguments, made once
         self._views: tuple[Any, ...] | None = None
+        priorities = [task.priority for task in tasks]
+        ranks = {priority: rank for rank, priority in enumerate(sorted(set(priorities)))}
+        if len(ranks) > 1:
+            core.set_levels(np.array([ranks[p] for p in priorities], dtype=np.intc))
         self.layout = layout = core.finish()
+        self.levels = priority_levels(priorities, core.task_rows())
         self.exitflag = layout["exitflag"]
         self.nv = model.nv
         start, self.error_slices = layout["error"], []
@@ -407,6 +413,7 @@ class _Plan:
             tuple(limit.name for limit in self.limits),
             self.equality_sources,
             inequality_sources,
+            self.levels,
         )
 
     def _inequality(

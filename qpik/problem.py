@@ -159,20 +159,19 @@ def build_problem(
         tuple(limit.name for limit in limits),
         equality_sources,
         inequality_sources,
-        priority_levels(tasks, residuals),
+        priority_levels([task.priority for task in tasks], [len(r.target) for r in residuals]),
     )
     return problem, tuple(r.error for r in residuals)
 
 
-def priority_levels(tasks: Sequence[Task], residuals: Sequence[Residual]) -> tuple[np.ndarray, ...]:
-    """The stacked rows of each priority level, highest (lowest number) first; empty for one
-    level. The tasks' rows are stacked in their given order, so a level's rows need not be
-    contiguous."""
-    priorities = [task.priority for task in tasks]
+def priority_levels(priorities: Sequence[int], sizes: Sequence[int]) -> tuple[np.ndarray, ...]:
+    """The stacked rows of each priority level, highest (lowest number) first, of tasks with
+    these ``priorities`` and numbers of rows (``sizes``); empty for one level. The tasks' rows
+    are stacked in their given order, so a level's rows need not be contiguous."""
     if len(set(priorities)) < 2:
         return ()
-    ends = np.cumsum([len(r.target) for r in residuals])
-    spans = [np.arange(end - len(r.target), end) for end, r in zip(ends, residuals, strict=True)]
+    ends = np.cumsum(sizes)
+    spans = [np.arange(end - size, end) for end, size in zip(ends, sizes, strict=True)]
     return tuple(
         np.concatenate([s for s, p in zip(spans, priorities, strict=True) if p == level])
         for level in sorted(set(priorities))

@@ -165,9 +165,14 @@ class Plan {
   Plan& operator=(const Plan&) = delete;
 
   void add_task(std::unique_ptr<TaskKernel> task) { tasks_.push_back(std::move(task)); }
+  // Each task's priority level, 0 the highest, the levels 0, 1, ... each used (by default all
+  // at 0: one weighted QP); before finish().
+  void set_levels(std::vector<int> levels) { task_levels_ = std::move(levels); }
   void add_limit(std::unique_ptr<LimitKernel> limit) { limits_.push_back(std::move(limit)); }
   void finish();  // sizes every buffer
   TaskKernel& task(int index) { return *tasks_.at(index); }
+  int task_count() const { return static_cast<int>(tasks_.size()); }
+  int levels() const { return static_cast<int>(level_rows_.size()); }
 
   const Layout& layout() const { return layout_; }
   const mjModel* model() const { return model_; }
@@ -180,11 +185,29 @@ class Plan {
 
  private:
   void assemble(const State& state, double damping, const double* adaptive, double* record);
-  int solve_qp(double* record);
+  // The record's QP with the task rows (jacobian, target) given, into the record's dq and
+  // multipliers.
+  int solve_qp(double* record, const double* jacobian, const double* target, int rows,
+               double primal_tol);
   int solve_reduced(const double* jacobian, const double* target, int rows, const double* lower,
                     const double* upper, const double* equality, const double* eq_vector,
                     int neq, const double* inequality, const double* in_vector, int nin,
-                    int n, double damping, double* x, double* multipliers);
+                    int n, double damping, double primal_tol, double* x, double* multipliers);
+  // The bounds' multipliers that balance the gradient of the QP with task rows (jacobian,
+  // target) at the record's dq and row multipliers: at every DOF, or only at the fixed ones.
+  void balance_bounds(double* record, const double* jacobian, const double* target, int rows,
+                      bool every_dof);
+
+  // Strict priorities (hierarchy.cpp): qpik.hierarchy.strict_qp on the record's QP.
+  int solve_levels(double* record);
+  // The rows of the given levels gathered into level_jacobian_, level_target_; returns how many.
+  int gather_levels(const double* record, int first, int last);
+  // Z (nv x r, row-major) into basis_: qpik.hierarchy.free_basis of the first rows of
+  // level_jacobian_; returns r.
+  int free_basis(const double* record, int rows);
+  // Level k's QP in z for Δq = dq + Z z (qpik.hierarchy.reduced_problem), solved; the
+  // record's dq and multipliers become the level's (qpik.hierarchy.full_solution).
+  int solve_reduced_level(double* record, int level, int size);
 
   const mjModel* model_;
   mjData* data_;
@@ -194,8 +217,14 @@ class Plan {
   // Scratch, sized by finish().
   std::vector<double> scratch_, hessian_, linear_, matrix_, qp_upper_, qp_lower_, lam_,
       free_jacobian_, free_target_, free_lower_, free_upper_, free_rows_, free_vectors_, x_,
-      goal_rows_, gram_;
+      goal_rows_, gram_, residual_;
   std::vector<int> sense_, free_, labels_;
+  // Strict priorities: each task's level, each level's rows of the stacked A and b, and the
+  // buffers of one level's QP in z.
+  std::vector<int> task_levels_, upper_dofs_, lower_dofs_;
+  std::vector<std::vector<int>> level_rows_;
+  std::vector<double> level_jacobian_, level_target_, basis_, reduced_jacobian_, reduced_target_,
+      reduced_rows_, reduced_vectors_, free_bounds_, z_;
   Arena arena_;  // DAQP's workspace
 };
 

@@ -106,6 +106,15 @@ class PyPlan {
 
   long daqp_heap_allocations() const { return plan_.daqp_heap_allocations(); }
 
+  // Each task's priority level (0, 1, ..., each used); before finish().
+  void set_levels(const Ints& levels) { plan_.set_levels(ints(levels)); }
+  // Each task's rows in the QP (its rows of nonzero cost), in the order added.
+  std::vector<int> task_rows() {
+    std::vector<int> rows;
+    for (int t = 0; t < plan_.task_count(); ++t) rows.push_back(plan_.task(t).rows());
+    return rows;
+  }
+
   nb::dict finish() {
     plan_.finish();
     const qpik::Layout& l = plan_.layout();
@@ -258,6 +267,8 @@ NB_MODULE(_core, module) {
       .def("add_equality_constraint", &PyPlan::add_equality_constraint)
       .def("add_collision_avoidance", &PyPlan::add_collision_avoidance)
       .def("add_diff_drive", &PyPlan::add_diff_drive)
+      .def("set_levels", &PyPlan::set_levels)
+      .def("task_rows", &PyPlan::task_rows)
       .def("finish", &PyPlan::finish)
       .def("set_pose_target", &PyPlan::set_pose_target)
       .def("set_relative_pose_target", &PyPlan::set_relative_pose_target)

@@ -14,6 +14,7 @@ namespace qpik {
 namespace {
 constexpr double kInfinity = std::numeric_limits<double>::infinity();
 constexpr int kDaqpEqual = 5;  // DAQP's sense of an equality row
+constexpr double kPrimalTolerance = 1e-12;  // methods.SOLVER_OPTIONS["daqp"]["primal_tol"]
 }  // namespace
 
 TaskKernel::TaskKernel(std::vector<double> cost, double gain, bool regularizer)
@@ -54,6 +55,18 @@ void Plan::finish() {
     l.bounded += limit->bounded();
   }
   const int constraints = l.equalities + l.inequalities;
+  task_levels_.resize(tasks_.size(), 0);
+  int levels = 1;
+  for (int level : task_levels_) levels = std::max(levels, level + 1);
+  level_rows_.assign(levels > 1 ? levels : 0, {});
+  if (levels > 1) {
+    int row = 0;
+    for (std::size_t t = 0; t < tasks_.size(); ++t) {
+      for (int r = 0; r < tasks_[t]->rows(); ++r) level_rows_[task_levels_[t]].push_back(row++);
+    }
+  }
+  // A level below the top solves for z (at most nv) with the bounds as rows (at most 2 nv).
+  const int rows_in_z = levels > 1 ? constraints + 2 * nv : constraints;
   int at = 0;
   auto take = [&at](int& offset, int count) { offset = at, at += count; };
   take(l.dq, nv);
@@ -77,11 +90,11 @@ void Plan::finish() {
   scratch_.assign(largest * nv, 0.0);
   hessian_.assign(nv * nv, 0.0);
   linear_.assign(nv, 0.0);
-  matrix_.assign(std::max(1, constraints * nv), 0.0);
-  qp_upper_.assign(nv + constraints, 0.0);
-  qp_lower_.assign(nv + constraints, 0.0);
-  lam_.assign(nv + constraints, 0.0);
-  sense_.assign(nv + constraints, 0);
+  matrix_.assign(std::max(1, rows_in_z * nv), 0.0);
+  qp_upper_.assign(nv + rows_in_z, 0.0);
+  qp_lower_.assign(nv + rows_in_z, 0.0);
+  lam_.assign(nv + rows_in_z, 0.0);
+  sense_.assign(nv + rows_in_z, 0);
   labels_.assign(std::max(1, l.inequalities), 0);
   free_jacobian_.assign(std::max(1, l.rows * nv), 0.0);
   free_target_.assign(std::max(1, l.rows), 0.0);
@@ -93,16 +106,32 @@ void Plan::finish() {
   free_.assign(nv, 0);
   goal_rows_.assign(std::max(1, l.rows * nv), 0.0);
   gram_.assign(std::max(1, std::max(l.rows, nv) * std::max(l.rows, nv)), 0.0);
+  residual_.assign(std::max(1, l.rows), 0.0);
+  if (levels > 1) {
+    level_jacobian_.assign(std::max(1, l.rows * nv), 0.0);
+    level_target_.assign(std::max(1, l.rows), 0.0);
+    basis_.assign(std::max(1, nv * nv), 0.0);
+    reduced_jacobian_.assign(std::max(1, (l.rows + nv) * nv), 0.0);
+    reduced_target_.assign(l.rows + nv, 0.0);
+    reduced_rows_.assign(std::max(1, rows_in_z * nv), 0.0);
+    reduced_vectors_.assign(std::max(1, rows_in_z), 0.0);
+    free_bounds_.assign(2 * nv, 0.0);
+    z_.assign(nv, 0.0);
+    upper_dofs_.reserve(nv), lower_dofs_.reserve(nv);
+  }
   // DAQP's workspace for n variables and m constraints is O(n² + n m) doubles; a first solve
   // that needs more grows the arena once.
-  const std::size_t n = nv + 1, m = nv + constraints + 1;
+  const std::size_t n = nv + 1, m = nv + rows_in_z + 1;
   arena_ = Arena(sizeof(double) * (4 * n * n + 4 * n * m + 16 * m) + 4096);
 }
 
 int Plan::step(double dt, double damping, const double* adaptive, double* record) {
   const State state{model_, data_, dt};
   assemble(state, damping, adaptive, record);
-  const int exitflag = solve_qp(record);
+  const Layout& l = layout_;
+  const int exitflag = levels() > 1 ? solve_levels(record)
+                                    : solve_qp(record, record + l.jacobian, record + l.target,
+                                               l.rows, kPrimalTolerance);
   record[layout_.exitflag] = exitflag;
   return exitflag;
 }
@@ -174,14 +203,13 @@ void Plan::assemble(const State& state, double damping, const double* adaptive,
 
 // Fixed DOFs (lower == upper) are eliminated: x_fixed = lower, and the rest is solved with
 // b − A_fixed x_fixed and v − M_fixed x_fixed as right-hand sides.
-int Plan::solve_qp(double* record) {
+int Plan::solve_qp(double* record, const double* jacobian, const double* target, int rows,
+                   double primal_tol) {
   const Layout& l = layout_;
-  const int nv = l.nv, rows = l.rows, neq = l.equalities;
+  const int nv = l.nv, neq = l.equalities;
   const int nin = static_cast<int>(record[l.in_count]);
   const double* lower = record + l.lower;
   const double* upper = record + l.upper;
-  const double* jacobian = record + l.jacobian;
-  const double* target = record + l.target;
   const double* eq = record + l.eq_matrix;
   const double* in = record + l.in_matrix;
   double* dq = record + l.dq;
@@ -194,7 +222,7 @@ int Plan::solve_qp(double* record) {
   }
   if (n == nv) {
     return solve_reduced(jacobian, target, rows, lower, upper, eq, record + l.eq_vector, neq, in,
-                         record + l.in_vector, nin, nv, damping, dq, multipliers);
+                         record + l.in_vector, nin, nv, damping, primal_tol, dq, multipliers);
   }
   mju_copy(dq, lower, nv);
   mju_zero(multipliers, nv + neq + nin);
@@ -224,7 +252,7 @@ int Plan::solve_qp(double* record) {
     exitflag = solve_reduced(free_jacobian_.data(), free_target_.data(), rows, free_lower_.data(),
                              free_upper_.data(), free_rows_.data(), free_vectors_.data(), neq,
                              free_rows_.data() + neq * n, free_vectors_.data() + neq, nin, n,
-                             damping, x_.data(), lam_.data());
+                             damping, primal_tol, x_.data(), lam_.data());
     if (exitflag < 1) return exitflag;
     for (int k = 0; k < n; ++k) {
       dq[free_[k]] = x_[k];
@@ -232,21 +260,37 @@ int Plan::solve_qp(double* record) {
     }
     for (int r = 0; r < neq + nin; ++r) multipliers[nv + r] = lam_[n + r];
   }
-  // A fixed DOF's multiplier balances the gradient there: −(AᵀA dq − Aᵀb + λ² dq + Mᵀ μ)_j.
+  balance_bounds(record, jacobian, target, rows, false);
+  return exitflag;
+}
+
+// A bound's multiplier balances the gradient at its DOF: −(AᵀA dq − Aᵀb + λ² dq + Mᵀ μ)_j.
+void Plan::balance_bounds(double* record, const double* jacobian, const double* target, int rows,
+                          bool every_dof) {
+  const Layout& l = layout_;
+  const int nv = l.nv, neq = l.equalities;
+  const int nin = static_cast<int>(record[l.in_count]);
+  const double* lower = record + l.lower;
+  const double* upper = record + l.upper;
+  const double* eq = record + l.eq_matrix;
+  const double* in = record + l.in_matrix;
+  const double* dq = record + l.dq;
+  double* multipliers = record + l.multipliers;
+  const double damping = record[l.damping];
+  double* residual = residual_.data();
+  for (int r = 0; r < rows; ++r) {
+    const double* line = jacobian + r * nv;
+    residual[r] = -target[r];
+    for (int k = 0; k < nv; ++k) residual[r] += line[k] * dq[k];
+  }
   for (int j = 0; j < nv; ++j) {
-    if (lower[j] != upper[j]) continue;
+    if (!every_dof && lower[j] != upper[j]) continue;
     double gradient = damping * damping * dq[j];
-    for (int r = 0; r < rows; ++r) {
-      const double* line = jacobian + r * nv;
-      double residual = -target[r];
-      for (int k = 0; k < nv; ++k) residual += line[k] * dq[k];
-      gradient += line[j] * residual;
-    }
+    for (int r = 0; r < rows; ++r) gradient += jacobian[r * nv + j] * residual[r];
     for (int r = 0; r < neq; ++r) gradient += eq[r * nv + j] * multipliers[nv + r];
     for (int r = 0; r < nin; ++r) gradient += in[r * nv + j] * multipliers[nv + neq + r];
     multipliers[j] = -gradient;
   }
-  return exitflag;
 }
 
 // H = AᵀA + λ²I, c = −Aᵀb; DAQP with lower ≤ x ≤ upper as simple bounds and the rows
@@ -254,8 +298,8 @@ int Plan::solve_qp(double* record) {
 int Plan::solve_reduced(const double* jacobian, const double* target, int rows,
                         const double* lower, const double* upper, const double* equality,
                         const double* eq_vector, int neq, const double* inequality,
-                        const double* in_vector, int nin, int n, double damping, double* x,
-                        double* multipliers) {
+                        const double* in_vector, int nin, int n, double damping,
+                        double primal_tol, double* x, double* multipliers) {
   double* hessian = hessian_.data();
   double* linear = linear_.data();
   mju_mulMatTMat(hessian, jacobian, jacobian, rows, n, n);
@@ -288,7 +332,7 @@ int Plan::solve_reduced(const double* jacobian, const double* target, int rows,
   problem.sense = sense_.data();
   DAQPSettings settings;
   daqp_default_settings(&settings);
-  settings.primal_tol = 1e-12;  // methods.SOLVER_OPTIONS["daqp"]
+  settings.primal_tol = primal_tol;
   DAQPResult result{x, multipliers, 0, 0, 0, 0, 0, 0, 0};
   {
     Arena::Scope scope(arena_);

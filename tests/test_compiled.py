@@ -107,7 +107,12 @@ def assert_same_step(
     np.testing.assert_allclose(result.dq, dq, rtol=0, atol=TOL * scale)
     for ours, theirs in zip(result.task_errors, errors, strict=True):
         np.testing.assert_allclose(ours, theirs, rtol=0, atol=TOL)
-    ours_problem = result.problem
+    assert_same_problem(result.problem, problem, config.model.nv)
+    return result
+
+
+def assert_same_problem(ours_problem: Problem, problem: Problem, nv: int) -> None:
+    """The compiled step's problem is the reference's, to 1e-12."""
     for name in ("jacobian", "target", "lower", "upper"):
         np.testing.assert_allclose(
             getattr(ours_problem, name), getattr(problem, name), rtol=0, atol=TOL, err_msg=name
@@ -116,7 +121,7 @@ def assert_same_step(
     for ours_box, box in zip(ours_problem.bounds, problem.bounds, strict=True):
         assert (ours_box is None) == (box is None)
         if box is not None:
-            np.testing.assert_array_equal(ours_box.dofs, np.arange(config.model.nv)[box.dofs])
+            np.testing.assert_array_equal(ours_box.dofs, np.arange(nv)[box.dofs])
             np.testing.assert_allclose(ours_box.lower, box.lower, rtol=0, atol=TOL)
             np.testing.assert_allclose(ours_box.upper, box.upper, rtol=0, atol=TOL)
     for kind in ("equality", "inequality"):
@@ -125,7 +130,9 @@ def assert_same_step(
         if rows is not None:
             np.testing.assert_allclose(ours_rows.matrix, rows.matrix, rtol=0, atol=TOL)
             np.testing.assert_allclose(ours_rows.vector, rows.vector, rtol=0, atol=TOL)
-    return result
+    assert len(ours_problem.levels) == len(problem.levels)
+    for ours_level, level in zip(ours_problem.levels, problem.levels, strict=True):
+        np.testing.assert_array_equal(ours_level, level)
 
 
 def near_pose(
@@ -482,8 +489,124 @@ def test_daqp_solves_in_the_plans_arena(robot: str) -> None:
     assert plan.core.daqp_heap_allocations() == 0, "DAQP's workspace must fit its arena"
 
 
-def test_priorities_take_the_python_path() -> None:
-    assert not compiled.eligible([qpik.PoseTask("tip", priority=1)], [])
+STRICT_TOL = 1e-9
+"""How close the compiled strict step comes to the reference's, relative to the step (or
+absolute below 1): each level below the top is solved in a null-space basis of its own, from
+Eigen's SVD in the core and LAPACK's in numpy; any orthonormal basis gives the same step, up to
+the rounding of each level's QP in it."""
+
+
+def assert_same_strict_step(
+    config: qpik.Configuration,
+    tasks: list[qpik.Task],
+    limits: list[qpik.Limit],
+    damping: object = 1e-2,
+) -> qpik.StepResult:
+    """The compiled step with priority levels is the reference's (to :data:`STRICT_TOL`), its
+    problem too (to 1e-12), and so are the limits it names as binding, with their multipliers."""
+    assert compiled.plan_for(config, tasks, limits) is not None, "must take the compiled path"
+    result = qpik.step(config, tasks, 0.01, limits, damping=damping)  # type: ignore[arg-type]
+    python = step_with(config, tasks, limits, step_options(0.01, damping, "qp", "daqp", None))
+    assert len(python.problem.levels) > 1
+    assert_same_problem(result.problem, python.problem, config.model.nv)
+    scale = max(1.0, float(np.abs(python.dq).max()))
+    np.testing.assert_allclose(result.dq, python.dq, rtol=0, atol=STRICT_TOL * scale)
+    ours = {(a.label, a.side, a.limit): a.multiplier for a in result.active}
+    theirs = {(a.label, a.side, a.limit): a.multiplier for a in python.active}
+    assert ours.keys() == theirs.keys()
+    for key, multiplier in ours.items():
+        assert multiplier == pytest.approx(theirs[key], rel=1e-6, abs=1e-9), key
+    return result
+
+
+def with_levels(tasks: list[qpik.Task], rng: np.random.Generator) -> list[qpik.Task]:
+    """The tasks at random priority levels, two or three of them."""
+    levels = rng.permutation([0, 1, *rng.integers(0, 3, len(tasks) - 2)])
+    return [task.at_priority(int(level)) for task, level in zip(tasks, levels, strict=True)]
+
+
+@pytest.mark.parametrize("limits", list(LIMITS))
+@pytest.mark.parametrize("robot", list(ROBOT_FRAMES))
+def test_strict_priorities_equal_the_reference(robot: str, limits: str) -> None:
+    model = qpik.load_robot(robot)
+    rng = np.random.default_rng(zlib.crc32(f"strict {robot} {limits}".encode()))
+    config = qpik.Configuration(model)
+    binding = 0
+    for index in range(8):
+        config.update(random_configuration(model, rng))
+        tasks = random_tasks(config, ROBOT_FRAMES[robot], rng)
+        chosen = LIMITS[limits](model)
+        if robot == "diffdrive_arm":  # the no-slip rows: the limits' equality rows in the basis
+            tasks.append(base_heading(model, rng, index))
+            chosen.append(qpik.DiffDriveBase(model, max_wheel_speed=rng.uniform(0.5, 5.0)))
+        damping = "adaptive" if index % 4 == 3 else rng.uniform(1e-3, 0.1)
+        result = assert_same_strict_step(config, with_levels(tasks, rng), chosen, damping)
+        binding += bool(result.active)
+    if limits == "binding":
+        assert binding >= 4, "most of these steps must push against a bound"
+
+
+def test_strict_priorities_with_fixed_dofs_and_a_top_level_that_takes_every_dof(
+    panda: mujoco.MjModel,
+) -> None:
+    rng = np.random.default_rng(31)
+    config = qpik.Configuration(panda)
+    for _ in range(6):
+        q = random_configuration(panda, rng)
+        q[:2] = panda.jnt_range[:2, 1] + [0.0, 0.05]  # at and past the upper end
+        config.update(q)
+        tasks = with_levels(random_tasks(config, ROBOT_FRAMES["panda"], rng), rng)
+        stopped = qpik.JointVelocityLimit(panda, {"joint3": 0.0, "joint5": 0.0})
+        assert_same_strict_step(config, tasks, [qpik.JointPositionLimit(panda), stopped])
+    # A full pose and the elbow at the top hold all seven joints: the posture below gets nothing.
+    hand, elbow, posture = random_tasks(config, ROBOT_FRAMES["panda"], rng)
+    top = qpik.PoseTask("ee", orientation_cost=1.0)
+    top.set_target(near_pose(config, "ee", "site", rng))
+    tasks = [top, elbow, posture.at_priority(1)]
+    result = assert_same_strict_step(config, tasks, LIMITS["loose"](panda))
+    alone = qpik.step(config, tasks[:2], 0.01, LIMITS["loose"](panda), damping=1e-2)
+    np.testing.assert_allclose(result.dq, alone.dq, rtol=0, atol=1e-12)
+
+
+def test_strict_priorities_on_the_humanoid_equal_the_reference() -> None:
+    model = qpik.load_robot("humanoid")
+    rng = np.random.default_rng(37)
+    config = qpik.Configuration(model)
+    speeds = {"root": (0.5, 1.0)} | {model.joint(j).name: 0.5 for j in range(1, model.njnt)}
+    for index in range(6):
+        q = random_configuration(model, rng)
+        q[3:7] = [1.0, *rng.uniform(-0.2, 0.2, 3)]
+        q[3:7] /= np.linalg.norm(q[3:7])
+        config.update(q)
+        feet = [qpik.PoseTask(foot, "site", 10.0, 10.0) for foot in ("left_foot", "right_foot")]
+        for foot in feet:
+            foot.set_target(near_pose(config, foot.frame, "site", rng, 0.05))
+        relative, com, posture, damping = whole_body_tasks(
+            config, rng, ("right_hand", "site"), ("torso", "body")
+        )
+        tasks = [*feet, com.at_priority(1), relative.at_priority(1 + index % 2)]
+        tasks += [posture.at_priority(2), damping.at_priority(2)]
+        limits = [qpik.JointPositionLimit(model, gain=0.3), qpik.JointVelocityLimit(model, speeds)]
+        assert_same_strict_step(config, tasks, limits, rng.uniform(1e-3, 0.1))
+
+
+def test_compiled_solve_with_priorities_equals_the_python_loop(panda: mujoco.MjModel) -> None:
+    rng = np.random.default_rng(41)
+    limits = [qpik.JointPositionLimit(panda), qpik.JointVelocityLimit(panda)]
+    for index in range(3):
+        start = random_configuration(panda, rng)
+        goal = qpik.Configuration(panda, random_configuration(panda, rng))
+        hand, python = qpik.PoseTask("ee"), PythonPose("ee")
+        for task in (hand, python):
+            task.set_target(goal.frame_pose("ee", "site"))
+        elbow = qpik.PoseTask("link4", "body", orientation_cost=0.0, priority=1)
+        elbow.set_target(near_pose(goal, "link4", "body", rng, 0.5))
+        options = dict(limits=limits, tol=1e-6, max_iters=100, seed=index)
+        ours = qpik.solve(qpik.Configuration(panda, start), [hand, elbow], **options)  # type: ignore[arg-type]
+        theirs = qpik.solve(qpik.Configuration(panda, start), [python, elbow], **options)  # type: ignore[arg-type]
+        assert (ours.iterations, ours.converged) == (theirs.iterations, theirs.converged)
+        np.testing.assert_allclose(ours.trajectory, theirs.trajectory, rtol=0, atol=1e-8)
+        assert len(ours.steps[0].problem.levels) == 2
 
 
 BALLS = """
