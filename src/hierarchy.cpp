@@ -80,9 +80,11 @@ int Plan::free_basis(const double* record, int rows) {
   for (int r = 0; r < rows; ++r) {
     for (int k = 0; k < free; ++k) above(r, k) = level_jacobian_[r * nv + free_[k]];
   }
-  const double scale = rows > 0 ? Eigen::JacobiSVD<Eigen::MatrixXd>(above).singularValues()(0)
-                                : 0.0;
+  // The largest singular value of the rows as given: from their own SVD below where no
+  // equality rows change them.
+  double scale = 0.0;
   if (neq > 0 && rows > 0) {
+    scale = Eigen::JacobiSVD<Eigen::MatrixXd>(above).singularValues()(0);
     const double* eq = record + l.eq_matrix;
     Eigen::MatrixXd equality(neq, free);
     for (int r = 0; r < neq; ++r) {
@@ -99,6 +101,7 @@ int Plan::free_basis(const double* record, int rows) {
   int held = 0;
   if (rows > 0) {
     const Eigen::JacobiSVD<Eigen::MatrixXd> svd(above, Eigen::ComputeFullV);
+    if (neq == 0) scale = svd.singularValues()(0);
     held = rank_above(svd.singularValues(), scale);
     right = svd.matrixV();
   }
