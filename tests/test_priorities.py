@@ -165,6 +165,13 @@ def test_feet_stay_planted_under_strict_priorities_and_slide_when_weighted() -> 
     assert weighted.measures["top max [m]"] > 1e-2
 
 
+def test_the_humanoid_scenario_holds_its_feet_strict_and_drags_them_weighted() -> None:
+    comparison = qpik.compare(TASKS / "humanoid_feet_first.toml", ["strict", "weighted"])
+    strict, weighted = comparison.rows
+    assert strict.measures["top max [m]"] <= 1e-3
+    assert weighted.measures["top max [m]"] > 1e-2
+
+
 def test_the_arm_scenario_keeps_the_hand_and_trades_the_elbow() -> None:
     comparison = qpik.compare(TASKS / "panda_hand_over_elbow.toml", ["strict", "weighted"])
     strict, weighted = comparison.rows
