@@ -31,6 +31,9 @@ speed limits, the held rows and the bounds active there are often linearly depen
 them as equality rows daqp and proxqp called feasible levels infeasible and quadprog and osqp
 found no solution (on the floating-base scenario ``tasks/quad_panda_feet_first.toml``); in
 :math:`z` there are no such equality rows.
+
+The compiled core (``src/hierarchy.cpp``) runs these same steps for the built-in tasks and
+limits with daqp, its bases from Eigen's SVD with the rank decisions made here.
 """
 
 from __future__ import annotations

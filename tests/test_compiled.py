@@ -559,7 +559,7 @@ def test_strict_priorities_with_fixed_dofs_and_a_top_level_that_takes_every_dof(
         stopped = qpik.JointVelocityLimit(panda, {"joint3": 0.0, "joint5": 0.0})
         assert_same_strict_step(config, tasks, [qpik.JointPositionLimit(panda), stopped])
     # A full pose and the elbow at the top hold all seven joints: the posture below gets nothing.
-    hand, elbow, posture = random_tasks(config, ROBOT_FRAMES["panda"], rng)
+    _, elbow, posture = random_tasks(config, ROBOT_FRAMES["panda"], rng)
     top = qpik.PoseTask("ee", orientation_cost=1.0)
     top.set_target(near_pose(config, "ee", "site", rng))
     tasks = [top, elbow, posture.at_priority(1)]
