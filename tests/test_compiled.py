@@ -473,12 +473,15 @@ def test_plans_go_with_their_configurations(panda: mujoco.MjModel) -> None:
     assert len(compiled._PLANS) <= 1
 
 
+@pytest.mark.parametrize("levels", [False, True])
 @pytest.mark.parametrize("robot", list(ROBOT_FRAMES))
-def test_daqp_solves_in_the_plans_arena(robot: str) -> None:
+def test_daqp_solves_in_the_plans_arena(robot: str, levels: bool) -> None:
     model = qpik.load_robot(robot)
     rng = np.random.default_rng(19)
     config = qpik.Configuration(model, random_configuration(model, rng))
     tasks = random_tasks(config, ROBOT_FRAMES[robot], rng)
+    if levels:  # each level below the top has the bounds as rows: a larger workspace
+        tasks = [task.at_priority(index) for index, task in enumerate(tasks)]
     limits = LIMITS["binding"](model)
     if robot == "diffdrive_arm":
         limits.append(qpik.DiffDriveBase(model, max_wheel_speed=2.0))
