@@ -103,18 +103,42 @@ second; a well-posed step takes it a few tens. Every answer is verified anyway
 
 LEVEL_OPTIONS: dict[str, dict[str, Any]] = {
     "daqp": {"primal_tol": 1e-10},
-    "proxqp": {"eps_abs": 1e-12, "eps_rel": 0.0, "mu_in": 1e-1},
-    "clarabel": {"tol_gap_abs": 1e-11, "tol_gap_rel": 1e-11, "tol_feas": 1e-11},
+    "proxqp": {
+        "eps_abs": 1e-12,
+        "eps_rel": 0.0,
+        "mu_in": 1e-8,
+        "eps_primal_inf": 1e-14,
+        "initial_guess": "NO_INITIAL_GUESS",
+    },
 }
 """The backends' options for the levels of a hierarchy (:func:`qpik.hierarchy.strict_qp`) where they
-differ from :data:`SOLVER_OPTIONS` (they override its entries). A level below the top is solved in
-the freedom the higher levels leave, where bounds at which the higher levels saturate meet the
-level's rows at zero slack; there daqp reached a violation of about 3e-12 and, held to 1e-12,
-called such (feasible) levels infeasible. The step's overshoot stays below 1e-10 and is clipped.
-clarabel, held to 1e-12, ended such levels "almost solved"; at 1e-11 it solves them, within 3e-6 of
-daqp's step. proxqp runs with its default ``mu_in`` (0.1), with which it solves more levels than
-with :data:`SOLVER_OPTIONS`', but not a level whose free directions the bounds pin to a sliver (it
-calls them primal infeasible): proxqp is not yet a backend for strict priorities."""
+differ from :data:`SOLVER_OPTIONS` (they override its entries); ``python
+benchmarks/strict_backends.py`` measures them (``--set`` changes one). A level below the top is
+solved in the freedom the higher levels leave, where a bound at which they saturate becomes a row
+with :data:`qpik.hierarchy.MARGIN` of slack, and nearly opposite such rows pin directions of that
+freedom to slivers a few 1e-9 wide.
+
+daqp reached a violation of about 3e-12 there and, held to 1e-12, called such (feasible) levels
+infeasible; the step's overshoot stays below 1e-10 and is clipped.
+
+proxqp (called directly, :func:`qp_proxqp`) needs three changes, each of which, undone, makes it
+refuse steps of ``tasks/quad_panda_feet_first.toml`` or ``tasks/panda_hand_over_elbow.toml``:
+
+* ``eps_primal_inf`` 1e-14 (from 1e-4): proxsuite 0.8's primal infeasibility test counts the
+  missing lower side of a row (-inf, kept as -1e20) with the wrong sign, so that a step which
+  lowers a multiplier passes for a certificate; with 1e-4 proxqp called levels infeasible
+  where ``z = 0`` is feasible. No level is infeasible, and an infeasible answer fails
+  verification anyway.
+* ``initial_guess`` none (from the minimizer with the equality rows alone, here the unconstrained
+  one, far outside the slivers): it starts from ``z = 0``. From that guess it also stopped
+  0.022 rad from daqp's step, and verification, whose tests are first-order, accepted it.
+* ``mu_in`` 1e-8, its floor: with 1e-3 or 1e-5 it still called levels infeasible.
+
+With them its steps are within 3.2e-7 of daqp's there. clarabel runs with
+:data:`SOLVER_OPTIONS`' tolerances: with 1e-11 it left multipliers on rows that do not bind (4 of
+the floating base's 300 steps refused, others 4.6e-5 from daqp's). osqp is not a backend for
+strict priorities: at its tolerances it reaches its iteration limit on levels pinned to slivers,
+and no other setting tried (looser tolerances, a fixed ``rho``) solves them."""
 
 SPARSE_SOLVERS = ("osqp", "clarabel")
 
@@ -131,8 +155,9 @@ def check_solver(solver: str) -> None:
 
 
 def qp(problem: Problem, solver: str = "daqp", options: dict[str, Any] | None = None) -> Solution:
-    """Solve the QP: daqp directly for "daqp" (:func:`qp_daqp`), any other backend through
-    qpsolvers (:func:`qp_qpsolvers`). Both give the same step and multipliers.
+    """Solve the QP: daqp directly for "daqp" (:func:`qp_daqp`), proxqp directly for "proxqp"
+    (:func:`qp_proxqp`), any other backend through qpsolvers (:func:`qp_qpsolvers`). All give
+    the same step and multipliers.
 
     Degrees of freedom whose bounds meet (a zero speed limit, a joint at its range's end
     asked to move out) are fixed and eliminated first, which some backends need. The backend
@@ -293,6 +318,8 @@ def _conditioned(
 def _call(program: QuadraticProgram, solver: str, settings: dict[str, Any]) -> Solution:
     if solver == "daqp":
         return qp_daqp(program, **settings)
+    if solver == "proxqp":
+        return qp_proxqp(program, **settings)
     return qp_qpsolvers(program, solver, **settings)
 
 
@@ -434,6 +461,71 @@ def qp_qpsolvers(problem: Problem | QuadraticProgram, solver: str, **settings: A
         "optimal" if solution.found else _status(solution),
         _multipliers(solution.y, equality),
         _multipliers(solution.z, inequality),
+    )
+
+
+def qp_proxqp(problem: Problem | QuadraticProgram, **settings: Any) -> Solution:
+    """Solve the QP with proxqp's dense solver, as qpsolvers calls it (its backend, defaults and
+    rows: the limits' rows, then the bounds as rows) but through a ``proxqp.dense.QP``, whose
+    settings include what ``proxqp.dense.solve`` does not take, such as ``eps_primal_inf``
+    (:data:`LEVEL_OPTIONS`). Degrees of freedom without a bound get no row (qpsolvers gives
+    them one, from -inf to inf, which constrains nothing).
+
+    ``settings`` override :data:`SOLVER_OPTIONS`': ``mu_in``, ``mu_eq`` and ``rho`` go to
+    ``init`` (as ``proxqp.dense.solve`` passes them), ``initial_guess`` names a
+    ``proxqp.InitialGuess``, the others are ``proxqp.Settings``. A finite answer proxqp does not
+    call solved comes back with its status in place of "optimal", for :func:`qp` to verify, as
+    from :func:`qp_qpsolvers`.
+    """
+    check_solver("proxqp")
+    from proxsuite import proxqp
+
+    options = {**SOLVER_OPTIONS["proxqp"], **settings}
+    equality, inequality = problem.equality, problem.inequality
+    bounded = np.isfinite(problem.lower) | np.isfinite(problem.upper)
+    matrices = [np.eye(problem.lower.size)[bounded]]
+    lowers, uppers = [problem.lower[bounded]], [problem.upper[bounded]]
+    if inequality is not None:
+        matrices.insert(0, inequality.matrix)
+        lowers.insert(0, np.full(inequality.vector.size, -np.inf))
+        uppers.insert(0, inequality.vector)
+    rows = np.concatenate(matrices)
+    backend = proxqp.dense.QP(
+        problem.lower.size,
+        0 if equality is None else equality.vector.size,
+        len(rows),
+        dense_backend=proxqp.dense.DenseBackend.PrimalDualLDLT,
+    )
+    steps = {key: options.pop(key) for key in ("rho", "mu_eq", "mu_in") if key in options}
+    guess = options.pop("initial_guess", "EQUALITY_CONSTRAINED_INITIAL_GUESS")
+    backend.settings.initial_guess = getattr(proxqp.InitialGuess, guess)
+    for key, value in options.items():
+        setattr(backend.settings, key, value)
+    try:
+        backend.init(
+            problem.hessian,
+            problem.linear,
+            None if equality is None else equality.matrix,
+            None if equality is None else equality.vector,
+            rows,
+            np.concatenate(lowers),
+            np.concatenate(uppers),
+            manual_minimal_H_eigenvalue=0.0,  # what proxqp.dense.solve passes
+            **steps,
+        )
+        backend.solve()
+    except Exception as error:  # proxsuite's own errors
+        raise NoSolutionFound(problem, "proxqp", f"{type(error).__name__}: {error}") from error
+    results = backend.results
+    x = np.array(results.x, dtype=float)
+    if not np.all(np.isfinite(x)):
+        raise NoSolutionFound(problem, "proxqp", str(results.info.status))
+    solved = results.info.status == proxqp.QPSolverOutput.PROXQP_SOLVED
+    return Solution(
+        x,
+        "optimal" if solved else str(results.info.status),
+        None if equality is None else np.array(results.y, dtype=float),
+        None if inequality is None else np.array(results.z[: inequality.vector.size], dtype=float),
     )
 
 

@@ -172,23 +172,7 @@ def test_the_arm_scenario_keeps_the_hand_and_trades_the_elbow() -> None:
     assert weighted.measures["top end [m]"] > 1e-2
 
 
-STRICT_SOLVERS = [
-    pytest.param(
-        param.values[0],
-        marks=[
-            *param.marks,
-            *(
-                [pytest.mark.xfail(reason="proxqp calls levels pinned to a sliver infeasible")]
-                if param.values[0] == "proxqp"
-                else []
-            ),
-        ],
-    )
-    for param in solver_params()
-]
-
-
-@pytest.mark.parametrize("solver", STRICT_SOLVERS)
+@pytest.mark.parametrize("solver", solver_params())
 def test_every_backend_gives_the_same_strict_step(panda: mujoco.MjModel, solver: str) -> None:
     rng = np.random.default_rng(4)
     limits = limits_of(panda)
@@ -200,6 +184,43 @@ def test_every_backend_gives_the_same_strict_step(panda: mujoco.MjModel, solver:
         np.testing.assert_allclose(result.dq, reference.dq, atol=5e-6)
         bound += bool(reference.active)
     assert bound >= 5, "the limited problems must actually bind"
+
+
+@pytest.fixture(scope="module")
+def feet_first() -> tuple[qpik.experiments.scenario.Scenario, np.ndarray]:
+    """The floating-base scenario and daqp's run of it: saturated speed limits pin directions of
+    its levels to slivers a few 1e-9 wide (``benchmarks/strict_backends.py``)."""
+    scenario = qpik.experiments.scenario.load_scenario(TASKS / "quad_panda_feet_first.toml")
+    return scenario, qpik.compare(scenario, ["strict"]).runs[0].trajectory
+
+
+OSQP_STALLS = pytest.mark.xfail(
+    raises=qpik.NoSolutionFound,
+    strict=True,
+    reason="osqp reaches its iteration limit on levels pinned to slivers",
+)
+
+
+@pytest.mark.parametrize(
+    "solver",
+    [
+        pytest.param(
+            p.values[0], marks=[*p.marks, *([OSQP_STALLS] if p.values[0] == "osqp" else [])]
+        )
+        for p in solver_params()
+    ],
+)
+def test_every_backend_gives_daqps_strict_steps_on_the_floating_base(
+    feet_first: tuple[qpik.experiments.scenario.Scenario, np.ndarray], solver: str
+) -> None:
+    scenario, trajectory = feet_first
+    config = scenario.configuration()
+    for q in trajectory[:-1:10]:
+        config.update(q)
+        arguments = (config, scenario.tasks, scenario.dt, scenario.limits)
+        reference = qpik.step(*arguments, damping=scenario.damping, solver="daqp")
+        result = qpik.step(*arguments, damping=scenario.damping, solver=solver)
+        np.testing.assert_allclose(result.dq, reference.dq, rtol=0.0, atol=5e-6)
 
 
 def test_binding_limits_are_those_of_the_last_level(panda: mujoco.MjModel) -> None:
