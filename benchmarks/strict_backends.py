@@ -12,7 +12,7 @@ For each scenario with priority levels and each installed backend:
 A backend's options for the levels are :data:`qpik.methods.LEVEL_OPTIONS`; ``--set`` changes
 them for the ``--solver`` given, to measure what an option does.
 
-    python benchmarks/strict_backends.py                                  # every backend
+    python benchmarks/strict_backends.py [--quick]                        # every backend
     python benchmarks/strict_backends.py --solver proxqp --set mu_in=1e-3  # one option changed
 """
 
@@ -116,6 +116,7 @@ def parse_settings(pairs: list[str]) -> dict[str, object]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="the first 30 steps of each run")
     parser.add_argument("--solver", choices=SOLVERS, help="only this backend")
     parser.add_argument("--scenario", choices=SCENARIOS, help="only this scenario")
     parser.add_argument(
@@ -137,6 +138,8 @@ def main() -> None:
     print("|---|---|---|---|---|---|---|")
     for name in [args.scenario] if args.scenario else SCENARIOS:
         scenario = load_scenario(TASKS / name)
+        if args.quick:
+            scenario = replace(scenario, steps=min(scenario.steps, 30))
         daqp = replace(scenario, solver="daqp")
         trajectory = qpik.compare(daqp, ["strict"]).runs[0].trajectory
         for solver in solvers:
