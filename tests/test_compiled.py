@@ -571,28 +571,6 @@ def test_strict_priorities_with_fixed_dofs_and_a_top_level_that_takes_every_dof(
     np.testing.assert_allclose(result.dq, alone.dq, rtol=0, atol=1e-12)
 
 
-def test_strict_priorities_on_the_humanoid_equal_the_reference() -> None:
-    model = qpik.load_robot("humanoid")
-    rng = np.random.default_rng(37)
-    config = qpik.Configuration(model)
-    speeds = {"root": (0.5, 1.0)} | {model.joint(j).name: 0.5 for j in range(1, model.njnt)}
-    for index in range(6):
-        q = random_configuration(model, rng)
-        q[3:7] = [1.0, *rng.uniform(-0.2, 0.2, 3)]
-        q[3:7] /= np.linalg.norm(q[3:7])
-        config.update(q)
-        feet = [qpik.PoseTask(foot, "site", 10.0, 10.0) for foot in ("left_foot", "right_foot")]
-        for foot in feet:
-            foot.set_target(near_pose(config, foot.frame, "site", rng, 0.05))
-        relative, com, posture, damping = whole_body_tasks(
-            config, rng, ("right_hand", "site"), ("torso", "body")
-        )
-        tasks = [*feet, com.at_priority(1), relative.at_priority(1 + index % 2)]
-        tasks += [posture.at_priority(2), damping.at_priority(2)]
-        limits = [qpik.JointPositionLimit(model, gain=0.3), qpik.JointVelocityLimit(model, speeds)]
-        assert_same_strict_step(config, tasks, limits, rng.uniform(1e-3, 0.1))
-
-
 def test_compiled_solve_with_priorities_equals_the_python_loop(panda: mujoco.MjModel) -> None:
     rng = np.random.default_rng(41)
     limits = [qpik.JointPositionLimit(panda), qpik.JointVelocityLimit(panda)]
@@ -673,6 +651,29 @@ def test_whole_body_tasks_on_ball_and_free_joints_equal_the_reference(limits: st
         assert binding >= 6
 
 
+def standing_humanoid(
+    config: qpik.Configuration, rng: np.random.Generator
+) -> tuple[list[qpik.Task], list[qpik.Task]]:
+    """The humanoid at a random configuration with its base near upright; its feet held near
+    where they are, and :func:`whole_body_tasks` on the right hand and torso."""
+    q = random_configuration(config.model, rng)
+    q[3:7] = [1.0, *rng.uniform(-0.2, 0.2, 3)]
+    q[3:7] /= np.linalg.norm(q[3:7])
+    config.update(q)
+    feet: list[qpik.Task] = []
+    for frame in ("left_foot", "right_foot"):
+        foot = qpik.PoseTask(frame, "site", 10.0, 10.0)
+        foot.set_target(near_pose(config, frame, "site", rng, 0.05))
+        feet.append(foot)
+    return feet, whole_body_tasks(config, rng, ("right_hand", "site"), ("torso", "body"))
+
+
+def slow_humanoid(model: mujoco.MjModel) -> qpik.JointVelocityLimit:
+    """Speed limits that bind: the base at 0.5 m/s and 1 rad/s, every hinge at 0.5 rad/s."""
+    speeds = {"root": (0.5, 1.0)} | {model.joint(j).name: 0.5 for j in range(1, model.njnt)}
+    return qpik.JointVelocityLimit(model, speeds)
+
+
 @pytest.mark.parametrize("limits", list(LIMITS))
 def test_the_humanoid_problem_equals_the_reference(limits: str) -> None:
     model = qpik.load_robot("humanoid")
@@ -680,25 +681,28 @@ def test_the_humanoid_problem_equals_the_reference(limits: str) -> None:
     config = qpik.Configuration(model)
     binding = 0
     for index in range(10):
-        q = random_configuration(model, rng)
-        q[3:7] = [1.0, *rng.uniform(-0.2, 0.2, 3)]
-        q[3:7] /= np.linalg.norm(q[3:7])
-        config.update(q)
-        feet = [qpik.PoseTask(foot, "site", 10.0, 10.0) for foot in ("left_foot", "right_foot")]
-        for foot in feet:
-            foot.set_target(near_pose(config, foot.frame, "site", rng, 0.05))
-        tasks = [*feet, *whole_body_tasks(config, rng, ("right_hand", "site"), ("torso", "body"))]
+        feet, whole_body = standing_humanoid(config, rng)
+        tasks = [*feet, *whole_body]
         chosen = LIMITS[limits](model)
         if limits == "binding":
-            chosen[1] = qpik.JointVelocityLimit(
-                model,
-                {"root": (0.5, 1.0)} | {model.joint(j).name: 0.5 for j in range(1, model.njnt)},
-            )
+            chosen[1] = slow_humanoid(model)
         damping = "adaptive" if index % 4 == 3 else rng.uniform(1e-3, 0.1)
         result = assert_same_step(config, tasks, chosen, damping=damping, conditioned=True)
         binding += bool(result.active)
     if limits == "binding":
         assert binding >= 5
+
+
+def test_strict_priorities_on_the_humanoid_equal_the_reference() -> None:
+    model = qpik.load_robot("humanoid")
+    rng = np.random.default_rng(37)
+    config = qpik.Configuration(model)
+    for index in range(6):
+        feet, (relative, com, posture, damping) = standing_humanoid(config, rng)
+        tasks = [*feet, com.at_priority(1), relative.at_priority(1 + index % 2)]
+        tasks += [posture.at_priority(2), damping.at_priority(2)]
+        limits = [qpik.JointPositionLimit(model, gain=0.3), slow_humanoid(model)]
+        assert_same_strict_step(config, tasks, limits, rng.uniform(1e-3, 0.1))
 
 
 def test_com_and_relative_targets_between_steps_are_seen() -> None:
