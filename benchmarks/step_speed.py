@@ -3,8 +3,9 @@
 qpik and mink get the same MuJoCo model, the same pose targets moving on circles, a posture
 task, joint position limits and the model's joint speed limits, and daqp (the humanoid also
 holds its feet where they start, cost 10, and its centre of mass over them, cost [1, 1, 0], its
-posture weighing the joints only; mink's VelocityLimit takes no free joint, so its floating
-base has no speed limit); qpik's damping λ is
+posture weighing the joints only; mink bounds the floating base's speed with its
+FreeJointVelocityLimit, whose linear box is in the base's frame where qpik's is in the world
+frame); qpik's damping λ is
 mink's damping λ² (mink adds its damping to H linearly). PlaCo (pinocchio, its own QP) gets
 robots/NAME.urdf, the same kinematics, with the same targets, posture weight, joint and speed
 limits; it runs where a URDF exists (not quad_panda). "core" is qpik's compiled core alone on
@@ -96,11 +97,11 @@ def speed_limits(model: mujoco.MjModel) -> dict[str, np.ndarray]:
     """qpik's default speed limits per joint, one per degree of freedom [rad/s or m/s]."""
     limit = qpik.JointVelocityLimit(model)
     by_dof = dict(zip(np.asarray(limit.dofs).tolist(), limit.max_velocity.tolist(), strict=True))
-    widths = {mujoco.mjtJoint.mjJNT_FREE: 6, mujoco.mjtJoint.mjJNT_BALL: 3}
+    widths = {int(mujoco.mjtJoint.mjJNT_FREE): 6, int(mujoco.mjtJoint.mjJNT_BALL): 3}
     speeds = {}
     for joint in limit.joints:
         start = int(model.jnt_dofadr[joint])
-        width = widths.get(model.jnt_type[joint], 1)
+        width = widths.get(int(model.jnt_type[joint]), 1)
         speeds[model.joint(joint).name] = np.array([by_dof[d] for d in range(start, start + width)])
     return speeds
 
@@ -197,8 +198,14 @@ def mink_loop(case: Case, poses: list) -> Callable[[int], None]:
     posture.set_target_from_configuration(config)
     held.append(posture)
     free = {model.joint(j).name for j in range(model.njnt) if model.jnt_type[j] == 0}
-    speeds = {name: v for name, v in speed_limits(model).items() if name not in free}
-    limits = [mink.ConfigurationLimit(model), mink.VelocityLimit(model, speeds)]  # no free joints
+    speeds = speed_limits(model)
+    limits: list[mink.Limit] = [
+        mink.ConfigurationLimit(model),
+        mink.VelocityLimit(model, {n: v for n, v in speeds.items() if n not in free}),
+    ]
+    for name in free & speeds.keys():  # mink bounds its linear speed in the base's frame
+        linear, angular = speeds[name][:3], speeds[name][3:]
+        limits.append(mink.FreeJointVelocityLimit(model, linear, angular, joint_name=name))
     se3 = [[mink.SE3.from_matrix(pose) for pose in step] for step in poses]
     state = {"k": 0}
 

@@ -1,9 +1,11 @@
 """qpik: differential inverse kinematics on MuJoCo, as damped least squares in a QP."""
 
+from . import _environment as _environment  # first: imports MuJoCo despite a bad MUJOCO_GL
 from . import compiled as compiled
 from .configuration import Configuration as Configuration
 from .damping import AdaptiveDamping as AdaptiveDamping
 from .exceptions import CompiledCoreUnavailable as CompiledCoreUnavailable
+from .exceptions import IgnoredEnvironment as IgnoredEnvironment
 from .exceptions import InvalidConfiguration as InvalidConfiguration
 from .exceptions import InvalidFrame as InvalidFrame
 from .exceptions import InvalidJoint as InvalidJoint

@@ -12,6 +12,9 @@ from .exceptions import InvalidParameter, InvalidShape, NonFiniteValue
 LARGEST = 1e100
 """Largest magnitude accepted for any number: beyond it squares overflow and nothing is physical."""
 
+LARGEST_COUNT = 2**31 - 1
+"""Largest count accepted (steps, iterations, restarts): the compiled core counts in C ints."""
+
 
 def finite_array(value: npt.ArrayLike, name: str, shape: tuple[int, ...]) -> np.ndarray:
     """Return ``value`` as a new float array of ``shape``, rejecting NaN and infinity."""
@@ -67,6 +70,26 @@ def scalar(value: float, name: str) -> float:
     if abs(number) > LARGEST:
         raise NonFiniteValue(f"{name} must be at most {LARGEST:g} in magnitude, got {number}")
     return number
+
+
+def count(value: int, name: str) -> int:
+    """Return a count (of steps, iterations, restarts) after checking it is an int in
+    ``[0, LARGEST_COUNT]``."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise InvalidParameter(f"{name} must be an int >= 0, got {value!r}")
+    if not 0 <= value <= LARGEST_COUNT:
+        raise InvalidParameter(f"{name} must be an int from 0 to {LARGEST_COUNT}, got {value!r}")
+    return int(value)
+
+
+def random_seed(value: object) -> int | None:
+    """Return a random seed after checking it is None or an int >= 0 (what numpy's
+    ``default_rng`` takes)."""
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 0:
+        raise InvalidParameter(f"seed must be an int >= 0 or None, got {value!r}")
+    return int(value)
 
 
 def priority(value: int) -> int:

@@ -41,7 +41,7 @@ from .limits.equality_constraint import EqualityConstraintLimit
 from .limits.joint_position import BALL_AXIS_ANGLE, BALL_SLIDE, JointPositionLimit
 from .limits.joint_velocity import JointVelocityLimit
 from .limits.limit import Bounds, Equality, Inequality, Limit
-from .methods import Solution
+from .methods import Solution, StepRecord
 from .problem import Problem, priority_levels
 from .tasks.base_heading import BaseHeadingTask
 from .tasks.com import ComTask
@@ -113,6 +113,10 @@ class CompiledStep:
         self.dq = record[: plan.nv]
         self.task_errors = tuple([record[a:b] for a, b in plan.error_slices])
         self._problem: Problem | None = None
+
+    def __reduce__(self) -> tuple[type[StepRecord], tuple[Problem, Solution]]:
+        """Pickled and copied by value, without the plan (which holds the core's pointers)."""
+        return StepRecord, (self.problem, self.solution)
 
     @property
     def damping(self) -> float:
@@ -615,6 +619,10 @@ class LazySteps(Sequence[Any]):
     def __eq__(self, other: object) -> bool:
         return tuple(self) == other if isinstance(other, tuple) else NotImplemented
 
+    def __reduce__(self) -> tuple[type[tuple[Any, ...]], tuple[tuple[Any, ...]]]:
+        """Pickled and copied as the tuple of its results, as the Python path's steps are."""
+        return tuple, (tuple(self),)
+
     __hash__ = None  # type: ignore[assignment]
 
 
@@ -689,10 +697,9 @@ class _Draw:
 
     __slots__ = ("rng", "seed")
 
-    def __init__(self, seed: Any) -> None:
-        self.seed, self.rng = seed, None
-        if seed is not None and type(seed) is not int:  # a bad seed raises now, as in Python
-            self.rng = np.random.default_rng(seed)
+    def __init__(self, seed: int | None) -> None:
+        self.seed = seed
+        self.rng: np.random.Generator | None = None
 
     def __call__(self, count: int) -> np.ndarray:
         if self.rng is None:

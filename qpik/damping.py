@@ -32,19 +32,51 @@ class AdaptiveDamping:
         threshold: :math:`\epsilon > 0`, where damping starts to grow.
         max_damping: :math:`\lambda_{max} > 0`.
         min_damping: :math:`\lambda_{min} \ge 0`.
+
+    The three may be set on a live object; each setting is checked as in the constructor.
     """
+
+    __slots__ = ("_max_damping", "_min_damping", "_threshold")
 
     def __init__(
         self, threshold: float = 0.05, max_damping: float = 0.1, min_damping: float = 1e-3
     ) -> None:
-        self.threshold = positive(threshold, "threshold")
-        self.max_damping = positive(max_damping, "max_damping")
-        self.min_damping = positive(min_damping, "min_damping", allow_zero=True)
+        self.threshold = threshold
+        self.max_damping = max_damping
+        self.min_damping = min_damping
+
+    @property
+    def threshold(self) -> float:
+        r""":math:`\epsilon > 0`, where damping starts to grow."""
+        return self._threshold
+
+    @threshold.setter
+    def threshold(self, value: float) -> None:
+        self._threshold = positive(value, "threshold")
+
+    @property
+    def max_damping(self) -> float:
+        r""":math:`\lambda_{max} > 0`."""
+        return self._max_damping
+
+    @max_damping.setter
+    def max_damping(self, value: float) -> None:
+        self._max_damping = positive(value, "max_damping")
+
+    @property
+    def min_damping(self) -> float:
+        r""":math:`\lambda_{min} \ge 0`."""
+        return self._min_damping
+
+    @min_damping.setter
+    def min_damping(self, value: float) -> None:
+        self._min_damping = positive(value, "min_damping", allow_zero=True)
 
     def __call__(self, jacobian: np.ndarray) -> float:
         """Damping :math:`\\lambda` for the goal tasks' weighted Jacobian ``(k, nv)``."""
         sigma = smallest_singular_value(jacobian)
-        ramp = max(0.0, 1.0 - (sigma / self.threshold) ** 2)
+        # The ratio is formed only below the threshold, where it is < 1: no overflow for a tiny one.
+        ramp = 1.0 - (sigma / self.threshold) ** 2 if sigma < self.threshold else 0.0
         return float(np.sqrt(self.min_damping**2 + ramp * self.max_damping**2))
 
     def __repr__(self) -> str:

@@ -99,6 +99,11 @@ class QpikWarning(UserWarning):
     """Root of the warnings qpik gives: something looks wrong, but the call can go on."""
 
 
+class IgnoredEnvironment(QpikWarning):
+    """An environment variable qpik reads (``MUJOCO_GL``) holds a value that cannot work; qpik
+    goes on without it, and the message says which values would."""
+
+
 class OutsideJointRange(QpikWarning):
     """A configuration starts outside the range of some joints; the message names them.
 

@@ -63,6 +63,14 @@ class Solution(NamedTuple):
     bound_multipliers: np.ndarray | None = None
 
 
+class StepRecord(NamedTuple):
+    """A step's problem and its method's solution, held by value: what the Python path keeps,
+    and what a compiled step becomes when it is pickled or copied (it then leaves its plan)."""
+
+    problem: Problem
+    solution: Solution
+
+
 class Method(NamedTuple):
     """A way to compute a step.
 

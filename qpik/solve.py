@@ -9,7 +9,7 @@ from typing import Literal, NamedTuple
 import mujoco
 import numpy as np
 
-from ._validate import positive
+from ._validate import count, positive, random_seed
 from .compatibility import check_same_model
 from .compiled import compiled_solve, trust_region
 from .configuration import Configuration
@@ -138,7 +138,8 @@ def solve(
         positive(tol if position_tol is None else position_tol, "position_tol"),
         positive(tol if orientation_tol is None else orientation_tol, "orientation_tol"),
     )
-    max_iters, restarts = _budget(max_time, max_iters, restarts, seed)
+    max_iters, restarts = _budget(max_time, max_iters, restarts)
+    seed = random_seed(seed)
     if max_step is not None:  # one limit object per (model, speed): a compiled plan is kept
         limits = [*limits, trust_region(config.model, positive(max_step, "max_step") / dt)]
     deadline = np.inf if max_time is None else time.perf_counter() + positive(max_time, "max_time")
@@ -166,22 +167,15 @@ def solve(
     return attempts.run(max_iters, restarts, np.random.default_rng(seed))
 
 
-def _budget(
-    max_time: float | None, max_iters: int | None, restarts: int | None, seed: object
-) -> tuple[int, int]:
+def _budget(max_time: float | None, max_iters: int | None, restarts: int | None) -> tuple[int, int]:
     """``max_iters`` and ``restarts`` with their defaults (by whether there is a time budget),
-    checked, and ``seed`` checked."""
+    checked."""
     budgeted = max_time is not None
     if max_iters is None:
         max_iters = 10_000 if budgeted else 1000
     if restarts is None:
         restarts = 1000 if budgeted else 0
-    for name, count in (("max_iters", max_iters), ("restarts", restarts)):
-        if isinstance(count, bool) or not isinstance(count, int) or count < 0:
-            raise InvalidParameter(f"{name} must be an int >= 0, got {count!r}")
-    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int | np.integer)):
-        raise InvalidParameter(f"seed must be an int or None, got {seed!r}")
-    return max_iters, restarts
+    return count(max_iters, "max_iters"), count(restarts, "restarts")
 
 
 class _Attempts(NamedTuple):

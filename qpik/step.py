@@ -16,7 +16,7 @@ from .configuration import Configuration
 from .damping import AdaptiveDamping, resolve_damping
 from .exceptions import InvalidParameter
 from .limits.limit import Limit
-from .methods import METHODS, Solution, StepOptions, check_solver
+from .methods import METHODS, Solution, StepOptions, StepRecord, check_solver
 from .problem import Problem, build_problem
 from .tasks.task import Task
 
@@ -61,11 +61,6 @@ class Computed(Protocol):
 
     @property
     def solution(self) -> Solution: ...
-
-
-class _Computed(NamedTuple):
-    problem: Problem
-    solution: Solution
 
 
 @dataclass(eq=False, slots=True)
@@ -241,7 +236,7 @@ def step_with(
         task_errors=errors,
         limits_ignored=not method.sees_limits,
         model=config.model,
-        computed=_Computed(problem, solution),
+        computed=StepRecord(problem, solution),
     )
 
 

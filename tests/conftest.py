@@ -21,6 +21,13 @@ settings.register_profile("deterministic", derandomize=True, database=None)
 settings.load_profile("deterministic")
 
 
+@pytest.fixture(autouse=True)
+def elsewhere(tmp_path_factory: pytest.TempPathFactory, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every test runs from an empty folder of its own, so a path taken relative to the working
+    directory fails in every run, not only when someone runs pytest from another folder."""
+    monkeypatch.chdir(tmp_path_factory.mktemp("cwd"))
+
+
 @pytest.fixture(params=ROBOTS)
 def robot(request: pytest.FixtureRequest) -> str:
     return str(request.param)

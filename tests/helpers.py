@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import mujoco
 import numpy as np
 import pytest
@@ -9,6 +11,8 @@ import qpsolvers
 
 import qpik
 
+TASKS = Path(__file__).resolve().parents[1] / "tasks"
+"""The scenario files (tests run from an empty working directory: see conftest.py)."""
 ROBOTS = ("planar_2link", "panda", "ur5e")
 SOLVERS = ("daqp", "osqp", "clarabel", "proxqp", "quadprog")
 

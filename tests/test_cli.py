@@ -6,9 +6,11 @@ from __future__ import annotations
 
 import importlib.metadata
 import io
+import os
 import re
 import shutil
 import subprocess
+import sys
 import tomllib
 from pathlib import Path
 
@@ -19,7 +21,7 @@ import qpik
 from qpik.experiments import progress
 from qpik.experiments.cli import main
 from qpik.experiments.compare import summarize
-from qpik.experiments.scenario import Scenario, load_scenario
+from qpik.experiments.scenario import MAX_SCENARIO_BYTES, Scenario, load_scenario
 from qpik.experiments.viewer import Teleoperation
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -74,6 +76,7 @@ def test_console_script_is_installed() -> None:
         ("robot = 'panda'\ndt = 'fast'\ntasks = []", "dt must be a float"),
         ("robot = 'panda'\ndt = -1.0\ntasks = []", "dt must be > 0"),
         ("robot = 'panda'\nsteps = 'many'\ntasks = []", "steps must be an int, got 'many'"),
+        ("robot = 'panda'\nsteps = 10000000000\ntasks = []", "steps must be an int from 0 to"),
         ("robot = 'panda'\nmethod = 'newton'\ntasks = []", "method must be one of"),
         ("robot = 'panda'\nsolver = 'gurobi'\ntasks = []", "'gurobi' is not installed"),
         (
@@ -338,7 +341,20 @@ def test_endless_files_and_unwritable_outputs_are_one_line_errors(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     assert main(["run", "/dev/zero"]) == 2
+    assert "not a regular file" in capsys.readouterr().err
+    fifo = tmp_path / "fifo.toml"
+    os.mkfifo(fifo)  # no writer: reading it would wait for ever
+    assert main(["run", str(fifo)]) == 2
+    assert "not a regular file" in capsys.readouterr().err
+    large = tmp_path / "large.toml"
+    large.write_text("#" * MAX_SCENARIO_BYTES + "\n")
+    assert main(["run", str(large)]) == 2
     assert "larger than" in capsys.readouterr().err
+    deep = tmp_path / "deep.toml"
+    deep.write_text("a = " + "[" * 5000 + "]" * 5000 + "\n")
+    assert main(["run", str(deep)]) == 2
+    err = capsys.readouterr().err
+    assert "nested too deeply" in err and len(err.splitlines()) == 1
     seed = str(ROOT / "tasks" / "planar_2link_seed.toml")
     missing = tmp_path / "missing" / "out"
     for option in ("--csv", "--plot"):
@@ -358,3 +374,15 @@ def test_a_closed_pipe_ends_the_output_quietly() -> None:
     listing.stdout.close()  # the reader goes away before qpik writes
     _, err = listing.communicate()
     assert listing.returncode == 0 and b"Traceback" not in err, err
+
+
+def test_a_bad_mujoco_gl_is_a_warning_not_a_traceback() -> None:
+    """MuJoCo will not import under a MUJOCO_GL it does not know; inverse kinematics draws
+    nothing, so qpik drops the variable, warns, and runs."""
+    environment = {**os.environ, "MUJOCO_GL": "no-such-backend"}
+    command = [sys.executable, "-c", "from qpik.experiments.cli import main; main(['list'])"]
+    done = subprocess.run(command, capture_output=True, text=True, env=environment, check=False)
+    assert done.returncode == 0, done.stderr
+    assert "Traceback" not in done.stderr
+    assert "IgnoredEnvironment: MUJOCO_GL='no-such-backend'" in done.stderr
+    assert "panda" in done.stdout

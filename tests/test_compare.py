@@ -11,14 +11,13 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+from helpers import TASKS
 
 import qpik
 from qpik.damping import AdaptiveDamping
 from qpik.experiments.cli import main
 from qpik.experiments.compare import Comparison, compare
 from qpik.experiments.scenario import load_scenario
-
-TASKS = Path(__file__).resolve().parents[1] / "tasks"
 
 
 @pytest.fixture(scope="module")
@@ -55,13 +54,21 @@ def test_seed_example_every_method_converges(seed: Comparison) -> None:
 
 
 def test_unreachable_pinv_blows_up_while_dls_and_qp_settle(unreachable: Comparison) -> None:
+    # Where the pseudoinverse lands is chaotic (it changes with MuJoCo's version): assert what it
+    # must do, not where it ends. Near the singular stretched pose its steps grow without bound
+    # and move the hand away from the target; DLS and the QP never do, and come to rest.
     by = rows(unreachable)
+    runs = dict(zip((row.method for row in unreachable.rows), unreachable.runs, strict=True))
     closest = np.hypot(5.0, 1.0) - 4.5
+    start_error = runs["qp"].error_history[0][0]
     for method in ("qp", "dls"):
         assert by[method].position_error == pytest.approx(closest, abs=1e-3)
         assert by["pinv"].max_step_norm >= 10 * by[method].max_step_norm
+        assert max(error[0] for error in runs[method].error_history) <= start_error + 1e-9
+        assert np.linalg.norm(runs[method].displacements[-10:], axis=1).max() < 1e-6
     assert by["qp"].measures["range viol [rad]"] <= 1e-9
-    assert not by["pinv"].converged and by["pinv"].position_error > closest + 0.1
+    assert not by["pinv"].converged
+    assert max(error[0] for error in runs["pinv"].error_history) > start_error + 1.0
 
 
 def test_joint_limit_pinv_leaves_the_ranges_and_the_qp_does_not(joint_limit: Comparison) -> None:

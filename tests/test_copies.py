@@ -146,3 +146,23 @@ def test_sync_after_writing_qpos_directly() -> None:
     assert not np.allclose(config.frame_pose("ee"), before)
     expected = qpik.Configuration(config.model, config.q).frame_pose("ee")
     np.testing.assert_allclose(config.frame_pose("ee"), expected)
+
+
+@pytest.mark.parametrize("how", COPIES)
+@pytest.mark.parametrize("compiled", [True, False])
+def test_step_and_solve_results_copy_and_pickle_by_value(how: str, compiled: bool) -> None:
+    """A multiprocessing worker can hand a result back: a compiled result leaves its plan."""
+    config, tasks, limits = quad_panda_problem()
+    solver = "daqp" if compiled else "quadprog"
+    result = qpik.step(config, tasks, dt=0.01, limits=limits, solver=solver)
+    assert isinstance(result.computed, qpik.compiled.CompiledStep) is compiled
+    copied = COPIES[how](result)
+    np.testing.assert_array_equal(copied.dq, result.dq)
+    np.testing.assert_array_equal(copied.problem.jacobian, result.problem.jacobian)
+    np.testing.assert_array_equal(copied.solution.dq, result.solution.dq)
+    assert copied.active == result.active
+    solved = qpik.solve(config, tasks[:1], limits=limits, solver=solver, max_iters=20)
+    copied_solve = COPIES[how](solved)
+    np.testing.assert_array_equal(copied_solve.q, solved.q)
+    assert len(copied_solve.steps) == len(solved.steps) > 0
+    assert [s.active for s in copied_solve.steps] == [s.active for s in solved.steps]

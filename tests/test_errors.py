@@ -157,3 +157,40 @@ def test_integers_too_large_for_a_float_raise_qpik_errors(huge: int) -> None:
     ):
         with pytest.raises(qpik.QpikError):
             call()
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"max_iters": 2**31}, "max_iters must be an int from 0 to 2147483647"),
+        ({"restarts": 2**63}, "restarts must be an int from 0 to 2147483647"),
+        ({"seed": -1}, "seed must be an int >= 0 or None"),
+    ],
+)
+@pytest.mark.parametrize("solver", ["daqp", "quadprog"])
+def test_solve_checks_counts_and_seeds_before_it_moves(
+    kwargs: dict[str, int], message: str, solver: str
+) -> None:
+    config, task = reaching()
+    target = config.frame_pose("ee")
+    target[:3, 3] = [2.0, 0.0, 0.5]  # out of reach: every attempt runs out, restarts are drawn
+    task.set_target(target)
+    start = config.q
+    options = {"max_iters": 40, "restarts": 2, **kwargs}
+    with pytest.raises(qpik.InvalidParameter, match=message):
+        qpik.solve(config, [task], solver=solver, **options)  # type: ignore[arg-type]
+    np.testing.assert_array_equal(config.q, start)
+
+
+def test_adaptive_damping_takes_any_valid_threshold_and_checks_later_settings() -> None:
+    config, task = reaching()
+    tiny = qpik.AdaptiveDamping(threshold=1e-300)
+    for solver in ("daqp", "quadprog"):  # compiled and Python paths
+        result = qpik.step(config, [task], 0.01, damping=tiny, solver=solver)
+        assert result.problem.damping == pytest.approx(tiny.min_damping, rel=1e-12)
+    for name, value in (("threshold", 0.0), ("max_damping", -1.0), ("min_damping", np.nan)):
+        with pytest.raises(qpik.QpikError, match=name):
+            setattr(tiny, name, value)
+    assert (tiny.threshold, tiny.max_damping) == (1e-300, 0.1)
+    tiny.max_damping = 0.5
+    assert repr(qpik.AdaptiveDamping(1e-300, 0.5)) == repr(tiny)

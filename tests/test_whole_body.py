@@ -6,7 +6,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
-from helpers import finite_difference, random_q
+from helpers import TASKS, finite_difference, random_q
 
 import qpik
 
@@ -398,7 +398,7 @@ def test_collision_limit_resolves_bodies_and_reports_the_violation(
 def test_humanoid_reach_scenario_converges() -> None:
     from qpik.experiments.scenario import load_scenario
 
-    scenario = load_scenario("tasks/humanoid_reach.toml")
+    scenario = load_scenario(TASKS / "humanoid_reach.toml")
     result = scenario.run()
     assert result.converged
     collision = next(

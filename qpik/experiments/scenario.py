@@ -13,7 +13,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from .._validate import positive
+from .._validate import count, positive
 from ..configuration import Configuration, quiet_configuration
 from ..damping import AdaptiveDamping
 from ..exceptions import QpikError, ScenarioError
@@ -114,7 +114,7 @@ class Scenario:
 
 
 MAX_SCENARIO_BYTES = 1 << 20
-"""Largest scenario file read [bytes]: more is not a scenario (``/dev/zero`` never ends)."""
+"""Largest scenario file read [bytes]: a larger file is not a scenario."""
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -127,6 +127,10 @@ def load_scenario(path: str | Path) -> Scenario:
         ScenarioError: naming the file and the bad key or value, and what would be valid.
     """
     path = find_scenario(path)
+    if path.exists() and not path.is_file():  # a FIFO would block the read, a device not end
+        raise ScenarioError(
+            f"{path}: not a regular file (a folder, pipe or device); give a scenario file (TOML)"
+        )
     try:
         with path.open("rb") as file:
             raw = file.read(MAX_SCENARIO_BYTES + 1)
@@ -144,6 +148,10 @@ def load_scenario(path: str | Path) -> Scenario:
         ) from error
     except tomllib.TOMLDecodeError as error:
         raise ScenarioError(f"{path}: not valid TOML: {error}") from error
+    except RecursionError as error:
+        raise ScenarioError(
+            f"{path}: nested too deeply to read; a scenario's tables and arrays nest a few levels"
+        ) from error
     try:
         return _build(path, data)
     except ScenarioError:
@@ -163,8 +171,7 @@ def _build(path: Path, data: dict[str, Any]) -> Scenario:
     positive(values["tol"], "tol")
     if values["gamma"] is not None:
         positive(values["gamma"], "gamma")
-    if values["steps"] < 0:
-        raise ScenarioError(f"{path}: steps must be >= 0, got {values['steps']}")
+    count(values["steps"], "steps")
     if values["method"] not in METHODS:
         raise ScenarioError(
             f"{path}: method must be one of {tuple(METHODS)}, got {values['method']!r}"
