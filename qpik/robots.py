@@ -29,7 +29,7 @@ def load_robot(name_or_path: str | os.PathLike[str]) -> mujoco.MjModel:
 
     Mesh and asset paths in a file are resolved relative to that file; ``package://NAME/...``
     in a URDF is resolved to the nearest enclosing folder called ``NAME`` (see
-    :func:`robot_spec`).
+    :func:`robot_spec`). A file is read up to its first NUL byte, as MuJoCo reads it.
 
     Raises:
         UnknownRobot: if the name is not bundled and no such file exists, or it fails to load.
@@ -82,9 +82,10 @@ def _urdf_spec(path: Path) -> mujoco.MjSpec:
     not fused into their parents (``fusestatic="false"``), so a tool frame such as a TCP link
     stays a body. Each revolute, continuous or prismatic joint's ``<limit velocity="...">``
     (> 0) becomes the model's ``max_velocity:JOINT`` numeric, read by
-    :class:`qpik.JointVelocityLimit`.
+    :class:`qpik.JointVelocityLimit`. The file is read up to its first NUL byte, as MuJoCo
+    reads it (pybullet_data's ``humanoid/humanoid.urdf`` ends in one).
     """
-    text = path.read_text()
+    text = path.read_text().partition("\0")[0]
     folder = path.resolve().parent
 
     def resolve(match: re.Match[str]) -> str:

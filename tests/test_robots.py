@@ -182,3 +182,21 @@ def test_urdf_twins_match_in_trac_ik(name: str, base: str) -> None:
         np.testing.assert_allclose(
             np.asarray(pytracik.fk(solver, q)), config.frame_pose("ee", "site"), atol=1e-9
         )
+
+
+def test_a_urdf_is_read_up_to_its_first_nul_byte(tmp_path: Path) -> None:
+    arm = """<robot name="arm"><link name="base"/>
+  <link name="tip"><inertial><mass value="1"/><inertia ixx="0.1" iyy="0.1" izz="0.1"
+    ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="hinge" type="revolute"><parent link="base"/><child link="tip"/>
+    <axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="2"/></joint>
+</robot>
+"""
+    for name, text in (("ends.urdf", arm + "\0"), ("junk.urdf", arm + "\0<not xml")):
+        (tmp_path / name).write_text(text)
+        model = qpik.load_robot(tmp_path / name)  # as MuJoCo loads it
+        assert model.njnt == 1
+        np.testing.assert_allclose(qpik.JointVelocityLimit(model).max_velocity, [2.0])
+    (tmp_path / "empty.urdf").write_text("\0" + arm)
+    with pytest.raises(qpik.UnknownRobot, match="could not load"):
+        qpik.load_robot(tmp_path / "empty.urdf")
