@@ -266,6 +266,44 @@ def test_a_pose_task_shared_by_threads_gives_each_its_own_step(panda: mujoco.MjM
     assert not wrong
 
 
+def test_a_collision_limit_shared_by_threads_gives_each_its_own_rows() -> None:
+    humanoid = qpik.load_robot("humanoid")
+    limit = qpik.CollisionAvoidanceLimit(
+        humanoid,
+        [(["left_hand", "left_forearm", "right_hand"], ["head", "chest", "torso", "floor"])],
+        minimum_distance=0.02,
+        detection_distance=2.0,  # every pair gets its rows
+    )
+    rng = np.random.default_rng(1)
+    configs = [qpik.Configuration(humanoid, random_q(humanoid, rng)) for _ in range(4)]
+    steps = [rng.normal(scale=0.1, size=humanoid.nv) for _ in configs]
+
+    def measure(k: int) -> tuple[np.ndarray, np.ndarray, dict[str, float]]:
+        rows = limit.inequality(configs[k], 0.01)
+        assert rows is not None
+        return rows.matrix, rows.vector, limit.violation(configs[k].q, steps[k], 0.01)
+
+    expected = [measure(k) for k in range(4)]
+    wrong = []
+
+    def work(k: int) -> None:
+        for _ in range(200):
+            matrix, vector, violation = measure(k)
+            if not (
+                np.array_equal(matrix, expected[k][0])
+                and np.array_equal(vector, expected[k][1])
+                and violation == expected[k][2]
+            ):
+                wrong.append(k)
+
+    threads = [threading.Thread(target=work, args=(k,)) for k in range(4)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    assert not wrong
+
+
 # Smaller: bounds to the ulp, zero degrees of freedom, wrong argument types
 
 

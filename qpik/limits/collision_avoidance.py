@@ -11,7 +11,7 @@ import numpy as np
 
 from .._validate import gain as validate_gain
 from .._validate import positive, scalar
-from ..configuration import Configuration
+from ..configuration import Configuration, quiet_configuration
 from ..exceptions import InvalidFrame, InvalidParameter
 from .limit import Inequality, Limit
 
@@ -120,11 +120,6 @@ class CollisionAvoidanceLimit(Limit):
         radii = model.geom_rbound
         self._bounded = (radii[self._geoms_a] > 0) & (radii[self._geoms_b] > 0)
         self._radii = radii[self._geoms_a] + radii[self._geoms_b]
-        self._model = model
-        self._data = mujoco.MjData(model)
-        self._fromto = np.empty(6)
-        self._linear_a, self._linear_b = np.empty((3, model.nv)), np.empty((3, model.nv))
-        self._angular_a, self._angular_b = np.empty((3, model.nv)), np.empty((3, model.nv))
 
     @property
     def gain(self) -> float:
@@ -132,7 +127,8 @@ class CollisionAvoidanceLimit(Limit):
         return self._gain
 
     def inequality(self, config: Configuration, dt: float) -> Inequality | None:
-        model, data, fromto = config.model, config.data, self._fromto
+        model, data = config.model, config.data
+        fromto = np.empty(6)  # each call its own scratch: threads may share the limit
         blocks: list[np.ndarray] = []
         vectors: list[np.ndarray] = []
         labels: list[str] = []
@@ -144,14 +140,15 @@ class CollisionAvoidanceLimit(Limit):
             )
             if distance >= self.detection_distance:
                 continue
-            normal = self._normal(data, pair, distance)
-            linear_a, linear_b = self._linear_a, self._linear_b
-            angular_a, angular_b = self._angular_a, self._angular_b
-            mujoco.mj_jac(model, data, linear_a, angular_a, fromto[:3], self._bodies_a[pair])
-            mujoco.mj_jac(model, data, linear_b, angular_b, fromto[3:], self._bodies_b[pair])
-            relative = np.empty((6, model.nv))
-            np.subtract(linear_b, linear_a, out=relative[:3])
-            np.subtract(angular_b, angular_a, out=relative[3:])
+            normal = self._normal(data, pair, distance, fromto)
+            jacobian_a, jacobian_b = np.empty((6, model.nv)), np.empty((6, model.nv))
+            mujoco.mj_jac(
+                model, data, jacobian_a[:3], jacobian_a[3:], fromto[:3], self._bodies_a[pair]
+            )
+            mujoco.mj_jac(
+                model, data, jacobian_b[:3], jacobian_b[3:], fromto[3:], self._bodies_b[pair]
+            )
+            relative = jacobian_b - jacobian_a
             relative[3:] *= self._radii[pair]
             blocks += [-(normal @ relative[:3])[None], relative, -relative]
             gap = max(self.gain * (distance - self.minimum_distance), -step)
@@ -165,26 +162,23 @@ class CollisionAvoidanceLimit(Limit):
     def distances(self, config: Configuration) -> np.ndarray:
         """Signed distance [m] of each of ``geom_pairs`` ``(n,)``, at most ``detection_distance``
         (a pair farther apart reads ``detection_distance``)."""
-        return self._distances(config.model, config.data)
+        model, data = config.model, config.data
+        distances = np.full(len(self.geom_pairs), self.detection_distance)
+        fromto = np.empty(6)
+        for pair in self._candidates(data):
+            geom_a, geom_b = self.geom_pairs[pair]
+            distances[pair] = mujoco.mj_geomDistance(
+                model, data, geom_a, geom_b, self.detection_distance, fromto
+            )
+        return distances
 
     def violation(self, q: np.ndarray, dq: np.ndarray, dt: float) -> dict[str, float]:
         r"""``collision [m]``: how far the closest pair lies below ``minimum_distance`` at the
         configuration after the step, :math:`q \oplus \Delta q` (0 when every pair keeps it)."""
-        model, data = self._model, self._data
-        data.qpos[:] = q
-        mujoco.mj_integratePos(model, data.qpos, dq, 1.0)
-        mujoco.mj_kinematics(model, data)
-        closest = float(self._distances(model, data).min())
+        after = np.array(q, dtype=float)
+        mujoco.mj_integratePos(self.model, after, np.asarray(dq, dtype=float), 1.0)
+        closest = float(self.distances(quiet_configuration(self.model, after)).min())
         return {"collision [m]": max(0.0, self.minimum_distance - closest)}
-
-    def _distances(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
-        distances = np.full(len(self.geom_pairs), self.detection_distance)
-        for pair in self._candidates(data):
-            geom_a, geom_b = self.geom_pairs[pair]
-            distances[pair] = mujoco.mj_geomDistance(
-                model, data, geom_a, geom_b, self.detection_distance, self._fromto
-            )
-        return distances
 
     def _candidates(self, data: mujoco.MjData) -> np.ndarray:
         """The pairs whose bounding spheres come within ``detection_distance`` (unbounded geoms,
@@ -193,10 +187,12 @@ class CollisionAvoidanceLimit(Limit):
         near = np.linalg.norm(centres, axis=1) - self._radii < self.detection_distance
         return np.flatnonzero(near | ~self._bounded)
 
-    def _normal(self, data: mujoco.MjData, pair: int, distance: float) -> np.ndarray:
-        """Unit normal from geom a to geom b at the closest points (between the geoms' centres
-        where the points coincide)."""
-        offset = self._fromto[3:] - self._fromto[:3]
+    def _normal(
+        self, data: mujoco.MjData, pair: int, distance: float, fromto: np.ndarray
+    ) -> np.ndarray:
+        """Unit normal from geom a to geom b at the closest points ``fromto`` (between the geoms'
+        centres where the points coincide)."""
+        offset = fromto[3:] - fromto[:3]
         length = float(np.linalg.norm(offset))
         if length > 1e-12:
             return offset / length if distance >= 0.0 else -offset / length
