@@ -35,7 +35,7 @@ from .compatibility import check_same_model
 from .configuration import Configuration, frame_id, limited_joints
 from .damping import AdaptiveDamping, resolve_damping
 from .exceptions import CompiledCoreUnavailable, QpikError
-from .limits.collision_avoidance import _AXES, CollisionAvoidanceLimit
+from .limits.collision_avoidance import CollisionAvoidanceLimit
 from .limits.diff_drive import NO_SLIP, WHEELS, DiffDriveBase
 from .limits.equality_constraint import EqualityConstraintLimit
 from .limits.joint_position import BALL_AXIS_ANGLE, BALL_SLIDE, JointPositionLimit
@@ -305,14 +305,17 @@ class _Plan:
             np.ascontiguousarray(geoms, dtype=np.intc).reshape(-1),
             np.ascontiguousarray(limit._bounded, dtype=np.intc),
             np.ascontiguousarray(limit._radii, dtype=float),
+            np.ascontiguousarray(limit._planes, dtype=np.intc),
+            np.array([len(points) for points in limit._points], dtype=np.intc),
+            np.ascontiguousarray(np.concatenate(limit._points).reshape(-1), dtype=float),
+            np.ascontiguousarray(limit._point_radii, dtype=float),
             limit.minimum_distance,
             limit.detection_distance,
             limit.gain,
             limit.max_step,
         )
         self.collisions.append((limit, _collision_parameters(limit)))
-        for label in limit.labels:
-            rows = (label, *(f"{label} step {s}{axis}" for s in "+-" for axis in _AXES))
+        for rows in limit._row_labels:
             self.inequality_labels += tuple((limit.name, row) for row in rows)
 
     def solve_goals(self) -> tuple[Any, ...]:

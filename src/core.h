@@ -132,11 +132,16 @@ struct Equation {
 std::unique_ptr<LimitKernel> equality_constraint_limit(int nv, std::vector<Equation> equations,
                                                        double gain);
 // One pair of CollisionAvoidanceLimit: its geoms, their bodies, whether both have bounding
-// spheres, and the sum of their radii.
+// spheres, and the sum of their radii; against a plane (plane 0 for geom a, 1 for geom b, else
+// −1), the other geom's points (3 each, in its frame) and their radius.
 struct GeomPair {
   int geom_a, geom_b, body_a, body_b;
   bool bounded;
   double radii;
+  int plane;
+  std::vector<double> points;  // one point, unused, where plane < 0
+  double point_radius;
+  int count() const { return static_cast<int>(points.size() / 3); }
 };
 std::unique_ptr<LimitKernel> collision_avoidance_limit(int nv, std::vector<GeomPair> pairs,
                                                        double minimum_distance,

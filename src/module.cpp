@@ -85,14 +85,21 @@ class PyPlan {
     }
     plan_.add_limit(qpik::equality_constraint_limit(plan_.model()->nv, std::move(list), gain));
   }
-  // geoms: (geom a, geom b, body a, body b) of each pair, flattened; bounded and radii per pair.
+  // geoms: (geom a, geom b, body a, body b) of each pair, flattened; bounded, radii, planes,
+  // counts (of points) and point_radii per pair; points: each pair's points (3 each), flattened.
   void add_collision_avoidance(const Ints& geoms, const Ints& bounded, const Doubles& radii,
-                               double minimum_distance, double detection_distance, double gain,
-                               double max_step) {
+                               const Ints& planes, const Ints& counts, const Doubles& points,
+                               const Doubles& point_radii, double minimum_distance,
+                               double detection_distance, double gain, double max_step) {
     std::vector<qpik::GeomPair> pairs;
+    const double* point = points.data();
     for (std::size_t i = 0; i < radii.shape(0); ++i) {
       const int* g = geoms.data() + 4 * i;
-      pairs.push_back({g[0], g[1], g[2], g[3], bounded.data()[i] != 0, radii.data()[i]});
+      const int size = 3 * counts.data()[i];
+      pairs.push_back({g[0], g[1], g[2], g[3], bounded.data()[i] != 0, radii.data()[i],
+                       planes.data()[i], std::vector<double>(point, point + size),
+                       point_radii.data()[i]});
+      point += size;
     }
     plan_.add_limit(qpik::collision_avoidance_limit(plan_.model()->nv, std::move(pairs),
                                                     minimum_distance, detection_distance, gain,

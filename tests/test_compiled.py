@@ -835,6 +835,30 @@ def test_collision_avoidance_equals_the_reference(detection: float) -> None:
     assert plan is not None and plan.core.daqp_heap_allocations() == 0
 
 
+def test_collision_avoidance_against_a_plane_equals_the_reference() -> None:
+    model = qpik.load_robot("humanoid")
+    rng = np.random.default_rng(41)
+    config = qpik.Configuration(model)
+    floor = qpik.CollisionAvoidanceLimit(  # a capsule, a sphere and a box
+        model, [(["right_hand", "head", "left_foot"], ["floor"])], 0.02, detection_distance=2.0
+    )
+    limits = [qpik.JointPositionLimit(model), qpik.JointVelocityLimit(model), floor]
+    points = {"right_hand–floor": 2, "head–floor": 1, "left_foot–floor": 8}
+    binding = 0
+    for index in range(10):
+        feet, whole_body = standing_humanoid(config, rng)
+        damping = "adaptive" if index % 4 == 3 else rng.uniform(1e-3, 0.1)
+        result = assert_same_step(
+            config, [*feet, *whole_body], limits, damping=damping, conditioned=True
+        )
+        assert result.problem.inequality is not None
+        sources = [label for _, label in result.problem.inequality_sources]
+        for pair, count in points.items():  # a row per point, every point within detection
+            assert len([s for s in sources if s.startswith(pair) and "step" not in s]) == count
+        binding += any(a.limit == floor.name for a in result.active)
+    assert binding >= 3, "the floor's rows must bind"
+
+
 def test_a_changed_collision_setting_rebuilds_the_plan() -> None:
     model = qpik.load_robot("humanoid")
     config = qpik.Configuration(model)

@@ -174,6 +174,43 @@ def test_collision_rows_are_the_distance_derivative(humanoid: mujoco.MjModel) ->
         np.testing.assert_allclose(-rows.matrix[distance_rows] @ v, rate, atol=1e-5)
 
 
+def test_collision_rows_against_a_plane_are_each_points_distance_derivative(
+    humanoid: mujoco.MjModel,
+) -> None:
+    limit = qpik.CollisionAvoidanceLimit(  # a capsule, a sphere and a box
+        humanoid,
+        [(["right_hand", "head", "left_foot"], ["floor"])],
+        minimum_distance=-10.0,  # far below: each row's right-hand side is its distance + 10
+        detection_distance=10.0,
+    )
+    rng = np.random.default_rng(3)
+
+    def point_rows(q: np.ndarray) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
+        rows = limit.inequality(qpik.Configuration(humanoid, q), 0.01)
+        assert rows is not None and rows.labels is not None
+        keep = [i for i, label in enumerate(rows.labels) if "step" not in label]
+        return rows.matrix[keep], rows.vector[keep] - 10.0, tuple(rows.labels[i] for i in keep)
+
+    for _ in range(4):
+        q = random_pose_q(humanoid, rng)
+        matrix, distances, labels = point_rows(q)
+        assert len(labels) == 2 + 1 + 8
+        closest = limit.distances(qpik.Configuration(humanoid, q))
+        for pair, label in enumerate(limit.labels):  # the least point is the geoms' distance
+            mine = [d for d, name in zip(distances, labels, strict=True) if name.startswith(label)]
+            assert min(mine) == pytest.approx(closest[pair], abs=1e-12)
+        v = rng.normal(size=humanoid.nv)
+        moved = []
+        for sign in (1.0, -1.0):
+            q_moved = q.copy()
+            mujoco.mj_integratePos(humanoid, q_moved, v, sign * 1e-6)
+            moved_rows = point_rows(q_moved)
+            assert moved_rows[2] == labels
+            moved.append(moved_rows[1])
+        rate = (moved[0] - moved[1]) / 2e-6
+        np.testing.assert_allclose(-matrix @ v, rate, atol=1e-5)
+
+
 # DampingTask ------------------------------------------------------------------------------
 
 
@@ -313,6 +350,29 @@ def test_collision_margin_held_with_the_hand_pulled_into_the_face(
     assert closest >= 0.019
     hand_to_head = margin.distances(config)[margin.labels.index("left_hand–head")]
     assert hand_to_head < 0.021  # the hand came up to the margin
+
+
+@pytest.mark.parametrize("strict", [False, True])
+def test_collision_margin_held_with_the_hand_pulled_into_the_floor(
+    humanoid: mujoco.MjModel, strict: bool
+) -> None:
+    """Before: the row at the hand capsule's lower end let its other end dip below the margin
+    as the hand lay flat, 4.6 mm (feet weighted) or 6.3 mm (feet at a higher priority)."""
+    config = qpik.Configuration(humanoid)
+    feet = feet_tasks(config)  # priority 0
+    hand = qpik.PoseTask("right_hand", "site", 1.0, 0.0, priority=int(strict))
+    hand.set_target(qpik.pose([0.3, -0.2, -0.2]))  # under the floor
+    floor = qpik.CollisionAvoidanceLimit(
+        humanoid, [(["right_hand", "right_forearm"], ["floor"])], 0.05, detection_distance=0.1
+    )
+    limits = [qpik.JointPositionLimit(humanoid), qpik.JointVelocityLimit(humanoid), floor]
+    tasks = [*feet, hand, qpik.PostureTask(humanoid, cost=1e-2, priority=int(strict))]
+    closest = np.inf
+    for _ in range(200):
+        config.integrate(qpik.step(config, tasks, 0.01, limits).dq)
+        closest = min(closest, float(floor.distances(config).min()))
+    assert closest >= 0.0495
+    assert floor.distances(config)[floor.labels.index("right_hand–floor")] < 0.051  # on it
 
 
 def test_relative_target_met_while_the_torso_moves(humanoid: mujoco.MjModel) -> None:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Mapping, Sequence
-from typing import Any, ClassVar
+from typing import Any, ClassVar, NamedTuple
 
 import mujoco
 import numpy as np
@@ -57,6 +57,17 @@ class CollisionAvoidanceLimit(Limit):
     (README, "Whole-body IK"). The default :math:`g = 1` holds best: a smaller gain approaches
     more gently but also restores more slowly, and the loss, not the approach, sets the worst
     distance (0.36 mm below the margin at :math:`g = 0.5` where :math:`g = 1` gave 0.18 mm).
+
+    Against a plane. A plane's distance to a sphere, capsule or box is the least over a few of
+    its points of the point's height above the plane less its radius: the sphere's centre, the
+    capsule's two end centres, the box's eight corners (radius 0). Where two of them are nearly
+    as low (a capsule lying flat), the closest points jump from one to the other, and a row at
+    the lowest alone lets the other sink as it tilts: the humanoid's hand, held 5 cm off the
+    floor, sank 6.3 mm below the margin. So each of those points whose distance is below
+    ``detection_distance`` gets its own distance row, labelled ``"a–b point k"`` (plain
+    ``"a–b"`` for a sphere), with :math:`p_a, p_b` the point and its foot on the plane and
+    :math:`n` the plane's normal; the step rows are the closest point's. The same pull then
+    holds the margin to 1e-12. Other shapes get the one closest pair of points.
 
     Below the margin the distance row's right-hand side is negative, so :math:`\Delta q = 0`
     breaks it: the QP can be infeasible when two pairs below their margins push a geom in
@@ -120,6 +131,14 @@ class CollisionAvoidanceLimit(Limit):
         radii = model.geom_rbound
         self._bounded = (radii[self._geoms_a] > 0) & (radii[self._geoms_b] > 0)
         self._radii = radii[self._geoms_a] + radii[self._geoms_b]
+        self._planes, self._points, self._point_radii = _plane_pairs(model, self.geom_pairs)
+        self._row_labels = tuple(
+            (
+                *(label if len(points) < 2 else f"{label} point {k}" for k in range(len(points))),
+                *(f"{label} step {s}{axis}" for s in "+-" for axis in _AXES),
+            )
+            for label, points in zip(self.labels, self._points, strict=True)
+        )
 
     @property
     def gain(self) -> float:
@@ -128,33 +147,33 @@ class CollisionAvoidanceLimit(Limit):
 
     def inequality(self, config: Configuration, dt: float) -> Inequality | None:
         model, data = config.model, config.data
-        fromto = np.empty(6)  # each call its own scratch: threads may share the limit
         blocks: list[np.ndarray] = []
         vectors: list[np.ndarray] = []
         labels: list[str] = []
         step = self.max_step
         for pair in self._candidates(data):
-            geom_a, geom_b = self.geom_pairs[pair]
-            distance = mujoco.mj_geomDistance(
-                model, data, geom_a, geom_b, self.detection_distance, fromto
-            )
-            if distance >= self.detection_distance:
+            near = [c for c in self._contacts(data, pair) if c.distance < self.detection_distance]
+            if not near:
                 continue
-            normal = self._normal(data, pair, distance, fromto)
-            jacobian_a, jacobian_b = np.empty((6, model.nv)), np.empty((6, model.nv))
-            mujoco.mj_jac(
-                model, data, jacobian_a[:3], jacobian_a[3:], fromto[:3], self._bodies_a[pair]
-            )
-            mujoco.mj_jac(
-                model, data, jacobian_b[:3], jacobian_b[3:], fromto[3:], self._bodies_b[pair]
-            )
-            relative = jacobian_b - jacobian_a
-            relative[3:] *= self._radii[pair]
-            blocks += [-(normal @ relative[:3])[None], relative, -relative]
-            gap = max(self.gain * (distance - self.minimum_distance), -step)
-            vectors += [np.array([gap]), np.full(12, step)]
-            label = self.labels[pair]
-            labels += [label, *(f"{label} step {s}{axis}" for s in "+-" for axis in _AXES)]
+            closest = min(near, key=lambda contact: contact.distance)  # the first of ties
+            names = self._row_labels[pair]
+            for contact in near:
+                # each call its own scratch: threads may share the limit
+                jacobian_a, jacobian_b = np.empty((6, model.nv)), np.empty((6, model.nv))
+                a, b = contact.fromto[:3], contact.fromto[3:]
+                mujoco.mj_jac(model, data, jacobian_a[:3], jacobian_a[3:], a, self._bodies_a[pair])
+                mujoco.mj_jac(model, data, jacobian_b[:3], jacobian_b[3:], b, self._bodies_b[pair])
+                relative = jacobian_b - jacobian_a
+                blocks.append(-(contact.normal @ relative[:3])[None])
+                gap = max(self.gain * (contact.distance - self.minimum_distance), -step)
+                vectors.append(np.array([gap]))
+                labels.append(names[contact.point])
+                if contact is closest:
+                    moving = relative
+            moving[3:] *= self._radii[pair]
+            blocks += [moving, -moving]
+            vectors.append(np.full(12, step))
+            labels += names[-12:]
         if not blocks:
             return None
         return Inequality(np.concatenate(blocks), np.concatenate(vectors), tuple(labels))
@@ -187,6 +206,33 @@ class CollisionAvoidanceLimit(Limit):
         near = np.linalg.norm(centres, axis=1) - self._radii < self.detection_distance
         return np.flatnonzero(near | ~self._bounded)
 
+    def _contacts(self, data: mujoco.MjData, pair: int) -> list[_Contact]:
+        """The points of a pair that get distance rows: the closest points
+        (``mj_geomDistance``), or against a plane each of the other geom's points
+        (:func:`_plane_points`), in their order."""
+        geom_a, geom_b = self.geom_pairs[pair]
+        side = self._planes[pair]
+        if side < 0:
+            fromto = np.empty(6)
+            distance = mujoco.mj_geomDistance(
+                self.model, data, geom_a, geom_b, self.detection_distance, fromto
+            )
+            return [_Contact(0, distance, fromto, self._normal(data, pair, distance, fromto))]
+        plane, other = (geom_a, geom_b) if side == 0 else (geom_b, geom_a)
+        up = data.geom_xmat[plane].reshape(3, 3)[:, 2]
+        centres = data.geom_xpos[other] + self._points[pair] @ data.geom_xmat[other].reshape(3, 3).T
+        heights = (centres - data.geom_xpos[plane]) @ up
+        radius = self._point_radii[pair]
+        on_other = centres - radius * up
+        on_plane = centres - heights[:, None] * up
+        normal = up if side == 0 else -up
+        ends = (on_plane, on_other) if side == 0 else (on_other, on_plane)
+        fromto = np.concatenate(ends, axis=1)
+        return [
+            _Contact(k, float(height - radius), fromto[k], normal)
+            for k, height in enumerate(heights)
+        ]
+
     def _normal(
         self, data: mujoco.MjData, pair: int, distance: float, fromto: np.ndarray
     ) -> np.ndarray:
@@ -202,6 +248,59 @@ class CollisionAvoidanceLimit(Limit):
 
 
 _AXES = ("x", "y", "z", "rx", "ry", "rz")
+
+
+class _Contact(NamedTuple):
+    """A point of a pair that gets a distance row.
+
+    Attributes:
+        point: Its index among the pair's points (its row's label).
+        distance: The signed distance [m].
+        fromto: ``(6,)`` the nearest points on geom a, then on geom b, world frame.
+        normal: ``(3,)`` the unit normal from geom a to geom b.
+    """
+
+    point: int
+    distance: float
+    fromto: np.ndarray
+    normal: np.ndarray
+
+
+def _plane_points(model: mujoco.MjModel, geom: int) -> tuple[np.ndarray, float]:
+    """The points ``(k, 3)`` of a geom, in its frame, and their radius, whose heights above a
+    plane, less the radius, are the distances of the geom's parts nearest the plane: a sphere's
+    centre, a capsule's two end centres, a box's eight corners (radius 0). Its distance to the
+    plane is the least of them; the rest are where it would touch next, as it tilts. None
+    (``k = 0``) for other shapes."""
+    size = model.geom_size[geom]
+    kind = model.geom_type[geom]
+    if kind == mujoco.mjtGeom.mjGEOM_SPHERE:
+        return np.zeros((1, 3)), float(size[0])
+    if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
+        return np.array([[0.0, 0.0, size[1]], [0.0, 0.0, -size[1]]]), float(size[0])
+    if kind == mujoco.mjtGeom.mjGEOM_BOX:
+        return np.array(list(itertools.product(*((s, -s) for s in size)))), 0.0
+    return np.zeros((0, 3)), 0.0
+
+
+def _plane_pairs(
+    model: mujoco.MjModel, pairs: Sequence[tuple[int, int]]
+) -> tuple[np.ndarray, list[np.ndarray], np.ndarray]:
+    """For each pair: which geom is a plane (0 for a, 1 for b, -1 for neither or a shape
+    without :func:`_plane_points`), the other geom's points and their radius."""
+    sides, points, radii = [], [], []
+    for pair in pairs:
+        planes = model.geom_type[list(pair)] == mujoco.mjtGeom.mjGEOM_PLANE
+        side, found, radius = -1, np.zeros((1, 3)), 0.0
+        if planes.sum() == 1:
+            plane = int(np.argmax(planes))
+            other, other_radius = _plane_points(model, pair[1 - plane])
+            if len(other):
+                side, found, radius = plane, other, other_radius
+        sides.append(side)
+        points.append(found)
+        radii.append(radius)
+    return np.array(sides, dtype=int), points, np.array(radii)
 
 
 def _geom_name(model: mujoco.MjModel, geom: int) -> str:
