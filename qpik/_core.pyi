@@ -110,4 +110,5 @@ class Plan:
         max_iters: int,
         deadline: float,
         draw: Callable[[int], np.ndarray],
+        retry: Callable[[np.ndarray], bool],
     ) -> dict[str, Any]: ...

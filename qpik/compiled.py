@@ -34,14 +34,14 @@ from ._validate import LARGEST, positive
 from .compatibility import check_same_model
 from .configuration import Configuration, frame_id, limited_joints
 from .damping import AdaptiveDamping, resolve_damping
-from .exceptions import CompiledCoreUnavailable, QpikError
+from .exceptions import CompiledCoreUnavailable, NoSolutionFound, QpikError
 from .limits.collision_avoidance import CollisionAvoidanceLimit
 from .limits.diff_drive import NO_SLIP, WHEELS, DiffDriveBase
 from .limits.equality_constraint import EqualityConstraintLimit
 from .limits.joint_position import BALL_AXIS_ANGLE, BALL_SLIDE, JointPositionLimit
 from .limits.joint_velocity import JointVelocityLimit
 from .limits.limit import Bounds, Equality, Inequality, Limit
-from .methods import Solution
+from .methods import METHODS, Solution, StepOptions
 from .problem import Problem, priority_levels
 from .tasks.base_heading import BaseHeadingTask
 from .tasks.com import ComTask
@@ -573,6 +573,7 @@ class CompiledSolve:
         self.iterations = len(self.step_times)
         self.attempts: int = found["attempts"]
         self.total_iterations: int = found["total_iterations"]
+        self.failed_attempts: int = found["failed_attempts"]
         self.steps = CompiledSteps(plan, found["records"], dt)
 
 
@@ -642,8 +643,9 @@ def compiled_solve(
     Restarts draw from ``np.random.default_rng(seed)`` (made at the first restart) exactly as
     :func:`qpik.step.random_configuration` does. ``config`` ends at the returned configuration.
 
-    A step the core cannot solve, or whose answer breaks a row, sends the whole solve back to
-    Python (``config`` back at its start), which conditions such problems.
+    A step the core cannot solve, or whose answer breaks a row, is solved as the Python path
+    solves it (:class:`_Retry`); one that has no solution there either ends its attempt as
+    failed, and the next restart goes on, as in the Python loop.
     """
     if method != "qp" or solver != "daqp":
         return None
@@ -660,7 +662,6 @@ def compiled_solve(
     goals = plan.goals
     if goals is None:
         goals = plan.goals = plan.solve_goals()
-    start = config.q
     pose_tasks, position, orientation, headings, centres, restart_qpos, low, high = goals
     found = plan.core.solve(
         pose_tasks,
@@ -680,11 +681,41 @@ def compiled_solve(
         max_iters,
         deadline,
         _Draw(seed),
+        _Retry(plan, dt),
     )
-    if found["exitflag"] < 1:  # Python conditions the problem, retries, and raises if it fails
-        config.update(start)
-        return None
     return CompiledSolve(plan, found, config.q, dt)
+
+
+class _Retry:
+    """A step the core's DAQP did not solve, solved as the Python path solves its QP
+    (:data:`qpik.methods.METHODS` "qp": verified, conditioned and retried, by priority levels),
+    its answer written into the step's record; False if it has no solution."""
+
+    __slots__ = ("options", "plan")
+
+    def __init__(self, plan: _Plan, dt: float) -> None:
+        self.plan = plan
+        self.options = StepOptions(dt, 0.0, "qp", "daqp", None)  # λ is the record's
+
+    def __call__(self, record: np.ndarray) -> bool:
+        plan, layout, nv = self.plan, self.plan.layout, self.plan.nv
+        problem = plan.problem(record)
+        try:
+            solution = METHODS["qp"].solve(problem, self.options)
+        except NoSolutionFound:
+            return False
+        equality, inequality = solution.equality_multipliers, solution.inequality_multipliers
+        bounds = solution.bound_multipliers
+        if bounds is None:
+            bounds = problem.bound_multipliers(solution.dq, equality, inequality)
+        record[layout["dq"] : layout["dq"] + nv] = solution.dq
+        start = layout["multipliers"]
+        for values in (bounds, equality, inequality):
+            if values is not None:
+                record[start : start + len(values)] = values
+                start += len(values)
+        record[layout["exitflag"]] = 1.0
+        return True
 
 
 class _Draw:

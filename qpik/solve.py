@@ -14,7 +14,7 @@ from .compatibility import check_same_model
 from .compiled import compiled_solve, trust_region
 from .configuration import Configuration
 from .damping import AdaptiveDamping
-from .exceptions import InvalidParameter
+from .exceptions import InvalidParameter, NoSolutionFound
 from .limits.limit import Limit, scalar_joints
 from .methods import StepOptions
 from .step import (
@@ -50,6 +50,9 @@ class SolveResult(NamedTuple):
         step_times: ``(iterations,)`` wall time of each :func:`step` call [s].
         attempts: Attempts made: the first and its restarts.
         total_iterations: Steps taken by all attempts together (at most ``max_iters``).
+        failed_attempts: Attempts that ended on a step whose QP has no solution
+            (:class:`NoSolutionFound`: infeasible, such as collision rows that push apart
+            opposite ways, or refused).
 
     The arrays and ``steps`` hold the returned (best) attempt.
     """
@@ -64,6 +67,7 @@ class SolveResult(NamedTuple):
     step_times: np.ndarray
     attempts: int = 1
     total_iterations: int = 0
+    failed_attempts: int = 0
 
 
 def solve(
@@ -91,10 +95,13 @@ def solve(
     The first attempt starts from ``config``; each restart from a configuration drawn
     uniformly inside the joint ranges by ``np.random.default_rng(seed)``. With restarts, an
     attempt that stalls (its error, relative to the tolerance, falls by less than a factor
-    :data:`STALL_FACTOR` over :data:`STALL_ITERS` steps) gives way to the next one. The best
-    attempt is returned, with ``converged=False`` when none met the tolerances; ``config``
-    ends at its configuration. Under the QP with a :class:`JointPositionLimit`, every
-    configuration visited, and so the one returned, is within the joint ranges.
+    :data:`STALL_FACTOR` over :data:`STALL_ITERS` steps) gives way to the next one. An attempt
+    whose step has no solution (the QP infeasible or refused, which :func:`step` raises as
+    :class:`NoSolutionFound`) ends there, failed, and the next restart goes on; its steps so far
+    count as any stalled attempt's. The best attempt is returned, with ``converged=False`` when
+    none met the tolerances; ``config`` ends at its configuration. Under the QP with a
+    :class:`JointPositionLimit`, every configuration visited, and so the one returned, is
+    within the joint ranges.
 
     Args:
         tol: Tolerance on the position [m] and orientation [rad] errors of every pose task.
@@ -161,6 +168,7 @@ def solve(
                 step_times=found.step_times,
                 attempts=found.attempts,
                 total_iterations=found.total_iterations,
+                failed_attempts=found.failed_attempts,
             )
     attempts = _Attempts(config, tasks, limits, options, goals, tolerance, deadline, progress)
     return attempts.run(max_iters, restarts, np.random.default_rng(seed))
@@ -201,6 +209,7 @@ class _Attempts(NamedTuple):
         config = self.config
         best: _Attempt | None = None
         budget = max_iters
+        failed = 0
         for attempt in range(restarts + 1):
             if attempt:
                 config.update(random_configuration(config.model, rng))
@@ -217,6 +226,7 @@ class _Attempts(NamedTuple):
                 self.progress,
             )
             budget -= len(run.steps)
+            failed += run.failed
             if best is None or run.score < best.score:
                 best = run
             if best.score <= 1.0 or budget <= 0 or time.perf_counter() >= self.deadline:
@@ -236,6 +246,7 @@ class _Attempts(NamedTuple):
             step_times=np.array(best.times),
             attempts=attempt + 1,
             total_iterations=max_iters - budget,
+            failed_attempts=failed,
         )
 
 
@@ -252,6 +263,7 @@ class _Attempt(NamedTuple):
     trajectory: list[np.ndarray]
     steps: list[StepResult]
     times: list[float]
+    failed: bool  # ended on a step without a solution
 
 
 def _attempt(
@@ -266,7 +278,8 @@ def _attempt(
     may_stall: bool,
     progress: Progress | None,
 ) -> _Attempt:
-    """Descend from ``config`` until converged, out of budget or time, or stalled.
+    """Descend from ``config`` until converged, out of budget or time, stalled, or failed (a
+    step without a solution, not taken).
 
     ``iterations`` is (steps the earlier attempts took, steps left to this one)."""
     done, budget = iterations
@@ -285,7 +298,10 @@ def _attempt(
             if scores[-1] * STALL_FACTOR > scores[-1 - STALL_ITERS]:
                 break
         start = time.perf_counter()
-        result = step_with(config, tasks, limits, options)
+        try:
+            result = step_with(config, tasks, limits, options)
+        except NoSolutionFound:
+            return _Attempt(scores[-1], history, trajectory, steps, times, True)
         times.append(time.perf_counter() - start)
         config.integrate(result.dq)
         steps.append(result)
@@ -294,7 +310,7 @@ def _attempt(
         scores.append(score(history[-1]))
         if progress is not None:
             progress(done + len(steps), history[-1])
-    return _Attempt(scores[-1], history, trajectory, steps, times)
+    return _Attempt(scores[-1], history, trajectory, steps, times, False)
 
 
 def random_configuration(model: mujoco.MjModel, rng: np.random.Generator) -> np.ndarray:

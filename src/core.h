@@ -270,17 +270,18 @@ struct Attempt {
 struct Solution {
   Attempt best;
   int attempts = 0, total_iterations = 0;
-  int exitflag = 1;              // < 1: a step failed; failed_record holds it
-  std::vector<double> failed_record;
+  int failed_attempts = 0;  // attempts that ended on a step without a solution
 };
 
 constexpr int kStallIters = 20;      // step.STALL_ITERS
 constexpr double kStallFactor = 2.0;  // step.STALL_FACTOR
 
-template <class Draw>
+// retry(record): a step DAQP did not solve, solved otherwise into its record (dq, multipliers);
+// false if it has no solution, which ends the attempt as failed.
+template <class Draw, class Retry>
 Solution solve(Plan& plan, const Goals& goals, const Restarts& restarts, double dt,
                double damping, const double* adaptive, int max_iters, double deadline,
-               Draw&& draw);
+               Draw&& draw, Retry&& retry);
 
 // Wall time [s] on the clock of Python's time.perf_counter.
 double now();

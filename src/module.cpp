@@ -174,7 +174,7 @@ class PyPlan {
                  const Ints& com_tasks, double position_tol, double orientation_tol, const Ints& restart_qpos,
                  const Doubles& restart_low, const Doubles& restart_high, int restarts,
                  double dt, double damping, std::optional<Doubles> adaptive, int max_iters,
-                 double deadline, nb::callable draw) {
+                 double deadline, nb::callable draw, nb::callable retry) {
     qpik::Goals goals;
     goals.poses = ints(pose_tasks);
     goals.position.assign(position.begin(), position.end());
@@ -188,26 +188,26 @@ class PyPlan {
       Doubles drawn = nb::cast<Doubles>(draw(count));
       return std::vector<double>(drawn.data(), drawn.data() + drawn.shape(0));
     };
+    const std::size_t size = plan_.layout().size;
+    auto solved = [&retry, size](double* record) {  // retry gets the record itself, writable
+      return nb::cast<bool>(retry(nb::ndarray<nb::numpy, double>(record, {size}, nb::handle())));
+    };
     qpik::Solution s = qpik::solve(plan_, goals, starts, dt, damping,
                                    adaptive ? adaptive->data() : nullptr, max_iters, deadline,
-                                   uniforms);
+                                   uniforms, solved);
     const mjModel* m = plan_.model();
     const qpik::Attempt& best = s.best;
     const std::size_t steps = best.steps();
     nb::dict result;
-    result["exitflag"] = s.exitflag;
-    if (s.exitflag < 1) {
-      result["record"] = fresh(s.failed_record.data(), s.failed_record.size());
-      return result;
-    }
     result["score"] = best.score;
     result["attempts"] = s.attempts;
+    result["failed_attempts"] = s.failed_attempts;
     result["total_iterations"] = s.total_iterations;
     result["error_history"] = fresh(best.history.data(), steps + 1, 2);
     result["trajectory"] = fresh(best.trajectory.data(), steps + 1, m->nq);
     result["displacements"] = fresh(best.displacements.data(), steps, m->nv);
     result["step_times"] = fresh(best.times.data(), steps);
-    result["records"] = fresh(best.records.data(), steps, plan_.layout().size);
+    result["records"] = fresh(best.records.data(), steps, size);
     return result;
   }
 

@@ -16,11 +16,13 @@ inline double score(const Goals& goals, const double* errors) {
 }
 
 // One attempt from the current configuration: until converged, out of budget or time, or
-// stalled (its score fell by less than kStallFactor over kStallIters steps).
-inline int attempt(Plan& plan, const Goals& goals, double dt, double damping,
-                   const double* adaptive, int budget, double deadline, bool may_stall,
-                   Attempt& run, std::vector<double>& scores, std::vector<double>& record,
-                   std::vector<double>& scratch) {
+// stalled (its score fell by less than kStallFactor over kStallIters steps), or failed (a step
+// DAQP did not solve, and retry(record) did not either: false, the step not taken).
+template <class Retry>
+bool attempt(Plan& plan, const Goals& goals, double dt, double damping, const double* adaptive,
+             int budget, double deadline, bool may_stall, Attempt& run,
+             std::vector<double>& scores, std::vector<double>& record,
+             std::vector<double>& scratch, Retry& retry) {
   const mjModel* model = plan.model();
   mjData* data = plan.data();
   const int nq = model->nq, nv = model->nv, size = plan.layout().size;
@@ -36,9 +38,11 @@ inline int attempt(Plan& plan, const Goals& goals, double dt, double damping,
     if (may_stall && n > kStallIters && scores.back() * kStallFactor > scores[n - 1 - kStallIters])
       break;
     const double start = now();
-    const int exitflag = plan.step(dt, damping, adaptive, record.data());
+    if (plan.step(dt, damping, adaptive, record.data()) < 1 && !retry(record.data())) {
+      run.score = scores.back();
+      return false;
+    }
     run.times.push_back(now() - start);
-    if (exitflag < 1) return exitflag;
     const double* dq = record.data() + plan.layout().dq;
     integrate(model, data, dq);
     run.displacements.insert(run.displacements.end(), dq, dq + nv);
@@ -49,15 +53,15 @@ inline int attempt(Plan& plan, const Goals& goals, double dt, double damping,
     scores.push_back(score(goals, errors));
   }
   run.score = scores.back();
-  return 1;
+  return true;
 }
 
 }  // namespace detail
 
-template <class Draw>
+template <class Draw, class Retry>
 Solution solve(Plan& plan, const Goals& goals, const Restarts& restarts, double dt,
                double damping, const double* adaptive, int max_iters, double deadline,
-               Draw&& draw) {
+               Draw&& draw, Retry&& retry) {
   const mjModel* model = plan.model();
   mjData* data = plan.data();
   const int nq = model->nq;
@@ -84,13 +88,9 @@ Solution solve(Plan& plan, const Goals& goals, const Restarts& restarts, double 
       mj_kinematics(model, data);
       mj_comPos(model, data);
     }
-    const int exitflag =
-        detail::attempt(plan, goals, dt, damping, adaptive, budget, deadline,
-                        restarts.count > attempt, run, scores, record, scratch);
-    if (exitflag < 1) {
-      solution.exitflag = exitflag;
-      solution.failed_record = record;
-      return solution;
+    if (!detail::attempt(plan, goals, dt, damping, adaptive, budget, deadline,
+                         restarts.count > attempt, run, scores, record, scratch, retry)) {
+      ++solution.failed_attempts;
     }
     budget -= run.steps();
     if (!have_best || run.score < solution.best.score) {

@@ -16,7 +16,7 @@ from qpik import compiled, methods
 from qpik.damping import resolve_damping
 from qpik.problem import Problem, build_problem
 from qpik.solve import random_configuration
-from qpik.step import step_options, step_with
+from qpik.step import binding, step_options, step_with
 
 pytestmark = pytest.mark.filterwarnings("ignore::qpik.OutsideJointRange")  # near the ends
 
@@ -857,6 +857,46 @@ def test_collision_avoidance_against_a_plane_equals_the_reference() -> None:
             assert len([s for s in sources if s.startswith(pair) and "step" not in s]) == count
         binding += any(a.limit == floor.name for a in result.active)
     assert binding >= 3, "the floor's rows must bind"
+
+
+@pytest.mark.parametrize("levels", [False, True])
+def test_a_step_solved_by_the_retry_fills_its_record_as_the_core_does(levels: bool) -> None:
+    """What the compiled solve does with a step its DAQP did not solve: Python's QP answers it
+    (compiled._Retry) into the record, which then reads as the core's own answer."""
+    model = qpik.load_robot("humanoid")
+    config = qpik.Configuration(model)
+    feet = [qpik.PoseTask(f, "site", 10.0, 10.0) for f in ("left_foot", "right_foot")]
+    for foot in feet:
+        foot.set_target_from_configuration(config)
+    hand = qpik.RelativePoseTask(
+        "left_hand", "site", "head", "geom", 1.0, 0.0, priority=int(levels)
+    )
+    hand.set_target(np.eye(4))
+    margin = qpik.CollisionAvoidanceLimit(model, [(["left_hand"], ["head", "chest"])], 0.02, 0.1)
+    tasks = [*feet, hand, qpik.PostureTask(model, cost=1e-2, priority=int(levels))]
+    limits = [qpik.JointPositionLimit(model), qpik.JointVelocityLimit(model), margin]
+    checked = 0
+    for _ in range(60):
+        plan = compiled.plan_for(config, tasks, limits)
+        assert plan is not None
+        record = plan.core.step(0.01, 1e-2, None)
+        core = compiled.CompiledStep(plan, record, 0.01)
+        retried = record.copy()
+        retried[: plan.nv] = np.nan
+        start = plan.layout["multipliers"]
+        retried[start : start + len(core.multipliers)] = np.nan
+        retried[plan.exitflag] = -1.0
+        assert compiled._Retry(plan, 0.01)(retried)
+        python = compiled.CompiledStep(plan, retried, 0.01)
+        assert python.exitflag == 1
+        np.testing.assert_allclose(python.dq, core.dq, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(python.multipliers, core.multipliers, rtol=0, atol=1e-6)
+        ours = binding(model, core.problem, core.solution)
+        theirs = binding(model, python.problem, python.solution)
+        assert sorted(map(str, ours)) == sorted(map(str, theirs))
+        checked += any(a.limit == margin.name for a in ours)
+        config.integrate(core.dq)
+    assert checked >= 5, "the collision rows must bind"
 
 
 def test_a_changed_collision_setting_rebuilds_the_plan() -> None:

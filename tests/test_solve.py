@@ -260,3 +260,44 @@ def test_with_a_time_budget_the_defaults_solve_far_targets(panda: mujoco.MjModel
     task.set_target(random_targets(panda, 1)[0])
     descent = qpik.solve(qpik.Configuration(panda), [task], limits, max_iters=50)
     assert descent.attempts == 1, "without a time budget, one repeatable descent"
+
+
+class PythonPose(qpik.PoseTask):
+    """A subclass: solve() takes the Python loop."""
+
+
+def test_an_attempt_without_a_solution_fails_and_the_next_restart_goes_on() -> None:
+    """Before: solve() raised NoSolutionFound on 1 in 95 random reachable targets of this Panda
+    (from rng 0, seed 13, restarts=20), where a restart began deep in the box."""
+    panda_xml = (qpik.robots.ROBOTS_DIR / "panda.xml").read_text()
+    box = '<geom name="box" type="box" size="0.1 0.1 0.1" pos="0.5 0 0.3"/>'
+    model = mujoco.MjModel.from_xml_string(panda_xml.replace("<worldbody>", f"<worldbody>{box}", 1))
+    limits = [
+        qpik.JointPositionLimit(model),
+        qpik.CollisionAvoidanceLimit(model, [(["link5", "link6", "link7", "hand"], ["box"])]),
+    ]
+    inside = np.array([1.764, -1.76, -1.556, -2.272, -0.374, 2.031, -2.897])  # the arm in the box
+    assert limits[1].distances(qpik.Configuration(model, inside)).max() < -0.03
+    home = qpik.PoseTask("ee")
+    home.set_target(qpik.Configuration(model).frame_pose("ee"))
+    with pytest.raises(qpik.NoSolutionFound):  # each pair asks to leave the box, the ranges bar it
+        qpik.step(qpik.Configuration(model, inside), [home], 0.01, limits)
+    results = []
+    for task in (home, PythonPose("ee")):  # the compiled and the Python loop
+        task.set_target(home.transform_target_to_world)
+        alone = qpik.solve(qpik.Configuration(model, inside), [task], limits)
+        assert (alone.converged, alone.attempts, alone.failed_attempts) == (False, 1, 1)
+        assert alone.iterations == 0
+        np.testing.assert_array_equal(alone.q, inside)
+        results.append(
+            qpik.solve(qpik.Configuration(model, inside), [task], limits, restarts=5, seed=0)
+        )
+    ours, theirs = results
+    assert ours.converged and ours.attempts > 1 and ours.failed_attempts == 1
+    assert (ours.attempts, ours.iterations, ours.total_iterations, ours.failed_attempts) == (
+        theirs.attempts,
+        theirs.iterations,
+        theirs.total_iterations,
+        theirs.failed_attempts,
+    )
+    np.testing.assert_allclose(ours.trajectory, theirs.trajectory, rtol=0, atol=1e-9)
