@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import threading
+from collections.abc import Callable
 
 import mujoco
 import numpy as np
@@ -245,6 +246,15 @@ def test_backends_agree_with_daqp_to_1e6_on_hard_steps(panda: mujoco.MjModel, so
 # Threads
 
 
+def in_threads(work: Callable[[int], None], count: int) -> None:
+    """``work(k)`` for each ``k < count``, each in its own thread, all at once; when all ended."""
+    threads = [threading.Thread(target=work, args=(k,)) for k in range(count)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+
+
 def test_a_pose_task_shared_by_threads_gives_each_its_own_step(panda: mujoco.MjModel) -> None:
     task = qpik.PoseTask("ee")
     task.set_target(qpik.Configuration(panda).frame_pose("ee"))
@@ -258,11 +268,7 @@ def test_a_pose_task_shared_by_threads_gives_each_its_own_step(panda: mujoco.MjM
             if not np.array_equal(qpik.step(configs[k], [task], 0.01).dq, expected[k]):
                 wrong.append(k)
 
-    threads = [threading.Thread(target=work, args=(k,)) for k in range(4)]
-    for thread in threads:
-        thread.start()
-    for thread in threads:
-        thread.join()
+    in_threads(work, 4)
     assert not wrong
 
 
@@ -296,11 +302,7 @@ def test_a_collision_limit_shared_by_threads_gives_each_its_own_rows() -> None:
             ):
                 wrong.append(k)
 
-    threads = [threading.Thread(target=work, args=(k,)) for k in range(4)]
-    for thread in threads:
-        thread.start()
-    for thread in threads:
-        thread.join()
+    in_threads(work, 4)
     assert not wrong
 
 
