@@ -62,6 +62,10 @@ class Plan:
         geoms: np.ndarray,
         bounded: np.ndarray,
         radii: np.ndarray,
+        planes: np.ndarray,
+        counts: np.ndarray,
+        points: np.ndarray,
+        point_radii: np.ndarray,
         minimum_distance: float,
         detection_distance: float,
         gain: float,
@@ -106,4 +110,5 @@ class Plan:
         max_iters: int,
         deadline: float,
         draw: Callable[[int], np.ndarray],
+        retry: Callable[[np.ndarray], bool],
     ) -> dict[str, Any]: ...

@@ -132,11 +132,16 @@ struct Equation {
 std::unique_ptr<LimitKernel> equality_constraint_limit(int nv, std::vector<Equation> equations,
                                                        double gain);
 // One pair of CollisionAvoidanceLimit: its geoms, their bodies, whether both have bounding
-// spheres, and the sum of their radii.
+// spheres, and the sum of their radii; against a plane (plane 0 for geom a, 1 for geom b, else
+// −1), the other geom's points (3 each, in its frame) and their radius.
 struct GeomPair {
   int geom_a, geom_b, body_a, body_b;
   bool bounded;
   double radii;
+  int plane;
+  std::vector<double> points;  // one point, unused, where plane < 0
+  double point_radius;
+  int count() const { return static_cast<int>(points.size() / 3); }
 };
 std::unique_ptr<LimitKernel> collision_avoidance_limit(int nv, std::vector<GeomPair> pairs,
                                                        double minimum_distance,
@@ -265,17 +270,18 @@ struct Attempt {
 struct Solution {
   Attempt best;
   int attempts = 0, total_iterations = 0;
-  int exitflag = 1;              // < 1: a step failed; failed_record holds it
-  std::vector<double> failed_record;
+  int failed_attempts = 0;  // attempts that ended on a step without a solution
 };
 
 constexpr int kStallIters = 20;      // step.STALL_ITERS
 constexpr double kStallFactor = 2.0;  // step.STALL_FACTOR
 
-template <class Draw>
+// retry(record): a step DAQP did not solve, solved otherwise into its record (dq, multipliers);
+// false if it has no solution, which ends the attempt as failed.
+template <class Draw, class Retry>
 Solution solve(Plan& plan, const Goals& goals, const Restarts& restarts, double dt,
                double damping, const double* adaptive, int max_iters, double deadline,
-               Draw&& draw);
+               Draw&& draw, Retry&& retry);
 
 // Wall time [s] on the clock of Python's time.perf_counter.
 double now();

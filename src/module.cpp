@@ -85,14 +85,21 @@ class PyPlan {
     }
     plan_.add_limit(qpik::equality_constraint_limit(plan_.model()->nv, std::move(list), gain));
   }
-  // geoms: (geom a, geom b, body a, body b) of each pair, flattened; bounded and radii per pair.
+  // geoms: (geom a, geom b, body a, body b) of each pair, flattened; bounded, radii, planes,
+  // counts (of points) and point_radii per pair; points: each pair's points (3 each), flattened.
   void add_collision_avoidance(const Ints& geoms, const Ints& bounded, const Doubles& radii,
-                               double minimum_distance, double detection_distance, double gain,
-                               double max_step) {
+                               const Ints& planes, const Ints& counts, const Doubles& points,
+                               const Doubles& point_radii, double minimum_distance,
+                               double detection_distance, double gain, double max_step) {
     std::vector<qpik::GeomPair> pairs;
+    const double* point = points.data();
     for (std::size_t i = 0; i < radii.shape(0); ++i) {
       const int* g = geoms.data() + 4 * i;
-      pairs.push_back({g[0], g[1], g[2], g[3], bounded.data()[i] != 0, radii.data()[i]});
+      const int size = 3 * counts.data()[i];
+      pairs.push_back({g[0], g[1], g[2], g[3], bounded.data()[i] != 0, radii.data()[i],
+                       planes.data()[i], std::vector<double>(point, point + size),
+                       point_radii.data()[i]});
+      point += size;
     }
     plan_.add_limit(qpik::collision_avoidance_limit(plan_.model()->nv, std::move(pairs),
                                                     minimum_distance, detection_distance, gain,
@@ -167,7 +174,7 @@ class PyPlan {
                  const Ints& com_tasks, double position_tol, double orientation_tol, const Ints& restart_qpos,
                  const Doubles& restart_low, const Doubles& restart_high, int restarts,
                  double dt, double damping, std::optional<Doubles> adaptive, int max_iters,
-                 double deadline, nb::callable draw) {
+                 double deadline, nb::callable draw, nb::callable retry) {
     qpik::Goals goals;
     goals.poses = ints(pose_tasks);
     goals.position.assign(position.begin(), position.end());
@@ -181,26 +188,26 @@ class PyPlan {
       Doubles drawn = nb::cast<Doubles>(draw(count));
       return std::vector<double>(drawn.data(), drawn.data() + drawn.shape(0));
     };
+    const std::size_t size = plan_.layout().size;
+    auto solved = [&retry, size](double* record) {  // retry gets the record itself, writable
+      return nb::cast<bool>(retry(nb::ndarray<nb::numpy, double>(record, {size}, nb::handle())));
+    };
     qpik::Solution s = qpik::solve(plan_, goals, starts, dt, damping,
                                    adaptive ? adaptive->data() : nullptr, max_iters, deadline,
-                                   uniforms);
+                                   uniforms, solved);
     const mjModel* m = plan_.model();
     const qpik::Attempt& best = s.best;
     const std::size_t steps = best.steps();
     nb::dict result;
-    result["exitflag"] = s.exitflag;
-    if (s.exitflag < 1) {
-      result["record"] = fresh(s.failed_record.data(), s.failed_record.size());
-      return result;
-    }
     result["score"] = best.score;
     result["attempts"] = s.attempts;
+    result["failed_attempts"] = s.failed_attempts;
     result["total_iterations"] = s.total_iterations;
     result["error_history"] = fresh(best.history.data(), steps + 1, 2);
     result["trajectory"] = fresh(best.trajectory.data(), steps + 1, m->nq);
     result["displacements"] = fresh(best.displacements.data(), steps, m->nv);
     result["step_times"] = fresh(best.times.data(), steps);
-    result["records"] = fresh(best.records.data(), steps, plan_.layout().size);
+    result["records"] = fresh(best.records.data(), steps, size);
     return result;
   }
 

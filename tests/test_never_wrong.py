@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import threading
+from collections.abc import Callable
 
 import mujoco
 import numpy as np
@@ -245,6 +246,15 @@ def test_backends_agree_with_daqp_to_1e6_on_hard_steps(panda: mujoco.MjModel, so
 # Threads
 
 
+def in_threads(work: Callable[[int], None], count: int) -> None:
+    """``work(k)`` for each ``k < count``, each in its own thread, all at once; when all ended."""
+    threads = [threading.Thread(target=work, args=(k,)) for k in range(count)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+
+
 def test_a_pose_task_shared_by_threads_gives_each_its_own_step(panda: mujoco.MjModel) -> None:
     task = qpik.PoseTask("ee")
     task.set_target(qpik.Configuration(panda).frame_pose("ee"))
@@ -258,11 +268,41 @@ def test_a_pose_task_shared_by_threads_gives_each_its_own_step(panda: mujoco.MjM
             if not np.array_equal(qpik.step(configs[k], [task], 0.01).dq, expected[k]):
                 wrong.append(k)
 
-    threads = [threading.Thread(target=work, args=(k,)) for k in range(4)]
-    for thread in threads:
-        thread.start()
-    for thread in threads:
-        thread.join()
+    in_threads(work, 4)
+    assert not wrong
+
+
+def test_a_collision_limit_shared_by_threads_gives_each_its_own_rows() -> None:
+    humanoid = qpik.load_robot("humanoid")
+    limit = qpik.CollisionAvoidanceLimit(
+        humanoid,
+        [(["left_hand", "left_forearm", "right_hand"], ["head", "chest", "torso", "floor"])],
+        minimum_distance=0.02,
+        detection_distance=2.0,  # every pair gets its rows
+    )
+    rng = np.random.default_rng(1)
+    configs = [qpik.Configuration(humanoid, random_q(humanoid, rng)) for _ in range(4)]
+    steps = [rng.normal(scale=0.1, size=humanoid.nv) for _ in configs]
+
+    def measure(k: int) -> tuple[np.ndarray, np.ndarray, dict[str, float]]:
+        rows = limit.inequality(configs[k], 0.01)
+        assert rows is not None
+        return rows.matrix, rows.vector, limit.violation(configs[k].q, steps[k], 0.01)
+
+    expected = [measure(k) for k in range(4)]
+    wrong = []
+
+    def work(k: int) -> None:
+        for _ in range(200):
+            matrix, vector, violation = measure(k)
+            if not (
+                np.array_equal(matrix, expected[k][0])
+                and np.array_equal(vector, expected[k][1])
+                and violation == expected[k][2]
+            ):
+                wrong.append(k)
+
+    in_threads(work, 4)
     assert not wrong
 
 
