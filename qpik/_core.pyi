@@ -89,11 +89,8 @@ class Plan:
     def step(self, dt: float, damping: float, adaptive: np.ndarray | None) -> np.ndarray: ...
     def solve(
         self,
-        pose_tasks: np.ndarray,
-        position: list[bool],
-        orientation: list[bool],
+        frame_tasks: np.ndarray,
         heading_tasks: np.ndarray,
-        com_tasks: np.ndarray,
         position_tol: float,
         orientation_tol: float,
         restart_qpos: np.ndarray,

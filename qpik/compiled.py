@@ -187,7 +187,7 @@ class _Plan:
         self.bounded: list[tuple[int, np.ndarray]] = []  # (limit index, dofs) of bounds
         for index, limit in enumerate(limits):
             self._add_limit(index, limit)
-        self.goals: tuple[Any, ...] | None = None  # solve()'s arguments, made once
+        self.goals: tuple[np.ndarray, np.ndarray] | None = None  # solve()'s goals, made once
         self._views: tuple[Any, ...] | None = None
         priorities = [task.priority for task in tasks]
         ranks = {priority: rank for rank, priority in enumerate(sorted(set(priorities)))}
@@ -315,18 +315,14 @@ class _Plan:
             rows = (label, *(f"{label} step {s}{axis}" for s in "+-" for axis in _AXES))
             self.inequality_labels += tuple((limit.name, row) for row in rows)
 
-    def solve_goals(self) -> tuple[Any, ...]:
-        """What the core's solve() judges and restarts from: the indices of the pose and
-        relative pose tasks with what each weighs, of the heading and centre-of-mass tasks,
-        and the restart joints (:func:`_restart_joints`)."""
-        poses: list[tuple[int, PoseTask | RelativePoseTask]] = [*self.poses, *self.relatives]
+    def solve_goals(self) -> tuple[np.ndarray, np.ndarray]:
+        """What the core's solve() judges: the indices of the tasks whose goal error is the
+        norms of their weighed rows 0-2 and 3-5 (pose, relative pose and centre-of-mass tasks),
+        and of the heading tasks."""
+        frames = [*self.poses, *self.relatives, *self.centres]
         return (
-            np.array([i for i, _ in poses], dtype=np.intc),
-            [t.has_position for _, t in poses],
-            [t.has_orientation for _, t in poses],
+            np.array(sorted(i for i, _ in frames), dtype=np.intc),
             np.array([i for i, _ in self.headings], dtype=np.intc),
-            np.array([i for i, _ in self.centres], dtype=np.intc),
-            *_restart_joints(self.model),
         )
 
     def matches(self, tasks: Sequence[Task], limits: Sequence[Limit]) -> bool:
@@ -658,18 +654,16 @@ def compiled_solve(
     if goals is None:
         goals = plan.goals = plan.solve_goals()
     start = config.q
-    pose_tasks, position, orientation, headings, centres, restart_qpos, low, high = goals
+    frames, headings = goals
+    restart = limited_joints(config.model)  # read now: ranges may be edited between solves
     found = plan.core.solve(
-        pose_tasks,
-        position,
-        orientation,
+        frames,
         headings,
-        centres,
         tolerance[0],
         tolerance[1],
-        restart_qpos,
-        low,
-        high,
+        restart.qpos,
+        restart.low,
+        restart.high,
         restarts,
         dt,
         0.0 if type(resolved) is AdaptiveDamping else resolved,
@@ -698,29 +692,6 @@ class _Draw:
         if self.rng is None:
             self.rng = np.random.default_rng(self.seed)
         return self.rng.random(count)
-
-
-_RESTARTS: weakref.WeakKeyDictionary[mujoco.MjModel, tuple[np.ndarray, ...]]
-_RESTARTS = weakref.WeakKeyDictionary()
-
-
-def _restart_joints(model: mujoco.MjModel) -> tuple[np.ndarray, ...]:
-    """qpos indices and ranges of the limited hinge and slide joints, in model order."""
-    try:
-        return _RESTARTS[model]
-    except (KeyError, TypeError):
-        pass
-    limited = limited_joints(model)
-    found = (
-        limited.qpos.astype(np.intc),
-        np.ascontiguousarray(limited.low),
-        np.ascontiguousarray(limited.high),
-    )
-    try:
-        _RESTARTS[model] = found
-    except TypeError:
-        pass
-    return found
 
 
 _TRUST: weakref.WeakKeyDictionary[mujoco.MjModel, dict[float, JointVelocityLimit]]

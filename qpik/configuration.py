@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import warnings
+import weakref
 from collections.abc import Callable
 from typing import Any, Literal, NamedTuple
 
@@ -12,6 +13,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ._native import core
+from ._readonly import read_only
 from ._validate import finite_array
 from .exceptions import (
     InvalidConfiguration,
@@ -82,11 +84,33 @@ class LimitedJoints(NamedTuple):
 
 
 def limited_joints(model: mujoco.MjModel) -> LimitedJoints:
-    """The limited hinge and slide joints of ``model``, in model order, with their ranges."""
+    """The limited hinge and slide joints of ``model``, in model order, with their ranges as
+    ``model.jnt_limited`` and ``model.jnt_range`` hold them now (read-only arrays).
+
+    The answer is cached per model and keyed on those two arrays' values, so an edit of the
+    ranges in place is seen by the next call (the key costs well under a microsecond).
+    """
+    key = model.jnt_limited.tobytes() + model.jnt_range.tobytes()
+    try:
+        cached = _LIMITED.get(model)
+    except TypeError:  # a model that cannot be weakly referenced: nothing cached
+        cached = None
+    if cached is not None and cached[0] == key:
+        return cached[1]
     scalar = np.isin(model.jnt_type, (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE))
     joints = np.flatnonzero(scalar & (model.jnt_limited != 0))
     low, high = model.jnt_range[joints].T
-    return LimitedJoints(joints, model.jnt_qposadr[joints], low.copy(), high.copy())
+    qpos = model.jnt_qposadr[joints].astype(np.intc)
+    found = LimitedJoints(*map(read_only, (joints, qpos, low, high)))
+    try:
+        _LIMITED[model] = (key, found)
+    except TypeError:
+        pass
+    return found
+
+
+_LIMITED: weakref.WeakKeyDictionary[mujoco.MjModel, tuple[bytes, LimitedJoints]]
+_LIMITED = weakref.WeakKeyDictionary()
 
 
 def joints_outside_ranges(
@@ -188,7 +212,6 @@ class Configuration:
         self._quaternions = quaternion_addresses(model)
         self.update(start_configuration(model, keyframe) if q is None else q)
         self._range_warned: np.ndarray | None = None
-        self._limited = limited_joints(model)
         self.warn_outside_ranges(stacklevel=2)
 
     def __getstate__(self) -> dict[str, Any]:
@@ -216,7 +239,7 @@ class Configuration:
         """
         if self._range_warned is not None and np.array_equal(self._range_warned, self.data.qpos):
             return
-        outside = joints_outside_ranges(self.model, self._limited, self.data.qpos)
+        outside = joints_outside_ranges(self.model, limited_joints(self.model), self.data.qpos)
         if outside:
             self._range_warned = self.q
             warnings.warn(

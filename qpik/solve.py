@@ -89,7 +89,8 @@ def solve(
     """Iterate :func:`step` and :meth:`Configuration.integrate` until the pose tasks converge.
 
     The first attempt starts from ``config``; each restart from a configuration drawn
-    uniformly inside the joint ranges by ``np.random.default_rng(seed)``. With restarts, an
+    uniformly inside the joint ranges (``model.jnt_range`` as it is at the call) by
+    ``np.random.default_rng(seed)``. With restarts, an
     attempt that stalls (its error, relative to the tolerance, falls by less than a factor
     :data:`STALL_FACTOR` over :data:`STALL_ITERS` steps) gives way to the next one. The best
     attempt is returned, with ``converged=False`` when none met the tolerances; ``config``
@@ -119,8 +120,9 @@ def solve(
     given): damping 5e-3, a 0.5 rad trust region, and as many restarts as the budget allows.
     Without one, ``solve`` descends from ``config`` alone and repeatably (no restarts unless
     asked for); ``max_step=None`` takes full steps. The other arguments are those of
-    :func:`step`. Convergence is judged by every task's :meth:`Task.goal_error`; tasks without a
-    goal (posture, damping) shape the path but are not goals.
+    :func:`step`. Convergence is judged by every task's :meth:`Task.goal_error`, which counts
+    only the components a built-in task weighs (cost > 0); tasks without a goal (posture,
+    damping) shape the path but are not goals.
     """
     options = step_options(dt, damping, method, solver, gamma)
     check_configuration(config)

@@ -55,6 +55,8 @@ class TaskKernel {
   // A (rows x nv) and b (rows) from e and J (scratch of size x nv).
   void residual(const State& state, double* error, double* scratch, double* jacobian,
                 double* target);
+  // √(Σ e_r²) over the rows r in [first, last) of nonzero cost: what solve() judges.
+  double weighed_norm(const double* error, int first, int last) const;
 
  protected:
   std::vector<double> cost_;
@@ -92,8 +94,6 @@ void set_posture_target(TaskKernel& task, const double* q);
 
 std::unique_ptr<TaskKernel> com_task(std::vector<double> cost, double gain);
 void set_com_target(TaskKernel& task, const double* xyz);
-// √(Σ e_i²) [m] over the rows the ComTask weighs (what solve() judges convergence on).
-double com_goal_error(TaskKernel& task, const State& state);
 
 std::unique_ptr<TaskKernel> damping_task(std::vector<double> cost);
 
@@ -237,11 +237,9 @@ namespace qpik {
 
 // What solve() iterates to: the plan's goal tasks and the tolerances on their errors.
 struct Goals {
-  std::vector<int> poses;          // plan task indices of PoseTasks and RelativePoseTasks
-  std::vector<char> position;      // whether each weighs its position
-  std::vector<char> orientation;   // and its orientation
-  std::vector<int> headings;       // plan task indices of BaseHeadingTasks
-  std::vector<int> centres;        // plan task indices of ComTasks
+  // Plan task indices of the tasks whose goal is the weighed norms of their rows 0-2 [m] and
+  // 3-5 [rad] (PoseTask, RelativePoseTask, ComTask), and of the BaseHeadingTasks.
+  std::vector<int> frames, headings;
   double position_tol = 1e-5, orientation_tol = 1e-5;
 };
 

@@ -162,18 +162,14 @@ class PyPlan {
     return Array(record, {static_cast<std::size_t>(size)}, owner);
   }
 
-  nb::dict solve(const Ints& pose_tasks, const std::vector<bool>& position,
-                 const std::vector<bool>& orientation, const Ints& heading_tasks,
-                 const Ints& com_tasks, double position_tol, double orientation_tol, const Ints& restart_qpos,
+  nb::dict solve(const Ints& frame_tasks, const Ints& heading_tasks, double position_tol,
+                 double orientation_tol, const Ints& restart_qpos,
                  const Doubles& restart_low, const Doubles& restart_high, int restarts,
                  double dt, double damping, std::optional<Doubles> adaptive, int max_iters,
                  double deadline, nb::callable draw) {
     qpik::Goals goals;
-    goals.poses = ints(pose_tasks);
-    goals.position.assign(position.begin(), position.end());
-    goals.orientation.assign(orientation.begin(), orientation.end());
+    goals.frames = ints(frame_tasks);
     goals.headings = ints(heading_tasks);
-    goals.centres = ints(com_tasks);
     goals.position_tol = position_tol, goals.orientation_tol = orientation_tol;
     qpik::Restarts starts{ints(restart_qpos), doubles(restart_low), doubles(restart_high),
                           restarts};

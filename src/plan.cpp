@@ -38,6 +38,15 @@ void TaskKernel::residual(const State& state, double* error, double* scratch, do
   }
 }
 
+// √(Σ e_r²) over the rows r in [first, last) of nonzero cost, in order (tasks.task.weighed_norm).
+double TaskKernel::weighed_norm(const double* error, int first, int last) const {
+  double squares = 0.0;
+  for (int row : kept_) {
+    if (row >= first && row < last) squares += error[row] * error[row];
+  }
+  return std::sqrt(squares);
+}
+
 Plan::Plan(const mjModel* model, mjData* data) : model_(model), data_(data) {}
 
 void Plan::finish() {

@@ -19,21 +19,22 @@ void integrate(const mjModel* model, mjData* data, const double* dq) {
   mj_comPos(model, data);
 }
 
-// Position: ‖e_p‖ of the tasks that weigh it and the ComTasks' weighed rows; orientation: ‖e_R‖ likewise, and |η| of headings.
+// Position: the largest norm of the frame goals' weighed rows 0-2; orientation: of their rows
+// 3-5, and |η| of the headings that weigh it (cost > 0). Rows of cost 0 are free.
 void goal_errors(Plan& plan, const Goals& goals, double* errors, double* scratch) {
   const State state{plan.model(), plan.data(), 0.0};
   double position = 0.0, orientation = 0.0;
-  for (std::size_t i = 0; i < goals.poses.size(); ++i) {
-    plan.task(goals.poses[i]).error(state, scratch);
-    if (goals.position[i]) position = std::fmax(position, std::hypot(scratch[0], scratch[1], scratch[2]));
-    if (goals.orientation[i])
-      orientation = std::fmax(orientation, std::hypot(scratch[3], scratch[4], scratch[5]));
-  }
-  for (int index : goals.centres) {
-    position = std::fmax(position, com_goal_error(plan.task(index), state));
+  for (int index : goals.frames) {
+    TaskKernel& task = plan.task(index);
+    task.error(state, scratch);
+    position = std::fmax(position, task.weighed_norm(scratch, 0, 3));
+    orientation = std::fmax(orientation, task.weighed_norm(scratch, 3, 6));
   }
   for (int index : goals.headings) {
-    orientation = std::fmax(orientation, std::fabs(heading_error(plan.task(index), state)));
+    const TaskKernel& task = plan.task(index);
+    if (task.rows() > 0) {
+      orientation = std::fmax(orientation, std::fabs(heading_error(task, state)));
+    }
   }
   errors[0] = position, errors[1] = orientation;
 }

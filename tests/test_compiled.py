@@ -5,6 +5,7 @@ from __future__ import annotations
 import gc
 import zlib
 from collections.abc import Callable
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -427,6 +428,72 @@ def test_restarts_draw_what_random_configuration_draws(panda: mujoco.MjModel) ->
     assert ours.attempts == theirs.attempts > 1
     assert ours.total_iterations == theirs.total_iterations
     np.testing.assert_allclose(ours.trajectory, theirs.trajectory, rtol=0, atol=1e-9)
+
+
+def test_restarts_draw_inside_joint_ranges_edited_in_place(panda: mujoco.MjModel) -> None:
+    """Before: the core drew restarts from the ranges it cached at the model's first solve,
+    2.2 rad outside the edited ones, and returned such a q; Python drew inside."""
+    target = np.eye(4)
+    target[:3, 3] = [0.9, 0.0, 0.1]  # out of reach: attempts stall and restart
+
+    def solve(task: qpik.PoseTask) -> tuple[qpik.SolveResult, qpik.JointPositionLimit]:
+        task.set_target(target)
+        limit = qpik.JointPositionLimit(panda)  # a limit reads the ranges when it is made
+        config = qpik.Configuration(panda, np.zeros(panda.nq))
+        return qpik.solve(config, [task], [limit], max_iters=200, restarts=3, seed=1), limit
+
+    solve(qpik.PoseTask("ee"))  # the model's restart ranges seen once
+    panda.jnt_range[:] = np.clip(panda.jnt_range, -0.1, 0.1)
+    (ours, limit), (theirs, _) = solve(qpik.PoseTask("ee")), solve(PythonPose("ee"))
+    assert ours.attempts == theirs.attempts > 1
+    np.testing.assert_allclose(ours.trajectory, theirs.trajectory, rtol=0, atol=1e-9)
+    assert max(limit.range_violation(q) for q in ours.trajectory) == 0.0
+
+
+class PythonRelative(qpik.RelativePoseTask):
+    """A subclass: the compiled path leaves it to Python."""
+
+
+@pytest.mark.parametrize("relative", [False, True])
+@pytest.mark.parametrize("free", ["position", "orientation"])
+def test_solve_converges_on_the_axes_a_pose_task_weighs(relative: bool, free: str) -> None:
+    """Before: goal_error counted the free axis too, so solve never converged (both paths).
+    Now the goal is the norms over the weighed components, in Python as in the core."""
+    model = qpik.load_robot("panda")
+    start = qpik.Configuration(model)
+    move = np.eye(4)  # applied on the left: along world axes (link0's, for the relative task)
+    if free == "position":  # far along the free third axis
+        costs: tuple[Any, Any] = ([1.0, 1.0, 0.0], 1.0)
+        move[:3, 3] = [0.02, -0.01, 0.3]
+    else:  # a large turn about the free third axis, a small one about the first
+        costs = (1.0, [1.0, 1.0, 0.0])
+        move[:3, :3] = rotation([0.0, 0.0, 1.0], 0.8) @ rotation([1.0, 0.0, 0.0], 0.1)
+    results = []
+    for compiled_path in (True, False):
+        task: qpik.PoseTask | qpik.RelativePoseTask
+        if relative:
+            task = (qpik.RelativePoseTask if compiled_path else PythonRelative)(
+                "ee", "site", "link0", "body", *costs
+            )
+            task.set_target(move @ task.relative_pose(start))
+        else:
+            task = (qpik.PoseTask if compiled_path else PythonPose)("ee", "site", *costs)
+            task.set_target(move @ start.frame_pose("ee"))
+        config = qpik.Configuration(model)
+        results.append(qpik.solve(config, [task], tol=1e-6, max_iters=100))
+        error, weighed = task.error(config), task.cost > 0
+        position, orientation = task.goal_error(config)
+        assert position == pytest.approx(np.linalg.norm(error[:3][weighed[:3]]), rel=1e-12)
+        assert orientation == pytest.approx(np.linalg.norm(error[3:][weighed[3:]]), rel=1e-12)
+        assert np.abs(error[~weighed]).max() > 0.05  # the free axis was left alone
+    ours, theirs = results
+    assert ours.converged and theirs.converged and ours.iterations == theirs.iterations
+    np.testing.assert_allclose(ours.error_history, theirs.error_history, rtol=0, atol=1e-12)
+
+
+def rotation(axis: list[float], angle: float) -> np.ndarray:
+    """The rotation by ``angle`` [rad] about the unit ``axis``."""
+    return qpik.se3.quaternion_to_rotation([np.cos(angle / 2), *np.sin(angle / 2) * np.array(axis)])
 
 
 def test_the_cores_pose_checks_are_se3_transforms(panda: mujoco.MjModel) -> None:

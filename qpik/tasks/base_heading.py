@@ -194,8 +194,9 @@ class BaseHeadingTask(Task):
 
     def goal_error(self, config: Configuration) -> tuple[float, float]:
         """``(0, |η|)``: the heading error [rad] counts as an orientation error; the base's
-        position is its pose task's goal."""
-        return 0.0, abs(self.polar(config).heading_error)
+        position is its pose task's goal. ``(0, 0)`` at cost 0, which leaves the heading free."""
+        heading = abs(self.polar(config).heading_error)
+        return 0.0, (heading if len(self._rows) else 0.0)
 
     def error(self, config: Configuration) -> np.ndarray:
         polar = self.polar(config)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
@@ -13,7 +12,7 @@ import numpy.typing as npt
 from .._validate import finite_array
 from ..configuration import Configuration
 from ..exceptions import InvalidTarget
-from .task import Task
+from .task import Task, weighed_norm
 
 
 class ComTask(Task):
@@ -56,6 +55,7 @@ class ComTask(Task):
     def __init__(self, cost: npt.ArrayLike = 1.0, gain: float = 1.0, priority: int = 0) -> None:
         super().__init__(cost, gain, 3, priority=priority)
         self._target: np.ndarray | None = None
+        self._goal_rows = tuple(self._rows.tolist())
 
     @property
     def target(self) -> np.ndarray | None:
@@ -80,5 +80,4 @@ class ComTask(Task):
 
     def goal_error(self, config: Configuration) -> tuple[float, float]:
         """The norm [m] of the error on the axes the task weighs, and 0 (no orientation)."""
-        error = self.error(config)
-        return math.sqrt(float(np.sum(error[self._rows] ** 2))), 0.0
+        return weighed_norm(self.error(config), self._goal_rows), 0.0

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
@@ -14,10 +13,53 @@ from .. import se3
 from .._validate import cost_vector, finite_array
 from ..configuration import Configuration, Frame, FrameKind
 from ..exceptions import InvalidParameter, InvalidTarget
-from .task import Residual, Task
+from .task import Residual, Task, weighed_norm
 
 
-class PoseTask(Task):
+class PoseErrorTask(Task):
+    r"""A task whose error is a pose error, position rows 0-2 then orientation rows 3-5
+    (:class:`PoseTask`, :class:`RelativePoseTask`): its costs, what it weighs, its goal error.
+
+    A component of cost 0 is free: the step does not drive it, and :meth:`goal_error` leaves it
+    out. ``position_cost=[1, 1, 0]`` frees the third axis. An orientation component is one of
+    the rotation vector :math:`e_R = \log(R_{target} R^\top) = \theta u`, so
+    ``orientation_cost=[1, 1, 0]`` is met when :math:`u` is the third axis (or
+    :math:`\theta = 0`): the frame may differ from its target by a rotation about that axis
+    alone. The costs are diagonal weights; the goal's norms are unweighted, in [m] and [rad].
+    """
+
+    def __init__(
+        self,
+        position_cost: npt.ArrayLike,
+        orientation_cost: npt.ArrayLike,
+        gain: float,
+        priority: int,
+    ) -> None:
+        position = cost_vector(position_cost, "position_cost", 3)
+        orientation = cost_vector(orientation_cost, "orientation_cost", 3)
+        super().__init__(np.concatenate([position, orientation]), gain, 6, priority=priority)
+        rows = self._rows.tolist()
+        self._position_rows = tuple(row for row in rows if row < 3)
+        self._orientation_rows = tuple(row for row in rows if row >= 3)
+
+    @property
+    def has_position(self) -> bool:
+        """Whether some position component has a cost > 0, read-only (set by the costs)."""
+        return len(self._position_rows) > 0
+
+    @property
+    def has_orientation(self) -> bool:
+        """Whether some orientation component has a cost > 0, read-only (set by the costs)."""
+        return len(self._orientation_rows) > 0
+
+    def goal_error(self, config: Configuration) -> tuple[float, float]:
+        """Norms of the position [m] and orientation [rad] errors over the components the task
+        weighs (:func:`weighed_norm`): 0 for a part it does not weigh at all."""
+        error = self.error(config)
+        return weighed_norm(error, self._position_rows), weighed_norm(error, self._orientation_rows)
+
+
+class PoseTask(PoseErrorTask):
     r"""Drive a frame to a target pose in the world.
 
     Error (desired − current), position then orientation, both in the world frame:
@@ -34,9 +76,10 @@ class PoseTask(Task):
     Args:
         frame: Name of the frame.
         kind: "body", "site" or "geom".
-        position_cost: Weight of the position error [1/m], scalar or ``(3,)``.
+        position_cost: Weight of the position error [1/m], scalar or ``(3,)``; a component of 0
+            is free (:class:`PoseErrorTask`).
         orientation_cost: Weight of the orientation error [1/rad], scalar or ``(3,)``; 0 makes a
-            position-only task.
+            position-only task, a component of 0 frees it.
         gain: Fraction of the error asked for in one step, in (0, 1].
         priority: Level of the task, an int >= 0, 0 the highest.
     """
@@ -81,11 +124,7 @@ class PoseTask(Task):
             raise InvalidParameter(f"kind must be 'body', 'site' or 'geom', got {kind!r}")
         self.frame = frame
         self.kind: FrameKind = kind
-        position = cost_vector(position_cost, "position_cost", 3)
-        orientation = cost_vector(orientation_cost, "orientation_cost", 3)
-        super().__init__(np.concatenate([position, orientation]), gain, 6, priority=priority)
-        self.has_position = bool(np.any(self.cost[:3] > 0.0))
-        self.has_orientation = bool(np.any(self.cost[3:] > 0.0))
+        super().__init__(position_cost, orientation_cost, gain, priority)
         self._transform_target_to_world: np.ndarray | None = None
 
     @property
@@ -112,15 +151,6 @@ class PoseTask(Task):
 
     def error(self, config: Configuration) -> np.ndarray:
         return self._error(config, config.frame(self.frame, self.kind))
-
-    def goal_error(self, config: Configuration) -> tuple[float, float]:
-        """Position [m] and orientation [rad] error norms, on the parts the task weighs (a
-        position-only task has orientation error 0)."""
-        ex, ey, ez, rx, ry, rz = self.error(config).tolist()
-        return (
-            math.hypot(ex, ey, ez) if self.has_position else 0.0,
-            math.hypot(rx, ry, rz) if self.has_orientation else 0.0,
-        )
 
     def jacobian(self, config: Configuration) -> np.ndarray:
         frame = config.frame(self.frame, self.kind)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
@@ -11,14 +10,13 @@ import numpy as np
 import numpy.typing as npt
 
 from .. import se3
-from .._validate import cost_vector
 from ..configuration import Configuration, Frame, FrameKind
 from ..exceptions import InvalidParameter, InvalidTarget
-from .pose import TARGET_KEYS, PoseTask, scenario_target
-from .task import Residual, Task
+from .pose import TARGET_KEYS, PoseErrorTask, PoseTask, scenario_target
+from .task import Residual
 
 
-class RelativePoseTask(Task):
+class RelativePoseTask(PoseErrorTask):
     r"""Drive a frame to a target pose in the coordinates of a root frame; both may move.
 
     With the world poses :math:`(R_f, p_f)` of the frame and :math:`(R_r, p_r)` of the root,
@@ -44,9 +42,10 @@ class RelativePoseTask(Task):
         kind: "body", "site" or "geom".
         root: Name of the frame whose coordinates the target is given in.
         root_kind: "body", "site" or "geom".
-        position_cost: Weight of the position error [1/m], scalar or ``(3,)`` (root axes).
+        position_cost: Weight of the position error [1/m], scalar or ``(3,)`` (root axes); a
+            component of 0 is free (:class:`PoseErrorTask`).
         orientation_cost: Weight of the orientation error [1/rad], scalar or ``(3,)``; 0 makes a
-            position-only task.
+            position-only task, a component of 0 frees it.
         gain: Fraction of the error asked for in one step, in (0, 1].
         priority: Level of the task, an int >= 0, 0 the highest.
     """
@@ -95,11 +94,7 @@ class RelativePoseTask(Task):
                 )
         self.frame, self.kind = frame, kind
         self.root, self.root_kind = root, root_kind
-        position = cost_vector(position_cost, "position_cost", 3)
-        orientation = cost_vector(orientation_cost, "orientation_cost", 3)
-        super().__init__(np.concatenate([position, orientation]), gain, 6, priority=priority)
-        self.has_position = bool(np.any(self.cost[:3] > 0.0))
-        self.has_orientation = bool(np.any(self.cost[3:] > 0.0))
+        super().__init__(position_cost, orientation_cost, gain, priority)
         self._transform_target_to_root: np.ndarray | None = None
 
     @property
@@ -124,14 +119,6 @@ class RelativePoseTask(Task):
 
     def error(self, config: Configuration) -> np.ndarray:
         return self._error(*self._frames(config))
-
-    def goal_error(self, config: Configuration) -> tuple[float, float]:
-        """Position [m] and orientation [rad] error norms, on the parts the task weighs."""
-        ex, ey, ez, rx, ry, rz = self.error(config).tolist()
-        return (
-            math.hypot(ex, ey, ez) if self.has_position else 0.0,
-            math.hypot(rx, ry, rz) if self.has_orientation else 0.0,
-        )
 
     def jacobian(self, config: Configuration) -> np.ndarray:
         frame, root = self._frames(config)

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import abc
 import copy
-from collections.abc import Mapping
+import math
+from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar, NamedTuple, cast
 
 import mujoco
@@ -113,7 +114,9 @@ class Task(ScenarioSchema, abc.ABC):
         """Distance to the task's goal: position [m] and orientation [rad], or None.
 
         :func:`qpik.solve` converges when every task's goal error is within the tolerances.
-        None (the default) marks a task that only shapes the step, such as a posture.
+        None (the default) marks a task that only shapes the step, such as a posture. The
+        built-in goals count only the rows the task weighs (cost > 0): a row of cost 0 is
+        free, the step does not drive it, and the goal does not wait for it.
         """
         return None
 
@@ -136,6 +139,16 @@ class Task(ScenarioSchema, abc.ABC):
             return Residual(jacobian * self._weights[:, None], self._gained * error, error)
         rows = self._rows
         return Residual(jacobian[rows] * self._weights[:, None], self._gained * error[rows], error)
+
+
+def weighed_norm(error: np.ndarray, rows: Sequence[int]) -> float:
+    r""":math:`\sqrt{\sum_{i \in rows} e_i^2}`: the norm of ``error`` over ``rows`` (those a task
+    weighs), summed in order as the compiled core sums it."""
+    values = error.tolist()
+    squares = 0.0
+    for row in rows:
+        squares += values[row] * values[row]
+    return math.sqrt(squares)
 
 
 SCENARIO_TASKS = cast("dict[str, type[Task]]", Task.registry)

@@ -1,6 +1,4 @@
 // ComTask: e = c_target − c(q), c the world body's subtree centre of mass, J = ∂c/∂q.
-#include <cmath>
-
 #include "core.h"
 
 namespace qpik {
@@ -20,14 +18,6 @@ class ComTask final : public TaskKernel {
     mj_jacSubtreeCom(state.model, state.data, jacobian, 0);
   }
 
-  // √(Σ e_i²) over the rows of nonzero cost.
-  double goal_error(const State& state) {
-    double e[3], squares = 0.0;
-    error(state, e);
-    for (int row : kept_) squares += e[row] * e[row];
-    return std::sqrt(squares);
-  }
-
  private:
   double target_[3] = {0, 0, 0};
 };
@@ -40,10 +30,6 @@ std::unique_ptr<TaskKernel> com_task(std::vector<double> cost, double gain) {
 
 void set_com_target(TaskKernel& task, const double* xyz) {
   static_cast<ComTask&>(task).set_target(xyz);
-}
-
-double com_goal_error(TaskKernel& task, const State& state) {
-  return static_cast<ComTask&>(task).goal_error(state);
 }
 
 }  // namespace qpik
