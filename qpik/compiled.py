@@ -369,13 +369,12 @@ class _Plan:
                 core.set_posture_target(index, posture._target)
                 seen[index] = posture._target
         for index, heading in self.headings:
-            goal, only = heading._goal_vector, heading.heading_only
-            last = seen[index]
-            if last is _UNSET or last[0] is not goal or last[1] != only:  # type: ignore[index]
+            goal = heading._goal_vector  # replaced, with heading_only, by set_goal and set_heading
+            if goal is not seen[index]:
                 if goal is None:
                     return False
-                core.set_heading_goal(index, goal, bool(only))
-                seen[index] = (goal, only)
+                core.set_heading_goal(index, goal, heading.heading_only)
+                seen[index] = goal
         for limit, parameters in self.wheels:
             if _wheel_parameters(limit) != parameters:
                 return False

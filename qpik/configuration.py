@@ -179,7 +179,9 @@ class Configuration:
     The configuration owns a ``mujoco.MjData`` (:attr:`data`). Set ``q`` through :meth:`update`
     or :meth:`integrate`, which run the kinematics that poses, Jacobians and tasks read. Writing
     ``config.data.qpos`` directly leaves them stale, and nothing detects it (checking would cost
-    every step): call :meth:`sync` after such a write.
+    every step): call :meth:`sync` after such a write. :attr:`model` and :attr:`data` are
+    read-only (the compiled core holds their pointers): make a new configuration for another
+    model, or a copy for another state.
 
     Each ball and free joint's quaternion in ``q`` is normalised by :meth:`update` (as
     ``mj_integratePos`` and ``mj_kinematics`` treat it), so :attr:`q` always holds unit
@@ -206,13 +208,24 @@ class Configuration:
     ) -> None:
         if q is not None and keyframe is not None:
             raise InvalidParameter("give a start q or a keyframe name, not both")
-        self.model = model
-        self.data = mujoco.MjData(model)
+        self._model = model
+        self._data = mujoco.MjData(model)
         self._frames: dict[tuple[str, str], Frame] = {}
         self._quaternions = quaternion_addresses(model)
         self.update(start_configuration(model, keyframe) if q is None else q)
         self._range_warned: np.ndarray | None = None
         self.warn_outside_ranges(stacklevel=2)
+
+    @property
+    def model(self) -> mujoco.MjModel:
+        """The MuJoCo model, read-only."""
+        return self._model
+
+    @property
+    def data(self) -> mujoco.MjData:
+        """The configuration's ``mujoco.MjData``. The attribute cannot be replaced (the compiled
+        core holds its pointer); its arrays are MuJoCo's (after writing ``qpos``, :meth:`sync`)."""
+        return self._data
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
@@ -225,7 +238,7 @@ class Configuration:
 
     def __copy__(self) -> Configuration:
         copied = Configuration.__new__(Configuration)
-        copied.__setstate__({**self.__getstate__(), "data": copy.copy(self.data)})
+        copied.__setstate__({**self.__getstate__(), "_data": copy.copy(self.data)})
         return copied
 
     def warn_outside_ranges(self, stacklevel: int = 2) -> None:

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import copy
 import gc
+import inspect
+import pickle
+import re
 import zlib
 from collections.abc import Callable
 from typing import Any
@@ -913,3 +917,129 @@ def test_a_changed_collision_setting_rebuilds_the_plan() -> None:
     second = assert_same_step(config, [hand], [margin])
     assert second.problem.inequality is not None and first.problem.inequality is not None
     assert second.problem.inequality.vector[0] != first.problem.inequality.vector[0]
+
+
+def humanoid_scene() -> tuple[qpik.Configuration, list[qpik.Task], list[qpik.Limit]]:
+    model = qpik.load_robot("humanoid")
+    config = qpik.Configuration(model)
+    rng = np.random.default_rng(43)
+    hand = qpik.PoseTask("right_hand", "site", orientation_cost=[1.0, 0.5, 0.0])
+    hand.set_target(near_pose(config, "right_hand", "site", rng, 0.1))
+    other = qpik.RelativePoseTask("left_hand", "site", "torso", "body", gain=0.5)
+    pose = other.relative_pose(config)
+    pose[:3, 3] += [0.03, 0.0, -0.02]
+    other.set_target(pose)
+    com = qpik.ComTask(cost=[1.0, 1.0, 0.0])
+    com.set_target(config.data.subtree_com[0] + [0.02, -0.01, 0.0])
+    tasks = [hand, other, com, qpik.PostureTask(model), qpik.DampingTask(model, cost=1e-3)]
+    margin = qpik.CollisionAvoidanceLimit(model, [(["left_hand"], ["head"])], 0.02, 2.0)
+    limits = [qpik.JointPositionLimit(model, margin=0.01), slow_humanoid(model), margin]
+    return config, tasks, limits
+
+
+def base_scene() -> tuple[qpik.Configuration, list[qpik.Task], list[qpik.Limit]]:
+    model = qpik.load_robot("diffdrive_arm")
+    config = qpik.Configuration(model)
+    heading = qpik.BaseHeadingTask(model)
+    heading.set_goal(1.0, 0.5, 0.2)
+    base = qpik.PoseTask("base", "body", orientation_cost=0.0, gain=0.01)
+    base.set_target(qpik.pose([1.0, 0.5, 0.0]))
+    limits = [qpik.DiffDriveBase(model, max_wheel_speed=3.0), qpik.JointVelocityLimit(model)]
+    return config, [heading, base], limits
+
+
+def chain_scene() -> tuple[qpik.Configuration, list[qpik.Task], list[qpik.Limit]]:
+    model = mujoco.MjModel.from_xml_string(FOUR_BAR)
+    config = qpik.Configuration(model, [0.3, -0.2, 0.1])
+    middle = qpik.PoseTask("mid", orientation_cost=0.0)
+    middle.set_target(near_pose(config, "mid", "site", np.random.default_rng(47), 0.1))
+    return config, [middle], [qpik.EqualityConstraintLimit(model, gain=0.5)]
+
+
+SETTINGS: dict[str, object] = {
+    "frame": "head",  # a site of the humanoid; the others have none: both paths raise alike
+    "kind": "body",
+    "root": "pelvis",
+    "root_kind": "geom",
+    "wheel_radius": 0.2,
+    "track_width": 0.6,
+    "max_wheel_speed": 1.0,
+    "minimum_distance": 0.5,
+    "detection_distance": 0.6,
+    "max_step": 0.01,
+}
+"""The public settings of the built-in tasks and limits that may be replaced, with a new value
+each: a plan is rebuilt when one changes. Everything else they expose is read-only."""
+
+
+def public_state(item: object) -> list[str]:
+    """The public attributes of an object's own state: its properties and instance attributes
+    (not methods, nor class-level settings such as ``scenario_keys``)."""
+    return [
+        name
+        for name in dir(item)
+        if not name.startswith("_")
+        and (isinstance(inspect.getattr_static(item, name), property) or name in vars(item))
+    ]
+
+
+def assert_seen_alike(
+    config: qpik.Configuration, tasks: list[qpik.Task], limits: list[qpik.Limit]
+) -> None:
+    """The compiled step equals the reference, or both raise the same error."""
+    try:
+        step_with(config, tasks, limits, step_options(0.01, 1e-2, "qp", "daqp", None))
+    except qpik.QpikError as error:
+        with pytest.raises(type(error), match=re.escape(str(error))):
+            qpik.step(config, tasks, 0.01, limits)
+        return
+    assert_same_step(config, tasks, limits, conditioned=True)
+
+
+def assert_read_only(owner: str, value: Any) -> None:
+    """An array an object holds cannot be written or made writeable; other values are
+    immutable (MuJoCo's own data excepted)."""
+    if isinstance(value, np.ndarray):
+        with pytest.raises(ValueError, match="read-only"):
+            value[...] = 0.0
+        with pytest.raises(ValueError, match="WRITEABLE"):
+            value.flags.writeable = True
+        return
+    immutable = (tuple, str, int, float, type(None), mujoco.MjModel, mujoco.MjData)
+    assert isinstance(value, immutable), f"{owner} is a mutable {type(value).__name__}"
+
+
+@pytest.mark.parametrize("scene", [humanoid_scene, base_scene, chain_scene])
+def test_no_write_to_a_task_or_limit_makes_the_paths_differ(
+    scene: Callable[[], tuple[qpik.Configuration, list[qpik.Task], list[qpik.Limit]]],
+) -> None:
+    """Before: targets could be made writeable and edited, and cost arrays too; has_orientation,
+    JointVelocityLimit.dofs, a configuration's data and others could be replaced; the compiled
+    plan kept what it had copied (7.8e-6 to 2.4 apart). Every public attribute of every built-in
+    now either refuses the write or is a setting both paths see; copies keep arrays read-only."""
+    config, tasks, limits = scene()
+    assert_seen_alike(config, tasks, limits)  # a plan is built: it must not go stale
+    other_model = mujoco.MjModel.from_xml_string("<mujoco/>")
+    for item in [config, *tasks, *limits]:
+        owner = type(item).__name__
+        for name in public_state(item):
+            value = getattr(item, name)
+            if value is not getattr(item, name):  # a fresh copy on each access: nothing shared
+                continue
+            assert_read_only(f"{owner}.{name}", value)
+            for copied in (copy.copy(item), copy.deepcopy(item), pickle.loads(pickle.dumps(item))):
+                if name != "data":
+                    assert_read_only(f"a copy's {owner}.{name}", getattr(copied, name))
+            if name == "model" and value is None:  # one that serves any model may be given one
+                continue
+            replaced = other_model if name == "model" else value
+            try:
+                setattr(item, name, replaced)
+            except AttributeError:
+                assert name not in SETTINGS, f"{owner}.{name} is a setting"
+                continue
+            assert name in SETTINGS, f"{owner}.{name} can be replaced behind the compiled plan"
+            setattr(item, name, SETTINGS[name])
+            assert_seen_alike(config, tasks, limits)
+            setattr(item, name, value)
+            assert_seen_alike(config, tasks, limits)

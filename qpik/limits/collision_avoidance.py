@@ -66,6 +66,9 @@ class CollisionAvoidanceLimit(Limit):
     parent other than the world (links that meet at a joint), are left out. Capsules and spheres
     suit it best: between boxes the closest points jump from corner to corner.
 
+    ``minimum_distance``, ``detection_distance`` and ``max_step`` may be changed between steps
+    (a compiled plan is rebuilt); the rest is read-only.
+
     Args:
         model: The MuJoCo model.
         pairs: ``[(geoms_a, geoms_b), ...]``, each group a list of geom names or body names (a
@@ -109,8 +112,8 @@ class CollisionAvoidanceLimit(Limit):
                 f"detection_distance must be > 0 and > minimum_distance "
                 f"({self.minimum_distance}), got {self.detection_distance}"
             )
-        self.geom_pairs = _geom_pairs(model, pairs)
-        self.labels = tuple(
+        self._geom_pairs = tuple(_geom_pairs(model, pairs))
+        self._labels = tuple(
             f"{_geom_name(model, a)}–{_geom_name(model, b)}" for a, b in self.geom_pairs
         )
         ids = np.array(self.geom_pairs, dtype=int).reshape(-1, 2)
@@ -120,7 +123,6 @@ class CollisionAvoidanceLimit(Limit):
         radii = model.geom_rbound
         self._bounded = (radii[self._geoms_a] > 0) & (radii[self._geoms_b] > 0)
         self._radii = radii[self._geoms_a] + radii[self._geoms_b]
-        self._model = model
         self._data = mujoco.MjData(model)
         self._fromto = np.empty(6)
         self._linear_a, self._linear_b = np.empty((3, model.nv)), np.empty((3, model.nv))
@@ -130,6 +132,16 @@ class CollisionAvoidanceLimit(Limit):
     def gain(self) -> float:
         """The gain in (0, 1], read-only: make a new limit to change it."""
         return self._gain
+
+    @property
+    def geom_pairs(self) -> tuple[tuple[int, int], ...]:
+        """The pairs of geom indices kept apart, read-only: make a new limit to change them."""
+        return self._geom_pairs
+
+    @property
+    def labels(self) -> tuple[str, ...]:
+        """Each pair's label, ``"GEOM_A–GEOM_B"``, in the order of :attr:`geom_pairs`."""
+        return self._labels
 
     def inequality(self, config: Configuration, dt: float) -> Inequality | None:
         model, data, fromto = config.model, config.data, self._fromto

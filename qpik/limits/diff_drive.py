@@ -9,6 +9,7 @@ import mujoco
 import numpy as np
 import numpy.typing as npt
 
+from .._readonly import read_only
 from .._validate import finite_array, positive
 from ..configuration import Configuration
 from ..exceptions import MissingLimits
@@ -79,6 +80,9 @@ class DiffDriveBase(Limit):
     four inequality rows (both signs, both wheels). :math:`\Delta q = 0` satisfies every row, so
     this limit never makes the QP infeasible.
 
+    ``wheel_radius``, ``track_width`` and ``max_wheel_speed`` may be changed between steps (a
+    compiled plan is rebuilt); the rest is read-only.
+
     Args:
         model: The MuJoCo model.
         x: Name of the slide joint along the world x axis.
@@ -123,8 +127,8 @@ class DiffDriveBase(Limit):
         super().__init__(model)
         self._nq, self._nv = model.nq, model.nv
         base = planar_base_joints(model, x, y, yaw)
-        self.joints = base.joints
-        self.dofs = base.dofs
+        self._joints = read_only(base.joints)
+        self._dofs = read_only(base.dofs)
         self._yaw_qpos = int(base.qpos[2])
         self.wheel_radius = _wheel_parameter(model, wheel_radius, WHEEL_RADIUS)
         self.track_width = _wheel_parameter(model, track_width, TRACK_WIDTH)
@@ -135,6 +139,16 @@ class DiffDriveBase(Limit):
         )
         if self.max_wheel_speed is not None:
             self._wheel_data()  # the wheel-speed rows need the radius and the track width
+
+    @property
+    def joints(self) -> np.ndarray:
+        """The joints ``x, y, yaw`` ``(3,)``, read-only."""
+        return self._joints
+
+    @property
+    def dofs(self) -> np.ndarray:
+        """The tangent indices of ``x, y, yaw`` ``(3,)``, read-only."""
+        return self._dofs
 
     def heading(self, q: npt.ArrayLike) -> float:
         r"""The base's heading :math:`\theta` [rad] in the configuration ``q`` ``(nq,)``."""

@@ -98,7 +98,7 @@ class EqualityConstraintLimit(Limit):
             sites = int(model.eq_objtype[i]) == mujoco.mjtObj.mjOBJ_SITE
             rotation = kind == "weld" and float(model.eq_data[i, 10]) != 0.0
             constraints.append(_Constraint(i, kind, label, sites, rotation))
-        self.constraints = tuple(constraints)
+        self._constraints = tuple(constraints)
         self._labels = tuple(
             f"{c.kind}:{c.name}[{k}]" for c in constraints for k in range(_size(c))
         )
@@ -107,6 +107,11 @@ class EqualityConstraintLimit(Limit):
     def gain(self) -> float:
         """The gain in (0, 1], read-only: make a new limit to change it."""
         return self._gain
+
+    @property
+    def constraints(self) -> tuple[_Constraint, ...]:
+        """The equalities held, each ``(eq_id, kind, name, sites, rotation)``, read-only."""
+        return self._constraints
 
     @property
     def labels(self) -> tuple[str, ...]:

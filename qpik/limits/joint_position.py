@@ -9,6 +9,7 @@ from typing import Any, ClassVar
 import mujoco
 import numpy as np
 
+from .._readonly import read_only
 from .._validate import gain as validate_gain
 from .._validate import positive
 from ..configuration import Configuration
@@ -89,6 +90,9 @@ class JointPositionLimit(Limit):
     Each scalar bound is moved an ulp or two toward zero, so that a step to it ends inside the
     range in floating point too (``q + (q_max - q)`` may round past ``q_max``).
 
+    The ranges are read from ``model.jnt_range`` when the limit is made: after editing them,
+    make a new limit.
+
     Args:
         model: The MuJoCo model; joints whose range is set (``limited``) are bounded.
         gain: Fraction of the distance to a bound allowed in one step, in (0, 1].
@@ -108,7 +112,7 @@ class JointPositionLimit(Limit):
         self._gain = validate_gain(gain)
         self._margin = positive(margin, "margin", allow_zero=True)
         joints = [j for j in scalar_joints(model) if model.jnt_limited[j]]
-        self.joints = np.array(joints, dtype=int)
+        self._joints = read_only(np.array(joints, dtype=int))
         self._qpos = compact_index(model.jnt_qposadr[self.joints])
         scalar_dofs = model.jnt_dofadr[self.joints]
         self._low = model.jnt_range[self.joints, 0].copy()
@@ -120,7 +124,7 @@ class JointPositionLimit(Limit):
             and model.jnt_limited[j]
             and max(model.jnt_range[j]) < math.pi
         ]
-        self.ball_joints = np.array(balls, dtype=int)
+        self._ball_joints = read_only(np.array(balls, dtype=int))
         self._ball_qpos = [int(model.jnt_qposadr[j]) for j in balls]
         self._ball_dofs = [int(model.jnt_dofadr[j]) for j in balls]
         self._ball_max = np.array([max(model.jnt_range[j]) for j in balls])
@@ -152,6 +156,16 @@ class JointPositionLimit(Limit):
         # exceed the exact difference by half an ulp, and q + (q_max - q) then round to one
         # ulp past q_max; x (1 - 2^-52) lies one or two ulps inside x, and q + it cannot.
         self._factor = self._gain * (1.0 - 2.0**-52)
+
+    @property
+    def joints(self) -> np.ndarray:
+        """The limited hinge and slide joints, read-only."""
+        return self._joints
+
+    @property
+    def ball_joints(self) -> np.ndarray:
+        """The limited ball joints (largest angle below π), read-only."""
+        return self._ball_joints
 
     @property
     def gain(self) -> float:

@@ -9,6 +9,7 @@ from typing import Any, ClassVar
 import mujoco
 import numpy as np
 
+from .._readonly import read_only
 from .._validate import positive
 from ..configuration import Configuration
 from ..exceptions import InvalidParameter, MissingLimits
@@ -69,13 +70,25 @@ class JointVelocityLimit(Limit):
                 f"max_velocity must be a number, a mapping of joint names to numbers (a pair "
                 f"(linear, angular) for a free joint), or None; got {max_velocity!r}"
             )
-        self.joints = np.array(sorted(limits), dtype=int)
-        dofs = [model.jnt_dofadr[j] + np.arange(len(limits[j])) for j in self.joints]
-        self.dofs = np.concatenate(dofs) if dofs else np.zeros(0, dtype=int)
-        self._max_velocity = np.array([v for j in self.joints for v in limits[j]], dtype=float)
-        self._max_velocity.flags.writeable = False
+        joints = sorted(limits)
+        dofs = [model.jnt_dofadr[j] + np.arange(len(limits[j])) for j in joints]
+        self._joints = read_only(np.array(joints, dtype=int))
+        self._dof_indices = read_only(np.concatenate(dofs) if dofs else np.zeros(0, dtype=int))
+        self._max_velocity = read_only(
+            np.array([v for j in joints for v in limits[j]], dtype=float)
+        )
         self._dofs = compact_index(self.dofs)
         self._bounds: tuple[float, Bounds] | None = None
+
+    @property
+    def joints(self) -> np.ndarray:
+        """The joints bounded, in model order, read-only."""
+        return self._joints
+
+    @property
+    def dofs(self) -> np.ndarray:
+        """The degrees of freedom bounded, read-only: make a new limit to change them."""
+        return self._dof_indices
 
     @property
     def max_velocity(self) -> np.ndarray:

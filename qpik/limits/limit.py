@@ -8,6 +8,7 @@ from typing import Any, ClassVar, NamedTuple, cast
 import mujoco
 import numpy as np
 
+from .._readonly import ReadOnlyState
 from .._schema import ScenarioSchema, construct
 from ..configuration import Configuration, quiet_configuration
 from ..exceptions import InvalidJoint, MissingLimits
@@ -57,20 +58,20 @@ class Inequality(NamedTuple):
     labels: tuple[str, ...] | None = None
 
 
-class Limit(ScenarioSchema):
+class Limit(ReadOnlyState, ScenarioSchema):
     """A constraint on the step: bounds on some degrees of freedom, equality rows, inequality rows.
 
     A limit implements the kinds it contributes; each of the others gives None, and adds nothing
     to the QP. It is named in the binding-limit report by :attr:`name`, and measures how far a
-    step breaks it with :meth:`violation`.
+    step breaks it with :meth:`violation`. What the built-in limits are made from is read-only,
+    arrays included (:class:`~qpik._readonly.ReadOnlyState`), but for the settings their
+    docstrings say may be changed.
 
     Args:
         model: The MuJoCo model the limit belongs to; :func:`qpik.step` refuses a limit of
             another model than the configuration's. A subclass that does not call this
             constructor has none, and is not checked.
     """
-
-    model: mujoco.MjModel | None = None
 
     registry: ClassVar[dict[str, type]] = {}
 
@@ -83,7 +84,7 @@ class Limit(ScenarioSchema):
         return limit
 
     def __init__(self, model: mujoco.MjModel | None = None) -> None:
-        self.model = model
+        self._model = model
 
     @property
     def name(self) -> str:

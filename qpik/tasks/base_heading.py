@@ -8,6 +8,7 @@ from typing import Any, ClassVar
 import mujoco
 import numpy as np
 
+from .._readonly import read_only
 from .._validate import finite_array, positive, scalar
 from .._validate import gain as validate_gain
 from ..configuration import Configuration
@@ -141,13 +142,29 @@ class BaseHeadingTask(Task):
         super().__init__(cost, total, 1, priority=priority)
         self._blend_radius = positive(blend_radius, "blend_radius")
         base = planar_base_joints(model, x, y, yaw)
-        self.model = model
-        self.dofs = base.dofs
-        self.qpos = base.qpos
+        self._model = model
+        self._dofs = read_only(base.dofs)
+        self._qpos = read_only(base.qpos)
         self._yaw_row = np.zeros((1, model.nv))
         self._yaw_row[0, self.dofs[2]] = 1.0
         self._goal_vector: np.ndarray | None = None
-        self.heading_only = False
+        self._heading_only = False
+
+    @property
+    def dofs(self) -> np.ndarray:
+        """The tangent indices of ``x, y, yaw`` ``(3,)``, read-only."""
+        return self._dofs
+
+    @property
+    def qpos(self) -> np.ndarray:
+        """The ``qpos`` indices of ``x, y, yaw`` ``(3,)``, read-only."""
+        return self._qpos
+
+    @property
+    def heading_only(self) -> bool:
+        """Whether the goal is a plain heading (:meth:`set_heading`), read-only: set by
+        :meth:`set_goal` and :meth:`set_heading`."""
+        return self._heading_only
 
     @property
     def bearing_gain(self) -> float:
@@ -173,7 +190,7 @@ class BaseHeadingTask(Task):
     def set_goal(self, x: float, y: float, theta: float) -> None:
         """Set the goal position ``x, y`` [m] and heading ``theta`` [rad] of the base."""
         self._goal_vector = finite_array([x, y, theta], "goal", (3,))
-        self.heading_only = False
+        self._heading_only = False
 
     def set_heading(self, theta: float) -> None:
         r"""Set a plain heading ``theta`` [rad]: turn the base to it wherever it stands.
@@ -182,7 +199,7 @@ class BaseHeadingTask(Task):
         error :math:`\eta` alone, asked for with the gain :math:`p_2 + p_3`.
         """
         self._goal_vector = finite_array([0.0, 0.0, theta], "heading", (3,))
-        self.heading_only = True
+        self._heading_only = True
 
     def polar(self, config: Configuration) -> PolarCoordinates:
         """The goal's distance, bearing, approach and heading error seen from the base."""

@@ -9,6 +9,7 @@ import mujoco
 import numpy as np
 import numpy.typing as npt
 
+from .._readonly import read_only
 from .._validate import finite_array
 from ..configuration import Configuration
 from ..exceptions import InvalidTarget
@@ -54,8 +55,8 @@ class ComTask(Task):
 
     def __init__(self, cost: npt.ArrayLike = 1.0, gain: float = 1.0, priority: int = 0) -> None:
         super().__init__(cost, gain, 3, priority=priority)
-        self._target: np.ndarray | None = None
         self._goal_rows = tuple(self._rows.tolist())
+        self._target: np.ndarray | None = None
 
     @property
     def target(self) -> np.ndarray | None:
@@ -64,9 +65,7 @@ class ComTask(Task):
 
     def set_target(self, xyz: npt.ArrayLike) -> None:
         """Set the target point ``(3,)`` [m] in the world frame (copied and validated)."""
-        target = finite_array(xyz, "centre-of-mass target", (3,))
-        target.flags.writeable = False
-        self._target = target
+        self._target = read_only(finite_array(xyz, "centre-of-mass target", (3,)))
 
     def error(self, config: Configuration) -> np.ndarray:
         if self._target is None:

@@ -41,7 +41,7 @@ class DampingTask(Task):
         self, model: mujoco.MjModel, cost: npt.ArrayLike = 1e-2, priority: int = 0
     ) -> None:
         super().__init__(cost, 1.0, model.nv, priority=priority)
-        self.model = model
+        self._model = model
         self._identity = np.eye(model.nv)
         self._identity.flags.writeable = False
         self._weighted_identity = self._identity[self._rows] * self._weights[:, None]

@@ -10,6 +10,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .. import se3
+from .._readonly import read_only
 from .._validate import cost_vector, finite_array
 from ..configuration import Configuration, Frame, FrameKind
 from ..exceptions import InvalidParameter, InvalidTarget
@@ -23,7 +24,7 @@ class PoseErrorTask(Task):
     A component of cost 0 is free: the step does not drive it, and :meth:`goal_error` leaves it
     out. ``position_cost=[1, 1, 0]`` frees the third axis. An orientation component is one of
     the rotation vector :math:`e_R = \log(R_{target} R^\top) = \theta u`, so
-    ``orientation_cost=[1, 1, 0]`` is met when :math:`u` is the third axis (or
+    ``orientation_cost=[1, 1, 0]`` is met when :math:`u` lies along the third axis (or
     :math:`\theta = 0`): the frame may differ from its target by a rotation about that axis
     alone. The costs are diagonal weights; the goal's norms are unweighted, in [m] and [rad].
     """
@@ -72,6 +73,9 @@ class PoseTask(PoseErrorTask):
 
     where :math:`J_p, J_\omega` are the frame's world Jacobian rows and :math:`J_r^{-1}` the
     inverse right Jacobian of SO(3), which makes :math:`J` the exact derivative of :math:`-e`.
+
+    ``frame`` and ``kind`` may be changed between steps; the target changes by
+    :meth:`set_target`, and the rest is read-only.
 
     Args:
         frame: Name of the frame.
@@ -140,7 +144,7 @@ class PoseTask(PoseErrorTask):
         z]``, MuJoCo's order) or ``qpik.pose(position, rotation=R)`` with a 3x3 rotation ``R``.
         """
         target, quaternion = se3.transform_and_quaternion(transform_target_to_world, "target")
-        target.flags.writeable = False
+        target = read_only(target)
         self._transform_target_to_world = target
         self._target_position = target[:3, 3]
         self._target_quaternion = quaternion

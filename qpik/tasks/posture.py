@@ -10,6 +10,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .. import se3
+from .._readonly import read_only
 from .._validate import cost_vector, finite_array
 from ..configuration import Configuration, start_configuration
 from ..exceptions import InvalidParameter
@@ -53,6 +54,8 @@ class PostureTask(Task):
         UnknownKeyframe: if the model has no keyframe ``keyframe``.
         InvalidParameter: if a ``(nv,)`` cost weighs a free joint while ``free_joints`` is False.
     """
+
+    _model: mujoco.MjModel
 
     scenario_type = "posture"
     scenario_keys: ClassVar[Mapping[str, Any]] = {
@@ -100,8 +103,8 @@ class PostureTask(Task):
             elif kind == mujoco.mjtJoint.mjJNT_BALL:
                 rotations.append(dof)
         super().__init__(costs, gain, model.nv, priority=priority)
-        self.model = model
-        self.free_joints = bool(free_joints)
+        self._model = model
+        self._free_joints = bool(free_joints)
         self._identity = np.eye(model.nv)
         self._identity.flags.writeable = False
         self._weighted_identity = self._identity[self._rows] * self._weights[:, None]
@@ -111,19 +114,22 @@ class PostureTask(Task):
         self.set_target(start_configuration(model, keyframe))
 
     @property
+    def free_joints(self) -> bool:
+        """Whether free joints are weighed, read-only: make a new task to change it."""
+        return self._free_joints
+
+    @property
     def target(self) -> np.ndarray:
         """The target configuration ``(nq,)``, read-only: change it with :meth:`set_target`."""
         return self._target
 
     def set_target(self, q: npt.ArrayLike) -> None:
         """Set the target configuration ``(nq,)`` (copied and validated)."""
-        target = finite_array(q, "posture target", (self.model.nq,))
-        target.flags.writeable = False
-        self._target = target
+        self._target = read_only(finite_array(q, "posture target", (self._model.nq,)))
 
     def error(self, config: Configuration) -> np.ndarray:
-        error = np.empty(self.model.nv)
-        mujoco.mj_differentiatePos(self.model, error, 1.0, config.data.qpos, self.target)
+        error = np.empty(self._model.nv)
+        mujoco.mj_differentiatePos(self._model, error, 1.0, config.data.qpos, self.target)
         return error
 
     def jacobian(self, config: Configuration) -> np.ndarray:
@@ -132,7 +138,7 @@ class PostureTask(Task):
     def _jacobian(self, error: np.ndarray) -> np.ndarray:
         if not self._rotations:
             return self._identity
-        jacobian = np.eye(self.model.nv)
+        jacobian = np.eye(self._model.nv)
         for dof in self._rotations:
             jacobian[dof : dof + 3, dof : dof + 3] = se3.right_jacobian_inverse(
                 error[dof : dof + 3]

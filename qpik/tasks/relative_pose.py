@@ -10,6 +10,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .. import se3
+from .._readonly import read_only
 from ..configuration import Configuration, Frame, FrameKind
 from ..exceptions import InvalidParameter, InvalidTarget
 from .pose import TARGET_KEYS, PoseErrorTask, PoseTask, scenario_target
@@ -36,6 +37,9 @@ class RelativePoseTask(PoseErrorTask):
     derivative of :math:`-e`: :math:`\dot p = R_r^\top(v_f - v_r - \omega_r \times (p_f -
     p_r))` and :math:`\dot R = [R_r^\top(\omega_f - \omega_r)]_\times R`, so the orientation
     rows are :class:`PoseTask`'s with the relative angular velocity in the root's coordinates.
+
+    ``frame``, ``kind``, ``root`` and ``root_kind`` may be changed between steps; the target
+    changes by :meth:`set_target`, and the rest is read-only.
 
     Args:
         frame: Name of the frame.
@@ -105,9 +109,9 @@ class RelativePoseTask(PoseErrorTask):
     def set_target(self, transform_target_to_root: npt.ArrayLike) -> None:
         """Set the target pose of the frame in the root's coordinates, a 4x4 homogeneous
         transform (copied and validated)."""
-        target = se3.transform(transform_target_to_root, "target")
-        target.flags.writeable = False
-        self._transform_target_to_root = target
+        self._transform_target_to_root = read_only(
+            se3.transform(transform_target_to_root, "target")
+        )
 
     def relative_pose(self, config: Configuration) -> np.ndarray:
         """The frame's pose in the root's coordinates, ``transform_frame_to_root`` (4x4)."""

@@ -12,6 +12,7 @@ import mujoco
 import numpy as np
 import numpy.typing as npt
 
+from .._readonly import ReadOnlyState, read_only
 from .._schema import ScenarioSchema, construct
 from .._validate import cost_vector
 from .._validate import gain as validate_gain
@@ -33,7 +34,7 @@ class Residual(NamedTuple):
     error: np.ndarray
 
 
-class Task(ScenarioSchema, abc.ABC):
+class Task(ReadOnlyState, ScenarioSchema, abc.ABC):
     r"""A task with error :math:`e(q)` (desired − current) and Jacobian :math:`J(q)`, with
     :math:`J \Delta q \approx e` to first order.
 
@@ -44,6 +45,9 @@ class Task(ScenarioSchema, abc.ABC):
     a goal that :func:`qpik.solve` should converge on; the base class weighs them into the step.
     A subclass that sets :attr:`scenario_type` and :attr:`scenario_keys` can be named in scenario
     files (its module must be imported first); :meth:`from_scenario` builds it from a table.
+
+    Cost, gain and priority are read-only, as are the arrays the built-in tasks hold and their
+    copies' (:class:`~qpik._readonly.ReadOnlyState`); a target changes only by ``set_target``.
 
     Args:
         cost: Weights of the error's rows, a scalar or ``(k,)``, each >= 0.
@@ -78,8 +82,7 @@ class Task(ScenarioSchema, abc.ABC):
         priority: int = 0,
     ) -> None:
         self._priority = validate_priority(priority)
-        self._cost = cost_vector(cost, name, size)
-        self._cost.flags.writeable = False
+        self._cost = read_only(cost_vector(cost, name, size))
         self._gain = validate_gain(gain)
         self._rows = np.flatnonzero(self.cost > 0.0)
         self._all_rows = len(self._rows) == size
