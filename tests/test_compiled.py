@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
+import copy
 import gc
+import inspect
+import pickle
+import re
 import zlib
 from collections.abc import Callable
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -427,6 +432,72 @@ def test_restarts_draw_what_random_configuration_draws(panda: mujoco.MjModel) ->
     assert ours.attempts == theirs.attempts > 1
     assert ours.total_iterations == theirs.total_iterations
     np.testing.assert_allclose(ours.trajectory, theirs.trajectory, rtol=0, atol=1e-9)
+
+
+def test_restarts_draw_inside_joint_ranges_edited_in_place(panda: mujoco.MjModel) -> None:
+    """Before: the core drew restarts from the ranges it cached at the model's first solve,
+    2.2 rad outside the edited ones, and returned such a q; Python drew inside."""
+    target = np.eye(4)
+    target[:3, 3] = [0.9, 0.0, 0.1]  # out of reach: attempts stall and restart
+
+    def solve(task: qpik.PoseTask) -> tuple[qpik.SolveResult, qpik.JointPositionLimit]:
+        task.set_target(target)
+        limit = qpik.JointPositionLimit(panda)  # a limit reads the ranges when it is made
+        config = qpik.Configuration(panda, np.zeros(panda.nq))
+        return qpik.solve(config, [task], [limit], max_iters=200, restarts=3, seed=1), limit
+
+    solve(qpik.PoseTask("ee"))  # the model's restart ranges seen once
+    panda.jnt_range[:] = np.clip(panda.jnt_range, -0.1, 0.1)
+    (ours, limit), (theirs, _) = solve(qpik.PoseTask("ee")), solve(PythonPose("ee"))
+    assert ours.attempts == theirs.attempts > 1
+    np.testing.assert_allclose(ours.trajectory, theirs.trajectory, rtol=0, atol=1e-9)
+    assert max(limit.range_violation(q) for q in ours.trajectory) == 0.0
+
+
+class PythonRelative(qpik.RelativePoseTask):
+    """A subclass: the compiled path leaves it to Python."""
+
+
+@pytest.mark.parametrize("relative", [False, True])
+@pytest.mark.parametrize("free", ["position", "orientation"])
+def test_solve_converges_on_the_axes_a_pose_task_weighs(relative: bool, free: str) -> None:
+    """Before: goal_error counted the free axis too, so solve never converged (both paths).
+    Now the goal is the norms over the weighed components, in Python as in the core."""
+    model = qpik.load_robot("panda")
+    start = qpik.Configuration(model)
+    move = np.eye(4)  # applied on the left: along world axes (link0's, for the relative task)
+    if free == "position":  # far along the free third axis
+        costs: tuple[Any, Any] = ([1.0, 1.0, 0.0], 1.0)
+        move[:3, 3] = [0.02, -0.01, 0.3]
+    else:  # a large turn about the free third axis, a small one about the first
+        costs = (1.0, [1.0, 1.0, 0.0])
+        move[:3, :3] = rotation([0.0, 0.0, 1.0], 0.8) @ rotation([1.0, 0.0, 0.0], 0.1)
+    results = []
+    for compiled_path in (True, False):
+        task: qpik.PoseTask | qpik.RelativePoseTask
+        if relative:
+            task = (qpik.RelativePoseTask if compiled_path else PythonRelative)(
+                "ee", "site", "link0", "body", *costs
+            )
+            task.set_target(move @ task.relative_pose(start))
+        else:
+            task = (qpik.PoseTask if compiled_path else PythonPose)("ee", "site", *costs)
+            task.set_target(move @ start.frame_pose("ee"))
+        config = qpik.Configuration(model)
+        results.append(qpik.solve(config, [task], tol=1e-6, max_iters=100))
+        error, weighed = task.error(config), task.cost > 0
+        position, orientation = task.goal_error(config)
+        assert position == pytest.approx(np.linalg.norm(error[:3][weighed[:3]]), rel=1e-12)
+        assert orientation == pytest.approx(np.linalg.norm(error[3:][weighed[3:]]), rel=1e-12)
+        assert np.abs(error[~weighed]).max() > 0.05  # the free axis was left alone
+    ours, theirs = results
+    assert ours.converged and theirs.converged and ours.iterations == theirs.iterations
+    np.testing.assert_allclose(ours.error_history, theirs.error_history, rtol=0, atol=1e-12)
+
+
+def rotation(axis: list[float], angle: float) -> np.ndarray:
+    """The rotation by ``angle`` [rad] about the unit ``axis``."""
+    return qpik.se3.quaternion_to_rotation([np.cos(angle / 2), *np.sin(angle / 2) * np.array(axis)])
 
 
 def test_the_cores_pose_checks_are_se3_transforms(panda: mujoco.MjModel) -> None:
@@ -910,3 +981,129 @@ def test_a_changed_collision_setting_rebuilds_the_plan() -> None:
     second = assert_same_step(config, [hand], [margin])
     assert second.problem.inequality is not None and first.problem.inequality is not None
     assert second.problem.inequality.vector[0] != first.problem.inequality.vector[0]
+
+
+def humanoid_scene() -> tuple[qpik.Configuration, list[qpik.Task], list[qpik.Limit]]:
+    model = qpik.load_robot("humanoid")
+    config = qpik.Configuration(model)
+    rng = np.random.default_rng(43)
+    hand = qpik.PoseTask("right_hand", "site", orientation_cost=[1.0, 0.5, 0.0])
+    hand.set_target(near_pose(config, "right_hand", "site", rng, 0.1))
+    other = qpik.RelativePoseTask("left_hand", "site", "torso", "body", gain=0.5)
+    pose = other.relative_pose(config)
+    pose[:3, 3] += [0.03, 0.0, -0.02]
+    other.set_target(pose)
+    com = qpik.ComTask(cost=[1.0, 1.0, 0.0])
+    com.set_target(config.data.subtree_com[0] + [0.02, -0.01, 0.0])
+    tasks = [hand, other, com, qpik.PostureTask(model), qpik.DampingTask(model, cost=1e-3)]
+    margin = qpik.CollisionAvoidanceLimit(model, [(["left_hand"], ["head"])], 0.02, 2.0)
+    limits = [qpik.JointPositionLimit(model, margin=0.01), slow_humanoid(model), margin]
+    return config, tasks, limits
+
+
+def base_scene() -> tuple[qpik.Configuration, list[qpik.Task], list[qpik.Limit]]:
+    model = qpik.load_robot("diffdrive_arm")
+    config = qpik.Configuration(model)
+    heading = qpik.BaseHeadingTask(model)
+    heading.set_goal(1.0, 0.5, 0.2)
+    base = qpik.PoseTask("base", "body", orientation_cost=0.0, gain=0.01)
+    base.set_target(qpik.pose([1.0, 0.5, 0.0]))
+    limits = [qpik.DiffDriveBase(model, max_wheel_speed=3.0), qpik.JointVelocityLimit(model)]
+    return config, [heading, base], limits
+
+
+def chain_scene() -> tuple[qpik.Configuration, list[qpik.Task], list[qpik.Limit]]:
+    model = mujoco.MjModel.from_xml_string(FOUR_BAR)
+    config = qpik.Configuration(model, [0.3, -0.2, 0.1])
+    middle = qpik.PoseTask("mid", orientation_cost=0.0)
+    middle.set_target(near_pose(config, "mid", "site", np.random.default_rng(47), 0.1))
+    return config, [middle], [qpik.EqualityConstraintLimit(model, gain=0.5)]
+
+
+SETTINGS: dict[str, object] = {
+    "frame": "head",  # a site of the humanoid; the others have none: both paths raise alike
+    "kind": "body",
+    "root": "pelvis",
+    "root_kind": "geom",
+    "wheel_radius": 0.2,
+    "track_width": 0.6,
+    "max_wheel_speed": 1.0,
+    "minimum_distance": 0.5,
+    "detection_distance": 0.6,
+    "max_step": 0.01,
+}
+"""The public settings of the built-in tasks and limits that may be replaced, with a new value
+each: a plan is rebuilt when one changes. Everything else they expose is read-only."""
+
+
+def public_state(item: object) -> list[str]:
+    """The public attributes of an object's own state: its properties and instance attributes
+    (not methods, nor class-level settings such as ``scenario_keys``)."""
+    return [
+        name
+        for name in dir(item)
+        if not name.startswith("_")
+        and (isinstance(inspect.getattr_static(item, name), property) or name in vars(item))
+    ]
+
+
+def assert_seen_alike(
+    config: qpik.Configuration, tasks: list[qpik.Task], limits: list[qpik.Limit]
+) -> None:
+    """The compiled step equals the reference, or both raise the same error."""
+    try:
+        step_with(config, tasks, limits, step_options(0.01, 1e-2, "qp", "daqp", None))
+    except qpik.QpikError as error:
+        with pytest.raises(type(error), match=re.escape(str(error))):
+            qpik.step(config, tasks, 0.01, limits)
+        return
+    assert_same_step(config, tasks, limits, conditioned=True)
+
+
+def assert_read_only(owner: str, value: Any) -> None:
+    """An array an object holds cannot be written or made writeable; other values are
+    immutable (MuJoCo's own data excepted)."""
+    if isinstance(value, np.ndarray):
+        with pytest.raises(ValueError, match="read-only"):
+            value[...] = 0.0
+        with pytest.raises(ValueError, match="WRITEABLE"):
+            value.flags.writeable = True
+        return
+    immutable = (tuple, str, int, float, type(None), mujoco.MjModel, mujoco.MjData)
+    assert isinstance(value, immutable), f"{owner} is a mutable {type(value).__name__}"
+
+
+@pytest.mark.parametrize("scene", [humanoid_scene, base_scene, chain_scene])
+def test_no_write_to_a_task_or_limit_makes_the_paths_differ(
+    scene: Callable[[], tuple[qpik.Configuration, list[qpik.Task], list[qpik.Limit]]],
+) -> None:
+    """Before: targets could be made writeable and edited, and cost arrays too; has_orientation,
+    JointVelocityLimit.dofs, a configuration's data and others could be replaced; the compiled
+    plan kept what it had copied (7.8e-6 to 2.4 apart). Every public attribute of every built-in
+    now either refuses the write or is a setting both paths see; copies keep arrays read-only."""
+    config, tasks, limits = scene()
+    assert_seen_alike(config, tasks, limits)  # a plan is built: it must not go stale
+    other_model = mujoco.MjModel.from_xml_string("<mujoco/>")
+    for item in [config, *tasks, *limits]:
+        owner = type(item).__name__
+        for name in public_state(item):
+            value = getattr(item, name)
+            if value is not getattr(item, name):  # a fresh copy on each access: nothing shared
+                continue
+            assert_read_only(f"{owner}.{name}", value)
+            for copied in (copy.copy(item), copy.deepcopy(item), pickle.loads(pickle.dumps(item))):
+                if name != "data":
+                    assert_read_only(f"a copy's {owner}.{name}", getattr(copied, name))
+            if name == "model" and value is None:  # one that serves any model may be given one
+                continue
+            replaced = other_model if name == "model" else value
+            try:
+                setattr(item, name, replaced)
+            except AttributeError:
+                assert name not in SETTINGS, f"{owner}.{name} is a setting"
+                continue
+            assert name in SETTINGS, f"{owner}.{name} can be replaced behind the compiled plan"
+            setattr(item, name, SETTINGS[name])
+            assert_seen_alike(config, tasks, limits)
+            setattr(item, name, value)
+            assert_seen_alike(config, tasks, limits)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
@@ -10,10 +9,11 @@ import mujoco
 import numpy as np
 import numpy.typing as npt
 
+from .._readonly import read_only
 from .._validate import finite_array
 from ..configuration import Configuration
 from ..exceptions import InvalidTarget
-from .task import Task
+from .task import Task, weighed_norm
 
 
 class ComTask(Task):
@@ -55,6 +55,7 @@ class ComTask(Task):
 
     def __init__(self, cost: npt.ArrayLike = 1.0, gain: float = 1.0, priority: int = 0) -> None:
         super().__init__(cost, gain, 3, priority=priority)
+        self._goal_rows = tuple(self._rows.tolist())
         self._target: np.ndarray | None = None
 
     @property
@@ -64,9 +65,7 @@ class ComTask(Task):
 
     def set_target(self, xyz: npt.ArrayLike) -> None:
         """Set the target point ``(3,)`` [m] in the world frame (copied and validated)."""
-        target = finite_array(xyz, "centre-of-mass target", (3,))
-        target.flags.writeable = False
-        self._target = target
+        self._target = read_only(finite_array(xyz, "centre-of-mass target", (3,)))
 
     def error(self, config: Configuration) -> np.ndarray:
         if self._target is None:
@@ -80,5 +79,4 @@ class ComTask(Task):
 
     def goal_error(self, config: Configuration) -> tuple[float, float]:
         """The norm [m] of the error on the axes the task weighs, and 0 (no orientation)."""
-        error = self.error(config)
-        return math.sqrt(float(np.sum(error[self._rows] ** 2))), 0.0
+        return weighed_norm(self.error(config), self._goal_rows), 0.0

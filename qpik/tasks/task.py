@@ -4,13 +4,15 @@ from __future__ import annotations
 
 import abc
 import copy
-from collections.abc import Mapping
+import math
+from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar, NamedTuple, cast
 
 import mujoco
 import numpy as np
 import numpy.typing as npt
 
+from .._readonly import ReadOnlyState, read_only
 from .._schema import ScenarioSchema, construct
 from .._validate import cost_vector
 from .._validate import gain as validate_gain
@@ -32,7 +34,7 @@ class Residual(NamedTuple):
     error: np.ndarray
 
 
-class Task(ScenarioSchema, abc.ABC):
+class Task(ReadOnlyState, ScenarioSchema, abc.ABC):
     r"""A task with error :math:`e(q)` (desired − current) and Jacobian :math:`J(q)`, with
     :math:`J \Delta q \approx e` to first order.
 
@@ -43,6 +45,9 @@ class Task(ScenarioSchema, abc.ABC):
     a goal that :func:`qpik.solve` should converge on; the base class weighs them into the step.
     A subclass that sets :attr:`scenario_type` and :attr:`scenario_keys` can be named in scenario
     files (its module must be imported first); :meth:`from_scenario` builds it from a table.
+
+    Cost, gain and priority are read-only, as are the arrays the built-in tasks hold and their
+    copies' (:class:`~qpik._readonly.ReadOnlyState`); a target changes only by ``set_target``.
 
     Args:
         cost: Weights of the error's rows, a scalar or ``(k,)``, each >= 0.
@@ -77,8 +82,7 @@ class Task(ScenarioSchema, abc.ABC):
         priority: int = 0,
     ) -> None:
         self._priority = validate_priority(priority)
-        self._cost = cost_vector(cost, name, size)
-        self._cost.flags.writeable = False
+        self._cost = read_only(cost_vector(cost, name, size))
         self._gain = validate_gain(gain)
         self._rows = np.flatnonzero(self.cost > 0.0)
         self._all_rows = len(self._rows) == size
@@ -113,7 +117,9 @@ class Task(ScenarioSchema, abc.ABC):
         """Distance to the task's goal: position [m] and orientation [rad], or None.
 
         :func:`qpik.solve` converges when every task's goal error is within the tolerances.
-        None (the default) marks a task that only shapes the step, such as a posture.
+        None (the default) marks a task that only shapes the step, such as a posture. The
+        built-in goals count only the rows the task weighs (cost > 0): a row of cost 0 is
+        free, the step does not drive it, and the goal does not wait for it.
         """
         return None
 
@@ -136,6 +142,16 @@ class Task(ScenarioSchema, abc.ABC):
             return Residual(jacobian * self._weights[:, None], self._gained * error, error)
         rows = self._rows
         return Residual(jacobian[rows] * self._weights[:, None], self._gained * error[rows], error)
+
+
+def weighed_norm(error: np.ndarray, rows: Sequence[int]) -> float:
+    r""":math:`\sqrt{\sum_{i \in rows} e_i^2}`: the norm of ``error`` over ``rows`` (those a task
+    weighs), summed in order as the compiled core sums it."""
+    values = error.tolist()
+    squares = 0.0
+    for row in rows:
+        squares += values[row] * values[row]
+    return math.sqrt(squares)
 
 
 SCENARIO_TASKS = cast("dict[str, type[Task]]", Task.registry)
