@@ -206,6 +206,11 @@ class Configuration:
     def __init__(
         self, model: mujoco.MjModel, q: npt.ArrayLike | None = None, keyframe: str | None = None
     ) -> None:
+        self._start(model, q, keyframe)
+        self.warn_outside_ranges(stacklevel=2)
+
+    def _start(self, model: mujoco.MjModel, q: npt.ArrayLike | None, keyframe: str | None) -> None:
+        """Everything the constructor does but the range warning."""
         if q is not None and keyframe is not None:
             raise InvalidParameter("give a start q or a keyframe name, not both")
         self._model = model
@@ -214,7 +219,6 @@ class Configuration:
         self._quaternions = quaternion_addresses(model)
         self.update(start_configuration(model, keyframe) if q is None else q)
         self._range_warned: np.ndarray | None = None
-        self.warn_outside_ranges(stacklevel=2)
 
     @property
     def model(self) -> mujoco.MjModel:
@@ -362,7 +366,8 @@ class Configuration:
 
 def quiet_configuration(model: mujoco.MjModel, q: npt.ArrayLike | None = None) -> Configuration:
     """``Configuration(model, q)`` without the :class:`OutsideJointRange` warning, for the
-    configurations qpik builds itself along a run (whose start warned already)."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", OutsideJointRange)
-        return Configuration(model, q)
+    configurations qpik builds itself along a run (whose start warned already). Safe in threads,
+    unlike a ``warnings.catch_warnings`` block, which changes the filters of every thread."""
+    config = Configuration.__new__(Configuration)
+    config._start(model, q, None)
+    return config
