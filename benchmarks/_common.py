@@ -9,6 +9,13 @@ import statistics
 import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+# The soak and the fuzz live in tests/ (which ships in the sdist; benchmarks/ does not), and their
+# benchmarks run the same code at full length: importing this module puts tests/ on the path.
+sys.path.insert(1, str(ROOT / "tests"))
 
 
 def machine() -> str:

@@ -1,16 +1,7 @@
 """Reliability: random valid and broken inputs through the public API, outcomes counted.
 
-Half the trials ("arguments") build a pose task, a posture task, joint position and speed
-limits and one step on a bundled robot, from a random configuration (inside or outside the
-joint ranges), with every argument valid or, in most trials, one argument replaced by junk
-(NaN, infinity, wrong shapes and types, negative or out-of-range numbers, skewed rotations).
-The others draw one of these classes (``trials.py``): "copies" (a deep copy or pickle of the
-configuration must step as the original), "foreign" (a task or limit of another robot, to be
-refused), "malformed" (a custom limit returning NaN or arrays of the wrong shape, to be
-refused), "extreme" (costs 1e-6 to 1e8, damping down to 1e-8, on the arms and the mobile
-base), "zero-DOF" (a model without joints). An accepted call must return a finite step inside
-its bounds and rows that keeps the configuration within its ranges (or brings it no further
-out); a refused one must raise a ``qpik.QpikError`` subclass.
+The trials and what they check are :func:`stress.fuzz` (tests/stress.py and tests/trials.py),
+which the tests run short.
 
     python benchmarks/reliability.py              # 20,000 trials
     python benchmarks/reliability.py --quick      # 1,000 trials
@@ -19,176 +10,22 @@ out); a refused one must raise a ``qpik.QpikError`` subclass.
 from __future__ import annotations
 
 import argparse
-import warnings
-from collections import Counter
-from typing import NamedTuple
 
-import numpy as np
 from _common import machine, progress
-from trials import EXTRA_CLASSES
+from stress import ROBOTS, SOLVERS, fuzz
 
-import qpik
-from qpik.methods import METHODS, SOLVER_OPTIONS
-
-ROBOTS = ("planar_2link", "panda", "ur5e")
-SOLVERS = [s for s in SOLVER_OPTIONS if s in qpik.methods.qpsolvers.available_solvers]
-ARGUMENTS = (
-    "q",
-    "target",
-    "position_cost",
-    "orientation_cost",
-    "gain",
-    "posture_cost",
-    "damping",
-    "dt",
-    "max_velocity",
-    "position_gain",
-)
-
-
-class Report(NamedTuple):
-    trials: int
-    outcomes: Counter[str]
-    broken: Counter[str]
-    violations: int
-    non_finite: int
-
-
-def junk(rng: np.random.Generator, size: int) -> object:
-    choices: list[object] = [
-        None,
-        "fast",
-        float("nan"),
-        float("inf"),
-        -1.0,
-        0.0,
-        2.5,
-        [],
-        np.zeros((2, 2)),
-        np.full(size, np.nan),
-        np.full(size + 1, 0.5),
-        -np.ones(size),
-        True,
-        object(),
-        1e300,
-    ]
-    return choices[rng.integers(len(choices))]
-
-
-def valid(name: str, rng: np.random.Generator, model: object) -> object:
-    if name == "q":
-        return model.qpos0 + rng.uniform(-4, 4, model.nq) * rng.uniform(0, 2)  # type: ignore[attr-defined]
-    if name == "target":
-        pose = np.eye(4)
-        quaternion = rng.normal(size=4)
-        matrix = np.empty(9)
-        qpik.se3.mujoco.mju_quat2Mat(matrix, quaternion / np.linalg.norm(quaternion))
-        pose[:3, :3] = matrix.reshape(3, 3)
-        pose[:3, 3] = rng.uniform(-3, 3, 3)
-        return pose
-    if name in ("gain", "position_gain"):
-        return rng.uniform(0.01, 1.0)
-    if name == "dt":
-        return rng.uniform(1e-4, 0.5)
-    if name == "damping":
-        return "adaptive" if rng.random() < 0.2 else rng.uniform(1e-4, 1.0)
-    if name == "max_velocity":
-        return None if rng.random() < 0.5 else rng.uniform(0.0, 5.0)
-    return rng.uniform(0.0, 5.0)
-
-
-def broken_value(name: str, rng: np.random.Generator, model: object) -> object:
-    if name == "target" and rng.random() < 0.5:
-        skewed = np.asarray(valid("target", rng, model))
-        skewed[:3, :3] *= rng.uniform(0.5, 1.5, 3)
-        return skewed
-    return junk(rng, {"q": model.nq, "target": 4}.get(name, 3))  # type: ignore[attr-defined]
-
-
-def trial(
-    rng: np.random.Generator, models: dict[str, object], outcomes: Counter[str]
-) -> tuple[int, int, str]:
-    name = ROBOTS[rng.integers(len(ROBOTS))]
-    model = models[name]
-    broken = ARGUMENTS[rng.integers(len(ARGUMENTS))] if rng.random() < 0.7 else "none"
-    value = {
-        key: broken_value(key, rng, model) if key == broken else valid(key, rng, model)
-        for key in ARGUMENTS
-    }
-    method = list(METHODS)[rng.integers(len(METHODS))]
-    solver = SOLVERS[rng.integers(len(SOLVERS))]
-    try:
-        with warnings.catch_warnings():  # the fuzz starts outside the ranges on purpose
-            warnings.simplefilter("ignore", qpik.OutsideJointRange)
-            config = qpik.Configuration(model, value["q"])  # type: ignore[arg-type]
-        task = qpik.PoseTask(
-            "ee",
-            "site",
-            value["position_cost"],
-            value["orientation_cost"],
-            value["gain"],  # type: ignore[arg-type]
-        )
-        task.set_target(value["target"])  # type: ignore[arg-type]
-        posture = qpik.PostureTask(model, value["posture_cost"])  # type: ignore[arg-type]
-        position = qpik.JointPositionLimit(model, value["position_gain"])  # type: ignore[arg-type]
-        velocity = qpik.JointVelocityLimit(model, value["max_velocity"])  # type: ignore[arg-type]
-        result = qpik.step(
-            config,
-            [task, posture],
-            value["dt"],
-            limits=[position, velocity],  # type: ignore[arg-type]
-            damping=value["damping"],
-            method=method,
-            solver=solver,  # type: ignore[arg-type]
-        )
-    except qpik.QpikError as error:
-        refused = "valid input refused: " if broken == "none" else ""
-        outcomes[f"{refused}{type(error).__name__}"] += 1
-        return 0, 0, broken
-    except Exception as error:  # counted: it must never happen
-        outcomes[f"not a QpikError: {type(error).__name__}"] += 1
-        return 0, 0, broken
-    outcomes["finite step returned"] += 1
-    if not np.isfinite(result.dq).all():
-        return 0, 1, broken
-    violated = False
-    if method == "qp":
-        before = position.range_violation(config.q)
-        violated = velocity.speed_violation(result.dq, result.dt) > 1e-9
-        config.integrate(result.dq)
-        violated |= position.range_violation(config.q) > before + 1e-9
-    return int(violated), 0, broken
-
-
-def fuzz(trials: int, seed: int = 0, report_progress: bool = False) -> Report:
-    rng = np.random.default_rng(seed)
-    models = {name: qpik.load_robot(name) for name in (*ROBOTS, "diffdrive_arm")}
-    outcomes: Counter[str] = Counter()
-    broken: Counter[str] = Counter()
-    violations = non_finite = 0
-    classes = list(EXTRA_CLASSES)
-    for _ in range(trials):
-        if rng.random() < 0.5:
-            violated, bad, which = trial(rng, models, outcomes)
-        else:
-            which = classes[rng.integers(len(classes))]
-            violated, bad = EXTRA_CLASSES[which](rng, models, outcomes, SOLVERS)
-        violations += violated
-        non_finite += bad
-        broken[which] += 1
-        if report_progress:
-            progress("trials", sum(broken.values()), trials)
-    return Report(trials, outcomes, broken, violations, non_finite)
+from qpik.methods import METHODS
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="1,000 trials")
     args = parser.parse_args()
-    report = fuzz(1_000 if args.quick else 20_000, report_progress=True)
+    trials = 1_000 if args.quick else 20_000
+    report = fuzz(trials, progress=lambda done: progress("trials", done, trials))
     print(
-        f"{report.trials} trials on {', '.join(ROBOTS)} (and diffdrive_arm and a zero-DOF model "
-        f"in the extra classes), methods {', '.join(METHODS)}, "
+        f"{report.trials} trials on {', '.join(ROBOTS)} (and diffdrive_arm and a zero-DOF "
+        f"model in the extra classes), methods {', '.join(METHODS)}, "
         f"backends {', '.join(SOLVERS)}; {machine()}"
     )
     print()

@@ -6,8 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 from helpers import solver_params
-from reliability import fuzz
-from soak import soak
+from stress import fuzz, soak
 
 import qpik
 

@@ -1,4 +1,4 @@
-"""Trial classes of the reliability benchmark beyond broken arguments: each draws one case,
+"""Trial classes of the fuzz (stress.py) beyond broken arguments: each draws one case,
 counts its outcome in ``outcomes`` and returns (silent wrong answers, non-finite values)."""
 
 from __future__ import annotations
