@@ -1,17 +1,24 @@
-"""What the benchmarks share: the machine line and a median-of-repeats timer."""
+"""What the benchmarks share: the machine line, a median-of-repeats timer, and the file each
+full run writes into the docs."""
 
 from __future__ import annotations
 
+import argparse
+import contextlib
 import datetime
+import io
 import os
 import platform
+import shlex
 import statistics
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+GENERATED = ROOT / "docs" / "_generated"
+"""Where a full run writes what it printed, as ``SCRIPT.md``; the guides in docs/ include it."""
 
 # The soak and the fuzz live in tests/ (which ships in the sdist; benchmarks/ does not), and their
 # benchmarks run the same code at full length: importing this module puts tests/ on the path.
@@ -46,3 +53,44 @@ def progress(label: str, done: int, total: int) -> None:
     step = max(total // 10, 1)
     if done % step == 0 or done == total:
         print(f"  {label}: {done}/{total}", file=sys.stderr, flush=True)
+
+
+def add_out_option(parser: argparse.ArgumentParser) -> None:
+    """``--out DIR``: where :func:`written` puts the printed table."""
+    parser.add_argument(
+        "--out",
+        type=Path,
+        metavar="DIR",
+        help="also write what is printed to DIR/SCRIPT.md (default: docs/_generated for a full "
+        "run, which the docs include; nowhere for --quick or a part of the run)",
+    )
+
+
+@contextlib.contextmanager
+def written(script: str, out: Path | None, full: bool) -> Iterator[Callable[..., None]]:
+    """A ``print`` for the run's table: it prints and, once the run has finished, the text it
+    printed goes to ``OUT/SCRIPT.md``, its first line headed by the command. ``out`` defaults to
+    :data:`GENERATED` for a ``full`` run (the one the docs quote) and to nowhere otherwise, so a
+    quick or partial run never replaces the docs' table. What libraries print themselves
+    (osqp's "Polishing not needed") reaches the terminal only."""
+    name = Path(script).stem
+    folder = out if out is not None else GENERATED if full else None
+    printed = io.StringIO()
+
+    def say(*values: object, flush: bool = False) -> None:
+        print(*values, flush=flush)
+        print(*values, file=printed)
+
+    yield say
+    if folder is not None:
+        folder.mkdir(parents=True, exist_ok=True)
+        (folder / f"{name}.md").write_text(f"`{command(name)}`: {printed.getvalue()}")
+
+
+def command(name: str) -> str:
+    """The command line of this run of benchmark ``name``, less its ``--out``."""
+    given = sys.argv[1:]
+    out = [i for i, argument in enumerate(given) if argument == "--out"]
+    dropped = {*out, *(i + 1 for i in out)}
+    kept = [a for i, a in enumerate(given) if i not in dropped and not a.startswith("--out=")]
+    return shlex.join(["python", f"benchmarks/{name}.py", *kept])

@@ -28,7 +28,7 @@ from typing import NamedTuple
 import mink
 import mujoco
 import numpy as np
-from _common import machine, progress
+from _common import add_out_option, machine, progress, written
 
 import qpik
 
@@ -169,32 +169,36 @@ def run_mink(case: Case, steps: int, slow: bool, detection: float | None) -> Out
     return Outcome(min(distances), distances[-1])
 
 
-def main(argv: list[str] | None = None) -> None:
+def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="150 steps a case")
-    steps = 150 if parser.parse_args(argv).quick else 600
-    print(machine())
-    print(
-        f"margin {MARGIN * 1000:.0f} mm, dt {DT} s, {steps} steps a case; speeds: the models' "
-        "limits (humanoid 12 rad/s, panda 2.2-2.6 rad/s) or 2 rad/s on every joint"
-    )
-    print()
-    print("| case | speeds | limit | closest [mm] | final [mm] | below margin [mm] |")
-    print("|---|---|---|---|---|---|")
-    for case in cases():
-        for slow in (False, True):
-            rows = [
-                (f"qpik (detection {DETECTION} m)", run_qpik(case, steps, slow)),
-                ("mink (default detection 0.01 m)", run_mink(case, steps, slow, None)),
-                (f"mink (detection {DETECTION} m)", run_mink(case, steps, slow, DETECTION)),
-            ]
-            for label, outcome in rows:
-                below = max(0.0, MARGIN - outcome.closest) * 1000
-                print(
-                    f"| {case.name} | {'2 rad/s' if slow else 'model'} | {label} | "
-                    f"{outcome.closest * 1000:.2f} | {outcome.final * 1000:.2f} | {below:.2f} |",
-                    flush=True,
-                )
+    add_out_option(parser)
+    args = parser.parse_args()
+    steps = 150 if args.quick else 600
+    with written(__file__, args.out, full=not args.quick) as say:
+        say(machine())
+        say(
+            f"margin {MARGIN * 1000:.0f} mm, dt {DT} s, {steps} steps a case; speeds: the models' "
+            "limits (humanoid 12 rad/s, panda 2.2-2.6 rad/s) or 2 rad/s on every joint"
+        )
+        say()
+        say("| case | speeds | limit | closest [mm] | final [mm] | below margin [mm] |")
+        say("|---|---|---|---|---|---|")
+        for case in cases():
+            for slow in (False, True):
+                rows = [
+                    (f"qpik (detection {DETECTION} m)", run_qpik(case, steps, slow)),
+                    ("mink (default detection 0.01 m)", run_mink(case, steps, slow, None)),
+                    (f"mink (detection {DETECTION} m)", run_mink(case, steps, slow, DETECTION)),
+                ]
+                for label, outcome in rows:
+                    below = max(0.0, MARGIN - outcome.closest) * 1000
+                    speeds = "2 rad/s" if slow else "model"
+                    say(
+                        f"| {case.name} | {speeds} | {label} | {outcome.closest * 1000:.2f} "
+                        f"| {outcome.final * 1000:.2f} | {below:.2f} |",
+                        flush=True,
+                    )
 
 
 if __name__ == "__main__":

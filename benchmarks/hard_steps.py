@@ -16,7 +16,7 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-from _common import machine, progress
+from _common import add_out_option, machine, progress, written
 
 import qpik
 from qpik.solve import random_configuration
@@ -83,20 +83,22 @@ def rates(robot: str, cost: float, damping: float, solver: str, steps: int) -> t
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="20 steps per row")
+    add_out_option(parser)
     args = parser.parse_args()
     steps = 20 if args.quick else 100
-    print(f"{steps} steps per row; {machine()}")
-    print()
-    print("| robot, pose cost, damping | backend | refused | wrong |")
-    print("|---|---|---:|---:|")
-    for k, (robot, cost, damping) in enumerate(ROWS):
-        for solver in SOLVERS:
-            refused, bad = rates(robot, cost, damping, solver, steps)
-            print(
-                f"| {robot}, {cost:g}, {damping:g} | {solver} | {refused:.0%} | {bad:.0%} |",
-                flush=True,
-            )
-        progress("rows", k + 1, len(ROWS))
+    with written(__file__, args.out, full=not args.quick) as say:
+        say(f"{steps} steps per row; {machine()}")
+        say()
+        say("| robot, pose cost, damping | backend | refused | wrong |")
+        say("|---|---|---:|---:|")
+        for k, (robot, cost, damping) in enumerate(ROWS):
+            for solver in SOLVERS:
+                refused, bad = rates(robot, cost, damping, solver, steps)
+                say(
+                    f"| {robot}, {cost:g}, {damping:g} | {solver} | {refused:.0%} | {bad:.0%} |",
+                    flush=True,
+                )
+            progress("rows", k + 1, len(ROWS))
 
 
 if __name__ == "__main__":

@@ -27,7 +27,7 @@ from pathlib import Path
 import mink
 import mujoco
 import numpy as np
-from _common import machine, progress
+from _common import add_out_option, machine, progress, written
 
 import qpik
 from qpik.solve import random_configuration
@@ -112,46 +112,48 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="200 targets per robot")
     parser.add_argument("--targets", type=int, default=None, help="targets per robot")
+    add_out_option(parser)
     args = parser.parse_args()
     count = args.targets or (200 if args.quick else 10_000)
-    print(
-        f"{count} random reachable targets per robot, tol {TOL:g}, "
-        f"budget {BUDGET * 1e3:g} ms; {machine()}"
-    )
-    print()
-    print("| robot | solver | solved | mean time [ms] | time / TRAC-IK |")
-    print("|---|---|---:|---:|---:|")
-    for name in ROBOTS:
-        model = qpik.load_robot(name)
-        check = qpik.Configuration(model)
-        rng = np.random.default_rng(0)
-        samples = [random_configuration(model, rng) for _ in range(count)]
-        targets = []
-        for q in samples:
-            check.update(q)
-            targets.append(check.frame_pose("ee", "site"))
-        seed_q = model.jnt_range.mean(axis=1)
-        solvers = {
-            "qpik.solve": qpik_defaults_solver(model, seed_q),
-            "TRAC-IK": tracik_solver(name, seed_q),
-            "mink loop": mink_solver(model, seed_q),
-        }
-        rows = {}
-        for label, run in solvers.items():
-            solved, elapsed = 0, 0.0
-            for index, target in enumerate(targets):
-                start = time.perf_counter()
-                q = run(target, index)
-                elapsed += time.perf_counter() - start
-                progress(f"{name} {label}", index + 1, count)
-                solved += pose_error(check, q, target) <= TOL and within_limits(model, q)
-            rows[label] = (solved / count, elapsed / count)
-        reference = rows["TRAC-IK"][1]
-        for label, (rate, mean) in rows.items():
-            print(
-                f"| {name} | {label} | {rate * 100:.2f} % | {mean * 1e3:.3f} "
-                f"| {mean / reference:.2f} |"
-            )
+    with written(__file__, args.out, full=not args.quick and args.targets is None) as say:
+        say(
+            f"{count} random reachable targets per robot, tol {TOL:g}, "
+            f"budget {BUDGET * 1e3:g} ms; {machine()}"
+        )
+        say()
+        say("| robot | solver | solved | mean time [ms] | time / TRAC-IK |")
+        say("|---|---|---:|---:|---:|")
+        for name in ROBOTS:
+            model = qpik.load_robot(name)
+            check = qpik.Configuration(model)
+            rng = np.random.default_rng(0)
+            samples = [random_configuration(model, rng) for _ in range(count)]
+            targets = []
+            for q in samples:
+                check.update(q)
+                targets.append(check.frame_pose("ee", "site"))
+            seed_q = model.jnt_range.mean(axis=1)
+            solvers = {
+                "qpik.solve": qpik_defaults_solver(model, seed_q),
+                "TRAC-IK": tracik_solver(name, seed_q),
+                "mink loop": mink_solver(model, seed_q),
+            }
+            rows = {}
+            for label, run in solvers.items():
+                solved, elapsed = 0, 0.0
+                for index, target in enumerate(targets):
+                    start = time.perf_counter()
+                    q = run(target, index)
+                    elapsed += time.perf_counter() - start
+                    progress(f"{name} {label}", index + 1, count)
+                    solved += pose_error(check, q, target) <= TOL and within_limits(model, q)
+                rows[label] = (solved / count, elapsed / count)
+            reference = rows["TRAC-IK"][1]
+            for label, (rate, mean) in rows.items():
+                say(
+                    f"| {name} | {label} | {rate * 100:.2f} % | {mean * 1e3:.3f} "
+                    f"| {mean / reference:.2f} |"
+                )
 
 
 if __name__ == "__main__":

@@ -6,15 +6,18 @@ validation, no diagnostics, no objects. Whatever qpik.step costs above this is t
 API (checked inputs, a Problem and a StepResult per step, limits and tasks as objects); what
 this costs is what Python's per-call overhead leaves for any library.
 
-    python benchmarks/step_floor.py
+    python benchmarks/step_floor.py              # 15 repeats of 1000 steps
+    python benchmarks/step_floor.py --quick      # 3 repeats of 200 steps
 """
 
 from __future__ import annotations
 
+import argparse
+
 import daqp
 import mujoco
 import numpy as np
-from _common import machine, median, per_call_us
+from _common import add_out_option, machine, median, per_call_us, written
 
 import qpik
 from qpik import se3
@@ -83,21 +86,28 @@ def qpik_loop():  # type: ignore[no-untyped-def]
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="3 repeats of 200 steps")
+    add_out_option(parser)
+    args = parser.parse_args()
+    repeats, calls = (3, 200) if args.quick else (15, 1000)
     fused, ours = fused_loop(), qpik_loop()
-    fused(500)
-    ours(500)
+    fused(calls // 2)
+    ours(calls // 2)
     fused_times, qpik_times = [], []
-    for _ in range(15):
-        fused_times.append(per_call_us(fused, 1000))
-        qpik_times.append(per_call_us(ours, 1000))
-    print(
-        f"Panda pose + posture, fixed target, step + integrate, medians of 15 x 1000; {machine()}"
-    )
-    print()
-    print("| loop | [us] |")
-    print("|---|---:|")
-    print(f"| hand-fused floor | {median(fused_times):.1f} |")
-    print(f"| qpik.step + integrate | {median(qpik_times):.1f} |")
+    for _ in range(repeats):
+        fused_times.append(per_call_us(fused, calls))
+        qpik_times.append(per_call_us(ours, calls))
+    with written(__file__, args.out, full=not args.quick) as say:
+        say(
+            "Panda pose + posture, fixed target, step + integrate, "
+            f"medians of {repeats} x {calls}; {machine()}"
+        )
+        say()
+        say("| loop | [us] |")
+        say("|---|---:|")
+        say(f"| hand-fused floor | {median(fused_times):.1f} |")
+        say(f"| qpik.step + integrate | {median(qpik_times):.1f} |")
 
 
 if __name__ == "__main__":

@@ -31,7 +31,7 @@ from pathlib import Path
 import mink
 import mujoco
 import numpy as np
-from _common import machine, median, per_call_us
+from _common import add_out_option, machine, median, per_call_us, written
 
 import qpik
 
@@ -287,6 +287,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="3 repeats of 100 steps")
     parser.add_argument("--profile", action="store_true", help="profile qpik on case (a)")
+    add_out_option(parser)
     args = parser.parse_args()
     if args.profile:
         case = CASES[0]
@@ -298,20 +299,21 @@ def main() -> None:
         pstats.Stats(profiler).sort_stats("tottime").print_stats(20)
         return
     repeats, calls = (3, 100) if args.quick else (15, 500)
-    print(f"step + integrate, median of {repeats} repeats of {calls} steps; {machine()}")
-    versions = f"qpik {qpik.__version__}, mink {version('mink')}, mujoco {mujoco.__version__}"
-    core = "compiled core" if qpik.compiled.AVAILABLE else f"Python ({qpik.compiled.REASON})"
-    print(f"{versions}, daqp {version('daqp')} in both; placo {_placo_version()}; qpik: {core}")
-    print()
-    print("| problem | qpik [us] | mink [us] | placo [us] | qpik/mink | qpik/placo | core [us] |")
-    print("|---|---:|---:|---:|---:|---:|---:|")
-    for case in CASES:
-        ours, theirs, placo, core = measure(case, repeats, calls)
-        assert ours is not None and theirs is not None
-        cells = [f"{ours:.1f}", f"{theirs:.1f}", "-" if placo is None else f"{placo:.1f}"]
-        cells += [f"{ours / theirs:.2f}", "-" if placo is None else f"{ours / placo:.2f}"]
-        cells.append("-" if core is None else f"{core:.1f}")
-        print(f"| {case.name} | {' | '.join(cells)} |")
+    with written(__file__, args.out, full=not args.quick) as say:
+        say(f"step + integrate, median of {repeats} repeats of {calls} steps; {machine()}")
+        versions = f"qpik {qpik.__version__}, mink {version('mink')}, mujoco {mujoco.__version__}"
+        core = "compiled core" if qpik.compiled.AVAILABLE else f"Python ({qpik.compiled.REASON})"
+        say(f"{versions}, daqp {version('daqp')} in both; placo {_placo_version()}; qpik: {core}")
+        say()
+        say("| problem | qpik [us] | mink [us] | placo [us] | qpik/mink | qpik/placo | core [us] |")
+        say("|---|---:|---:|---:|---:|---:|---:|")
+        for case in CASES:
+            ours, theirs, placo, core = measure(case, repeats, calls)
+            assert ours is not None and theirs is not None
+            cells = [f"{ours:.1f}", f"{theirs:.1f}", "-" if placo is None else f"{placo:.1f}"]
+            cells += [f"{ours / theirs:.2f}", "-" if placo is None else f"{ours / placo:.2f}"]
+            cells.append("-" if core is None else f"{core:.1f}")
+            say(f"| {case.name} | {' | '.join(cells)} |")
 
 
 def _placo_version() -> str:

@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 import qpsolvers
-from _common import machine
+from _common import add_out_option, machine, written
 
 import qpik
 from qpik.experiments.scenario import Scenario, load_scenario
@@ -122,6 +122,7 @@ def main() -> None:
     parser.add_argument(
         "--set", nargs="*", default=[], metavar="KEY=VALUE", help="LEVEL_OPTIONS of --solver"
     )
+    add_out_option(parser)
     args = parser.parse_args()
     solvers = [args.solver] if args.solver else SOLVERS
     if args.set:
@@ -129,24 +130,27 @@ def main() -> None:
             parser.error("--set needs --solver")
         changed = {**qpik.methods.LEVEL_OPTIONS.get(args.solver, {}), **parse_settings(args.set)}
         qpik.methods.LEVEL_OPTIONS[args.solver] = changed
-    print(f"{machine()}; LEVEL_OPTIONS: {qpik.methods.LEVEL_OPTIONS}")
-    print()
-    print(
-        "| scenario | backend | run: top end [m] | top max [m] "
-        "| daqp's steps: refused | largest difference | step [ms] |"
-    )
-    print("|---|---|---|---|---|---|---|")
-    for name in [args.scenario] if args.scenario else SCENARIOS:
-        scenario = load_scenario(TASKS / name)
-        if args.quick:
-            scenario = replace(scenario, steps=min(scenario.steps, 30))
-        daqp = replace(scenario, solver="daqp")
-        trajectory = qpik.compare(daqp, ["strict"]).runs[0].trajectory
-        for solver in solvers:
-            on = replace(scenario, solver=solver)
-            with quiet():
-                cells = f"{own_run(on)} | {daqps_steps(on, trajectory)}"
-            print(f"| {name} | {solver} | {cells} |", flush=True)
+    with written(
+        __file__, args.out, full=not (args.quick or args.solver or args.scenario or args.set)
+    ) as say:
+        say(f"{machine()}; LEVEL_OPTIONS: {qpik.methods.LEVEL_OPTIONS}")
+        say()
+        say(
+            "| scenario | backend | run: top end [m] | top max [m] "
+            "| daqp's steps: refused | largest difference | step [ms] |"
+        )
+        say("|---|---|---|---|---|---|---|")
+        for name in [args.scenario] if args.scenario else SCENARIOS:
+            scenario = load_scenario(TASKS / name)
+            if args.quick:
+                scenario = replace(scenario, steps=min(scenario.steps, 30))
+            daqp = replace(scenario, solver="daqp")
+            trajectory = qpik.compare(daqp, ["strict"]).runs[0].trajectory
+            for solver in solvers:
+                on = replace(scenario, solver=solver)
+                with quiet():
+                    cells = f"{own_run(on)} | {daqps_steps(on, trajectory)}"
+                say(f"| {name} | {solver} | {cells} |", flush=True)
 
 
 if __name__ == "__main__":

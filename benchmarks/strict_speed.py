@@ -15,7 +15,7 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable
 
-from _common import machine, median, per_call_us
+from _common import add_out_option, machine, median, per_call_us, written
 
 import qpik
 from qpik.experiments.bundled import find_scenario
@@ -49,29 +49,31 @@ def loop(scenario: Scenario, path: str) -> Callable[[int], None]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="3 repeats of 30 steps")
+    add_out_option(parser)
     args = parser.parse_args()
     repeats, calls = (3, 30) if args.quick else (9, 150)
-    print(f"step + integrate, median of {repeats} repeats of {calls} steps; {machine()}")
-    core = "compiled core" if qpik.compiled.AVAILABLE else f"Python ({qpik.compiled.REASON})"
-    print(f"qpik {qpik.__version__}; qpik.step runs on: {core}")
-    print()
-    header = "| scenario | DOF | levels | compiled [us] | Python [us] | compiled/Python |"
-    print(f"{header} weighted [us] |")
-    print("|---|---:|---:|---:|---:|---:|---:|")
-    for name in SCENARIOS:
-        scenario = load_scenario(find_scenario(name))
-        loops = [loop(scenario, path) for path in ("compiled", "python", "weighted")]
-        for run in loops:
-            run(5)
-        times: list[list[float]] = [[] for _ in loops]
-        for _ in range(repeats):
-            for run, samples in zip(loops, times, strict=True):
-                samples.append(per_call_us(run, calls))
-        ours, python, weighted = (median(samples) for samples in times)
-        levels = len({task.priority for task in scenario.tasks})
-        cells = [str(scenario.model.nv), str(levels), f"{ours:.0f}", f"{python:.0f}"]
-        cells += [f"{ours / python:.3f}", f"{weighted:.0f}"]
-        print(f"| {name} | {' | '.join(cells)} |")
+    with written(__file__, args.out, full=not args.quick) as say:
+        say(f"step + integrate, median of {repeats} repeats of {calls} steps; {machine()}")
+        core = "compiled core" if qpik.compiled.AVAILABLE else f"Python ({qpik.compiled.REASON})"
+        say(f"qpik {qpik.__version__}; qpik.step runs on: {core}")
+        say()
+        header = "| scenario | DOF | levels | compiled [us] | Python [us] | compiled/Python |"
+        say(f"{header} weighted [us] |")
+        say("|---|---:|---:|---:|---:|---:|---:|")
+        for name in SCENARIOS:
+            scenario = load_scenario(find_scenario(name))
+            loops = [loop(scenario, path) for path in ("compiled", "python", "weighted")]
+            for run in loops:
+                run(5)
+            times: list[list[float]] = [[] for _ in loops]
+            for _ in range(repeats):
+                for run, samples in zip(loops, times, strict=True):
+                    samples.append(per_call_us(run, calls))
+            ours, python, weighted = (median(samples) for samples in times)
+            levels = len({task.priority for task in scenario.tasks})
+            cells = [str(scenario.model.nv), str(levels), f"{ours:.0f}", f"{python:.0f}"]
+            cells += [f"{ours / python:.3f}", f"{weighted:.0f}"]
+            say(f"| {name} | {' | '.join(cells)} |")
 
 
 if __name__ == "__main__":
