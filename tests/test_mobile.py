@@ -257,7 +257,11 @@ def first_forward_speed(result: qpik.SolveResult, base: qpik.DiffDriveBase) -> f
 
 @pytest.mark.parametrize(
     "goal",
-    [GOALS["behind left"], GOALS["behind right"], (-1.0, 0.5, 0.5)],  # the README's last
+    [
+        GOALS["behind left"],
+        GOALS["behind right"],
+        (-1.0, 0.5, 0.5),
+    ],  # docs/mobile-bases.md's example
 )
 def test_goal_behind_backs_up_from_the_first_step(goal: tuple[float, float, float]) -> None:
     """With the yaw speed bound binding from the start, the base still backs up at once."""

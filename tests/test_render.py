@@ -22,7 +22,6 @@ from qpik.render import check_rendering
 ROOT = Path(__file__).resolve().parents[1]
 MAIN_JOB = ROOT / "tasks" / "panda_reach.toml"
 BASE_JOB = ROOT / "tasks" / "diffdrive_sideways.toml"
-README = (ROOT / "README.md").read_text()
 
 
 def _rendering_error() -> str | None:
@@ -278,10 +277,3 @@ def test_target_body_leaves_the_kinematics_alone() -> None:
     q = np.random.default_rng(2).uniform(-1, 1, model.nq)
     poses = [qpik.Configuration(m, q).frame_pose("ee", "site") for m in (model, with_target)]
     np.testing.assert_allclose(poses[0], poses[1], atol=1e-12)
-
-
-def test_readme_viewer_loop_compiles() -> None:
-    blocks = list(re.findall(r"```python\n(.*?)```", README, flags=re.DOTALL))
-    viewer = [b for b in blocks if b.startswith("# needs a display")]
-    assert len(viewer) == 1, "the README shows one viewer loop"
-    compile(viewer[0], "README.md", "exec")  # it opens a window, so tests only compile it

@@ -57,7 +57,7 @@ DEFAULTS: dict[str, Any] = {
 
 @dataclass
 class Scenario:
-    """A run read from a scenario file; see the README for the format."""
+    """A run read from a scenario file; ``docs/scenario-files.md`` gives the format."""
 
     path: Path
     description: str

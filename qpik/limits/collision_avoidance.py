@@ -54,7 +54,7 @@ class CollisionAvoidanceLimit(Limit):
     hand up to 8 cm into its head or chest (``benchmarks/collision_margin.py``). Here the row pulls
     the pair back to the margin, and the step rows keep each step's loss small near contact
     whatever the joints' speed limits: the same pulls held a 2 cm margin to 0.67 mm or better
-    (README, "Whole-body IK"). The default :math:`g = 1` holds best: a smaller gain approaches
+    (``docs/whole-body.md``). The default :math:`g = 1` holds best: a smaller gain approaches
     more gently but also restores more slowly, and the loss, not the approach, sets the worst
     distance (0.36 mm below the margin at :math:`g = 0.5` where :math:`g = 1` gave 0.18 mm).
 
