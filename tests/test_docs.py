@@ -160,8 +160,15 @@ def test_readme_opens_with_the_two_set_up_commands() -> None:
     assert first.endswith("qpik run tasks/panda_reach.toml")
     assert 'pip install -e ".[dev]"' in first
     assert second.endswith("pytest")
+
+
+@pytest.mark.skipif(
+    not (ROOT / ".ci").is_dir(), reason=".ci/ is not here (the sdist leaves it out)"
+)
+def test_ci_runs_the_readme_commands_and_builds_the_docs() -> None:
     ci = (ROOT / ".ci" / "run").read_text()
     assert "qpik run tasks/panda_reach.toml" in ci and "pytest" in ci
+    assert "sphinx-build -W --keep-going" in ci and " docs " in ci
 
 
 def test_readme_is_short_and_its_table_is_the_benchmarks() -> None:
