@@ -370,4 +370,5 @@ def quiet_configuration(model: mujoco.MjModel, q: npt.ArrayLike | None = None) -
     unlike a ``warnings.catch_warnings`` block, which changes the filters of every thread."""
     config = Configuration.__new__(Configuration)
     config._start(model, q, None)
+    config._range_warned = config.q  # as if warned: solve() does not warn of it again
     return config
