@@ -191,9 +191,9 @@ class Retry(NamedTuple):
 
     Attributes:
         settings: Backend settings that replace :data:`SOLVER_OPTIONS`' for the retry.
-        regularization: :math:`\epsilon` added to the conditioned Hessian's unit diagonal
-            (only when ``conditioned``),
-            :math:`DHD + \epsilon I`: a relative change of the curvature by :math:`\epsilon`,
+        regularization: :math:`\epsilon` added to the conditioned Hessian's diagonal (only
+            when ``conditioned``), whose largest entry is 1, :math:`DHD / \sigma + \epsilon I`:
+            a relative change of the curvature by :math:`\epsilon`,
             within what double precision resolves when large costs and a small damping
             make :math:`H` numerically singular. The answer is still verified against the
             original QP.
@@ -310,8 +310,8 @@ def _conditioned(
     return Solution(
         solution.dq * scaling.columns,
         solution.status,
-        _rescaled(solution.equality_multipliers, scaling.equality_rows),
-        _rescaled(solution.inequality_multipliers, scaling.inequality_rows),
+        _rescaled(solution.equality_multipliers, scaling.equality_rows, scaling.objective),
+        _rescaled(solution.inequality_multipliers, scaling.inequality_rows, scaling.objective),
     )
 
 
@@ -323,8 +323,10 @@ def _call(program: QuadraticProgram, solver: str, settings: dict[str, Any]) -> S
     return qp_qpsolvers(program, solver, **settings)
 
 
-def _rescaled(values: np.ndarray | None, scale: np.ndarray | None) -> np.ndarray | None:
-    return None if values is None or scale is None else values * scale
+def _rescaled(
+    values: np.ndarray | None, scale: np.ndarray | None, objective: float
+) -> np.ndarray | None:
+    return None if values is None or scale is None else values * (scale * objective)
 
 
 def qp_daqp(problem: Problem | QuadraticProgram, **settings: Any) -> Solution:

@@ -220,6 +220,37 @@ def test_compiled_step_equals_the_reference(robot: str, limits: str) -> None:
         assert binding >= 6, "most of these steps must push against a bound"
 
 
+@pytest.mark.parametrize("levels", [False, True])
+@pytest.mark.parametrize("robot", ["panda", "ur5e"])
+def test_python_answers_every_undamped_step_the_core_answers(robot: str, levels: bool) -> None:
+    # At damping 0 a position-only task leaves H singular, the Panda's flange with H_jj ~ 1e-33:
+    # Python scaled that DOF by 1e16, and refused 43 of 200 steps the core answered (9 of 30 with
+    # levels) as breaking a bound by 1e-8 to 1e3. The minimizer is not unique here, A dq is:
+    # ½‖A (dq − dq*)‖² <= f(dq) − f* for this convex f, so a gap of 5e-13 leaves it 1e-6.
+    model = qpik.load_robot(robot)
+    rng = np.random.default_rng(zlib.crc32(f"undamped {robot} {levels}".encode()))
+    config = qpik.Configuration(model)
+    for _ in range(20):
+        config.update(random_configuration(model, rng))
+        target = near_pose(config, "ee", "site", rng, 0.5)
+        position = qpik.PoseTask("ee", "site", 1.0, 0.0)
+        position.set_target(target)
+        tasks: list[qpik.Task] = [position]
+        if levels:
+            orientation = qpik.PoseTask("ee", "site", 0.0, 1.0, priority=1)
+            orientation.set_target(target)
+            tasks.append(orientation)
+        speed = rng.uniform(0.2, 3.0)
+        limits = [qpik.JointPositionLimit(model), qpik.JointVelocityLimit(model, speed)]
+        assert compiled.plan_for(config, tasks, limits) is not None
+        ours = qpik.step(config, tasks, 0.01, limits, damping=0.0)
+        python = step_with(config, tasks, limits, step_options(0.01, 0.0, "qp", "daqp", None))
+        jacobian = python.problem.jacobian
+        motion = jacobian @ python.dq
+        scale = max(1.0, float(np.abs(motion).max()))
+        np.testing.assert_allclose(jacobian @ ours.dq, motion, rtol=0, atol=1e-6 * scale)
+
+
 def test_fixed_dofs_and_joints_outside_their_ranges(panda: mujoco.MjModel) -> None:
     rng = np.random.default_rng(3)
     config = qpik.Configuration(panda)

@@ -18,8 +18,13 @@ from qpik.tasks.task import Residual
 ZERO_DOF = "<mujoco><worldbody><body><geom size='.1'/><site name='ee'/></body></worldbody></mujoco>"
 
 
-def reach(config: qpik.Configuration, cost: float = 1.0, offset: float = 0.3) -> qpik.PoseTask:
-    task = qpik.PoseTask("ee", "site", cost, cost)
+def reach(
+    config: qpik.Configuration,
+    cost: float = 1.0,
+    offset: float = 0.3,
+    kind: type[qpik.PoseTask] = qpik.PoseTask,
+) -> qpik.PoseTask:
+    task = kind("ee", "site", cost, cost)
     target = config.frame_pose("ee")
     target[:3, 3] += offset
     task.set_target(target)
@@ -194,6 +199,30 @@ def test_daqp_finds_every_feasible_step_at_large_costs_and_small_damping(
             assert np.isfinite(result.dq).all()
 
 
+class PythonPose(qpik.PoseTask):
+    """A subclass: its steps take the Python path."""
+
+
+@pytest.mark.parametrize("cost", [1e16, 1e17, 1e30, 1e100])
+def test_every_pose_cost_the_api_accepts_is_solved(panda: mujoco.MjModel, cost: float) -> None:
+    # From pose cost 1e16 daqp called every one of these steps infeasible (no motion is
+    # feasible): the conditioned variables were 1e16 times the step, beyond its tolerances.
+    rng = np.random.default_rng(0)
+    limits = [qpik.JointPositionLimit(panda), qpik.JointVelocityLimit(panda, 2.0)]
+    for _ in range(10):
+        config = qpik.Configuration(panda, random_q(panda, rng))
+        offset = rng.uniform(-0.3, 0.3)
+        tasks = [reach(config, cost, offset), qpik.PostureTask(panda, 1e-3)]
+        python = [reach(config, cost, offset, PythonPose), tasks[1]]
+        compiled = qpik.step(config, tasks, 0.01, limits=limits).dq
+        np.testing.assert_allclose(
+            qpik.step(config, python, 0.01, limits=limits).dq, compiled, rtol=0.0, atol=1e-9
+        )
+        if "quadprog" in methods.qpsolvers.available_solvers:  # another backend, to 1e-6
+            other = qpik.step(config, python, 0.01, limits=limits, solver="quadprog").dq
+            np.testing.assert_allclose(other, compiled, rtol=0.0, atol=1e-6)
+
+
 def test_a_broken_backend_answer_raises_no_solution_found(
     panda: mujoco.MjModel, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -346,3 +375,32 @@ def test_conditioning_keeps_the_objective_the_feasible_set_and_the_minimizer(
     )
     direct = methods.qp_daqp(program).dq
     np.testing.assert_allclose(scaling.columns * methods.qp_daqp(scaled).dq, direct, atol=1e-9)
+
+
+def test_conditioning_clips_each_columns_scale_and_divides_the_objective() -> None:
+    from qpik.conditioning import COLUMN_SCALES, condition
+
+    rng = np.random.default_rng(5)
+    # curvatures of a pose cost of 1e16, of 1, of round-off, and none
+    jacobian = rng.uniform(0.5, 1.0, (4, 4)) @ np.diag([1e16, 1.0, 1e-16, 0.0])
+    hessian = jacobian.T @ jacobian
+    rows = Inequality(rng.normal(size=(2, 4)), np.array([0.01, 0.02]))
+    program = methods.QuadraticProgram(
+        hessian, rng.normal(size=4), -np.ones(4), np.ones(4), None, rows
+    )
+    scaled, scaling = condition(program)
+    expected = np.clip(1.0 / np.sqrt(hessian.diagonal()[:3]), *COLUMN_SCALES)
+    np.testing.assert_array_equal(scaling.columns, [*expected, COLUMN_SCALES[1]])
+    assert scaling.columns[0] == COLUMN_SCALES[0] and scaling.columns[2] == COLUMN_SCALES[1]
+    assert scaled.hessian.diagonal().max() == pytest.approx(1.0, rel=1e-15)
+    x = rng.normal(size=4)
+    dq = scaling.columns * x
+    value = 0.5 * dq @ hessian @ dq + program.linear @ dq
+    scaled_value = 0.5 * x @ scaled.hessian @ x + scaled.linear @ x
+    np.testing.assert_allclose(scaled_value * scaling.objective, value, rtol=1e-12)
+    np.testing.assert_allclose(scaled.upper * scaling.columns, program.upper, rtol=1e-15)
+    np.testing.assert_allclose(
+        scaled.inequality.matrix @ x - scaled.inequality.vector,
+        scaling.inequality_rows * (rows.matrix @ dq - rows.vector),
+        rtol=1e-12,
+    )
