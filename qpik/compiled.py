@@ -4,7 +4,7 @@
 every task and limit is exactly a built-in class (not a subclass), the method is "qp" and the
 solver "daqp"; otherwise they return None and the caller takes the Python reference path, which
 gives the same numbers (tests hold the two equal to 1e-12; with strict priority levels, whose
-null-space bases come from another SVD, to 1e-9).
+null-space bases come from another SVD, or where both condition an ill-scaled QP, to 1e-9).
 
 A *plan* (the kernels and buffers of one configuration with one list of tasks and limits) is
 built on the first step and reused while the same objects come back; a task's target is copied
@@ -509,8 +509,8 @@ def compiled_step(
     solver: str = "daqp",
 ) -> CompiledStep | None:
     """One step in the core, or None if it cannot take this one (or DAQP's answer fails, or
-    breaks a row): the caller then steps in Python, which also checks the arguments, conditions
-    and retries the QP, and raises its errors. The core takes ``dt`` and
+    breaks a row): the caller then steps in Python, which also checks the arguments, retries
+    the QP, and raises its errors. The core takes ``dt`` and
     ``damping`` only where those checks would pass: a float ``dt`` in
     ``[SMALLEST_DT, LARGEST]``, and a float ``damping`` in ``[0, LARGEST]``, "adaptive" or an
     :class:`AdaptiveDamping`.
@@ -540,7 +540,7 @@ def compiled_step(
     dt = float(dt)
     record = plan.core.step(dt, damping, adaptive)
     if record[plan.exitflag] < 1.0:
-        return None  # Python conditions the problem, retries, and raises if it still fails
+        return None  # Python retries the problem, and raises if it still fails
     return CompiledStep(plan, record, dt)
 
 
@@ -640,7 +640,7 @@ def compiled_solve(
     :func:`qpik.step.random_configuration` does. ``config`` ends at the returned configuration.
 
     A step the core cannot solve, or whose answer breaks a row, sends the whole solve back to
-    Python (``config`` back at its start), which conditions such problems.
+    Python (``config`` back at its start), which retries such problems.
     """
     if method != "qp" or solver != "daqp":
         return None
@@ -678,7 +678,7 @@ def compiled_solve(
         deadline,
         _Draw(seed),
     )
-    if found["exitflag"] < 1:  # Python conditions the problem, retries, and raises if it fails
+    if found["exitflag"] < 1:  # Python retries the problem, and raises if it fails
         config.update(start)
         return None
     return CompiledSolve(plan, found, config.q, dt)

@@ -274,7 +274,8 @@ def _verified(
 
 WELL_SCALED = (1e-6, 1e6)
 """Range of the Hessian's diagonal within which a QP first goes to the backend as it is;
-outside it, or on the retry, conditioned (:func:`qpik.conditioning.condition`)."""
+outside it, or on the retry, conditioned (:func:`qpik.conditioning.condition`). The compiled
+core takes the same decision and conditions the same way (``src/plan.cpp``)."""
 
 EXACT_SOLVERS = ("daqp",)
 """Active-set backends, whose answer solves the KKT system of its final working set and whose

@@ -15,6 +15,44 @@ namespace {
 constexpr double kInfinity = std::numeric_limits<double>::infinity();
 constexpr int kDaqpEqual = 5;  // DAQP's sense of an equality row
 constexpr double kPrimalTolerance = 1e-12;  // methods.SOLVER_OPTIONS["daqp"]["primal_tol"]
+constexpr double kWellScaled[] = {1e-6, 1e6};     // methods.WELL_SCALED
+constexpr double kColumnScales[] = {1e-8, 1e3};   // conditioning.COLUMN_SCALES
+
+// qpik.conditioning.condition on DAQP's arrays, with the same operations in the same order:
+// D_jj = 1/√H_jj clipped into kColumnScales (the largest where H_jj = 0), H ← DHD/σ with
+// σ = max diag(DHD), f ← Df/σ, the bounds over D, and each of the rows (m_i, its bounds) times
+// r_i = 1/max_j |m_ij D_jj|. D goes to columns, r to row_scales; returns σ.
+double condition(int n, int rows, double* hessian, double* linear, double* matrix, double* upper,
+                 double* lower, double* columns, double* row_scales) {
+  for (int j = 0; j < n; ++j) {
+    const double diagonal = hessian[j * n + j];
+    columns[j] = diagonal > 0.0 ? 1.0 / std::sqrt(diagonal) : kColumnScales[1];
+    columns[j] = std::fmin(std::fmax(columns[j], kColumnScales[0]), kColumnScales[1]);
+  }
+  double objective = 0.0;
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < n; ++j) hessian[i * n + j] = hessian[i * n + j] * columns[i] * columns[j];
+    objective = std::fmax(objective, hessian[i * n + i]);
+  }
+  if (objective == 0.0) objective = 1.0;
+  for (int k = 0; k < n * n; ++k) hessian[k] /= objective;
+  for (int j = 0; j < n; ++j) {
+    linear[j] = linear[j] * columns[j] / objective;
+    upper[j] /= columns[j], lower[j] /= columns[j];
+  }
+  for (int r = 0; r < rows; ++r) {
+    double* line = matrix + r * n;
+    double largest = 0.0;
+    for (int j = 0; j < n; ++j) {
+      line[j] *= columns[j];
+      largest = std::fmax(largest, std::fabs(line[j]));
+    }
+    row_scales[r] = largest > 0.0 ? 1.0 / largest : 1.0;
+    for (int j = 0; j < n; ++j) line[j] *= row_scales[r];
+    upper[n + r] *= row_scales[r], lower[n + r] *= row_scales[r];
+  }
+  return objective;
+}
 }  // namespace
 
 TaskKernel::TaskKernel(std::vector<double> cost, double gain, bool regularizer)
@@ -107,6 +145,8 @@ void Plan::finish() {
   goal_rows_.assign(std::max(1, l.rows * nv), 0.0);
   gram_.assign(std::max(1, std::max(l.rows, nv) * std::max(l.rows, nv)), 0.0);
   residual_.assign(std::max(1, l.rows), 0.0);
+  columns_.assign(nv, 0.0);
+  row_scales_.assign(std::max(1, rows_in_z), 0.0);
   if (levels > 1) {
     level_jacobian_.assign(std::max(1, l.rows * nv), 0.0);
     level_target_.assign(std::max(1, l.rows), 0.0);
@@ -294,7 +334,8 @@ void Plan::balance_bounds(double* record, const double* jacobian, const double* 
 }
 
 // H = AᵀA + λ²I, c = −Aᵀb; DAQP with lower ≤ x ≤ upper as simple bounds and the rows
-// [M_eq; M_in] after them; x clipped into the bounds.
+// [M_eq; M_in] after them, conditioned where methods._verified conditions them; x clipped into
+// the bounds.
 int Plan::solve_reduced(const double* jacobian, const double* target, int rows,
                         const double* lower, const double* upper, const double* equality,
                         const double* eq_vector, int neq, const double* inequality,
@@ -323,6 +364,18 @@ int Plan::solve_reduced(const double* jacobian, const double* target, int rows,
     qp_lower_[n + neq + r] = -kInfinity;
     sense_[n + neq + r] = 0;
   }
+  // As methods._verified: the QP as it is where H's diagonal lies in methods.WELL_SCALED, else
+  // conditioned, in x = D⁻¹ dq; then dq = D x, and the multipliers σ/D (bounds), σ r (rows).
+  bool well_scaled = true;
+  for (int j = 0; j < n; ++j) {
+    const double diagonal = hessian[j * n + j];
+    well_scaled = well_scaled && kWellScaled[0] <= diagonal && diagonal <= kWellScaled[1];
+  }
+  double objective = 1.0;
+  if (!well_scaled) {
+    objective = condition(n, constraints, hessian, linear, matrix_.data(), qp_upper_.data(),
+                          qp_lower_.data(), columns_.data(), row_scales_.data());
+  }
   // min ½xᵀHx + cᵀx  s.t.  qp_lower ≤ [x; M x] ≤ qp_upper, the first n rows simple bounds
   DAQPProblem problem{};
   problem.n = n, problem.m = m, problem.ms = n;
@@ -342,9 +395,13 @@ int Plan::solve_reduced(const double* jacobian, const double* target, int rows,
   for (int j = 0; j < n; ++j) {
     if (!std::isfinite(x[j])) return kNonFinite - result.exitflag;
   }
+  if (!well_scaled) {
+    for (int j = 0; j < n; ++j) x[j] *= columns_[j], multipliers[j] *= objective / columns_[j];
+    for (int r = 0; r < constraints; ++r) multipliers[n + r] *= row_scales_[r] * objective;
+  }
   for (int j = 0; j < n; ++j) x[j] = std::fmin(std::fmax(x[j], lower[j]), upper[j]);
   // Every row must hold (qpik.verification's test): |m x − v| (equality), m x − v (inequality)
-  // ≤ 1e-9 max(1, |v|, Σ|m_j x_j|); else the step is unverified and Python conditions it.
+  // ≤ 1e-9 max(1, |v|, Σ|m_j x_j|); else the step is unverified and Python retries it.
   for (int r = 0; r < constraints; ++r) {
     const bool equal = r < neq;
     const double* line = equal ? equality + r * n : inequality + (r - neq) * n;

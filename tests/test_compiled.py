@@ -220,6 +220,41 @@ def test_compiled_step_equals_the_reference(robot: str, limits: str) -> None:
         assert binding >= 6, "most of these steps must push against a bound"
 
 
+CONDITIONED_TOL = 1e-9
+"""How close the compiled step comes to the reference's where both condition the QP (its
+Hessian's diagonal outside :data:`qpik.methods.WELL_SCALED`), relative to the step (or absolute
+below 1): the two give DAQP the same conditioned QP but for the rounding of :math:`H`, and DAQP
+meets its constraints to its primal tolerance, 1e-12, in variables up to
+``qpik.conditioning.COLUMN_SCALES[1]`` = 1e3 times coarser than the step."""
+
+
+@pytest.mark.parametrize("robot", ["panda", "ur5e", "humanoid"])
+def test_ill_scaled_steps_are_conditioned_as_in_python(robot: str) -> None:
+    # Pose cost 1e6 over posture cost 1e-3 spreads H's diagonal over 1e-4 .. 1e13 (cond(H) up to
+    # 1e19): the core solved such QPs as they were while Python conditioned them, and on the
+    # humanoid the two steps differed by up to 0.02 (the width of a speed bound).
+    model = qpik.load_robot(robot)
+    frame = "right_hand" if robot == "humanoid" else "ee"
+    rng = np.random.default_rng(zlib.crc32(f"ill-scaled {robot}".encode()))
+    config = qpik.Configuration(model)
+    limits: list[qpik.Limit] = [qpik.JointPositionLimit(model), qpik.JointVelocityLimit(model, 1.0)]
+    for _ in range(10):
+        q = random_configuration(model, rng)
+        if robot == "humanoid":
+            q[3:7] = [1.0, 0.0, 0.0, 0.0]
+        config.update(q)
+        task = qpik.PoseTask(frame, "site", 1e6, 1e6)
+        task.set_target(near_pose(config, frame, "site", rng, 0.5))
+        tasks: list[qpik.Task] = [task, qpik.PostureTask(model, 1e-3)]
+        assert compiled.plan_for(config, tasks, limits) is not None
+        ours = qpik.step(config, tasks, 0.01, limits)
+        python = step_with(config, tasks, limits, step_options(0.01, 1e-2, "qp", "daqp", None))
+        assert python.problem.hessian.diagonal().max() > methods.WELL_SCALED[1]
+        assert sorted(map(str, ours.active)) == sorted(map(str, python.active))
+        scale = max(1.0, float(np.abs(python.dq).max()))
+        np.testing.assert_allclose(ours.dq, python.dq, rtol=0, atol=CONDITIONED_TOL * scale)
+
+
 @pytest.mark.parametrize("levels", [False, True])
 @pytest.mark.parametrize("robot", ["panda", "ur5e"])
 def test_python_answers_every_undamped_step_the_core_answers(robot: str, levels: bool) -> None:
