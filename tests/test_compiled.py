@@ -248,6 +248,7 @@ def test_ill_scaled_steps_are_conditioned_as_in_python(robot: str) -> None:
         tasks: list[qpik.Task] = [task, qpik.PostureTask(model, 1e-3)]
         assert compiled.plan_for(config, tasks, limits) is not None
         ours = qpik.step(config, tasks, 0.01, limits)
+        assert isinstance(ours.computed, compiled.CompiledStep), "the core must answer it"
         python = step_with(config, tasks, limits, step_options(0.01, 1e-2, "qp", "daqp", None))
         assert python.problem.hessian.diagonal().max() > methods.WELL_SCALED[1]
         assert sorted(map(str, ours.active)) == sorted(map(str, python.active))
@@ -259,9 +260,10 @@ def test_ill_scaled_steps_are_conditioned_as_in_python(robot: str) -> None:
 @pytest.mark.parametrize("robot", ["panda", "ur5e"])
 def test_python_answers_every_undamped_step_the_core_answers(robot: str, levels: bool) -> None:
     # At damping 0 a position-only task leaves H singular, the Panda's flange with H_jj ~ 1e-33:
-    # Python scaled that DOF by 1e16, and refused 43 of 200 steps the core answered (9 of 30 with
-    # levels) as breaking a bound by 1e-8 to 1e3. The minimizer is not unique here, A dq is:
-    # ½‖A (dq − dq*)‖² <= f(dq) − f* for this convex f, so a gap of 5e-13 leaves it 1e-6.
+    # Python scaled that DOF by 1e16 and refused, as breaking a bound by 1e-8 to 5e3, steps the
+    # core answered (93 of 200 on the Panda, 12 of 30 with levels). The minimizer is not unique
+    # here, A dq is: ½‖A (dq − dq*)‖² <= f(dq) − f* for this convex f, so a gap of 5e-13 leaves
+    # it 1e-6.
     model = qpik.load_robot(robot)
     rng = np.random.default_rng(zlib.crc32(f"undamped {robot} {levels}".encode()))
     config = qpik.Configuration(model)
@@ -279,6 +281,7 @@ def test_python_answers_every_undamped_step_the_core_answers(robot: str, levels:
         limits = [qpik.JointPositionLimit(model), qpik.JointVelocityLimit(model, speed)]
         assert compiled.plan_for(config, tasks, limits) is not None
         ours = qpik.step(config, tasks, 0.01, limits, damping=0.0)
+        assert isinstance(ours.computed, compiled.CompiledStep), "the core must answer it"
         python = step_with(config, tasks, limits, step_options(0.01, 0.0, "qp", "daqp", None))
         jacobian = python.problem.jacobian
         motion = jacobian @ python.dq
