@@ -225,6 +225,75 @@ def test_compiled_step_equals_the_reference(robot: str, limits: str) -> None:
         assert binding >= 6, "most of these steps must push against a bound"
 
 
+CONDITIONED_TOL = 1e-9
+"""How close the compiled step comes to the reference's where both condition the QP (its
+Hessian's diagonal outside :data:`qpik.methods.WELL_SCALED`), relative to the step (or absolute
+below 1): the two give DAQP the same conditioned QP but for the rounding of :math:`H`, and DAQP
+meets its constraints to its primal tolerance, 1e-12, in variables up to
+``qpik.conditioning.COLUMN_SCALES[1]`` = 1e3 times coarser than the step."""
+
+
+@pytest.mark.parametrize("robot", ["panda", "ur5e", "humanoid"])
+def test_ill_scaled_steps_are_conditioned_as_in_python(robot: str) -> None:
+    # Pose cost 1e6 over posture cost 1e-3 spreads H's diagonal over 1e-4 .. 1e13 (cond(H) up to
+    # 1e19): the core solved such QPs as they were while Python conditioned them, and on the
+    # humanoid the two steps differed by up to 0.02 (the width of a speed bound).
+    model = qpik.load_robot(robot)
+    frame = "right_hand" if robot == "humanoid" else "ee"
+    rng = np.random.default_rng(zlib.crc32(f"ill-scaled {robot}".encode()))
+    config = qpik.Configuration(model)
+    limits: list[qpik.Limit] = [qpik.JointPositionLimit(model), qpik.JointVelocityLimit(model, 1.0)]
+    for _ in range(10):
+        q = random_configuration(model, rng)
+        if robot == "humanoid":
+            q[3:7] = [1.0, 0.0, 0.0, 0.0]
+        config.update(q)
+        task = qpik.PoseTask(frame, "site", 1e6, 1e6)
+        task.set_target(near_pose(config, frame, "site", rng, 0.5))
+        tasks: list[qpik.Task] = [task, qpik.PostureTask(model, 1e-3)]
+        assert compiled.plan_for(config, tasks, limits) is not None
+        ours = qpik.step(config, tasks, 0.01, limits)
+        assert isinstance(ours.computed, compiled.CompiledStep), "the core must answer it"
+        python = step_with(config, tasks, limits, step_options(0.01, 1e-2, "qp", "daqp", None))
+        assert python.problem.hessian.diagonal().max() > methods.WELL_SCALED[1]
+        assert sorted(map(str, ours.active)) == sorted(map(str, python.active))
+        scale = max(1.0, float(np.abs(python.dq).max()))
+        np.testing.assert_allclose(ours.dq, python.dq, rtol=0, atol=CONDITIONED_TOL * scale)
+
+
+@pytest.mark.parametrize("levels", [False, True])
+@pytest.mark.parametrize("robot", ["panda", "ur5e"])
+def test_python_answers_every_undamped_step_the_core_answers(robot: str, levels: bool) -> None:
+    # At damping 0 a position-only task leaves H singular, the Panda's flange with H_jj ~ 1e-33:
+    # Python scaled that DOF by 1e16 and refused, as breaking a bound by 1e-8 to 5e3, steps the
+    # core answered (93 of 200 on the Panda, 12 of 30 with levels). The minimizer is not unique
+    # here, A dq is: ½‖A (dq − dq*)‖² <= f(dq) − f* for this convex f, so a gap of 5e-13 leaves
+    # it 1e-6.
+    model = qpik.load_robot(robot)
+    rng = np.random.default_rng(zlib.crc32(f"undamped {robot} {levels}".encode()))
+    config = qpik.Configuration(model)
+    for _ in range(20):
+        config.update(random_configuration(model, rng))
+        target = near_pose(config, "ee", "site", rng, 0.5)
+        position = qpik.PoseTask("ee", "site", 1.0, 0.0)
+        position.set_target(target)
+        tasks: list[qpik.Task] = [position]
+        if levels:
+            orientation = qpik.PoseTask("ee", "site", 0.0, 1.0, priority=1)
+            orientation.set_target(target)
+            tasks.append(orientation)
+        speed = rng.uniform(0.2, 3.0)
+        limits = [qpik.JointPositionLimit(model), qpik.JointVelocityLimit(model, speed)]
+        assert compiled.plan_for(config, tasks, limits) is not None
+        ours = qpik.step(config, tasks, 0.01, limits, damping=0.0)
+        assert isinstance(ours.computed, compiled.CompiledStep), "the core must answer it"
+        python = step_with(config, tasks, limits, step_options(0.01, 0.0, "qp", "daqp", None))
+        jacobian = python.problem.jacobian
+        motion = jacobian @ python.dq
+        scale = max(1.0, float(np.abs(motion).max()))
+        np.testing.assert_allclose(jacobian @ ours.dq, motion, rtol=0, atol=1e-6 * scale)
+
+
 def test_fixed_dofs_and_joints_outside_their_ranges(panda: mujoco.MjModel) -> None:
     rng = np.random.default_rng(3)
     config = qpik.Configuration(panda)
