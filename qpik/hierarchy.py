@@ -34,6 +34,17 @@ found no solution (on the floating-base scenario ``tasks/quad_panda_feet_first.t
 
 The compiled core (``src/hierarchy.cpp``) runs these same steps for the built-in tasks and
 limits with daqp, its bases from Eigen's SVD with the rank decisions made here.
+
+What a step determines: any orthonormal :math:`Z` gives the same levels, but not the same
+rounding. With damping each level's minimizer is unique, and it moves with the rounding of the
+levels above by up to that rounding over the smallest singular value of the rows binding it (bound
+rows :math:`Z_i` nearly dependent, 1.9e-5 on ``tasks/humanoid_feet_first.toml``): its steps move
+by up to 1.8e-9 when :math:`Z` is rotated. At damping 0 a level with fewer rows than the freedom
+left to it has a set of minimizers, which share its residual and objective, but the step clipped
+after :data:`MARGIN` depends on which by up to that margin per degree of freedom and level: the
+held residuals by up to 6e-10 there, the step by 4e-9. So the compiled and the Python steps are
+held together to 1e-8 (``tests/test_compiled.py``), and what is unique, each level's objective, to
+what the backends' tolerance leaves (``tests/test_priorities.py``).
 """
 
 from __future__ import annotations
@@ -142,13 +153,18 @@ def free_basis(problem: Problem, rows: np.ndarray) -> np.ndarray:
 
 
 def reduced_problem(
-    problem: Problem, rows: np.ndarray, dq: np.ndarray, basis: np.ndarray
+    problem: Problem,
+    rows: np.ndarray,
+    dq: np.ndarray,
+    basis: np.ndarray,
+    margin: float = MARGIN,
 ) -> Reduced:
     r"""Level ``rows``' QP in :math:`z`, for :math:`\Delta q = dq + Z z`.
 
     Its cost is the level's, :math:`\tfrac12\|A Z z - (b - A\,dq)\|^2 + \tfrac12 \lambda^2
     \|z + Z^\top dq\|^2` (as :math:`\|Z z\| = \|z\|`): the rows :math:`\lambda I` are
-    appended to its Jacobian, and its own damping is 0.
+    appended to its Jacobian, and its own damping is 0. ``margin`` [rad or m] is the slack of the
+    bounds' rows; 0 gives the level's exact problem (the tests check a step's levels on it).
     """
     _, size = basis.shape
     jacobian = problem.jacobian[rows]
@@ -157,7 +173,7 @@ def reduced_problem(
     upper_dofs = np.flatnonzero(long_enough & np.isfinite(problem.upper))
     lower_dofs = np.flatnonzero(long_enough & np.isfinite(problem.lower))
     matrices = [basis[upper_dofs], -basis[lower_dofs]]
-    vectors = [(problem.upper - dq)[upper_dofs] + MARGIN, (dq - problem.lower)[lower_dofs] + MARGIN]
+    vectors = [(problem.upper - dq)[upper_dofs] + margin, (dq - problem.lower)[lower_dofs] + margin]
     if problem.inequality is not None:
         rows_in = problem.inequality
         matrices.insert(0, rows_in.matrix @ basis)

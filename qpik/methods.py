@@ -102,7 +102,7 @@ second; a well-posed step takes it a few tens. Every answer is verified anyway
 """
 
 LEVEL_OPTIONS: dict[str, dict[str, Any]] = {
-    "daqp": {"primal_tol": 1e-10},
+    "daqp": {"eta_prox": 1e-14},
     "proxqp": {
         "eps_abs": 1e-12,
         "eps_rel": 0.0,
@@ -118,8 +118,18 @@ solved in the freedom the higher levels leave, where a bound at which they satur
 with :data:`qpik.hierarchy.MARGIN` of slack, and nearly opposite such rows pin directions of that
 freedom to slivers a few 1e-9 wide.
 
-daqp reached a violation of about 3e-12 there and, held to 1e-12, called such (feasible) levels
-infeasible; the step's overshoot stays below 1e-10 and is clipped.
+daqp keeps :data:`SOLVER_OPTIONS`' ``primal_tol`` of 1e-12 there, as at one level. With 1e-10 it
+stopped with rows broken by up to 1e-11 and its level's objective above the optimum on which
+quadprog, clarabel and daqp held to 1e-12 agree (by 4e-8 of it, on a level of
+``tasks/humanoid_feet_first.toml`` at damping 0), and over that scenario's run its steps moved
+by up to 4.7e-9 when the basis was rotated (1.8e-9 at 1e-12); the floating base's levels that it
+once called infeasible at 1e-12 it now solves (``benchmarks/strict_backends.py``). Its
+``eta_prox`` is 1e-14, not daqp's 1e-6: the stationarity at which its proximal-point
+iterations stop, which it runs where a level's Hessian is singular, as at damping 0 that of
+every level with fewer rows than the freedom left to it. With 1e-6 they stopped short: on the
+humanoid's run at damping 0 the hand's level reached an objective up to 3.1e-7 of it above
+quadprog's and clarabel's on the same level problem, the feet's a residual of 1.8e-7 where
+theirs is below 3e-14, and the compiled and the Python step, both daqp's, parted by up to 0.031.
 
 proxqp (called directly, :func:`qp_proxqp`) needs three changes, each of which, undone, makes it
 refuse steps of ``tasks/quad_panda_feet_first.toml`` or ``tasks/panda_hand_over_elbow.toml``:

@@ -15,6 +15,14 @@ constexpr int kNonFinite = -1000;
 // The exit flag of a DAQP answer that breaks a row beyond the tolerance of qpik.verification.
 constexpr int kUnverified = -2000;
 
+// DAQP's tolerances for one solve: its primal_tol, and its eta_prox, the stationarity at which
+// the proximal-point iterations it runs where the Hessian is singular stop (negative: DAQP's
+// automatic one, 1e-6).
+struct Tolerances {
+  double primal;
+  double prox_stationarity;
+};
+
 // Where a step is evaluated: the model, its data (kinematics current), and the timestep [s].
 struct State {
   const mjModel* model;
@@ -188,11 +196,12 @@ class Plan {
   // The record's QP with the task rows (jacobian, target) given, into the record's dq and
   // multipliers.
   int solve_qp(double* record, const double* jacobian, const double* target, int rows,
-               double primal_tol);
+               const Tolerances& tolerances);
   int solve_reduced(const double* jacobian, const double* target, int rows, const double* lower,
                     const double* upper, const double* equality, const double* eq_vector,
                     int neq, const double* inequality, const double* in_vector, int nin,
-                    int n, double damping, double primal_tol, double* x, double* multipliers);
+                    int n, double damping, const Tolerances& tolerances, double* x,
+                    double* multipliers);
   // The bounds' multipliers that balance the gradient of the QP with task rows (jacobian,
   // target) at the record's dq and row multipliers: at every DOF, or only at the fixed ones.
   void balance_bounds(double* record, const double* jacobian, const double* target, int rows,

@@ -16,9 +16,10 @@ namespace qpik {
 namespace {
 
 constexpr double kInfinity = std::numeric_limits<double>::infinity();
-constexpr double kLevelTolerance = 1e-10;  // methods.LEVEL_OPTIONS["daqp"]["primal_tol"]
-constexpr double kMargin = 1e-9;           // hierarchy.MARGIN
-constexpr double kRankTolerance = 1e-10;   // hierarchy.RANK_TOLERANCE
+// methods.SOLVER_OPTIONS["daqp"]["primal_tol"], methods.LEVEL_OPTIONS["daqp"]["eta_prox"]
+constexpr Tolerances kLevelTolerances{1e-12, 1e-14};
+constexpr double kMargin = 1e-9;          // hierarchy.MARGIN
+constexpr double kRankTolerance = 1e-10;  // hierarchy.RANK_TOLERANCE
 
 // How many singular values (in decreasing order) exceed kRankTolerance × scale.
 int rank_above(const Eigen::VectorXd& values, double scale) {
@@ -32,7 +33,7 @@ int rank_above(const Eigen::VectorXd& values, double scale) {
 int Plan::solve_levels(double* record) {
   int rows = gather_levels(record, 0, 1);
   int exitflag =
-      solve_qp(record, level_jacobian_.data(), level_target_.data(), rows, kLevelTolerance);
+      solve_qp(record, level_jacobian_.data(), level_target_.data(), rows, kLevelTolerances);
   if (exitflag < 1) return exitflag;
   bool below_top = false;
   for (int k = 1; k < levels(); ++k) {
@@ -176,7 +177,7 @@ int Plan::solve_reduced_level(double* record, int level, int size) {
   const double* equality = reduced_rows_.data();
   const int exitflag = solve_reduced(
       jacobian, target, rows + size, z_lower, z_upper, equality, reduced_vectors_.data(), neq,
-      equality + neq * size, reduced_vectors_.data() + neq, rows_in, size, 0.0, kLevelTolerance,
+      equality + neq * size, reduced_vectors_.data() + neq, rows_in, size, 0.0, kLevelTolerances,
       z_.data(), lam_.data());
   if (exitflag < 1) return exitflag;
 

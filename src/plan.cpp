@@ -14,7 +14,7 @@ namespace qpik {
 namespace {
 constexpr double kInfinity = std::numeric_limits<double>::infinity();
 constexpr int kDaqpEqual = 5;  // DAQP's sense of an equality row
-constexpr double kPrimalTolerance = 1e-12;  // methods.SOLVER_OPTIONS["daqp"]["primal_tol"]
+constexpr Tolerances kStepTolerances{1e-12, DAQP_DEFAULT_ETA};  // methods.SOLVER_OPTIONS["daqp"]
 }  // namespace
 
 TaskKernel::TaskKernel(std::vector<double> cost, double gain, bool regularizer)
@@ -131,7 +131,7 @@ int Plan::step(double dt, double damping, const double* adaptive, double* record
   const Layout& l = layout_;
   const int exitflag = levels() > 1 ? solve_levels(record)
                                     : solve_qp(record, record + l.jacobian, record + l.target,
-                                               l.rows, kPrimalTolerance);
+                                               l.rows, kStepTolerances);
   record[layout_.exitflag] = exitflag;
   return exitflag;
 }
@@ -204,7 +204,7 @@ void Plan::assemble(const State& state, double damping, const double* adaptive,
 // Fixed DOFs (lower == upper) are eliminated: x_fixed = lower, and the rest is solved with
 // b − A_fixed x_fixed and v − M_fixed x_fixed as right-hand sides.
 int Plan::solve_qp(double* record, const double* jacobian, const double* target, int rows,
-                   double primal_tol) {
+                   const Tolerances& tolerances) {
   const Layout& l = layout_;
   const int nv = l.nv, neq = l.equalities;
   const int nin = static_cast<int>(record[l.in_count]);
@@ -222,7 +222,7 @@ int Plan::solve_qp(double* record, const double* jacobian, const double* target,
   }
   if (n == nv) {
     return solve_reduced(jacobian, target, rows, lower, upper, eq, record + l.eq_vector, neq, in,
-                         record + l.in_vector, nin, nv, damping, primal_tol, dq, multipliers);
+                         record + l.in_vector, nin, nv, damping, tolerances, dq, multipliers);
   }
   mju_copy(dq, lower, nv);
   mju_zero(multipliers, nv + neq + nin);
@@ -252,7 +252,7 @@ int Plan::solve_qp(double* record, const double* jacobian, const double* target,
     exitflag = solve_reduced(free_jacobian_.data(), free_target_.data(), rows, free_lower_.data(),
                              free_upper_.data(), free_rows_.data(), free_vectors_.data(), neq,
                              free_rows_.data() + neq * n, free_vectors_.data() + neq, nin, n,
-                             damping, primal_tol, x_.data(), lam_.data());
+                             damping, tolerances, x_.data(), lam_.data());
     if (exitflag < 1) return exitflag;
     for (int k = 0; k < n; ++k) {
       dq[free_[k]] = x_[k];
@@ -299,7 +299,7 @@ int Plan::solve_reduced(const double* jacobian, const double* target, int rows,
                         const double* lower, const double* upper, const double* equality,
                         const double* eq_vector, int neq, const double* inequality,
                         const double* in_vector, int nin, int n, double damping,
-                        double primal_tol, double* x, double* multipliers) {
+                        const Tolerances& tolerances, double* x, double* multipliers) {
   double* hessian = hessian_.data();
   double* linear = linear_.data();
   mju_mulMatTMat(hessian, jacobian, jacobian, rows, n, n);
@@ -332,7 +332,8 @@ int Plan::solve_reduced(const double* jacobian, const double* target, int rows,
   problem.sense = sense_.data();
   DAQPSettings settings;
   daqp_default_settings(&settings);
-  settings.primal_tol = primal_tol;
+  settings.primal_tol = tolerances.primal;
+  settings.eta_prox = tolerances.prox_stationarity;
   DAQPResult result{x, multipliers, 0, 0, 0, 0, 0, 0, 0};
   {
     Arena::Scope scope(arena_);

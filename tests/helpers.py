@@ -1,6 +1,9 @@
-"""Helpers the tests share: random configurations, finite differences, the QP backends to test."""
+"""Helpers the tests share: random configurations, finite differences, the QP backends to test,
+scenario runs."""
 
 from __future__ import annotations
+
+import dataclasses
 
 import mujoco
 import numpy as np
@@ -8,8 +11,12 @@ import pytest
 import qpsolvers
 
 import qpik
+from qpik.experiments.scenario import Scenario, load_scenario
 
 ROBOTS = ("planar_2link", "panda", "ur5e")
+HUMANOID_STEPS = 40
+"""Steps of ``tasks/humanoid_feet_first.toml``'s run (37 DOF, three levels, speed limits that
+saturate) on which the tests of its strict levels solve each level again with other backends."""
 SOLVERS = ("daqp", "osqp", "clarabel", "proxqp", "quadprog")
 
 
@@ -48,3 +55,12 @@ def finite_difference(task: qpik.Task, config: qpik.Configuration, v: np.ndarray
         errors.append(task.error(config))
     config.update(q)
     return -(errors[0] - errors[1]) / (2 * eps)
+
+
+def scenario_run(name: str, steps: int | None = None) -> tuple[Scenario, np.ndarray]:
+    """A bundled scenario (``tasks/NAME.toml``) and the configurations of its run's first
+    ``steps`` steps (all of them by default), ``(steps + 1, nq)``, the start first."""
+    scenario = load_scenario(name)
+    if steps is not None:
+        scenario = dataclasses.replace(scenario, steps=steps)
+    return scenario, scenario.run().trajectory

@@ -9,6 +9,7 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 import pytest
+from helpers import scenario_run
 from test_equality import FOUR_BAR, TWO_ARMS, random_two_arms_q
 
 import qpik
@@ -492,11 +493,14 @@ def test_daqp_solves_in_the_plans_arena(robot: str, levels: bool) -> None:
     assert plan.core.daqp_heap_allocations() == 0, "DAQP's workspace must fit its arena"
 
 
-STRICT_TOL = 1e-9
+STRICT_TOL = 1e-8
 """How close the compiled strict step comes to the reference's, relative to the step (or
-absolute below 1): each level below the top is solved in a null-space basis of its own, from
-Eigen's SVD in the core and LAPACK's in numpy; any orthonormal basis gives the same step, up to
-the rounding of each level's QP in it."""
+absolute below 1). Each level below the top is solved in a null-space basis of its own, from
+Eigen's SVD in the core and LAPACK's in numpy: any orthonormal basis gives the same levels, but
+not the same rounding, which bound rows that bind a level nearly dependent amplify, and at
+damping 0 the bounds' margin tells apart a level's many minimizers (:mod:`qpik.hierarchy`). Over
+``tasks/humanoid_feet_first.toml``'s 300 steps the two parted by up to 5.1e-9 at its damping and
+4.9e-9 at damping 0, and the reference from itself with its basis rotated by 1.8e-9 and 4.0e-9."""
 
 
 def assert_same_strict_step(
@@ -504,12 +508,13 @@ def assert_same_strict_step(
     tasks: list[qpik.Task],
     limits: list[qpik.Limit],
     damping: object = 1e-2,
+    dt: float = 0.01,
 ) -> qpik.StepResult:
     """The compiled step with priority levels is the reference's (to :data:`STRICT_TOL`), its
     problem too (to 1e-12), and so are the limits it names as binding, with their multipliers."""
     assert compiled.plan_for(config, tasks, limits) is not None, "must take the compiled path"
-    result = qpik.step(config, tasks, 0.01, limits, damping=damping)  # type: ignore[arg-type]
-    python = step_with(config, tasks, limits, step_options(0.01, damping, "qp", "daqp", None))
+    result = qpik.step(config, tasks, dt, limits, damping=damping)  # type: ignore[arg-type]
+    python = step_with(config, tasks, limits, step_options(dt, damping, "qp", "daqp", None))
     assert len(python.problem.levels) > 1
     assert_same_problem(result.problem, python.problem, config.model.nv)
     scale = max(1.0, float(np.abs(python.dq).max()))
@@ -703,6 +708,21 @@ def test_strict_priorities_on_the_humanoid_equal_the_reference() -> None:
         tasks += [posture.at_priority(2), damping.at_priority(2)]
         limits = [qpik.JointPositionLimit(model, gain=0.3), slow_humanoid(model)]
         assert_same_strict_step(config, tasks, limits, rng.uniform(1e-3, 0.1))
+
+
+@pytest.mark.parametrize("undamped", [False, True], ids=["scenario_damping", "damping_0"])
+def test_the_humanoid_scenarios_strict_steps_equal_the_reference(undamped: bool) -> None:
+    """Along ``tasks/humanoid_feet_first.toml``'s run (300 steps, 37 DOF, three levels, speed
+    limits that saturate), at its damping and at damping 0. At damping 0, with daqp's proximal
+    iterations (which the levels with fewer rows than freedom need) stopping at its default
+    stationarity of 1e-6, the two steps parted by 7.5e-6 at the start and by 0.031 later; with its
+    levels' primal tolerance at 1e-10, by up to 2.8e-8."""
+    scenario, trajectory = scenario_run("humanoid_feet_first")
+    damping = 0.0 if undamped else scenario.damping
+    config = scenario.configuration()
+    for q in trajectory[:-1]:
+        config.update(q)
+        assert_same_strict_step(config, scenario.tasks, scenario.limits, damping, scenario.dt)
 
 
 def test_com_and_relative_targets_between_steps_are_seen() -> None:

@@ -3,17 +3,26 @@ baseline; one level is today's weighted step."""
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
 import pytest
-from helpers import random_q, solver_params
+from helpers import HUMANOID_STEPS, random_q, scenario_run, solver_params
 
 import qpik
-from qpik.hierarchy import free_basis
-from qpik.methods import qp
-from qpik.problem import build_problem
+from qpik.experiments.scenario import Scenario
+from qpik.hierarchy import (
+    MARGIN,
+    free_basis,
+    level_problem,
+    reduced_problem,
+    strict_qp,
+)
+from qpik.methods import LEVEL_OPTIONS, SOLVER_OPTIONS, Solution, qp
+from qpik.problem import Problem, build_problem
 
 TASKS = Path(__file__).parent.parent / "tasks"
 
@@ -343,3 +352,157 @@ def test_humanoid_feet_first_hold_under_an_unreachable_hand(strict: bool) -> Non
         assert float(np.linalg.norm(moved[1])) <= 1e-3
     else:
         assert worst > 1e-2, "weighted, the reach drags the feet"
+
+
+BACKENDS = [p for p in solver_params() if p.values[0] in ("quadprog", "clarabel")]
+DAMPINGS = pytest.mark.parametrize("undamped", [False, True], ids=["scenario_damping", "damping_0"])
+
+
+def level_objective(level: Problem, dq: np.ndarray) -> float:
+    r"""A level problem's objective :math:`\tfrac12\|A \Delta q - b\|^2 + \tfrac12 \lambda^2
+    \|\Delta q\|^2` (in :math:`z` below the top, where :math:`\lambda` is a block of rows)."""
+    residual = level.jacobian @ dq - level.target
+    return 0.5 * float(residual @ residual) + 0.5 * level.damping**2 * float(dq @ dq)
+
+
+def multipliers_and_violation(level: Problem, solution: Solution) -> tuple[float, float]:
+    r""":math:`\|\mu\|_1` of ``solution``'s multipliers (the bounds' from stationarity), and how
+    far it breaks the level's bounds and rows."""
+    dq = solution.dq
+    multipliers = [
+        level.bound_multipliers(dq, solution.equality_multipliers, solution.inequality_multipliers)
+    ]
+    broken = [level.lower - dq, dq - level.upper, np.zeros(1)]
+    for rows, values in (
+        (level.equality, solution.equality_multipliers),
+        (level.inequality, solution.inequality_multipliers),
+    ):
+        if rows is not None and values is not None:
+            multipliers.append(values)
+            gap = rows.matrix @ dq - rows.vector
+            broken.append(np.abs(gap) if rows is level.equality else gap)
+    return float(np.abs(np.concatenate(multipliers)).sum()), float(np.concatenate(broken).max())
+
+
+def optimum_reach(level: Problem, solution: Solution) -> float:
+    r"""How far a level's optimum can lie below ``solution``'s objective, or a correct answer
+    above it: :math:`\|\mu\|_1 (v + t) + 10^{-12} |f| + \tfrac12 m t^2`, with :math:`\mu`
+    and :math:`v` from :func:`multipliers_and_violation` (breaking rows by :math:`v` lowers the
+    objective by at most :math:`\|\mu\|_1 v`), :math:`t` daqp's primal tolerance (a row moved
+    by :math:`t` moves the optimum by :math:`\mu t`), and for rounding :math:`10^{-12}` of the
+    objective and the objective of residuals :math:`t` in each of the level's :math:`m` rows."""
+    multipliers, violation = multipliers_and_violation(level, solution)
+    primal = SOLVER_OPTIONS["daqp"]["primal_tol"]
+    rounding = (
+        1e-12 * abs(level_objective(level, solution.dq)) + 0.5 * level.target.size * primal**2
+    )
+    return multipliers * (violation + primal) + rounding
+
+
+def exact_level(problem: Problem, k: int, dq: np.ndarray) -> tuple[Problem, np.ndarray]:
+    """Level ``k``'s problem around ``dq``: the levels above held through it, the bounds without
+    :data:`MARGIN`; and ``dq`` in its variables."""
+    rows = problem.levels[k]
+    if k == 0:
+        return level_problem(problem, rows), dq
+    basis = free_basis(problem, np.concatenate(problem.levels[:k]))
+    return reduced_problem(problem, rows, dq, basis, margin=0.0).problem, np.zeros(basis.shape[1])
+
+
+def daqps_levels(problem: Problem) -> list[tuple[Problem, Solution]]:
+    """The level problems of ``problem``'s strict step on the Python path, with daqp's answers."""
+    levels = []
+
+    def solve(level: Problem) -> Solution:
+        solution = qp(level, "daqp", LEVEL_OPTIONS["daqp"])
+        levels.append((level, solution))
+        return solution
+
+    strict_qp(problem, solve)
+    return levels
+
+
+def along_the_humanoid_run(
+    undamped: bool,
+) -> Iterator[tuple[Scenario, qpik.Configuration, float]]:
+    """``tasks/humanoid_feet_first.toml`` at each configuration of its run's first
+    :data:`HUMANOID_STEPS` steps, with the damping to step at: the scenario's, or 0."""
+    scenario, trajectory = scenario_run("humanoid_feet_first", HUMANOID_STEPS)
+    damping = 0.0 if undamped else scenario.damping
+    config = scenario.configuration()
+    for q in trajectory[:-1]:
+        config.update(q)
+        yield scenario, config, damping
+
+
+class LevelCheck(NamedTuple):
+    r"""A level problem, a step in its variables, and how far clips into the bounds can have moved
+    that step's objective: the level's gradient there (its 1-norm) and how many clips there were.
+
+    Attributes:
+        level: The level problem.
+        ours: The step to check, in the level's variables.
+        gradient: :math:`\|\nabla f\|_1` at the step (in :math:`\Delta q`).
+        clips: How many clips of up to :data:`MARGIN` moved it.
+    """
+
+    level: Problem
+    ours: np.ndarray
+    gradient: float = 0.0
+    clips: int = 0
+
+
+def assert_as_good_as(checks: list[LevelCheck], solver: str) -> None:
+    r"""Each step's objective is ``solver``'s optimum of its level, to :func:`optimum_reach`
+    and :math:`(2 \|\nabla f\|_1 + \|\mu\|_1)` MARGIN a clip: a clip moves :math:`f` by up to
+    :math:`\|\nabla f\|_1` MARGIN, and the margin that let the step go that far relaxes the rows
+    the optimum rests on, which is worth up to :math:`\|\mu\|_1` MARGIN. The levels the backend
+    refuses (quadprog a singular one, clarabel a sliver) are left out, at most a fifth."""
+    compared = 0
+    for level, ours, gradient, clips in checks:
+        try:
+            theirs = qp(level, solver, LEVEL_OPTIONS.get(solver))
+        except qpik.NoSolutionFound:
+            continue
+        multipliers, _ = multipliers_and_violation(level, theirs)
+        reach = (2 * gradient + multipliers) * clips * MARGIN + optimum_reach(level, theirs)
+        assert level_objective(level, ours) <= level_objective(level, theirs.dq) + reach
+        compared += 1
+    assert compared >= 0.8 * len(checks), "most of the levels must be compared"
+
+
+@DAMPINGS
+@pytest.mark.parametrize("solver", BACKENDS)
+def test_daqp_solves_each_level_as_well_as_every_backend(undamped: bool, solver: str) -> None:
+    """On the level problems of ``tasks/humanoid_feet_first.toml``'s strict steps, at its
+    damping and at damping 0, daqp's objective is the backend's to :func:`optimum_reach`. With
+    daqp's proximal iterations (which the levels with fewer rows than freedom need at damping 0)
+    stopping at its default stationarity of 1e-6, the feet's residual reached 1.8e-7 where the
+    backends' stay below 3e-14."""
+    checks = []
+    for scenario, config, damping in along_the_humanoid_run(undamped):
+        problem, _ = build_problem(config, scenario.tasks, scenario.limits, scenario.dt, damping)
+        checks += [LevelCheck(level, ours.dq) for level, ours in daqps_levels(problem)]
+    assert_as_good_as(checks, solver)
+
+
+@DAMPINGS
+@pytest.mark.parametrize("solver", BACKENDS)
+def test_each_level_of_a_compiled_strict_step_is_as_good_as_every_backends_optimum(
+    undamped: bool, solver: str
+) -> None:
+    """Level k of the compiled step on :func:`exact_level`, against the backend's optimum there:
+    the step comes from problems with :data:`MARGIN`, clipped into the bounds at level k and at
+    each below. Every level at damping 0; with damping the last only, as a level above counts
+    its own step's damping term, which the step does not keep."""
+    checks = []
+    for scenario, config, damping in along_the_humanoid_run(undamped):
+        step = qpik.step(config, scenario.tasks, scenario.dt, scenario.limits, damping=damping)
+        problem, dq = step.problem, step.dq
+        last = len(problem.levels) - 1
+        for k in range(last + 1) if undamped else [last]:
+            a, b = problem.jacobian[problem.levels[k]], problem.target[problem.levels[k]]
+            gradient = a.T @ (a @ dq - b) + (problem.damping**2 * dq if k == last else 0.0)
+            level, ours = exact_level(problem, k, dq)
+            checks.append(LevelCheck(level, ours, float(np.abs(gradient).sum()), last - k + 1))
+    assert_as_good_as(checks, solver)
