@@ -4,7 +4,7 @@
 every task and limit is exactly a built-in class (not a subclass), the method is "qp" and the
 solver "daqp"; otherwise they return None and the caller takes the Python reference path, which
 gives the same numbers (tests hold the two equal to 1e-12; with strict priority levels, whose
-null-space bases come from another SVD, to 1e-9).
+null-space bases come from another SVD, to 1e-8, as :mod:`qpik.hierarchy` says why).
 
 A *plan* (the kernels and buffers of one configuration with one list of tasks and limits) is
 built on the first step and reused while the same objects come back; a task's target is copied
