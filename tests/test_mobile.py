@@ -512,3 +512,22 @@ def test_heading_jacobian_is_finite_next_to_the_goal() -> None:
         heading.set_goal(q[0] + offset, q[1], 0.5)
         jacobian = heading.jacobian(config)
         assert np.all(np.isfinite(jacobian)) and jacobian[0, 2] == 1.0
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    pose=arrays(float, 3, elements=st.floats(-3.0, 3.0)),
+    goal=arrays(float, 3, elements=st.floats(-3.0, 3.0)),
+    turn=st.floats(-3.0, 3.0),
+)
+def test_polar_approach_does_not_change_as_the_base_turns(
+    pose: np.ndarray, goal: np.ndarray, turn: float
+) -> None:
+    """The approach angle depends on the position alone (and on driving forward or backing up),
+    to the last bit, so rounding in a turn cannot carry it across its wrap at +-pi."""
+    turned = pose + np.array([0.0, 0.0, turn])
+    before, after = qpik.polar_coordinates(pose, goal), qpik.polar_coordinates(turned, goal)
+    if before.direction == after.direction:
+        assert after.approach == before.approach
+    else:
+        assert abs(wrap(after.approach - before.approach - np.pi)) <= 1e-12

@@ -30,7 +30,11 @@ class PolarCoordinates(NamedTuple):
     bearing is taken from the base's front, or from its back when the goal lies behind it
     (``direction`` -1), so that the base backs up to a goal behind it. :math:`\beta` depends on
     the position only, not on :math:`\theta`, except where the bearing crosses :math:`\pm\pi/2`
-    and the direction switches: there :math:`\alpha` and :math:`\beta` jump by :math:`\pi`.
+    and the direction switches: there :math:`\alpha` and :math:`\beta` jump by :math:`\pi`. It
+    is computed from the position alone, as
+    :math:`\beta = \theta_g - \operatorname{atan2}(y_g - y, x_g - x)` (:math:`+ \pi` backing
+    up), so that a turn on the spot cannot move it across the wrap at :math:`\pm\pi` by
+    rounding, where the law would switch the way round that it approaches the goal.
     At :math:`\rho = 0` the bearing is taken as :math:`\operatorname{atan2}(0, 0) = 0`.
 
     Attributes:
@@ -59,17 +63,18 @@ def polar_coordinates(pose: npt.ArrayLike, goal: npt.ArrayLike) -> PolarCoordina
     x, y, theta = finite_array(pose, "pose", (3,))
     x_goal, y_goal, theta_goal = finite_array(goal, "goal", (3,))
     dx, dy = x_goal - x, y_goal - y
-    bearing = wrap_angle(float(np.arctan2(dy, dx)) - theta)
+    toward = float(np.arctan2(dy, dx))  # the goal's direction in the world
+    bearing = wrap_angle(toward - theta)
     direction = 1
     if bearing > 0.5 * np.pi:  # behind: both shifts by pi are exact for |bearing| >= pi/2
         bearing, direction = bearing - np.pi, -1
     elif bearing <= -0.5 * np.pi:
         bearing, direction = bearing + np.pi, -1
-    eta = wrap_angle(theta_goal - theta)
+    backing = np.pi if direction < 0 else 0.0
     return PolarCoordinates(
         distance=float(np.hypot(dx, dy)),
         bearing=bearing,
-        approach=wrap_angle(eta - bearing),
-        heading_error=eta,
+        approach=wrap_angle(theta_goal - toward + backing),
+        heading_error=wrap_angle(theta_goal - theta),
         direction=direction,
     )

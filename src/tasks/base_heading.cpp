@@ -28,17 +28,22 @@ struct Polar {
 };
 
 // ρ = ‖(x_g − x, y_g − y)‖, α = atan2(y_g − y, x_g − x) − θ + kπ ∈ (−π/2, π/2],
-// η = θ_g − θ, β = η − α (both wrapped into (−π, π]).
+// η = θ_g − θ, β = η − α = θ_g − atan2(y_g − y, x_g − x) + |k|π (both wrapped into (−π, π]):
+// β from the position alone, so that rounding in a turn cannot carry it across ±π.
 Polar polar_coordinates(const double* pose, const double* goal) {
   const double dx = goal[0] - pose[0], dy = goal[1] - pose[1];
-  double bearing = wrap_angle(std::atan2(dy, dx) - pose[2]);
+  const double toward = std::atan2(dy, dx);
+  double bearing = wrap_angle(toward - pose[2]);
+  double backing = 0.0;
   if (bearing > 0.5 * M_PI) {
     bearing = bearing - M_PI;
+    backing = M_PI;
   } else if (bearing <= -0.5 * M_PI) {
     bearing = bearing + M_PI;
+    backing = M_PI;
   }
-  const double eta = wrap_angle(goal[2] - pose[2]);
-  return {std::hypot(dx, dy), bearing, wrap_angle(eta - bearing), eta};
+  return {std::hypot(dx, dy), bearing, wrap_angle(goal[2] - toward + backing),
+          wrap_angle(goal[2] - pose[2])};
 }
 
 class BaseHeadingTask final : public TaskKernel {
