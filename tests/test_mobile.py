@@ -3,6 +3,7 @@ baseline, whole-body reach, and the constraint plumbing they ride on."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import mujoco
@@ -303,6 +304,11 @@ def test_base_heading_error_is_the_law() -> None:
     np.testing.assert_array_equal(residual.jacobian[0, 2:], np.eye(7)[0])  # yaw, no arm
     task.set_goal(1.0, 2.0, 1.2)  # at the goal position: turn on the spot by (p2 + p3) eta
     assert task.residual(config).target[0] == pytest.approx(0.05 * eta)
+    for rho in (0.02, 0.0999, 0.1001):  # the heading error alone within the blend radius 0.1
+        task.set_goal(1.0 + 0.6 * rho, 2.0 + 0.8 * rho, 1.2)
+        polar = task.polar(config)
+        far = polar.bearing - 0.6 * polar.approach  # alpha + p3 / (p2 + p3) beta
+        assert task.error(config)[0] == pytest.approx(polar.heading_error if rho < 0.1 else far)
     np.testing.assert_array_equal(task.jacobian(config)[0, :3], [0, 0, 1])
     task.set_goal(1.0, 2.0, 0.3)
     np.testing.assert_array_equal(task.error(config), [0.0])  # satisfied: no motion asked
@@ -371,10 +377,10 @@ def test_diffdrive_arm_model() -> None:
 
 
 def planar_model(*joints: tuple[str, str, str]) -> mujoco.MjModel:
-    """One body with the joints ``(name, type, axis)`` in order."""
+    """One body, "base", with the joints ``(name, type, axis)`` in order."""
     xml = "".join(f'<joint name="{n}" type="{t}" axis="{a}"/>' for n, t, a in joints)
     return mujoco.MjModel.from_xml_string(
-        f'<mujoco><worldbody><body>{xml}<geom size=".1"/></body></worldbody></mujoco>'
+        f'<mujoco><worldbody><body name="base">{xml}<geom size=".1"/></body></worldbody></mujoco>'
     )
 
 
@@ -512,6 +518,109 @@ def test_heading_jacobian_is_finite_next_to_the_goal() -> None:
         heading.set_goal(q[0] + offset, q[1], 0.5)
         jacobian = heading.jacobian(config)
         assert np.all(np.isfinite(jacobian)) and jacobian[0, 2] == 1.0
+
+
+PLANAR_BASE = planar_model(
+    ("base_x", "slide", "1 0 0"), ("base_y", "slide", "0 1 0"), ("base_yaw", "hinge", "0 0 1")
+)
+PARKING_DT = 0.02
+ISSUE_RATES = (2.5, 10.0, -8.0)  # k_rho, k_alpha, k_beta [1/s]: position gain 0.05, 0.36/-0.16
+PARKING_LIMITS: dict[str, Callable[[], list[qpik.Limit]]] = {
+    "yaw 1 rad/s": lambda: [
+        qpik.DiffDriveBase(PLANAR_BASE),
+        qpik.JointVelocityLimit(PLANAR_BASE, {"base_yaw": 1.0}),
+    ],
+    "yaw 0.5 rad/s": lambda: [
+        qpik.DiffDriveBase(PLANAR_BASE),
+        qpik.JointVelocityLimit(PLANAR_BASE, {"base_yaw": 0.5}),
+    ],
+    "wheels 3 rad/s": lambda: [
+        qpik.DiffDriveBase(PLANAR_BASE, wheel_radius=0.1, track_width=0.5, max_wheel_speed=3.0)
+    ],
+    "linear 0.3 m/s": lambda: [
+        qpik.DiffDriveBase(PLANAR_BASE),
+        qpik.JointVelocityLimit(PLANAR_BASE, {"base_x": 0.3, "base_y": 0.3}),
+    ],
+}
+
+
+def park(
+    goal: tuple[float, float, float],
+    limits: list[qpik.Limit],
+    rates: tuple[float, float, float] = ISSUE_RATES,
+) -> qpik.SolveResult:
+    """Drive the bare planar base from the origin to ``goal`` for 60 s (3000 steps of 0.02 s),
+    or until within 1e-4 m and rad, with the law's rates ``(k_rho, k_alpha, k_beta)`` [1/s]."""
+    k_rho, k_alpha, k_beta = rates
+    position = qpik.PoseTask(
+        "base", "body", position_cost=[1, 1, 0], orientation_cost=0, gain=k_rho * PARKING_DT
+    )
+    position.set_target(qpik.pose([goal[0], goal[1], 0.0]))
+    heading = qpik.BaseHeadingTask(
+        PLANAR_BASE, bearing_gain=(k_alpha - k_beta) * PARKING_DT, heading_gain=k_beta * PARKING_DT
+    )
+    heading.set_goal(*goal)
+    config = qpik.Configuration(PLANAR_BASE)
+    return qpik.solve(config, [position, heading], limits, dt=PARKING_DT, tol=1e-4, max_iters=3000)
+
+
+def assert_parks(result: qpik.SolveResult, goal: tuple[float, float, float]) -> None:
+    """The base ends at rest within 1 cm and 1 degree of ``goal``, and the distance to the goal
+    never grows by more than rounding on the way."""
+    distance = np.hypot(*(result.trajectory[:, :2] - goal[:2]).T)
+    assert np.diff(distance).max() <= 1e-12, "drove away from the goal"
+    assert distance[-1] <= 0.01
+    assert abs(wrap(result.q[2] - goal[2])) <= np.radians(1.0)
+    assert result.converged or np.abs(result.displacements[-1]).max() <= 1e-6, "still moving"
+
+
+def fastest(result: qpik.SolveResult, limit: str) -> float:
+    """The largest speed [rad/s or m/s] the run reaches of the kind that ``limit`` bounds (a
+    name of :data:`PARKING_LIMITS`, whose second word is the bound)."""
+    if limit.startswith("wheels"):
+        base = qpik.DiffDriveBase(PLANAR_BASE, wheel_radius=0.1, track_width=0.5)
+        return max(max(map(abs, base.wheel_speeds(q, dq, PARKING_DT))) for q, dq in steps(result))
+    dofs = [2] if limit.startswith("yaw") else [0, 1]
+    return float(np.abs(result.displacements[:, dofs]).max()) / PARKING_DT
+
+
+@pytest.mark.parametrize("limit", ["yaw 1 rad/s", "yaw 0.5 rad/s"])
+@pytest.mark.parametrize(
+    "goal", [(-1.0, 0.5, np.pi / 2), (0.0, 1.0, 0.0), (1.5, -1.0, np.radians(-174.0))]
+)
+def test_base_parks_when_its_turn_rate_binds(goal: tuple[float, float, float], limit: str) -> None:
+    """Issue 18's goals, gains and timestep. With the bearing faded out smoothly inside the
+    blend radius, the base came to it off head-on and rested 2-5 mm from the goal, the goal
+    abeam and its heading 26-87 degrees off, for ever."""
+    result = park(goal, PARKING_LIMITS[limit]())
+    assert_parks(result, goal)
+    bound = float(limit.split()[1])
+    assert fastest(result, limit) == pytest.approx(bound, abs=1e-9), "the turn rate binds"
+
+
+@pytest.mark.parametrize(
+    "rates",
+    [ISSUE_RATES, (1.0, 5.0, -4.0), (1.0, 3.5, -2.0), (2.0, 3.0, -1.0)],
+    ids=["10,-8 @2.5", "5,-4 @1", "3.5,-2 @1", "3,-1 @2"],
+)
+@pytest.mark.parametrize("limit", list(PARKING_LIMITS))
+def test_base_parks_whatever_limit_binds(limit: str, rates: tuple[float, float, float]) -> None:
+    """Goals ahead, behind and beside, every 45 degrees of goal heading, with gains that meet the
+    documented rule (the last meets the textbook conditions only, not the head-on rule): each
+    limit binds, and the base parks and never drives away. The goal (2, 0, pi), turned
+    to face the base, is reached exactly where the approach angle wraps at +-pi: with the
+    approach computed from the turning heading, rounding flipped it while the wheel limit held
+    the base turning on the spot, and the base turned back and forth 2 m from its goal."""
+    bound = float(limit.split()[1])
+    binds = 0
+    for x, y in [(-1.0, 0.5), (2.0, 0.0), (0.3, -0.2)]:
+        for heading in np.radians(np.arange(-180.0, 180.0, 45.0)):
+            goal = (x, y, float(heading))
+            result = park(goal, PARKING_LIMITS[limit](), rates)
+            assert_parks(result, goal)
+            assert fastest(result, limit) <= bound + 1e-9
+            binds += fastest(result, limit) >= bound - 1e-9
+    assert binds >= 12, "the limit binds in most runs"
 
 
 @settings(max_examples=300, deadline=None)

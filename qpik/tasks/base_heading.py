@@ -32,38 +32,62 @@ class BaseHeadingTask(Task):
 
     .. math::
 
-        e = s(\rho)\, \bar e + (1 - s(\rho))\, \eta, \qquad
-        \bar e = \alpha + \frac{p_3}{p_2 + p_3} \beta, \qquad
-        s(\rho) = 3 t^2 - 2 t^3,\ t = \min(\rho / R, 1),
+        e = \begin{cases} \bar e = \alpha + \dfrac{p_3}{p_2 + p_3} \beta & \rho \ge R \\
+            \eta & \rho < R, \end{cases}
 
     asked for with the task's gain :math:`g = p_2 + p_3`. Beyond the blend radius :math:`R` a
     step turns the base by :math:`g \bar e = (p_2 + p_3)\alpha + p_3 \beta`, which is
     :math:`p_2 \alpha + p_3 \eta` with :math:`\eta = \alpha + \beta`; :math:`\beta` is wrapped
     instead of :math:`\eta` because it does not change as the base turns, so that wrapping adds
-    no jump that turning alone could reach. One jump remains: where the goal's bearing crosses
-    :math:`\pm\pi/2` the law switches between driving forward and backing up, and the error
-    jumps there (the switch turns the base away from it, so a step loop does not chatter). The
-    bearing is undefined at the goal, so inside
-    :math:`R` it fades out smoothly (:math:`s` and its slope are continuous, and :math:`s` falls
-    as :math:`\rho^2`): at the goal the base turns on the spot to the goal heading, by
-    :math:`(p_2 + p_3) \eta` per step.
+    no jump that turning alone could reach. Within :math:`R` the base turns on the spot to the
+    goal heading, by :math:`(p_2 + p_3) \eta` per step, while its position task drives it along
+    its heading toward the goal.
+
+    Two jumps remain. Where the goal's bearing crosses :math:`\pm\pi/2` the law switches
+    between driving forward and backing up: :math:`\alpha` jumps by :math:`\mp\pi` and
+    :math:`\beta` by :math:`\pm\pi` either way (its wrap decides), so with
+    :math:`c = p_3 / (p_2 + p_3) = k_\beta / k_\alpha`, :math:`\bar e` jumps by
+    :math:`-\pi(1 - c)` or :math:`-\pi(1 + c)`; for :math:`-k_\beta \le k_\alpha` neither
+    turns the base back across the switch, so a step loop does not chatter there (with
+    :math:`-k_\beta > k_\alpha` the second does, and while the turn is held back the base
+    turns back and forth across it, the goal abeam). At :math:`R` the error jumps from
+    :math:`\bar e` to :math:`\eta`, but the base crosses :math:`R` once: its step along the
+    heading is what its position task asks, scaled by a factor in :math:`[0, 1]` (the damping,
+    and limits that allow a step backward as far as forward: speed limits, wheel speeds, no
+    slip), a fraction of the goal's distance along the heading, so while only that task moves
+    the base, :math:`\rho` never grows.
+
+    No fade of the bearing inside :math:`R` can stand in for that jump. The position task asks
+    nothing when the goal is abeam (:math:`\alpha = \pm\pi/2`), so there the base rests wherever
+    the error is 0. A fade :math:`e = \alpha + m(\rho)\beta` from :math:`m = c < 0` at :math:`R`
+    to the heading error's :math:`m = 1` passes radii with :math:`1/2 \le m < 1`, whose abeam
+    rests are attracting (the linearised loop's determinant is :math:`k_\rho k_\alpha m > 0`)
+    and hold the heading :math:`\tfrac{\pi}{2}(1/m - 1)` off, up to 90 degrees, for ever; the
+    base reaches them when it comes to :math:`R` off head-on. With the heading error alone, the
+    only rests inside :math:`R` are at the goal heading; beyond it abeam rests are saddles
+    (:math:`m = c < 0`), so the base enters :math:`R`, turns to the goal heading and parks
+    within :math:`R` of the goal, whatever limit binds.
 
     The gains are per step: the law's rates [1/s] times the timestep [s], since a step asks for
     a displacement over ``dt``, not a velocity. In the textbook form
     :math:`\omega = k_\alpha \alpha + k_\beta \beta`, :math:`k_\alpha = (p_2 + p_3) / dt` and
     :math:`k_\beta = p_3 / dt`; its local stability conditions ask :math:`k_\beta < 0` (a
-    negative ``heading_gain``) and :math:`k_\alpha > k_\rho`, the position task's rate. With
+    negative ``heading_gain``) and :math:`k_\alpha > k_\rho`, the position task's rate, and the
+    forward-and-back switch asks :math:`-k_\beta \le k_\alpha` (above). With
     :math:`k_\alpha > 3 k_\rho` and :math:`-k_\beta > k_\alpha - 2 k_\rho` both roots of the
     linearised loop's :math:`\lambda^2 + (k_\alpha - k_\rho)\lambda - k_\rho k_\beta` lie left of
     :math:`-k_\rho`: bearing and approach settle faster than the distance, the base arrives
-    head-on, and the smooth hand-over inside :math:`R` leaves little to do. The defaults are
-    :math:`k_\alpha = 5`, :math:`k_\beta = -4` [1/s] at ``dt = 0.01`` s, for a base position task
-    of gain 0.01 (:math:`k_\rho = 1`).
+    head-on with almost nothing left to turn, and it parks much closer than :math:`R`. A limit
+    that holds the turn back on the way (the yaw speed, the wheel speeds) slows the bearing and
+    approach but not the distance, so the base may arrive off head-on; it then parks at the
+    goal heading, up to :math:`R` from the goal. The defaults are :math:`k_\alpha = 5`,
+    :math:`k_\beta = -4` [1/s] at ``dt = 0.01`` s, for a base position task of gain 0.01
+    (:math:`k_\rho = 1`).
 
     The Jacobian is the unit row of ``yaw``: the derivative of :math:`-e` along :math:`\theta`
     (:math:`\alpha` and :math:`\eta` fall by what the base turns, :math:`\beta` stays), and
     nothing on :math:`x, y`. The law sets the turn rate; moving the base is its position task's
-    job. The error also depends on :math:`x, y` through the bearing and the blend, but a Jacobian
+    job. The error also depends on :math:`x, y` through the bearing, but a Jacobian
     that says so lets the QP cut the error by moving the base instead of turning it: when the
     yaw speed binds, it drives the base along its heading to straighten the bearing, away from a
     goal behind it or beside it, before it backs up (the seed's law never does: its :math:`v`
@@ -83,7 +107,7 @@ class BaseHeadingTask(Task):
         cost: Weight of the error [1/rad], a scalar >= 0.
         bearing_gain: :math:`p_2` per step, > 0.
         heading_gain: :math:`p_3` per step, with :math:`p_2 + p_3 \in (0, 1]`.
-        blend_radius: :math:`R` [m], > 0.
+        blend_radius: :math:`R` [m], > 0: within it the task asks for the goal heading alone.
         priority: Level of the task, an int >= 0, 0 the highest.
 
     Raises:
@@ -199,8 +223,9 @@ class BaseHeadingTask(Task):
 
     def error(self, config: Configuration) -> np.ndarray:
         polar = self.polar(config)
-        blend = self._blend(polar.distance)
-        return np.array([blend * self._far(polar) + (1.0 - blend) * polar.heading_error])
+        if polar.distance < self.blend_radius:
+            return np.array([polar.heading_error])
+        return np.array([self._far(polar)])
 
     def jacobian(self, config: Configuration) -> np.ndarray:
         return self._yaw_row.copy()
@@ -212,8 +237,3 @@ class BaseHeadingTask(Task):
 
     def _far(self, polar: PolarCoordinates) -> float:
         return polar.bearing + self.heading_gain / self.gain * polar.approach
-
-    def _blend(self, rho: float) -> float:
-        r""":math:`s(\rho) = 3t^2 - 2t^3`, :math:`t = \min(\rho / R, 1)`."""
-        t = min(rho / self.blend_radius, 1.0)
-        return t * t * (3.0 - 2.0 * t)

@@ -1,4 +1,4 @@
-// BaseHeadingTask: e = s(ρ) (α + p₃/(p₂+p₃) β) + (1 − s(ρ)) η, the polar bearing-and-heading law.
+// BaseHeadingTask: e = α + p₃/(p₂+p₃) β for ρ ≥ R, η within R: the polar bearing-and-heading law.
 #include <cmath>
 
 #include "core.h"
@@ -71,8 +71,7 @@ class BaseHeadingTask final : public TaskKernel {
 
   void error(const State& state, double* error) override {
     const Polar p = polar(state);
-    const double blend = this->blend(p.distance);
-    error[0] = blend * far(p) + (1.0 - blend) * p.heading_error;
+    error[0] = p.distance < blend_radius_ ? p.heading_error : far(p);
   }
 
   // J = the unit row of the yaw: turning is this task's, driving the base's pose task's.
@@ -83,12 +82,6 @@ class BaseHeadingTask final : public TaskKernel {
 
  private:
   double far(const Polar& p) const { return p.bearing + heading_gain_ / gain_ * p.approach; }
-
-  // s(ρ) = 3t² − 2t³, t = min(ρ/R, 1).
-  double blend(double rho) const {
-    const double t = std::fmin(rho / blend_radius_, 1.0);
-    return t * t * (3.0 - 2.0 * t);
-  }
 
   int dofs_[3], qpos_[3];
   double bearing_gain_, heading_gain_, blend_radius_;
