@@ -1,4 +1,4 @@
-// BaseHeadingTask: e = s(ρ) (α + p₃/(p₂+p₃) β) + (1 − s(ρ)) η, the polar bearing-and-heading law.
+// BaseHeadingTask: e = α + p₃/(p₂+p₃) β for ρ ≥ R, η within R: the polar bearing-and-heading law.
 #include <cmath>
 
 #include "core.h"
@@ -28,17 +28,22 @@ struct Polar {
 };
 
 // ρ = ‖(x_g − x, y_g − y)‖, α = atan2(y_g − y, x_g − x) − θ + kπ ∈ (−π/2, π/2],
-// η = θ_g − θ, β = η − α (both wrapped into (−π, π]).
+// η = θ_g − θ, β = η − α = θ_g − atan2(y_g − y, x_g − x) + |k|π (both wrapped into (−π, π]):
+// β from the position alone, so that rounding in a turn cannot carry it across ±π.
 Polar polar_coordinates(const double* pose, const double* goal) {
   const double dx = goal[0] - pose[0], dy = goal[1] - pose[1];
-  double bearing = wrap_angle(std::atan2(dy, dx) - pose[2]);
+  const double toward = std::atan2(dy, dx);
+  double bearing = wrap_angle(toward - pose[2]);
+  double backing = 0.0;
   if (bearing > 0.5 * M_PI) {
     bearing = bearing - M_PI;
+    backing = M_PI;
   } else if (bearing <= -0.5 * M_PI) {
     bearing = bearing + M_PI;
+    backing = M_PI;
   }
-  const double eta = wrap_angle(goal[2] - pose[2]);
-  return {std::hypot(dx, dy), bearing, wrap_angle(eta - bearing), eta};
+  return {std::hypot(dx, dy), bearing, wrap_angle(goal[2] - toward + backing),
+          wrap_angle(goal[2] - pose[2])};
 }
 
 class BaseHeadingTask final : public TaskKernel {
@@ -66,8 +71,7 @@ class BaseHeadingTask final : public TaskKernel {
 
   void error(const State& state, double* error) override {
     const Polar p = polar(state);
-    const double blend = this->blend(p.distance);
-    error[0] = blend * far(p) + (1.0 - blend) * p.heading_error;
+    error[0] = p.distance < blend_radius_ ? p.heading_error : far(p);
   }
 
   // J = the unit row of the yaw: turning is this task's, driving the base's pose task's.
@@ -78,12 +82,6 @@ class BaseHeadingTask final : public TaskKernel {
 
  private:
   double far(const Polar& p) const { return p.bearing + heading_gain_ / gain_ * p.approach; }
-
-  // s(ρ) = 3t² − 2t³, t = min(ρ/R, 1).
-  double blend(double rho) const {
-    const double t = std::fmin(rho / blend_radius_, 1.0);
-    return t * t * (3.0 - 2.0 * t);
-  }
 
   int dofs_[3], qpos_[3];
   double bearing_gain_, heading_gain_, blend_radius_;
