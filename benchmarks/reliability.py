@@ -14,7 +14,7 @@ import argparse
 from _common import add_out_option, machine, progress, written
 from stress import ROBOTS, SOLVERS, fuzz
 
-from qpik.methods import METHODS
+from qpik.qp.methods import METHODS
 
 
 def main() -> None:

@@ -9,7 +9,7 @@ For each scenario with priority levels and each installed backend:
   same configuration: how many it refused (``NoSolutionFound``), the largest difference of the
   others from daqp's step [rad or m], and the mean time of a step.
 
-A backend's options for the levels are :data:`qpik.methods.LEVEL_OPTIONS`; ``--set`` changes
+A backend's options for the levels are :data:`qpik.qp.methods.LEVEL_OPTIONS`; ``--set`` changes
 them for the ``--solver`` given, to measure what an option does.
 
     python benchmarks/strict_backends.py [--quick]                        # every backend
@@ -128,12 +128,12 @@ def main() -> None:
     if args.set:
         if not args.solver:
             parser.error("--set needs --solver")
-        changed = {**qpik.methods.LEVEL_OPTIONS.get(args.solver, {}), **parse_settings(args.set)}
-        qpik.methods.LEVEL_OPTIONS[args.solver] = changed
+        changed = {**qpik.qp.methods.LEVEL_OPTIONS.get(args.solver, {}), **parse_settings(args.set)}
+        qpik.qp.methods.LEVEL_OPTIONS[args.solver] = changed
     with written(
         __file__, args.out, full=not (args.quick or args.solver or args.scenario or args.set)
     ) as say:
-        say(f"{machine()}; LEVEL_OPTIONS: {qpik.methods.LEVEL_OPTIONS}")
+        say(f"{machine()}; LEVEL_OPTIONS: {qpik.qp.methods.LEVEL_OPTIONS}")
         say()
         say(
             "| scenario | backend | run: top end [m] | top max [m] "

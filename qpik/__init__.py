@@ -1,9 +1,10 @@
 """qpik: differential inverse kinematics on MuJoCo, as damped least squares in a QP."""
 
-from . import _environment as _environment  # first: imports MuJoCo despite a bad MUJOCO_GL
+from ._util import environment as _environment  # noqa: F401  (first: imports MuJoCo despite a bad MUJOCO_GL)
+
+# isort: split
 from . import compiled as compiled
 from .configuration import Configuration as Configuration
-from .damping import AdaptiveDamping as AdaptiveDamping
 from .exceptions import CompiledCoreUnavailable as CompiledCoreUnavailable
 from .exceptions import IgnoredEnvironment as IgnoredEnvironment
 from .exceptions import InvalidConfiguration as InvalidConfiguration
@@ -38,11 +39,12 @@ from .limits.limit import Bounds as Bounds
 from .limits.limit import Equality as Equality
 from .limits.limit import Inequality as Inequality
 from .limits.limit import Limit as Limit
-from .methods import METHODS as METHODS
 from .mobile import baselines as baselines
 from .mobile.polar import PolarCoordinates as PolarCoordinates
 from .mobile.polar import polar_coordinates as polar_coordinates
-from .problem import Problem as Problem
+from .qp.damping import AdaptiveDamping as AdaptiveDamping
+from .qp.methods import METHODS as METHODS
+from .qp.problem import Problem as Problem
 from .render import render as render
 from .render import save_video as save_video
 from .robots import bundled_robots as bundled_robots

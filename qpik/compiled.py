@@ -4,7 +4,7 @@
 every task and limit is exactly a built-in class (not a subclass), the method is "qp" and the
 solver "daqp"; otherwise they return None and the caller takes the Python reference path, which
 gives the same numbers (tests hold the two equal to 1e-12; with strict priority levels, whose
-null-space bases come from another SVD, to 1e-8, as :mod:`qpik.hierarchy` says why; where both
+null-space bases come from another SVD, to 1e-8, as :mod:`qpik.qp.hierarchy` says why; where both
 condition an ill-scaled QP, to 1e-9).
 
 A *plan* (the kernels and buffers of one configuration with one list of tasks and limits) is
@@ -31,10 +31,9 @@ from ._native import AVAILABLE as AVAILABLE
 from ._native import REASON as REASON
 from ._native import core as _core
 from ._native import unusable as unusable
-from ._validate import LARGEST, positive
-from .compatibility import check_same_model
+from ._util.compatibility import check_same_model
+from ._util.validate import LARGEST, positive
 from .configuration import Configuration, frame_id, limited_joints
-from .damping import AdaptiveDamping, resolve_damping
 from .exceptions import CompiledCoreUnavailable, NoSolutionFound, QpikError
 from .limits.collision_avoidance import CollisionAvoidanceLimit
 from .limits.diff_drive import NO_SLIP, WHEELS, DiffDriveBase
@@ -42,8 +41,9 @@ from .limits.equality_constraint import EqualityConstraintLimit
 from .limits.joint_position import BALL_AXIS_ANGLE, BALL_SLIDE, JointPositionLimit
 from .limits.joint_velocity import JointVelocityLimit
 from .limits.limit import Bounds, Equality, Inequality, Limit
-from .methods import METHODS, Solution, StepOptions, StepRecord
-from .problem import Problem, priority_levels
+from .qp.damping import AdaptiveDamping, resolve_damping
+from .qp.methods import METHODS, Solution, StepOptions, StepRecord
+from .qp.problem import Problem, priority_levels
 from .tasks.base_heading import BaseHeadingTask
 from .tasks.com import ComTask
 from .tasks.damping import DampingTask
@@ -690,7 +690,7 @@ def compiled_solve(
 
 class _Retry:
     """A step the core's DAQP did not solve, solved as the Python path solves its QP
-    (:data:`qpik.methods.METHODS` "qp": verified, conditioned and retried, by priority levels),
+    (:data:`qpik.qp.methods.METHODS` "qp": verified, conditioned and retried, by priority levels),
     its answer written into the step's record; False if it has no solution."""
 
     __slots__ = ("options", "plan")

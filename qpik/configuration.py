@@ -13,8 +13,8 @@ import numpy as np
 import numpy.typing as npt
 
 from ._native import core
-from ._readonly import read_only
-from ._validate import finite_array
+from ._util.readonly import read_only
+from ._util.validate import finite_array
 from .exceptions import (
     InvalidConfiguration,
     InvalidFrame,

@@ -21,8 +21,8 @@ import numpy as np
 import numpy.typing as npt
 
 from . import se3
-from ._output import check_output
-from ._validate import finite_array, positive, scalar
+from ._util.output import check_output
+from ._util.validate import finite_array, positive, scalar
 from .exceptions import InvalidParameter, InvalidShape, MissingDependency, RenderingUnavailable
 from .tasks.pose import PoseTask
 from .tasks.task import Task

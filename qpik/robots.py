@@ -11,7 +11,7 @@ from xml.sax.saxutils import escape
 
 import mujoco
 
-from ._data import data_dir
+from ._util.data import data_dir
 from .exceptions import UnknownRobot
 from .limits.joint_velocity import CUSTOM_PREFIX
 

@@ -9,7 +9,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ._native import core
-from ._validate import finite_array
+from ._util.validate import finite_array
 from .exceptions import InvalidParameter, InvalidTarget
 
 ORTHONORMAL_TOLERANCE = 1e-6

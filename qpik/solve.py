@@ -9,14 +9,14 @@ from typing import Literal, NamedTuple
 import mujoco
 import numpy as np
 
-from ._validate import count, positive, random_seed
-from .compatibility import check_same_model
+from ._util.compatibility import check_same_model
+from ._util.validate import count, positive, random_seed
 from .compiled import compiled_solve, trust_region
 from .configuration import Configuration
-from .damping import AdaptiveDamping
 from .exceptions import InvalidParameter, NoSolutionFound
 from .limits.limit import Limit, scalar_joints
-from .methods import StepOptions
+from .qp.damping import AdaptiveDamping
+from .qp.methods import StepOptions
 from .step import (
     Method,
     StepResult,

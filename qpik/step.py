@@ -9,15 +9,15 @@ from typing import Literal, NamedTuple, Protocol
 import mujoco
 import numpy as np
 
-from ._validate import positive
-from .compatibility import check_same_model
+from ._util.compatibility import check_same_model
+from ._util.validate import positive
 from .compiled import CompiledStep, compiled_step
 from .configuration import Configuration
-from .damping import AdaptiveDamping, resolve_damping
 from .exceptions import InvalidParameter
 from .limits.limit import Limit
-from .methods import METHODS, Solution, StepOptions, StepRecord, check_solver
-from .problem import Problem, build_problem
+from .qp.damping import AdaptiveDamping, resolve_damping
+from .qp.methods import METHODS, Solution, StepOptions, StepRecord, check_solver
+from .qp.problem import Problem, build_problem
 from .tasks.task import Task
 
 Method = Literal["qp", "dls", "pinv", "transpose", "nullspace"]
@@ -152,15 +152,15 @@ def step(
         damping: :math:`\lambda \ge 0`, used by "qp" and "dls"; or "adaptive" (an
             :class:`AdaptiveDamping` with its defaults), or an :class:`AdaptiveDamping`, which
             raises :math:`\lambda` near singularities. ``result.problem.damping`` is the λ used.
-        method: "qp", "dls", "pinv" or "transpose" (:data:`qpik.methods.METHODS`).
+        method: "qp", "dls", "pinv" or "transpose" (:data:`qpik.qp.methods.METHODS`).
         solver: QP backend for "qp", by its qpsolvers name.
         gamma: Step length of "transpose"; None picks the best one along :math:`A^\top b`.
 
     Raises:
         InvalidParameter: for a bad dt, damping, method, solver, task or limit, or a task or
-            limit of another model than ``config``'s (:func:`qpik.compatibility.signature`).
+            limit of another model than ``config``'s (:func:`qpik._util.compatibility.signature`).
         InvalidShape, NonFiniteValue: if a custom task or limit returns arrays of the wrong
-            shape, NaN, or bounds and rows that forbid no motion (:mod:`qpik.protocol`).
+            shape, NaN, or bounds and rows that forbid no motion (:mod:`qpik.qp.protocol`).
         NoSolutionFound: if the QP backend finds no solution.
     """
     compiled = compiled_step(config, tasks, limits, dt, damping, method, solver)
@@ -222,7 +222,7 @@ def step_with(
     config: Configuration, tasks: Sequence[Task], limits: Sequence[Limit], options: StepOptions
 ) -> StepResult:
     """:func:`step` with its options checked already; the tasks' and limits' models are checked
-    here (:func:`qpik.compatibility.check_same_model`, cached)."""
+    here (:func:`qpik._util.compatibility.check_same_model`, cached)."""
     check_same_model(config.model, tasks, limits)
     problem, errors = build_problem(config, tasks, limits, options.dt, options.damping)
     method = METHODS[options.method]

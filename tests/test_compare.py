@@ -14,7 +14,7 @@ import pytest
 from helpers import TASKS
 
 import qpik
-from qpik.damping import AdaptiveDamping
+from qpik.qp.damping import AdaptiveDamping
 from qpik.experiments.cli import main
 from qpik.experiments.compare import Comparison, compare
 from qpik.experiments.scenario import load_scenario

@@ -18,9 +18,10 @@ from helpers import scenario_run
 from test_equality import FOUR_BAR, TWO_ARMS, random_two_arms_q
 
 import qpik
-from qpik import compiled, methods
-from qpik.damping import resolve_damping
-from qpik.problem import Problem, build_problem
+from qpik import compiled
+from qpik.qp import methods
+from qpik.qp.damping import resolve_damping
+from qpik.qp.problem import Problem, build_problem
 from qpik.solve import random_configuration
 from qpik.step import binding, step_options, step_with
 
@@ -228,10 +229,10 @@ def test_compiled_step_equals_the_reference(robot: str, limits: str) -> None:
 
 CONDITIONED_TOL = 1e-9
 """How close the compiled step comes to the reference's where both condition the QP (its
-Hessian's diagonal outside :data:`qpik.methods.WELL_SCALED`), relative to the step (or absolute
+Hessian's diagonal outside :data:`qpik.qp.methods.WELL_SCALED`), relative to the step (or absolute
 below 1): the two give DAQP the same conditioned QP but for the rounding of :math:`H`, and DAQP
 meets its constraints to its primal tolerance, 1e-12, in variables up to
-``qpik.conditioning.COLUMN_SCALES[1]`` = 1e3 times coarser than the step."""
+``qpik.qp.conditioning.COLUMN_SCALES[1]`` = 1e3 times coarser than the step."""
 
 
 @pytest.mark.parametrize("robot", ["panda", "ur5e", "humanoid"])
@@ -638,7 +639,7 @@ STRICT_TOL = 1e-8
 absolute below 1). Each level below the top is solved in a null-space basis of its own, from
 Eigen's SVD in the core and LAPACK's in numpy: any orthonormal basis gives the same levels, but
 not the same rounding, which bound rows that bind a level nearly dependent amplify, and at
-damping 0 the bounds' margin tells apart a level's many minimizers (:mod:`qpik.hierarchy`). Over
+damping 0 the bounds' margin tells apart a level's many minimizers (:mod:`qpik.qp.hierarchy`). Over
 ``tasks/humanoid_feet_first.toml``'s 300 steps the two parted by up to 5.1e-9 at its damping and
 4.9e-9 at damping 0, and the reference from itself with its basis rotated by 1.8e-9 and 4.0e-9."""
 

@@ -11,7 +11,7 @@ import pytest
 from helpers import random_q, solver_params
 
 import qpik
-from qpik import methods
+from qpik.qp import methods
 from qpik.limits.limit import Bounds, Equality, Inequality
 from qpik.solve import random_configuration
 from qpik.tasks.task import Residual
@@ -248,7 +248,7 @@ def test_a_broken_backend_answer_raises_no_solution_found(
 @pytest.mark.parametrize("solver", ["osqp", "clarabel", "proxqp", "quadprog"])
 def test_backends_agree_with_daqp_to_1e6_on_hard_steps(panda: mujoco.MjModel, solver: str) -> None:
     # Before, clarabel's steps were up to 4.9e-6 off daqp's here (small costs and damping).
-    if solver not in qpik.methods.qpsolvers.available_solvers:
+    if solver not in qpik.qp.methods.qpsolvers.available_solvers:
         pytest.skip(f"{solver} is not installed")
     rng = np.random.default_rng(1)
     for _ in range(150):
@@ -390,7 +390,7 @@ def test_arguments_of_the_wrong_type_raise_qpik_errors(panda: mujoco.MjModel) ->
 def test_conditioning_keeps_the_objective_the_feasible_set_and_the_minimizer(
     panda: mujoco.MjModel,
 ) -> None:
-    from qpik.conditioning import condition
+    from qpik.qp.conditioning import condition
 
     rng = np.random.default_rng(4)
     config = qpik.Configuration(panda, random_q(panda, rng))
@@ -418,7 +418,7 @@ def test_conditioning_keeps_the_objective_the_feasible_set_and_the_minimizer(
 
 
 def test_conditioning_clips_each_columns_scale_and_divides_the_objective() -> None:
-    from qpik.conditioning import COLUMN_SCALES, condition
+    from qpik.qp.conditioning import COLUMN_SCALES, condition
 
     rng = np.random.default_rng(5)
     # curvatures of a pose cost of 1e16, of 1, of round-off, and none

@@ -14,15 +14,15 @@ from helpers import HUMANOID_STEPS, random_q, scenario_run, solver_params
 
 import qpik
 from qpik.experiments.scenario import Scenario
-from qpik.hierarchy import (
+from qpik.qp.hierarchy import (
     MARGIN,
     free_basis,
     level_problem,
     reduced_problem,
     strict_qp,
 )
-from qpik.methods import LEVEL_OPTIONS, SOLVER_OPTIONS, Solution, qp
-from qpik.problem import Problem, build_problem
+from qpik.qp.methods import LEVEL_OPTIONS, SOLVER_OPTIONS, Solution, qp
+from qpik.qp.problem import Problem, build_problem
 
 TASKS = Path(__file__).parent.parent / "tasks"
 

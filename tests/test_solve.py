@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import qpik
-from qpik import methods
+from qpik.qp import methods
 from qpik.solve import random_configuration
 
 SEED_START = np.array([0.3, -0.5])

@@ -43,7 +43,7 @@ def setup(
 
 def sound(config: qpik.Configuration, result: qpik.StepResult, limits: list[qpik.Limit]) -> bool:
     """Whether an accepted step is finite, keeps every limit's bounds and rows at ``config``
-    (to qpik's promise, 1e-9 in their units: :data:`qpik.verification.FEASIBILITY_TOLERANCE`)
+    (to qpik's promise, 1e-9 in their units: :data:`qpik.qp.verification.FEASIBILITY_TOLERANCE`)
     and, integrated, leaves no joint further out of its range, not by one ulp."""
     if not np.isfinite(result.dq).all():
         return False

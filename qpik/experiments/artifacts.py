@@ -9,7 +9,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from .._output import check_output
+from .._util.output import check_output
 from ..solve import SolveResult
 from .compare import Comparison
 from .scenario import Scenario

@@ -5,7 +5,7 @@ from __future__ import annotations
 import tomllib
 from pathlib import Path
 
-from .._data import data_dir
+from .._util.data import data_dir
 from ..exceptions import ScenarioError
 
 SCENARIOS_DIR = data_dir("tasks")

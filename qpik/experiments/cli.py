@@ -18,9 +18,9 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any, TextIO
 
-from .._output import check_output
+from .._util.output import check_output
 from ..exceptions import QpikError, QpikWarning
-from ..methods import METHODS
+from ..qp.methods import METHODS
 from ..robots import ROBOTS_DIR, bundled_robots
 from ..solve import Progress
 from .artifacts import check_artifacts, write_comparison_videos, write_run_artifacts

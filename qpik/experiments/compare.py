@@ -14,13 +14,13 @@ from typing import NamedTuple
 import numpy as np
 
 from ..configuration import Configuration
-from ..damping import AdaptiveDamping, smallest_singular_value
 from ..exceptions import InvalidParameter
 from ..limits.diff_drive import DiffDriveBase
 from ..limits.joint_position import JointPositionLimit
-from ..methods import METHODS
 from ..mobile.baselines import polar_controller
-from ..problem import goal_jacobian
+from ..qp.damping import AdaptiveDamping, smallest_singular_value
+from ..qp.methods import METHODS
+from ..qp.problem import goal_jacobian
 from ..solve import Progress, SolveResult, goal_errors
 from ..tasks.base_heading import BaseHeadingTask
 from .scenario import Scenario, load_scenario

@@ -13,13 +13,13 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from .._validate import count, positive
+from .._util.validate import count, positive
 from ..configuration import Configuration, quiet_configuration
-from ..damping import AdaptiveDamping
 from ..exceptions import QpikError, ScenarioError
 from ..limits.limit import SCENARIO_LIMITS, Limit
-from ..methods import METHODS, check_solver
 from ..mobile.baselines import check_polar_gains
+from ..qp.damping import AdaptiveDamping
+from ..qp.methods import METHODS, check_solver
 from ..robots import load_robot
 from ..solve import Progress, SolveResult, solve
 from ..step import Method

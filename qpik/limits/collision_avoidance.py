@@ -9,8 +9,8 @@ from typing import Any, ClassVar, NamedTuple
 import mujoco
 import numpy as np
 
-from .._validate import gain as validate_gain
-from .._validate import positive, scalar
+from .._util.validate import gain as validate_gain
+from .._util.validate import positive, scalar
 from ..configuration import Configuration, quiet_configuration
 from ..exceptions import InvalidFrame, InvalidParameter
 from .limit import Inequality, Limit

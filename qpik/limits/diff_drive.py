@@ -9,8 +9,8 @@ import mujoco
 import numpy as np
 import numpy.typing as npt
 
-from .._readonly import read_only
-from .._validate import finite_array, positive
+from .._util.readonly import read_only
+from .._util.validate import finite_array, positive
 from ..configuration import Configuration
 from ..exceptions import MissingLimits
 from ..mobile.planar_base import planar_base_joints

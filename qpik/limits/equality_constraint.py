@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 
 from .. import se3
-from .._validate import gain as validate_gain
+from .._util.validate import gain as validate_gain
 from ..configuration import Configuration, quiet_configuration
 from ..exceptions import InvalidParameter
 from .limit import Equality, Limit

@@ -9,9 +9,9 @@ from typing import Any, ClassVar
 import mujoco
 import numpy as np
 
-from .._readonly import read_only
-from .._validate import gain as validate_gain
-from .._validate import positive
+from .._util.readonly import read_only
+from .._util.validate import gain as validate_gain
+from .._util.validate import positive
 from ..configuration import Configuration
 from ..exceptions import InvalidParameter
 from .limit import Bounds, Inequality, Limit, compact_index, scalar_joints

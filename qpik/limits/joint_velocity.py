@@ -9,8 +9,8 @@ from typing import Any, ClassVar
 import mujoco
 import numpy as np
 
-from .._readonly import read_only
-from .._validate import positive
+from .._util.readonly import read_only
+from .._util.validate import positive
 from ..configuration import Configuration
 from ..exceptions import InvalidParameter, MissingLimits
 from .limit import Bounds, Limit, any_joint_index, compact_index, scalar_joints

@@ -8,8 +8,8 @@ from typing import Any, ClassVar, NamedTuple, cast
 import mujoco
 import numpy as np
 
-from .._readonly import ReadOnlyState
-from .._schema import ScenarioSchema, construct
+from .._util.readonly import ReadOnlyState
+from .._util.schema import ScenarioSchema, construct
 from ..configuration import Configuration, quiet_configuration
 from ..exceptions import InvalidJoint, MissingLimits
 
@@ -64,7 +64,7 @@ class Limit(ReadOnlyState, ScenarioSchema):
     A limit implements the kinds it contributes; each of the others gives None, and adds nothing
     to the QP. It is named in the binding-limit report by :attr:`name`, and measures how far a
     step breaks it with :meth:`violation`. What the built-in limits are made from is read-only,
-    arrays included (:class:`~qpik._readonly.ReadOnlyState`), but for the settings their
+    arrays included (:class:`~qpik._util.readonly.ReadOnlyState`), but for the settings their
     docstrings say may be changed.
 
     Args:

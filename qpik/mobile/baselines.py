@@ -7,7 +7,7 @@ from typing import NamedTuple
 import numpy as np
 import numpy.typing as npt
 
-from .._validate import finite_array, positive, scalar
+from .._util.validate import finite_array, positive, scalar
 from ..exceptions import InvalidParameter
 from .polar import polar_coordinates, wrap_angle
 

@@ -7,7 +7,7 @@ from typing import NamedTuple
 import numpy as np
 import numpy.typing as npt
 
-from .._validate import finite_array
+from .._util.validate import finite_array
 
 
 def wrap_angle(angle: float) -> float:

@@ -8,9 +8,9 @@ from typing import Any, ClassVar
 import mujoco
 import numpy as np
 
-from .._readonly import read_only
-from .._validate import finite_array, positive, scalar
-from .._validate import gain as validate_gain
+from .._util.readonly import read_only
+from .._util.validate import finite_array, positive, scalar
+from .._util.validate import gain as validate_gain
 from ..configuration import Configuration
 from ..exceptions import InvalidParameter, InvalidTarget
 from ..mobile.planar_base import planar_base_joints

@@ -9,8 +9,8 @@ import mujoco
 import numpy as np
 import numpy.typing as npt
 
-from .._readonly import read_only
-from .._validate import finite_array
+from .._util.readonly import read_only
+from .._util.validate import finite_array
 from ..configuration import Configuration
 from ..exceptions import InvalidTarget
 from .task import Task, weighed_norm

@@ -10,8 +10,8 @@ import numpy as np
 import numpy.typing as npt
 
 from .. import se3
-from .._readonly import read_only
-from .._validate import cost_vector, finite_array
+from .._util.readonly import read_only
+from .._util.validate import cost_vector, finite_array
 from ..configuration import Configuration, start_configuration
 from ..exceptions import InvalidParameter
 from .task import Residual, Task

@@ -10,7 +10,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .. import se3
-from .._readonly import read_only
+from .._util.readonly import read_only
 from ..configuration import Configuration, Frame, FrameKind
 from ..exceptions import InvalidParameter, InvalidTarget
 from .pose import TARGET_KEYS, PoseErrorTask, PoseTask, scenario_target

@@ -12,11 +12,11 @@ import mujoco
 import numpy as np
 import numpy.typing as npt
 
-from .._readonly import ReadOnlyState, read_only
-from .._schema import ScenarioSchema, construct
-from .._validate import cost_vector
-from .._validate import gain as validate_gain
-from .._validate import priority as validate_priority
+from .._util.readonly import ReadOnlyState, read_only
+from .._util.schema import ScenarioSchema, construct
+from .._util.validate import cost_vector
+from .._util.validate import gain as validate_gain
+from .._util.validate import priority as validate_priority
 from ..configuration import Configuration
 
 
@@ -47,7 +47,7 @@ class Task(ReadOnlyState, ScenarioSchema, abc.ABC):
     files (its module must be imported first); :meth:`from_scenario` builds it from a table.
 
     Cost, gain and priority are read-only, as are the arrays the built-in tasks hold and their
-    copies' (:class:`~qpik._readonly.ReadOnlyState`); a target changes only by ``set_target``.
+    copies' (:class:`~qpik._util.readonly.ReadOnlyState`); a target changes only by ``set_target``.
 
     Args:
         cost: Weights of the error's rows, a scalar or ``(k,)``, each >= 0.

@@ -6,7 +6,7 @@ from collections.abc import Sequence
 
 import mujoco
 
-from .exceptions import InvalidParameter
+from ..exceptions import InvalidParameter
 
 Signature = tuple[object, ...]
 

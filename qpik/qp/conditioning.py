@@ -6,7 +6,7 @@ from typing import NamedTuple, TypeVar
 
 import numpy as np
 
-from .limits.limit import Equality, Inequality
+from ..limits.limit import Equality, Inequality
 
 
 class QuadraticProgram(NamedTuple):
@@ -56,8 +56,8 @@ r"""The range of :math:`D_{jj}`, so that each conditioned variable :math:`x_j = 
 D_{jj}` lies between 1e-3 and 1e8 times the step: a backend's tolerances are absolute, and act
 on :math:`x`.
 
-* 1e3 = :data:`qpik.verification.FEASIBILITY_TOLERANCE` over daqp's primal tolerance (1e-12,
-  :data:`qpik.methods.SOLVER_OPTIONS`): a bound overshot within daqp's tolerance on :math:`x` is
+* 1e3 = :data:`qpik.qp.verification.FEASIBILITY_TOLERANCE` over daqp's primal tolerance (1e-12,
+  :data:`qpik.qp.methods.SOLVER_OPTIONS`): a bound overshot within daqp's tolerance on :math:`x` is
   overshot within verification's on :math:`\Delta q`. Unclipped, a degree of freedom whose
   curvature is round-off (the flange of a 7-DOF arm under a position-only task at damping 0,
   :math:`H_{jj} \approx 10^{-33}` against 0.1 elsewhere) was scaled by 1e16, its bounds fell

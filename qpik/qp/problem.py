@@ -8,12 +8,12 @@ from typing import TypeVar
 
 import numpy as np
 
-from .configuration import Configuration
+from ..configuration import Configuration
+from ..exceptions import InvalidParameter
+from ..limits.limit import Bounds, Equality, Inequality, Limit
+from ..tasks.task import Residual, Task
 from .damping import AdaptiveDamping
-from .exceptions import InvalidParameter
-from .limits.limit import Bounds, Equality, Inequality, Limit
 from .protocol import checked_bounds, checked_residual, checked_rows, trusted
-from .tasks.task import Residual, Task
 
 
 @dataclass(frozen=True, eq=False, slots=True)
@@ -46,7 +46,7 @@ class Problem:
         levels: The rows of ``jacobian`` and ``target`` of each priority level, highest level
             first, when the tasks have several levels (:attr:`Task.priority`); empty when they
             share one, and then the problem is the weighted QP above. With levels, the "qp"
-            method solves them lexicographically (:mod:`qpik.hierarchy`).
+            method solves them lexicographically (:mod:`qpik.qp.hierarchy`).
     """
 
     jacobian: np.ndarray
@@ -179,7 +179,7 @@ def priority_levels(priorities: Sequence[int], sizes: Sequence[int]) -> tuple[np
 
 
 def _residual(task: Task, config: Configuration, nv: int) -> Residual:
-    """A task's residual, checked (:mod:`qpik.protocol`) unless it is a built-in."""
+    """A task's residual, checked (:mod:`qpik.qp.protocol`) unless it is a built-in."""
     residual = task.residual(config)
     return residual if trusted(task) else checked_residual(type(task).__name__, residual, nv)
 
@@ -187,7 +187,7 @@ def _residual(task: Task, config: Configuration, nv: int) -> Residual:
 def _limit_outputs(
     limit: Limit, config: Configuration, dt: float, nv: int
 ) -> tuple[Bounds | None, Equality | None, Inequality | None]:
-    """A limit's bounds and rows, checked (:mod:`qpik.protocol`) unless it is a built-in."""
+    """A limit's bounds and rows, checked (:mod:`qpik.qp.protocol`) unless it is a built-in."""
     box, equality, inequality = (
         limit.bounds(config, dt),
         limit.equality(config, dt),

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from .exceptions import InvalidParameter, InvalidShape, NonFiniteValue
+from ..exceptions import InvalidParameter, InvalidShape, NonFiniteValue
 
 LARGEST = 1e100
 """Largest magnitude accepted for any number: beyond it squares overflow and nothing is physical."""

@@ -54,7 +54,7 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-from .limits.limit import Equality, Inequality
+from ..limits.limit import Equality, Inequality
 from .problem import Problem
 
 if TYPE_CHECKING:

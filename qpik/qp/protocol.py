@@ -10,9 +10,9 @@ from typing import TypeVar
 
 import numpy as np
 
-from .exceptions import InvalidShape, NonFiniteValue
-from .limits.limit import Bounds, Equality, Inequality
-from .tasks.task import Residual
+from ..exceptions import InvalidShape, NonFiniteValue
+from ..limits.limit import Bounds, Equality, Inequality
+from ..tasks.task import Residual
 
 
 def trusted(item: object) -> bool:

@@ -6,7 +6,7 @@ import os
 from collections.abc import Sequence
 from pathlib import Path
 
-from .exceptions import InvalidOutput
+from ..exceptions import InvalidOutput
 
 
 def check_output(path: str | os.PathLike[str], suffixes: Sequence[str], what: str) -> Path:

@@ -13,11 +13,11 @@ import numpy as np
 import qpsolvers
 import scipy.sparse
 
+from ..exceptions import InvalidParameter, NoSolutionFound
+from ..limits.limit import Equality, Inequality
 from .conditioning import QuadraticProgram, condition
 from .damping import AdaptiveDamping
-from .exceptions import InvalidParameter, NoSolutionFound
 from .hierarchy import strict_qp
-from .limits.limit import Equality, Inequality
 from .nullspace import nullspace
 from .problem import Problem
 from .verification import broken
@@ -52,7 +52,7 @@ class Solution(NamedTuple):
             order), None for the unconstrained methods or without equality rows.
         inequality_multipliers: Likewise for ``problem.inequality``; each >= 0.
         bound_multipliers: The bounds' multipliers ``(nv,)`` where the method worked them out
-            itself (a hierarchy's last level, see :func:`qpik.hierarchy.strict_qp`); None where
+            itself (a hierarchy's last level, see :func:`qpik.qp.hierarchy.strict_qp`); None where
             they follow from the problem's stationarity (:meth:`Problem.bound_multipliers`).
     """
 
@@ -106,7 +106,7 @@ infeasible. clarabel's gap and KKT tolerances are tightened below 1e-12: with 1e
 were up to 5e-6 off daqp's at small costs and damping. proxqp's iterations are capped at 100:
 on numerically hopeless problems (pose cost 1e20) it spent 85 s on one step, now under a
 second; a well-posed step takes it a few tens. Every answer is verified anyway
-(:func:`qpik.verification.broken`).
+(:func:`qpik.qp.verification.broken`).
 """
 
 LEVEL_OPTIONS: dict[str, dict[str, Any]] = {
@@ -119,11 +119,11 @@ LEVEL_OPTIONS: dict[str, dict[str, Any]] = {
         "initial_guess": "NO_INITIAL_GUESS",
     },
 }
-"""The backends' options for the levels of a hierarchy (:func:`qpik.hierarchy.strict_qp`) where they
+"""The backends' options for the levels of a hierarchy (:func:`qpik.qp.hierarchy.strict_qp`) where they
 differ from :data:`SOLVER_OPTIONS` (they override its entries); ``python
 benchmarks/strict_backends.py`` measures them (``--set`` changes one). A level below the top is
 solved in the freedom the higher levels leave, where a bound at which they saturate becomes a row
-with :data:`qpik.hierarchy.MARGIN` of slack, and nearly opposite such rows pin directions of that
+with :data:`qpik.qp.hierarchy.MARGIN` of slack, and nearly opposite such rows pin directions of that
 freedom to slivers a few 1e-9 wide.
 
 daqp keeps :data:`SOLVER_OPTIONS`' ``primal_tol`` of 1e-12 there, as at one level. With 1e-10 it
@@ -180,9 +180,9 @@ def qp(problem: Problem, solver: str = "daqp", options: dict[str, Any] | None = 
     Degrees of freedom whose bounds meet (a zero speed limit, a joint at its range's end
     asked to move out) are fixed and eliminated first, which some backends need. The backend
     sees the QP as it is where it is well scaled, else conditioned
-    (:func:`qpik.conditioning.condition`: same minimizer, numbers near 1), and its answer is
+    (:func:`qpik.qp.conditioning.condition`: same minimizer, numbers near 1), and its answer is
     verified against the original bounds, rows and optimality
-    conditions (:func:`qpik.verification.broken`). An answer that fails, or a refusal, is
+    conditions (:func:`qpik.qp.verification.broken`). An answer that fails, or a refusal, is
     retried once (:class:`Retry`, :data:`RETRIES`); if that fails too,
     :class:`NoSolutionFound` says what each try gave. An accepted step is never silently
     wrong.
@@ -292,13 +292,13 @@ def _verified(
 
 WELL_SCALED = (1e-6, 1e6)
 """Range of the Hessian's diagonal within which a QP first goes to the backend as it is;
-outside it, or on the retry, conditioned (:func:`qpik.conditioning.condition`). The compiled
+outside it, or on the retry, conditioned (:func:`qpik.qp.conditioning.condition`). The compiled
 core takes the same decision and conditions the same way (``src/plan.cpp``)."""
 
 EXACT_SOLVERS = ("daqp",)
 """Active-set backends, whose answer solves the KKT system of its final working set and whose
 multipliers they check for sign: their steps are verified for feasibility only. The other
-backends' are verified for optimality too (:data:`qpik.verification.OPTIMALITY_TOLERANCE`)."""
+backends' are verified for optimality too (:data:`qpik.qp.verification.OPTIMALITY_TOLERANCE`)."""
 
 
 def _describe(retry: Retry) -> str:
@@ -614,7 +614,7 @@ def _status(solution: qpsolvers.Solution) -> str:
 
 
 def _qp_method(problem: Problem, options: StepOptions) -> Solution:
-    """The QP; with several priority levels, one QP per level (:func:`qpik.hierarchy.strict_qp`)."""
+    """The QP; with several priority levels, one QP per level (:func:`qpik.qp.hierarchy.strict_qp`)."""
     if problem.levels:
         settings = LEVEL_OPTIONS.get(options.solver, {})
         return strict_qp(problem, lambda level: qp(level, options.solver, settings))
@@ -641,5 +641,5 @@ METHODS: dict[str, Method] = {
     "nullspace": _closed_form(lambda problem, options: nullspace(problem)),
 }
 """The methods :func:`qpik.step` accepts, by name. "qp" solves priority levels lexicographically
-(:mod:`qpik.hierarchy`) and "nullspace" by null-space projection (:mod:`qpik.nullspace`); "dls",
+(:mod:`qpik.qp.hierarchy`) and "nullspace" by null-space projection (:mod:`qpik.qp.nullspace`); "dls",
 "pinv" and "transpose" weigh every task together, whatever its priority."""

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._validate import positive
-from .exceptions import InvalidParameter
+from .._util.validate import positive
+from ..exceptions import InvalidParameter
 
 
 class AdaptiveDamping:

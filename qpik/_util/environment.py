@@ -11,7 +11,7 @@ from __future__ import annotations
 import os
 import warnings
 
-from .exceptions import IgnoredEnvironment
+from ..exceptions import IgnoredEnvironment
 
 try:
     import mujoco as mujoco
