@@ -42,8 +42,9 @@ from .limits.joint_position import BALL_AXIS_ANGLE, BALL_SLIDE, JointPositionLim
 from .limits.joint_velocity import JointVelocityLimit
 from .limits.limit import Bounds, Equality, Inequality, Limit
 from .qp.damping import AdaptiveDamping, resolve_damping
-from .qp.methods import METHODS, Solution, StepOptions, StepRecord
+from .qp.methods import METHODS
 from .qp.problem import Problem, priority_levels
+from .qp.types import Solution, StepOptions, StepRecord
 from .tasks.base_heading import BaseHeadingTask
 from .tasks.com import ComTask
 from .tasks.damping import DampingTask

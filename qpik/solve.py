@@ -16,7 +16,7 @@ from .configuration import Configuration
 from .exceptions import InvalidParameter, NoSolutionFound
 from .limits.limit import Limit, scalar_joints
 from .qp.damping import AdaptiveDamping
-from .qp.methods import StepOptions
+from .qp.types import StepOptions
 from .step import (
     Method,
     StepResult,

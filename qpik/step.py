@@ -15,9 +15,11 @@ from .compiled import CompiledStep, compiled_step
 from .configuration import Configuration
 from .exceptions import InvalidParameter
 from .limits.limit import Limit
+from .qp.backends import check_solver
 from .qp.damping import AdaptiveDamping, resolve_damping
-from .qp.methods import METHODS, Solution, StepOptions, StepRecord, check_solver
+from .qp.methods import METHODS
 from .qp.problem import Problem, build_problem
+from .qp.types import Solution, StepOptions, StepRecord
 from .tasks.task import Task
 
 Method = Literal["qp", "dls", "pinv", "transpose", "nullspace"]

@@ -18,8 +18,9 @@ from ..configuration import Configuration, quiet_configuration
 from ..exceptions import QpikError, ScenarioError
 from ..limits.limit import SCENARIO_LIMITS, Limit
 from ..mobile.baselines import check_polar_gains
+from ..qp.backends import check_solver
 from ..qp.damping import AdaptiveDamping
-from ..qp.methods import METHODS, check_solver
+from ..qp.methods import METHODS
 from ..robots import load_robot
 from ..solve import Progress, SolveResult, solve
 from ..step import Method

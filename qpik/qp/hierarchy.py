@@ -50,15 +50,13 @@ what the backends' tolerance leaves (``tests/test_priorities.py``).
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import TYPE_CHECKING, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 
 from ..limits.limit import Equality, Inequality
 from .problem import Problem
-
-if TYPE_CHECKING:
-    from .methods import Solution
+from .types import Solution
 
 MARGIN = 1e-9
 """Slack [rad or m] added to the bounds' rows of a level below the top. Where the higher levels

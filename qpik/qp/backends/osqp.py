@@ -1,0 +1,15 @@
+"""osqp, through qpsolvers, sparse, at tight tolerances and polished."""
+
+from __future__ import annotations
+
+from . import Backend
+from .qpsolvers import through_qpsolvers
+
+BACKEND = Backend(
+    through_qpsolvers("osqp", sparse=True),
+    options={"eps_abs": 1e-12, "eps_rel": 1e-12, "polish": True, "max_iter": 100_000},
+    level_options={},
+)
+"""osqp is not a backend for strict priorities: at its tolerances it reaches its iteration limit
+on levels pinned to slivers, and no other setting tried (looser tolerances, a fixed ``rho``)
+solves them."""
