@@ -32,7 +32,7 @@ ROWS = (
 SOLVERS = [
     s
     for s in ("daqp", "osqp", "clarabel", "proxqp", "quadprog")
-    if s in qpik.qp.methods.qpsolvers.available_solvers
+    if s in qpik.qp.backends.installed_solvers()
 ]
 
 

@@ -9,8 +9,8 @@ For each scenario with priority levels and each installed backend:
   same configuration: how many it refused (``NoSolutionFound``), the largest difference of the
   others from daqp's step [rad or m], and the mean time of a step.
 
-A backend's options for the levels are :data:`qpik.qp.methods.LEVEL_OPTIONS`; ``--set`` changes
-them for the ``--solver`` given, to measure what an option does.
+A backend's options for the levels are its ``BACKEND.level_options`` (:mod:`qpik.qp.backends`);
+``--set`` changes them for the ``--solver`` given, to measure what an option does.
 
     python benchmarks/strict_backends.py [--quick]                        # every backend
     python benchmarks/strict_backends.py --solver proxqp --set mu_in=1e-3  # one option changed
@@ -128,12 +128,12 @@ def main() -> None:
     if args.set:
         if not args.solver:
             parser.error("--set needs --solver")
-        changed = {**qpik.qp.methods.LEVEL_OPTIONS.get(args.solver, {}), **parse_settings(args.set)}
-        qpik.qp.methods.LEVEL_OPTIONS[args.solver] = changed
+        qpik.qp.backends.backend(args.solver).level_options.update(parse_settings(args.set))
     with written(
         __file__, args.out, full=not (args.quick or args.solver or args.scenario or args.set)
     ) as say:
-        say(f"{machine()}; LEVEL_OPTIONS: {qpik.qp.methods.LEVEL_OPTIONS}")
+        levels = {s: qpik.qp.backends.backend(s).level_options for s in solvers}
+        say(f"{machine()}; level options: {levels}")
         say()
         say(
             "| scenario | backend | run: top end [m] | top max [m] "

@@ -4,7 +4,7 @@
 every task and limit is exactly a built-in class (not a subclass), the method is "qp" and the
 solver "daqp"; otherwise they return None and the caller takes the Python reference path, which
 gives the same numbers (tests hold the two equal to 1e-12; with strict priority levels, whose
-null-space bases come from another SVD, to 1e-8, as :mod:`qpik.qp.hierarchy` says why; where both
+null-space bases come from another SVD, to 1e-8, as :mod:`qpik.hierarchy` says why; where both
 condition an ill-scaled QP, to 1e-9).
 
 A *plan* (the kernels and buffers of one configuration with one list of tasks and limits) is
@@ -691,7 +691,7 @@ def compiled_solve(
 
 class _Retry:
     """A step the core's DAQP did not solve, solved as the Python path solves its QP
-    (:data:`qpik.qp.methods.METHODS` "qp": verified, conditioned and retried, by priority levels),
+    (:data:`qpik.methods.METHODS` "qp": verified, conditioned and retried, by priority levels),
     its answer written into the step's record; False if it has no solution."""
 
     __slots__ = ("options", "plan")

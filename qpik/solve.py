@@ -14,7 +14,8 @@ from ._util.validate import count, positive, random_seed
 from .compiled import compiled_solve, trust_region
 from .configuration import Configuration
 from .exceptions import InvalidParameter, NoSolutionFound
-from .limits.limit import Limit, scalar_joints
+from .joints import scalar_joints
+from .limits.limit import Limit
 from .qp.damping import AdaptiveDamping
 from .qp.types import StepOptions
 from .step import (

@@ -32,7 +32,8 @@ import numpy as np
 from trials import EXTRA_CLASSES
 
 import qpik
-from qpik.qp.methods import METHODS, SOLVER_OPTIONS
+from qpik.qp.backends import TUNED, installed_solvers
+from qpik.qp.methods import METHODS
 from qpik.solve import random_configuration
 
 DT = 0.01
@@ -107,7 +108,7 @@ def soak(
 
 
 ROBOTS = ("planar_2link", "panda", "ur5e")
-SOLVERS = [s for s in SOLVER_OPTIONS if s in qpik.qp.methods.qpsolvers.available_solvers]
+SOLVERS = [s for s in TUNED if s in installed_solvers()]
 ARGUMENTS = (
     "q",
     "target",

@@ -19,7 +19,7 @@ from test_equality import FOUR_BAR, TWO_ARMS, random_two_arms_q
 
 import qpik
 from qpik import compiled
-from qpik.qp import methods
+from qpik.qp import driver
 from qpik.qp.damping import resolve_damping
 from qpik.qp.problem import Problem, build_problem
 from qpik.solve import random_configuration
@@ -229,7 +229,7 @@ def test_compiled_step_equals_the_reference(robot: str, limits: str) -> None:
 
 CONDITIONED_TOL = 1e-9
 """How close the compiled step comes to the reference's where both condition the QP (its
-Hessian's diagonal outside :data:`qpik.qp.methods.WELL_SCALED`), relative to the step (or absolute
+Hessian's diagonal outside :data:`qpik.qp.driver.WELL_SCALED`), relative to the step (or absolute
 below 1): the two give DAQP the same conditioned QP but for the rounding of :math:`H`, and DAQP
 meets its constraints to its primal tolerance, 1e-12, in variables up to
 ``qpik.qp.conditioning.COLUMN_SCALES[1]`` = 1e3 times coarser than the step."""
@@ -257,7 +257,7 @@ def test_ill_scaled_steps_are_conditioned_as_in_python(robot: str) -> None:
         ours = qpik.step(config, tasks, 0.01, limits)
         assert isinstance(ours.computed, compiled.CompiledStep), "the core must answer it"
         python = step_with(config, tasks, limits, step_options(0.01, 1e-2, "qp", "daqp", None))
-        assert python.problem.hessian.diagonal().max() > methods.WELL_SCALED[1]
+        assert python.problem.hessian.diagonal().max() > driver.WELL_SCALED[1]
         assert sorted(map(str, ours.active)) == sorted(map(str, python.active))
         scale = max(1.0, float(np.abs(python.dq).max()))
         np.testing.assert_allclose(ours.dq, python.dq, rtol=0, atol=CONDITIONED_TOL * scale)

@@ -11,7 +11,9 @@ import pytest
 from helpers import random_q, solver_params
 
 import qpik
-from qpik.qp import methods
+from qpik.qp import backends
+from qpik.qp.backends import daqp as daqp_backend
+from qpik.qp.types import Solution
 from qpik.limits.limit import Bounds, Equality, Inequality
 from qpik.solve import random_configuration
 from qpik.tasks.task import Residual
@@ -219,7 +221,7 @@ def test_every_pose_cost_the_api_accepts_is_solved(panda: mujoco.MjModel, cost: 
         np.testing.assert_allclose(
             qpik.step(config, python, 0.01, limits=limits).dq, compiled, rtol=0.0, atol=1e-9
         )
-        if "quadprog" in methods.qpsolvers.available_solvers:  # another backend, to 1e-6
+        if "quadprog" in backends.installed_solvers():  # another backend, to 1e-6
             other = qpik.step(config, python, 0.01, limits=limits, solver="quadprog").dq
             np.testing.assert_allclose(other, compiled, rtol=0.0, atol=1e-6)
 
@@ -230,16 +232,16 @@ def test_a_broken_backend_answer_raises_no_solution_found(
     config = qpik.Configuration(panda)
 
     class Speeds(qpik.JointVelocityLimit):
-        """Not a built-in, so the step takes the Python path through methods.qp_daqp."""
+        """Not a built-in, so the step takes the Python path through daqp's backend."""
 
     limits = [Speeds(panda, 1.0)]
-    honest = methods.qp_daqp
+    honest = daqp_backend.qp_daqp
 
-    def slipping(problem: object, **settings: object) -> methods.Solution:
+    def slipping(problem: object, **settings: object) -> Solution:
         solution = honest(problem, **settings)  # type: ignore[arg-type]
         return solution._replace(dq=solution.dq + 0.5)
 
-    monkeypatch.setattr(methods, "qp_daqp", slipping)
+    monkeypatch.setattr(daqp_backend, "BACKEND", daqp_backend.BACKEND._replace(solve=slipping))
     with pytest.raises(qpik.NoSolutionFound, match="bound broken") as info:
         qpik.step(config, [reach(config)], 0.01, limits=limits)
     assert "retried" in info.value.status
@@ -248,7 +250,7 @@ def test_a_broken_backend_answer_raises_no_solution_found(
 @pytest.mark.parametrize("solver", ["osqp", "clarabel", "proxqp", "quadprog"])
 def test_backends_agree_with_daqp_to_1e6_on_hard_steps(panda: mujoco.MjModel, solver: str) -> None:
     # Before, clarabel's steps were up to 4.9e-6 off daqp's here (small costs and damping).
-    if solver not in qpik.qp.methods.qpsolvers.available_solvers:
+    if solver not in backends.installed_solvers():
         pytest.skip(f"{solver} is not installed")
     rng = np.random.default_rng(1)
     for _ in range(150):
@@ -413,8 +415,8 @@ def test_conditioning_keeps_the_objective_the_feasible_set_and_the_minimizer(
         scaling.inequality_rows * (rows.matrix @ dq - rows.vector),
         rtol=1e-12,
     )
-    direct = methods.qp_daqp(program).dq
-    np.testing.assert_allclose(scaling.columns * methods.qp_daqp(scaled).dq, direct, atol=1e-9)
+    direct = daqp_backend.qp_daqp(program).dq
+    np.testing.assert_allclose(scaling.columns * daqp_backend.qp_daqp(scaled).dq, direct, atol=1e-9)
 
 
 def test_conditioning_clips_each_columns_scale_and_divides_the_objective() -> None:

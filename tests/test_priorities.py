@@ -21,7 +21,9 @@ from qpik.qp.hierarchy import (
     reduced_problem,
     strict_qp,
 )
-from qpik.qp.methods import LEVEL_OPTIONS, SOLVER_OPTIONS, Solution, qp
+from qpik.qp.backends import backend
+from qpik.qp.driver import qp
+from qpik.qp.types import Solution
 from qpik.qp.problem import Problem, build_problem
 
 TASKS = Path(__file__).parent.parent / "tasks"
@@ -392,7 +394,7 @@ def optimum_reach(level: Problem, solution: Solution) -> float:
     by :math:`t` moves the optimum by :math:`\mu t`), and for rounding :math:`10^{-12}` of the
     objective and the objective of residuals :math:`t` in each of the level's :math:`m` rows."""
     multipliers, violation = multipliers_and_violation(level, solution)
-    primal = SOLVER_OPTIONS["daqp"]["primal_tol"]
+    primal = backend("daqp").options["primal_tol"]
     rounding = (
         1e-12 * abs(level_objective(level, solution.dq)) + 0.5 * level.target.size * primal**2
     )
@@ -414,7 +416,7 @@ def daqps_levels(problem: Problem) -> list[tuple[Problem, Solution]]:
     levels = []
 
     def solve(level: Problem) -> Solution:
-        solution = qp(level, "daqp", LEVEL_OPTIONS["daqp"])
+        solution = qp(level, "daqp", backend("daqp").level_options)
         levels.append((level, solution))
         return solution
 
@@ -461,7 +463,7 @@ def assert_as_good_as(checks: list[LevelCheck], solver: str) -> None:
     compared = 0
     for level, ours, gradient, clips in checks:
         try:
-            theirs = qp(level, solver, LEVEL_OPTIONS.get(solver))
+            theirs = qp(level, solver, backend(solver).level_options)
         except qpik.NoSolutionFound:
             continue
         multipliers, _ = multipliers_and_violation(level, theirs)

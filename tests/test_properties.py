@@ -83,7 +83,7 @@ INVALID = {
     q_noise=st.integers(0, 2**32 - 1),
     broken=st.sampled_from([None, None, None, *sorted(VALID)]),
     method=st.sampled_from(["qp", "dls", "pinv", "transpose"]),
-    solver=st.sampled_from(sorted(qpik.qp.methods.SOLVER_OPTIONS)),
+    solver=st.sampled_from(sorted(qpik.qp.backends.TUNED)),
 )
 @pytest.mark.filterwarnings("ignore::qpik.OutsideJointRange")  # starts outside on purpose
 def test_step_answers_finite_and_within_limits_or_raises_qpik_errors(

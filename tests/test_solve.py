@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 import qpik
-from qpik.qp import methods
+from qpik.qp.backends.daqp import qp_daqp
+from qpik.qp.backends.qpsolvers import qp_qpsolvers
 from qpik.solve import random_configuration
 
 SEED_START = np.array([0.3, -0.5])
@@ -101,8 +102,8 @@ def test_lean_daqp_path_equals_the_qpsolvers_path(panda: mujoco.MjModel) -> None
         posture = qpik.PostureTask(panda, cost=0.05)
         for given in ((), limits):
             problem = qpik.step(config, [task, posture], dt=0.01, limits=given).problem
-            lean = methods.qp_daqp(problem).dq
-            generic = methods.qp_qpsolvers(problem, "daqp").dq
+            lean = qp_daqp(problem).dq
+            generic = qp_qpsolvers(problem, "daqp").dq
             np.testing.assert_allclose(lean, generic, atol=1e-9)
             bound += bool(given) and bool(np.any((lean <= problem.lower) | (lean >= problem.upper)))
     assert bound >= 10, "the limited problems must bind"

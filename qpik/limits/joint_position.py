@@ -14,7 +14,8 @@ from .._util.validate import gain as validate_gain
 from .._util.validate import positive
 from ..configuration import Configuration
 from ..exceptions import InvalidParameter
-from .limit import Bounds, Inequality, Limit, compact_index, scalar_joints
+from ..joints import compact_index, scalar_joints
+from .limit import Bounds, Inequality, Limit
 
 BALL_AXIS_ANGLE = 1e-9
 """Below this rotation angle [rad] a ball joint's axis is undefined: its box alone holds it."""

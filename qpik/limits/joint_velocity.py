@@ -13,7 +13,8 @@ from .._util.readonly import read_only
 from .._util.validate import positive
 from ..configuration import Configuration
 from ..exceptions import InvalidParameter, MissingLimits
-from .limit import Bounds, Limit, any_joint_index, compact_index, scalar_joints
+from ..joints import any_joint_index, compact_index, scalar_joints
+from .limit import Bounds, Limit
 
 CUSTOM_PREFIX = "max_velocity:"
 """A model carries a joint's speed limit as ``<numeric name="max_velocity:JOINT" data="...">``:

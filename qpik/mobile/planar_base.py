@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 
 from ..exceptions import InvalidJoint
-from ..limits.limit import joint_index
+from ..joints import joint_index
 
 
 class PlanarBaseJoints(NamedTuple):

@@ -57,7 +57,7 @@ D_{jj}` lies between 1e-3 and 1e8 times the step: a backend's tolerances are abs
 on :math:`x`.
 
 * 1e3 = :data:`qpik.qp.verification.FEASIBILITY_TOLERANCE` over daqp's primal tolerance (1e-12,
-  :data:`qpik.qp.methods.SOLVER_OPTIONS`): a bound overshot within daqp's tolerance on :math:`x` is
+  :data:`qpik.qp.backends.daqp.BACKEND`): a bound overshot within daqp's tolerance on :math:`x` is
   overshot within verification's on :math:`\Delta q`. Unclipped, a degree of freedom whose
   curvature is round-off (the flange of a 7-DOF arm under a position-only task at damping 0,
   :math:`H_{jj} \approx 10^{-33}` against 0.1 elsewhere) was scaled by 1e16, its bounds fell

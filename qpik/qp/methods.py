@@ -46,4 +46,5 @@ METHODS: dict[str, Method] = {
 }
 """The methods :func:`qpik.step` accepts, by name. "qp" solves priority levels lexicographically
 (:mod:`qpik.qp.hierarchy`) and "nullspace" by null-space projection
-(:mod:`qpik.qp.nullspace`); "dls", "pinv" and "transpose" weigh every task together, whatever its priority."""
+(:mod:`qpik.qp.nullspace`); "dls", "pinv" and "transpose" weigh every task together, whatever
+its priority."""
