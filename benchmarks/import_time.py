@@ -36,7 +36,10 @@ def main() -> None:
     for _ in range(args.runs):
         report = subprocess.run(
             [sys.executable, "-X", "importtime", "-c", "import qpik"],
-            capture_output=True, text=True, check=True, env=env,
+            capture_output=True,
+            text=True,
+            check=True,
+            env=env,
         ).stderr
         qpik, mujoco = cumulative(report, "qpik"), cumulative(report, "mujoco")
         totals.append(qpik)

@@ -14,10 +14,10 @@ import pytest
 from helpers import TASKS
 
 import qpik
-from qpik.qp.damping import AdaptiveDamping
 from qpik.experiments.cli import main
 from qpik.experiments.compare import Comparison, compare
 from qpik.experiments.scenario import load_scenario
+from qpik.qp.damping import AdaptiveDamping
 
 
 @pytest.fixture(scope="module")

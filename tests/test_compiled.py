@@ -89,7 +89,7 @@ def reference(
     damping: object,
 ) -> tuple[np.ndarray, tuple[np.ndarray, ...], Problem]:
     problem, errors = build_problem(config, tasks, limits, dt, resolve_damping(damping))
-    return methods.qp(problem, "daqp").dq, errors, problem
+    return driver.qp(problem, "daqp").dq, errors, problem
 
 
 def assert_same_step(

@@ -11,10 +11,11 @@ import pytest
 from helpers import random_q, solver_params
 
 import qpik
+from qpik.limits.limit import Bounds, Equality, Inequality
 from qpik.qp import backends
 from qpik.qp.backends import daqp as daqp_backend
+from qpik.qp.conditioning import QuadraticProgram
 from qpik.qp.types import Solution
-from qpik.limits.limit import Bounds, Equality, Inequality
 from qpik.solve import random_configuration
 from qpik.tasks.task import Residual
 
@@ -400,7 +401,7 @@ def test_conditioning_keeps_the_objective_the_feasible_set_and_the_minimizer(
     tasks = [reach(config, 10.0), qpik.PostureTask(panda, 1e-3)]
     problem = qpik.step(config, tasks, 0.01, limits=limits).problem
     rows = Inequality(rng.normal(size=(2, panda.nv)), np.array([0.01, 0.02]))
-    program = methods.QuadraticProgram(
+    program = QuadraticProgram(
         problem.hessian, problem.linear, problem.lower, problem.upper, None, rows
     )
     scaled, scaling = condition(program)
@@ -427,9 +428,7 @@ def test_conditioning_clips_each_columns_scale_and_divides_the_objective() -> No
     jacobian = rng.uniform(0.5, 1.0, (4, 4)) @ np.diag([1e16, 1.0, 1e-16, 0.0])
     hessian = jacobian.T @ jacobian
     rows = Inequality(rng.normal(size=(2, 4)), np.array([0.01, 0.02]))
-    program = methods.QuadraticProgram(
-        hessian, rng.normal(size=4), -np.ones(4), np.ones(4), None, rows
-    )
+    program = QuadraticProgram(hessian, rng.normal(size=4), -np.ones(4), np.ones(4), None, rows)
     scaled, scaling = condition(program)
     expected = np.clip(1.0 / np.sqrt(hessian.diagonal()[:3]), *COLUMN_SCALES)
     np.testing.assert_array_equal(scaling.columns, [*expected, COLUMN_SCALES[1]])

@@ -14,6 +14,8 @@ from helpers import HUMANOID_STEPS, random_q, scenario_run, solver_params
 
 import qpik
 from qpik.experiments.scenario import Scenario
+from qpik.qp.backends import backend
+from qpik.qp.driver import qp
 from qpik.qp.hierarchy import (
     MARGIN,
     free_basis,
@@ -21,10 +23,8 @@ from qpik.qp.hierarchy import (
     reduced_problem,
     strict_qp,
 )
-from qpik.qp.backends import backend
-from qpik.qp.driver import qp
-from qpik.qp.types import Solution
 from qpik.qp.problem import Problem, build_problem
+from qpik.qp.types import Solution
 
 TASKS = Path(__file__).parent.parent / "tasks"
 

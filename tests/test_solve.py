@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import qpik
+from qpik.qp.backends.daqp import BACKEND as DAQP
 from qpik.qp.backends.daqp import qp_daqp
 from qpik.qp.backends.qpsolvers import qp_qpsolvers
 from qpik.solve import random_configuration
@@ -103,7 +104,7 @@ def test_lean_daqp_path_equals_the_qpsolvers_path(panda: mujoco.MjModel) -> None
         for given in ((), limits):
             problem = qpik.step(config, [task, posture], dt=0.01, limits=given).problem
             lean = qp_daqp(problem).dq
-            generic = qp_qpsolvers(problem, "daqp").dq
+            generic = qp_qpsolvers(problem, "daqp", **DAQP.options).dq
             np.testing.assert_allclose(lean, generic, atol=1e-9)
             bound += bool(given) and bool(np.any((lean <= problem.lower) | (lean >= problem.upper)))
     assert bound >= 10, "the limited problems must bind"

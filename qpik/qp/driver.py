@@ -9,7 +9,8 @@ import numpy as np
 
 from ..exceptions import NoSolutionFound
 from ..limits.limit import Equality, Inequality
-from .backends import Backend, Retry, backend
+from .backends import backend
+from .backends.base import Backend, Retry
 from .conditioning import QuadraticProgram, condition
 from .problem import Problem
 from .types import Solution

@@ -2,17 +2,19 @@
 
 from __future__ import annotations
 
-from . import Backend, Retry
+from .base import Backend, Retry
 from .qpsolvers import through_qpsolvers
 
+OPTIONS = {
+    "tol_gap_abs": 1e-16,
+    "tol_gap_rel": 1e-16,
+    "tol_feas": 1e-14,
+    "tol_ktratio": 1e-12,
+}
+
 BACKEND = Backend(
-    through_qpsolvers("clarabel", sparse=True),
-    options={
-        "tol_gap_abs": 1e-16,
-        "tol_gap_rel": 1e-16,
-        "tol_feas": 1e-14,
-        "tol_ktratio": 1e-12,
-    },
+    through_qpsolvers("clarabel", OPTIONS, sparse=True),
+    options=OPTIONS,
     level_options={},
     retry=Retry(
         {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12}, 0.0, conditioned=False

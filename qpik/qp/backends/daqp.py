@@ -11,7 +11,7 @@ from ...exceptions import NoSolutionFound
 from ..conditioning import QuadraticProgram
 from ..problem import Problem
 from ..types import Solution
-from . import Backend, Retry
+from .base import Backend, Retry
 
 
 def qp_daqp(problem: Problem | QuadraticProgram, **settings: Any) -> Solution:

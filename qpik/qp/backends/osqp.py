@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
-from . import Backend
+from .base import Backend
 from .qpsolvers import through_qpsolvers
 
+OPTIONS = {"eps_abs": 1e-12, "eps_rel": 1e-12, "polish": True, "max_iter": 100_000}
+
 BACKEND = Backend(
-    through_qpsolvers("osqp", sparse=True),
-    options={"eps_abs": 1e-12, "eps_rel": 1e-12, "polish": True, "max_iter": 100_000},
+    through_qpsolvers("osqp", OPTIONS, sparse=True),
+    options=OPTIONS,
     level_options={},
 )
 """osqp is not a backend for strict priorities: at its tolerances it reaches its iteration limit

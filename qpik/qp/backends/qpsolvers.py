@@ -14,21 +14,20 @@ from ...limits.limit import Equality, Inequality
 from ..conditioning import QuadraticProgram
 from ..problem import Problem
 from ..types import Solution
-from . import Backend, backend
+from .base import Backend
 
 
 def qp_qpsolvers(
     problem: Problem | QuadraticProgram, solver: str, sparse: bool = False, **settings: Any
 ) -> Solution:
-    """Solve the QP with a backend through qpsolvers; ``settings`` override the backend's
-    options, ``sparse`` passes the matrices as CSC (osqp's and clarabel's own format).
+    """Solve the QP with a backend through qpsolvers, with ``settings``; ``sparse`` passes the
+    matrices as CSC (osqp's and clarabel's own format).
 
     The limits' equality and inequality rows go to the backend as its ``A, b`` and ``G, h``.
     A finite answer the backend does not call solved (clarabel's "AlmostSolved", an iteration
     cap) comes back with the backend's status in place of "optimal", for
     :func:`qpik.qp.driver.qp` to verify.
     """
-    options = {**backend(solver).options, **settings}
     matrix = scipy.sparse.csc_matrix if sparse else np.asarray
     equality, inequality = problem.equality, problem.inequality
     qp_problem = qpsolvers.Problem(
@@ -44,7 +43,7 @@ def qp_qpsolvers(
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         try:
-            solution = qpsolvers.solve_problem(qp_problem, solver=solver, **options)
+            solution = qpsolvers.solve_problem(qp_problem, solver=solver, **settings)
         except Exception as error:  # the backend's own errors (QPError, OSQPException, ...)
             raise NoSolutionFound(problem, solver, f"{type(error).__name__}: {error}") from error
     if solution.x is None or not np.all(np.isfinite(solution.x)):
@@ -57,11 +56,15 @@ def qp_qpsolvers(
     )
 
 
-def through_qpsolvers(solver: str, sparse: bool = False) -> Any:
-    """The ``solve`` of a :class:`Backend` that qpsolvers calls."""
+def through_qpsolvers(
+    solver: str, options: dict[str, Any] | None = None, sparse: bool = False
+) -> Any:
+    """The ``solve`` of a :class:`Backend` that qpsolvers calls, with ``options`` (its
+    :attr:`~Backend.options`) overridden by a call's settings."""
+    options = options or {}
 
     def solve(program: Problem | QuadraticProgram, **settings: Any) -> Solution:
-        return qp_qpsolvers(program, solver, sparse, **settings)
+        return qp_qpsolvers(program, solver, sparse, **{**options, **settings})
 
     return solve
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from . import Backend
+from .base import Backend
 from .qpsolvers import through_qpsolvers
 
 BACKEND = Backend(through_qpsolvers("quadprog"), options={}, level_options={})
