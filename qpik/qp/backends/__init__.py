@@ -31,7 +31,8 @@ def backend(name: str) -> Backend:
     check_solver(name)
     if name in TUNED:
         module = importlib.import_module(f"{__name__}.{name}")
-        return module.BACKEND  # type: ignore[no-any-return]
+        facts: Backend = module.BACKEND
+        return facts
     from .qpsolvers import untuned
 
     return untuned(name)
