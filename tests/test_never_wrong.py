@@ -11,8 +11,11 @@ import pytest
 from helpers import random_q, solver_params
 
 import qpik
-from qpik import methods
 from qpik.limits.limit import Bounds, Equality, Inequality
+from qpik.qp import backends
+from qpik.qp.backends import daqp as daqp_backend
+from qpik.qp.conditioning import QuadraticProgram
+from qpik.qp.types import Solution
 from qpik.solve import random_configuration
 from qpik.tasks.task import Residual
 
@@ -219,7 +222,7 @@ def test_every_pose_cost_the_api_accepts_is_solved(panda: mujoco.MjModel, cost: 
         np.testing.assert_allclose(
             qpik.step(config, python, 0.01, limits=limits).dq, compiled, rtol=0.0, atol=1e-9
         )
-        if "quadprog" in methods.qpsolvers.available_solvers:  # another backend, to 1e-6
+        if "quadprog" in backends.installed_solvers():  # another backend, to 1e-6
             other = qpik.step(config, python, 0.01, limits=limits, solver="quadprog").dq
             np.testing.assert_allclose(other, compiled, rtol=0.0, atol=1e-6)
 
@@ -230,16 +233,16 @@ def test_a_broken_backend_answer_raises_no_solution_found(
     config = qpik.Configuration(panda)
 
     class Speeds(qpik.JointVelocityLimit):
-        """Not a built-in, so the step takes the Python path through methods.qp_daqp."""
+        """Not a built-in, so the step takes the Python path through daqp's backend."""
 
     limits = [Speeds(panda, 1.0)]
-    honest = methods.qp_daqp
+    honest = daqp_backend.qp_daqp
 
-    def slipping(problem: object, **settings: object) -> methods.Solution:
+    def slipping(problem: object, **settings: object) -> Solution:
         solution = honest(problem, **settings)  # type: ignore[arg-type]
         return solution._replace(dq=solution.dq + 0.5)
 
-    monkeypatch.setattr(methods, "qp_daqp", slipping)
+    monkeypatch.setattr(daqp_backend, "BACKEND", daqp_backend.BACKEND._replace(solve=slipping))
     with pytest.raises(qpik.NoSolutionFound, match="bound broken") as info:
         qpik.step(config, [reach(config)], 0.01, limits=limits)
     assert "retried" in info.value.status
@@ -248,7 +251,7 @@ def test_a_broken_backend_answer_raises_no_solution_found(
 @pytest.mark.parametrize("solver", ["osqp", "clarabel", "proxqp", "quadprog"])
 def test_backends_agree_with_daqp_to_1e6_on_hard_steps(panda: mujoco.MjModel, solver: str) -> None:
     # Before, clarabel's steps were up to 4.9e-6 off daqp's here (small costs and damping).
-    if solver not in qpik.methods.qpsolvers.available_solvers:
+    if solver not in backends.installed_solvers():
         pytest.skip(f"{solver} is not installed")
     rng = np.random.default_rng(1)
     for _ in range(150):
@@ -390,7 +393,7 @@ def test_arguments_of_the_wrong_type_raise_qpik_errors(panda: mujoco.MjModel) ->
 def test_conditioning_keeps_the_objective_the_feasible_set_and_the_minimizer(
     panda: mujoco.MjModel,
 ) -> None:
-    from qpik.conditioning import condition
+    from qpik.qp.conditioning import condition
 
     rng = np.random.default_rng(4)
     config = qpik.Configuration(panda, random_q(panda, rng))
@@ -398,7 +401,7 @@ def test_conditioning_keeps_the_objective_the_feasible_set_and_the_minimizer(
     tasks = [reach(config, 10.0), qpik.PostureTask(panda, 1e-3)]
     problem = qpik.step(config, tasks, 0.01, limits=limits).problem
     rows = Inequality(rng.normal(size=(2, panda.nv)), np.array([0.01, 0.02]))
-    program = methods.QuadraticProgram(
+    program = QuadraticProgram(
         problem.hessian, problem.linear, problem.lower, problem.upper, None, rows
     )
     scaled, scaling = condition(program)
@@ -413,21 +416,19 @@ def test_conditioning_keeps_the_objective_the_feasible_set_and_the_minimizer(
         scaling.inequality_rows * (rows.matrix @ dq - rows.vector),
         rtol=1e-12,
     )
-    direct = methods.qp_daqp(program).dq
-    np.testing.assert_allclose(scaling.columns * methods.qp_daqp(scaled).dq, direct, atol=1e-9)
+    direct = daqp_backend.qp_daqp(program).dq
+    np.testing.assert_allclose(scaling.columns * daqp_backend.qp_daqp(scaled).dq, direct, atol=1e-9)
 
 
 def test_conditioning_clips_each_columns_scale_and_divides_the_objective() -> None:
-    from qpik.conditioning import COLUMN_SCALES, condition
+    from qpik.qp.conditioning import COLUMN_SCALES, condition
 
     rng = np.random.default_rng(5)
     # curvatures of a pose cost of 1e16, of 1, of round-off, and none
     jacobian = rng.uniform(0.5, 1.0, (4, 4)) @ np.diag([1e16, 1.0, 1e-16, 0.0])
     hessian = jacobian.T @ jacobian
     rows = Inequality(rng.normal(size=(2, 4)), np.array([0.01, 0.02]))
-    program = methods.QuadraticProgram(
-        hessian, rng.normal(size=4), -np.ones(4), np.ones(4), None, rows
-    )
+    program = QuadraticProgram(hessian, rng.normal(size=4), -np.ones(4), np.ones(4), None, rows)
     scaled, scaling = condition(program)
     expected = np.clip(1.0 / np.sqrt(hessian.diagonal()[:3]), *COLUMN_SCALES)
     np.testing.assert_array_equal(scaling.columns, [*expected, COLUMN_SCALES[1]])
