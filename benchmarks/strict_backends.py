@@ -120,7 +120,7 @@ def main() -> None:
     parser.add_argument("--solver", choices=SOLVERS, help="only this backend")
     parser.add_argument("--scenario", choices=SCENARIOS, help="only this scenario")
     parser.add_argument(
-        "--set", nargs="*", default=[], metavar="KEY=VALUE", help="level options of --solver (its BACKEND.level_options)"
+        "--set", nargs="*", default=[], metavar="KEY=VALUE", help="level_options of --solver"
     )
     add_out_option(parser)
     args = parser.parse_args()
