@@ -12,6 +12,9 @@ from .exceptions import InvalidParameter, InvalidShape, NonFiniteValue
 LARGEST = 1e100
 """Largest magnitude accepted for any number: beyond it squares overflow and nothing is physical."""
 
+SMALLEST_DT = 1e-9
+"""Shortest timestep [s]: below it speeds ``dq / dt`` overflow."""
+
 LARGEST_COUNT = 2**31 - 1
 """Largest count accepted (steps, iterations, restarts): the compiled core counts in C ints."""
 

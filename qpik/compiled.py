@@ -30,7 +30,7 @@ from ._native import AVAILABLE as AVAILABLE
 from ._native import REASON as REASON
 from ._native import core as _core
 from ._native import unusable as unusable
-from ._validate import LARGEST, positive
+from ._validate import LARGEST, SMALLEST_DT, positive
 from .compatibility import check_same_model
 from .configuration import Configuration, frame_id, limited_joints
 from .damping import AdaptiveDamping, resolve_damping
@@ -50,9 +50,6 @@ from .tasks.pose import PoseTask
 from .tasks.posture import PostureTask
 from .tasks.relative_pose import RelativePoseTask
 from .tasks.task import Task
-
-SMALLEST_DT = 1e-9
-"""As :data:`qpik.step.SMALLEST_DT` (not imported: step.py imports this module)."""
 
 _TASKS = (PoseTask, PostureTask, BaseHeadingTask, ComTask, DampingTask, RelativePoseTask)
 _LIMITS = (

@@ -9,7 +9,7 @@ from typing import Literal, NamedTuple, Protocol
 import mujoco
 import numpy as np
 
-from ._validate import positive
+from ._validate import SMALLEST_DT, positive
 from .compatibility import check_same_model
 from .compiled import CompiledStep, compiled_step
 from .configuration import Configuration
@@ -21,9 +21,6 @@ from .problem import Problem, build_problem
 from .tasks.task import Task
 
 Method = Literal["qp", "dls", "pinv", "transpose", "nullspace"]
-
-SMALLEST_DT = 1e-9
-"""Shortest timestep [s]: below it speeds ``dq / dt`` overflow."""
 
 BOUND_TOLERANCE = 1e-9
 """A degree of freedom within this distance [rad or m] of a bound counts as at the bound, and a

@@ -15,6 +15,18 @@ constexpr int kNonFinite = -1000;
 // The exit flag of a DAQP answer that breaks a row beyond the tolerance of qpik.verification.
 constexpr int kUnverified = -2000;
 
+// The constants the Python reference path has too: qpik._core exports each (module.cpp), and
+// tests/test_compiled.py holds every one equal to its Python twin.
+constexpr double kLargest = 1e100;              // _validate.LARGEST
+constexpr double kOrthonormalTolerance = 1e-6;  // se3.ORTHONORMAL_TOLERANCE
+constexpr double kPrimalTolerance = 1e-12;      // methods.SOLVER_OPTIONS["daqp"]["primal_tol"]
+constexpr double kLevelTolerance = 1e-10;       // methods.LEVEL_OPTIONS["daqp"]["primal_tol"]
+constexpr double kMargin = 1e-9;                // hierarchy.MARGIN
+constexpr double kRankTolerance = 1e-10;        // hierarchy.RANK_TOLERANCE
+constexpr double kFeasibilityTolerance = 1e-9;  // verification.FEASIBILITY_TOLERANCE
+constexpr int kStallIters = 20;                 // solve.STALL_ITERS
+constexpr double kStallFactor = 2.0;            // solve.STALL_FACTOR
+
 // Where a step is evaluated: the model, its data (kinematics current), and the timestep [s].
 struct State {
   const mjModel* model;
@@ -270,9 +282,6 @@ struct Solution {
   int attempts = 0, total_iterations = 0;
   int failed_attempts = 0;  // attempts that ended on a step without a solution
 };
-
-constexpr int kStallIters = 20;      // step.STALL_ITERS
-constexpr double kStallFactor = 2.0;  // step.STALL_FACTOR
 
 // retry(record): a step DAQP did not solve, solved otherwise into its record (dq, multipliers);
 // false if it has no solution, which ends the attempt as failed.

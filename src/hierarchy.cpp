@@ -16,9 +16,6 @@ namespace qpik {
 namespace {
 
 constexpr double kInfinity = std::numeric_limits<double>::infinity();
-constexpr double kLevelTolerance = 1e-10;  // methods.LEVEL_OPTIONS["daqp"]["primal_tol"]
-constexpr double kMargin = 1e-9;           // hierarchy.MARGIN
-constexpr double kRankTolerance = 1e-10;   // hierarchy.RANK_TOLERANCE
 
 // How many singular values (in decreasing order) exceed kRankTolerance × scale.
 int rank_above(const Eigen::VectorXd& values, double scale) {

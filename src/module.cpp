@@ -219,13 +219,22 @@ NB_MODULE(_core, module) {
   module.def("mujoco_library_version", [] { return mj_version(); },
              "mj_version() of the libmujoco this extension loaded.");
   module.attr("NON_FINITE") = qpik::kNonFinite;
+  module.attr("LARGEST") = qpik::kLargest;
+  module.attr("ORTHONORMAL_TOLERANCE") = qpik::kOrthonormalTolerance;
+  module.attr("PRIMAL_TOLERANCE") = qpik::kPrimalTolerance;
+  module.attr("LEVEL_TOLERANCE") = qpik::kLevelTolerance;
+  module.attr("MARGIN") = qpik::kMargin;
+  module.attr("RANK_TOLERANCE") = qpik::kRankTolerance;
+  module.attr("FEASIBILITY_TOLERANCE") = qpik::kFeasibilityTolerance;
+  module.attr("STALL_ITERS") = qpik::kStallIters;
+  module.attr("STALL_FACTOR") = qpik::kStallFactor;
   module.def(
       "pose_target",
       [](const Matrix& value, nb::ndarray<double, nb::shape<4>, nb::c_contig> quaternion) {
         if (value.shape(0) != 4 || value.shape(1) != 4) return false;
         const double* t = value.data();
         for (int k = 0; k < 16; ++k) {
-          if (!(std::fabs(t[k]) <= 1e100)) return false;  // _validate.LARGEST, NaN
+          if (!(std::fabs(t[k]) <= qpik::kLargest)) return false;  // also NaN
         }
         if (t[12] != 0.0 || t[13] != 0.0 || t[14] != 0.0 || t[15] != 1.0) return false;
         // se3.transform's test, in its order of operations: det > 0, columns orthonormal.
@@ -237,7 +246,7 @@ NB_MODULE(_core, module) {
                                 a * c + d * f + g * i,       b * c + e * f + h * i};
         double largest = 0.0;
         for (double x : gram) largest = std::fmax(largest, std::fabs(x));
-        if (determinant <= 0.0 || largest > 1e-6) return false;
+        if (determinant <= 0.0 || largest > qpik::kOrthonormalTolerance) return false;
         const double rotation[9] = {a, b, c, d, e, f, g, h, i};
         mju_mat2Quat(quaternion.data(), rotation);
         return true;
@@ -250,7 +259,7 @@ NB_MODULE(_core, module) {
         const mjModel* m = reinterpret_cast<const mjModel*>(model);
         if (static_cast<int>(dq.shape(0)) != m->nv) return false;
         for (std::size_t i = 0; i < dq.shape(0); ++i) {
-          if (!(std::fabs(dq.data()[i]) <= 1e100)) return false;  // _validate.LARGEST, NaN
+          if (!(std::fabs(dq.data()[i]) <= qpik::kLargest)) return false;  // also NaN
         }
         qpik::integrate(m, reinterpret_cast<mjData*>(data), dq.data());
         return true;

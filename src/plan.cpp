@@ -14,7 +14,6 @@ namespace qpik {
 namespace {
 constexpr double kInfinity = std::numeric_limits<double>::infinity();
 constexpr int kDaqpEqual = 5;  // DAQP's sense of an equality row
-constexpr double kPrimalTolerance = 1e-12;  // methods.SOLVER_OPTIONS["daqp"]["primal_tol"]
 }  // namespace
 
 TaskKernel::TaskKernel(std::vector<double> cost, double gain, bool regularizer)
@@ -353,7 +352,8 @@ int Plan::solve_reduced(const double* jacobian, const double* target, int rows,
   }
   for (int j = 0; j < n; ++j) x[j] = std::fmin(std::fmax(x[j], lower[j]), upper[j]);
   // Every row must hold (qpik.verification's test): |m x − v| (equality), m x − v (inequality)
-  // ≤ 1e-9 max(1, |v|, Σ|m_j x_j|); else the step is unverified and Python conditions it.
+  // ≤ kFeasibilityTolerance max(1, |v|, Σ|m_j x_j|); else the step is unverified and Python
+  // conditions it.
   for (int r = 0; r < constraints; ++r) {
     const bool equal = r < neq;
     const double* line = equal ? equality + r * n : inequality + (r - neq) * n;
@@ -361,7 +361,9 @@ int Plan::solve_reduced(const double* jacobian, const double* target, int rows,
     double value = 0.0, size = 0.0;
     for (int j = 0; j < n; ++j) value += line[j] * x[j], size += std::fabs(line[j] * x[j]);
     const double residual = equal ? std::fabs(value - v) : value - v;
-    if (!(residual <= 1e-9 * std::fmax(std::fmax(1.0, std::fabs(v)), size))) return kUnverified;
+    if (!(residual <= kFeasibilityTolerance * std::fmax(std::fmax(1.0, std::fabs(v)), size))) {
+      return kUnverified;
+    }
   }
   return result.exitflag;
 }

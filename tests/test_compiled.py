@@ -18,10 +18,14 @@ from test_equality import FOUR_BAR, TWO_ARMS, random_two_arms_q
 
 import qpik
 from qpik import compiled, methods
+from qpik._validate import LARGEST
 from qpik.damping import resolve_damping
+from qpik.hierarchy import MARGIN, RANK_TOLERANCE
 from qpik.problem import Problem, build_problem
-from qpik.solve import random_configuration
+from qpik.se3 import ORTHONORMAL_TOLERANCE
+from qpik.solve import STALL_FACTOR, STALL_ITERS, random_configuration
 from qpik.step import binding, step_options, step_with
+from qpik.verification import FEASIBILITY_TOLERANCE
 
 pytestmark = pytest.mark.filterwarnings("ignore::qpik.OutsideJointRange")  # near the ends
 
@@ -41,6 +45,28 @@ class PythonPose(qpik.PoseTask):
 def test_the_core_is_built_and_loads() -> None:
     assert compiled.AVAILABLE, compiled.REASON
     assert compiled._core.MUJOCO_HEADER_VERSION == mujoco.mj_version()
+
+
+def test_the_cores_constants_are_the_python_paths() -> None:
+    """Each constant that src/ shares with the Python path is exported by the core, once, and
+    equals its Python twin; a new one must join this table."""
+    twins = {
+        "LARGEST": LARGEST,
+        "ORTHONORMAL_TOLERANCE": ORTHONORMAL_TOLERANCE,
+        "PRIMAL_TOLERANCE": methods.SOLVER_OPTIONS["daqp"]["primal_tol"],
+        "LEVEL_TOLERANCE": methods.LEVEL_OPTIONS["daqp"]["primal_tol"],
+        "MARGIN": MARGIN,
+        "RANK_TOLERANCE": RANK_TOLERANCE,
+        "FEASIBILITY_TOLERANCE": FEASIBILITY_TOLERANCE,
+        "STALL_ITERS": STALL_ITERS,
+        "STALL_FACTOR": STALL_FACTOR,
+    }
+    own = {"MUJOCO_HEADER_VERSION", "NON_FINITE"}  # the core's own, with no Python twin
+    exported = {name for name in dir(compiled._core) if name.isupper()} - own
+    assert exported == set(twins)
+    for name, value in twins.items():
+        assert getattr(compiled._core, name) == value, name
+        assert type(getattr(compiled._core, name)) is type(value), name
 
 
 def test_a_core_built_against_another_mujoco_is_refused_with_a_reinstall_hint() -> None:
