@@ -12,6 +12,31 @@ def mujoco_library_version() -> int: ...
 def integrate(model: int, data: int, dq: np.ndarray) -> bool: ...
 def pose_target(value: np.ndarray, quaternion: np.ndarray) -> bool: ...
 
+class Layout:
+    nv: int
+    errors: int
+    rows: int
+    equalities: int
+    inequalities: int
+    bounded: int
+    dq: int
+    error: int
+    damping: int
+    exitflag: int
+    lower: int
+    upper: int
+    jacobian: int
+    target: int
+    eq_matrix: int
+    eq_vector: int
+    in_matrix: int
+    in_vector: int
+    multipliers: int
+    own_bounds: int
+    in_count: int
+    in_labels: int
+    size: int
+
 class Plan:
     def __init__(self, model: int, data: int) -> None: ...
     def add_pose(
@@ -81,7 +106,7 @@ class Plan:
     ) -> None: ...
     def set_levels(self, levels: np.ndarray) -> None: ...
     def task_rows(self) -> list[int]: ...
-    def finish(self) -> dict[str, int]: ...
+    def finish(self) -> Layout: ...
     def set_pose_target(self, index: int, target: np.ndarray, quaternion: np.ndarray) -> None: ...
     def set_relative_pose_target(
         self, index: int, target: np.ndarray, quaternion: np.ndarray

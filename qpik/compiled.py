@@ -118,7 +118,7 @@ class CompiledStep:
     @property
     def damping(self) -> float:
         """The λ used."""
-        return float(self.record[self._plan.layout["damping"]])
+        return float(self.record[self._plan.layout.damping])
 
     @property
     def problem(self) -> Problem:
@@ -131,7 +131,7 @@ class CompiledStep:
     def solution(self) -> Solution:
         """DAQP's answer as a :class:`Solution`, with the rows' and the bounds' multipliers."""
         nv, multipliers = self._plan.nv, self.multipliers
-        split = nv + self._plan.layout["equalities"]
+        split = nv + self._plan.layout.equalities
         problem = self.problem
         return Solution(
             self.dq,
@@ -149,14 +149,14 @@ class CompiledStep:
         > 0 at an upper bound or a binding row, < 0 at a lower bound, 0 where nothing binds (a
         fixed DOF's is the one that balances the gradient there)."""
         layout = self._plan.layout
-        start = layout["multipliers"]
-        constraints = layout["equalities"] + int(self.record[layout["in_count"]])
+        start = layout.multipliers
+        constraints = layout.equalities + int(self.record[layout.in_count])
         return self.record[start : start + self._plan.nv + constraints]
 
     @property
     def exitflag(self) -> int:
         """DAQP's exit flag (>= 1: solved)."""
-        return int(self.record[self._plan.layout["exitflag"]])
+        return int(self.record[self._plan.layout.exitflag])
 
 
 class _Plan:
@@ -196,9 +196,9 @@ class _Plan:
             core.set_levels(np.array([ranks[p] for p in priorities], dtype=np.intc))
         self.layout = layout = core.finish()
         self.levels = priority_levels(priorities, core.task_rows())
-        self.exitflag = layout["exitflag"]
+        self.exitflag = layout.exitflag
         self.nv = model.nv
-        start, self.error_slices = layout["error"], []
+        start, self.error_slices = layout.error, []
         for task in tasks:
             size = len(task.cost)
             self.error_slices.append((start, start + size))
@@ -420,10 +420,10 @@ class _Plan:
     ) -> tuple[Inequality | None, tuple[tuple[str, str], ...]]:
         """The step's inequality rows (as many as its limits gave) and their sources."""
         layout, nv = self.layout, self.nv
-        count = int(record[layout["in_count"]])
+        count = int(record[layout.in_count])
         if count == 0:
             return None, ()
-        matrix, vector, labels = layout["in_matrix"], layout["in_vector"], layout["in_labels"]
+        matrix, vector, labels = layout.in_matrix, layout.in_vector, layout.in_labels
         rows = Inequality(
             record[matrix : matrix + count * nv].reshape(count, nv),
             record[vector : vector + count],
@@ -435,23 +435,25 @@ class _Plan:
         """Where each part of the Problem lies in a record."""
         layout, nv = self.layout, self.nv
 
-        def span(name: str, size: int) -> slice:
-            return slice(layout[name], layout[name] + size)
+        def span(start: int, size: int) -> slice:
+            return slice(start, start + size)
 
-        rows, neq = layout["rows"], layout["equalities"]
-        boxes, start = [], layout["own_bounds"]
+        rows, neq = layout.rows, layout.equalities
+        boxes, start = [], layout.own_bounds
         for index, dofs in self.bounded:
             n = len(dofs)
             boxes.append((index, dofs, slice(start, start + n), slice(start + n, start + 2 * n)))
             start += 2 * n
         return (
-            (span("jacobian", rows * nv), rows),
-            span("target", rows),
-            layout["damping"],
-            span("lower", nv),
-            span("upper", nv),
+            (span(layout.jacobian, rows * nv), rows),
+            span(layout.target, rows),
+            layout.damping,
+            span(layout.lower, nv),
+            span(layout.upper, nv),
             boxes,
-            (span("eq_matrix", neq * nv), span("eq_vector", neq), (neq, nv)) if neq else None,
+            (span(layout.eq_matrix, neq * nv), span(layout.eq_vector, neq), (neq, nv))
+            if neq
+            else None,
         )
 
 
@@ -706,13 +708,13 @@ class _Retry:
         bounds = solution.bound_multipliers
         if bounds is None:
             bounds = problem.bound_multipliers(solution.dq, equality, inequality)
-        record[layout["dq"] : layout["dq"] + nv] = solution.dq
-        start = layout["multipliers"]
+        record[layout.dq : layout.dq + nv] = solution.dq
+        start = layout.multipliers
         for values in (bounds, equality, inequality):
             if values is not None:
                 record[start : start + len(values)] = values
                 start += len(values)
-        record[layout["exitflag"]] = 1.0
+        record[layout.exitflag] = 1.0
         return True
 
 

@@ -163,14 +163,23 @@ std::unique_ptr<LimitKernel> diff_drive_limit(int nv, const int* dofs, int yaw_q
                                               double wheel_radius, double track_width,
                                               double max_wheel_speed);
 
-// Each task's and limit's offsets in the record of a step (see Plan::record_size).
+// The record of a step, one list for C++ and Python: Layout's fields, each bound read-only in
+// qpik._core.Layout (module.cpp), which qpik/compiled.py reads by attribute. First the sizes:
+// nv, the tasks' error rows, their QP rows (of nonzero cost), the equality rows, the most
+// inequality rows, the DOFs bounded; then the offsets of the step's parts in the record (set by
+// Plan::finish, in this order): dq, the errors, λ, DAQP's exit flag, the bounds, A, b, the
+// equality rows and vector, the inequality rows and vector, the multipliers (bounds', then the
+// rows'), each limit's own bounds, the step's count of inequality rows and their labels
+// (indices into the plan's labels, limit by limit); size is the record's length.
+#define QPIK_LAYOUT(X)                                                                          \
+  X(nv) X(errors) X(rows) X(equalities) X(inequalities) X(bounded) X(dq) X(error) X(damping)   \
+  X(exitflag) X(lower) X(upper) X(jacobian) X(target) X(eq_matrix) X(eq_vector) X(in_matrix)   \
+  X(in_vector) X(multipliers) X(own_bounds) X(in_count) X(in_labels) X(size)
+
 struct Layout {
-  // inequalities: the most rows; a step's own count is at in_count, its rows' labels (indices
-  // into the plan's labels, limit by limit) at in_labels.
-  int nv = 0, errors = 0, rows = 0, equalities = 0, inequalities = 0, bounded = 0;
-  int dq = 0, error = 0, damping = 0, exitflag = 0, lower = 0, upper = 0, jacobian = 0,
-      target = 0, eq_matrix = 0, eq_vector = 0, in_matrix = 0, in_vector = 0, multipliers = 0,
-      own_bounds = 0, in_count = 0, in_labels = 0, size = 0;
+#define QPIK_LAYOUT_FIELD(name) int name = 0;
+  QPIK_LAYOUT(QPIK_LAYOUT_FIELD)
+#undef QPIK_LAYOUT_FIELD
 };
 
 // The step's QP, assembled from the kernels into buffers sized once:

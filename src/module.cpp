@@ -122,21 +122,9 @@ class PyPlan {
     return rows;
   }
 
-  nb::dict finish() {
+  qpik::Layout finish() {
     plan_.finish();
-    const qpik::Layout& l = plan_.layout();
-    nb::dict layout;
-    layout["nv"] = l.nv, layout["errors"] = l.errors, layout["rows"] = l.rows;
-    layout["equalities"] = l.equalities, layout["inequalities"] = l.inequalities;
-    layout["bounded"] = l.bounded, layout["dq"] = l.dq, layout["error"] = l.error;
-    layout["damping"] = l.damping, layout["exitflag"] = l.exitflag, layout["lower"] = l.lower;
-    layout["upper"] = l.upper, layout["jacobian"] = l.jacobian, layout["target"] = l.target;
-    layout["eq_matrix"] = l.eq_matrix, layout["eq_vector"] = l.eq_vector;
-    layout["in_matrix"] = l.in_matrix, layout["in_vector"] = l.in_vector;
-    layout["multipliers"] = l.multipliers, layout["own_bounds"] = l.own_bounds;
-    layout["in_count"] = l.in_count, layout["in_labels"] = l.in_labels;
-    layout["size"] = l.size;
-    return layout;
+    return plan_.layout();
   }
 
   // target: the 4x4 transform (its translation is read), quaternion: its rotation [w, x, y, z].
@@ -266,6 +254,11 @@ NB_MODULE(_core, module) {
       },
       "q ← q ⊕ dq and kinematics, as Configuration.integrate; False (nothing done) for a dq "
       "of the wrong size, non-finite or beyond 1e100.");
+  nb::class_<qpik::Layout> layout(module, "Layout",
+                                 "Where the parts of a step lie in its record (src/core.h).");
+#define QPIK_LAYOUT_BIND(name) layout.def_ro(#name, &qpik::Layout::name);
+  QPIK_LAYOUT(QPIK_LAYOUT_BIND)
+#undef QPIK_LAYOUT_BIND
   nb::class_<PyPlan>(module, "Plan")
       .def(nb::init<std::uintptr_t, std::uintptr_t>(), nb::arg("model"), nb::arg("data"))
       .def("add_pose", &PyPlan::add_pose)

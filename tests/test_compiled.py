@@ -980,7 +980,7 @@ def test_a_step_solved_by_the_retry_fills_its_record_as_the_core_does(levels: bo
         core = compiled.CompiledStep(plan, record, 0.01)
         retried = record.copy()
         retried[: plan.nv] = np.nan
-        start = plan.layout["multipliers"]
+        start = plan.layout.multipliers
         retried[start : start + len(core.multipliers)] = np.nan
         retried[plan.exitflag] = -1.0
         assert compiled._Retry(plan, 0.01)(retried)
