@@ -110,24 +110,20 @@ execute_process(
   OUTPUT_VARIABLE nanobind_ROOT OUTPUT_STRIP_TRAILING_WHITESPACE)
 find_package(nanobind CONFIG REQUIRED)
 
+# Every kernel's file, found here: a new kernel registers itself (QPIK_TASK_KERNEL in its own file)
+# and needs no edit of this list. The kernels are compiled into the module itself, not into a
+# static library, so that their registrars are linked and run as it loads.
+file(GLOB QPIK_KERNEL_SOURCES CONFIGURE_DEPENDS
+  "${CMAKE_CURRENT_SOURCE_DIR}/src/tasks/*.cpp" "${CMAKE_CURRENT_SOURCE_DIR}/src/limits/*.cpp")
 nanobind_add_module(_core NB_STATIC
   src/arena.cpp
   src/module.cpp
+  src/kernels.cpp
   src/plan.cpp
   src/solve.cpp
   src/hierarchy.cpp
   src/se3.cpp
-  src/tasks/pose.cpp
-  src/tasks/posture.cpp
-  src/tasks/base_heading.cpp
-  src/tasks/com.cpp
-  src/tasks/damping.cpp
-  src/tasks/relative_pose.cpp
-  src/limits/joint_position.cpp
-  src/limits/joint_velocity.cpp
-  src/limits/diff_drive.cpp
-  src/limits/equality_constraint.cpp
-  src/limits/collision_avoidance.cpp)
+  ${QPIK_KERNEL_SOURCES})
 target_include_directories(_core PRIVATE src)
 target_include_directories(_core SYSTEM PRIVATE "${QPIK_EIGEN_DIR}")
 target_compile_options(_core PRIVATE -Wall -Wextra)

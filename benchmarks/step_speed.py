@@ -162,14 +162,12 @@ def core_loop(case: Case, poses: list) -> Callable[[int], None] | None:
     plan = qpik.compiled.plan_for(config, tasks, limits)
     if plan is None:  # a task the core does not cover
         return None
-    quaternions = [[qpik.se3.transform_and_quaternion(pose)[1] for pose in step] for step in poses]
     state = {"k": 0}
 
     def run(calls: int) -> None:
         for _ in range(calls):
-            k = state["k"] % len(poses)
-            for index, (pose, quaternion) in enumerate(zip(poses[k], quaternions[k], strict=True)):
-                plan.core.set_pose_target(index, pose, quaternion)
+            for index, pose in enumerate(poses[state["k"] % len(poses)]):
+                plan.core.set_target(index, pose)
             record = plan.core.step(DT, DAMPING, None)
             config.integrate(record[: model.nv])
             state["k"] += 1

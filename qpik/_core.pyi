@@ -1,136 +1,158 @@
-"""Types of qpik's compiled core (src/module.cpp); qpik/compiled.py is its only caller."""
+"""
+qpik's compiled core: the step's kernels, its QP (DAQP) and the solve loop.
+"""
 
 from collections.abc import Callable
-from typing import Any
+from typing import Annotated
 
-import numpy as np
+import numpy
+from numpy.typing import NDArray
 
-MUJOCO_HEADER_VERSION: int
-NON_FINITE: int
 
-def mujoco_library_version() -> int: ...
-def integrate(model: int, data: int, dq: np.ndarray) -> bool: ...
-def pose_target(value: np.ndarray, quaternion: np.ndarray) -> bool: ...
+TASK_KERNELS: list = ...
+
+LIMIT_KERNELS: list = ...
+
+MUJOCO_HEADER_VERSION: int = 4001000
+
+def mujoco_library_version() -> int:
+    """mj_version() of the libmujoco this extension loaded."""
+
+NON_FINITE: int = -1000
+
+LARGEST: float = 1e+100
+
+ORTHONORMAL_TOLERANCE: float = 1e-06
+
+PRIMAL_TOLERANCE: float = 1e-12
+
+LEVEL_TOLERANCE: float = 1e-10
+
+MARGIN: float = 1e-09
+
+RANK_TOLERANCE: float = 1e-10
+
+FEASIBILITY_TOLERANCE: float = 1e-09
+
+STALL_ITERS: int = 20
+
+STALL_FACTOR: float = 2.0
+
+def pose_target(value: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], quaternion: Annotated[NDArray[numpy.float64], dict(shape=(4), order='C')]) -> bool:
+    """
+    Whether a 4x4 pose passes se3.transform's checks; if so, its rotation's quaternion [w, x, y, z] is written to quaternion.
+    """
+
+def integrate(model: int, data: int, dq: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)]) -> bool:
+    """
+    q ← q ⊕ dq and kinematics, as Configuration.integrate; False (nothing done) for a dq of the wrong size, non-finite or beyond 1e100.
+    """
 
 class Layout:
-    nv: int
-    errors: int
-    rows: int
-    equalities: int
-    inequalities: int
-    bounded: int
-    dq: int
-    error: int
-    damping: int
-    exitflag: int
-    lower: int
-    upper: int
-    jacobian: int
-    target: int
-    eq_matrix: int
-    eq_vector: int
-    in_matrix: int
-    in_vector: int
-    multipliers: int
-    own_bounds: int
-    in_count: int
-    in_labels: int
-    size: int
+    """Where the parts of a step lie in its record (src/core.h)."""
+
+    @property
+    def nv(self) -> int: ...
+
+    @property
+    def errors(self) -> int: ...
+
+    @property
+    def rows(self) -> int: ...
+
+    @property
+    def equalities(self) -> int: ...
+
+    @property
+    def inequalities(self) -> int: ...
+
+    @property
+    def bounded(self) -> int: ...
+
+    @property
+    def dq(self) -> int: ...
+
+    @property
+    def error(self) -> int: ...
+
+    @property
+    def damping(self) -> int: ...
+
+    @property
+    def exitflag(self) -> int: ...
+
+    @property
+    def lower(self) -> int: ...
+
+    @property
+    def upper(self) -> int: ...
+
+    @property
+    def jacobian(self) -> int: ...
+
+    @property
+    def target(self) -> int: ...
+
+    @property
+    def eq_matrix(self) -> int: ...
+
+    @property
+    def eq_vector(self) -> int: ...
+
+    @property
+    def in_matrix(self) -> int: ...
+
+    @property
+    def in_vector(self) -> int: ...
+
+    @property
+    def multipliers(self) -> int: ...
+
+    @property
+    def own_bounds(self) -> int: ...
+
+    @property
+    def in_count(self) -> int: ...
+
+    @property
+    def in_labels(self) -> int: ...
+
+    @property
+    def size(self) -> int: ...
 
 class Plan:
     def __init__(self, model: int, data: int) -> None: ...
-    def add_pose(
-        self, kind: int, id: int, cost: np.ndarray, gain: float, has_orientation: bool
-    ) -> None: ...
-    def add_posture(self, cost: np.ndarray, gain: float, rotations: np.ndarray) -> None: ...
-    def add_com(self, cost: np.ndarray, gain: float) -> None: ...
-    def add_damping(self, cost: np.ndarray) -> None: ...
-    def add_relative_pose(
-        self,
-        kind: int,
-        id: int,
-        root_kind: int,
-        root_id: int,
-        cost: np.ndarray,
-        gain: float,
-        has_orientation: bool,
-    ) -> None: ...
-    def add_base_heading(
-        self,
-        dofs: np.ndarray,
-        qpos: np.ndarray,
-        cost: float,
-        bearing_gain: float,
-        heading_gain: float,
-        blend_radius: float,
-    ) -> None: ...
-    def add_joint_position(
-        self,
-        qpos: np.ndarray,
-        dofs: np.ndarray,
-        low: np.ndarray,
-        high: np.ndarray,
-        gain: float,
-        ball_qpos: np.ndarray,
-        ball_dofs: np.ndarray,
-        ball_max: np.ndarray,
-        ball_tilt: np.ndarray,
-        ball_band: np.ndarray,
-        margin: float,
-        slide: float,
-        axis_angle: float,
-    ) -> None: ...
-    def add_joint_velocity(self, dofs: np.ndarray, max_velocity: np.ndarray) -> None: ...
-    def add_equality_constraint(self, equations: np.ndarray, gain: float) -> None: ...
-    def add_collision_avoidance(
-        self,
-        geoms: np.ndarray,
-        bounded: np.ndarray,
-        radii: np.ndarray,
-        planes: np.ndarray,
-        counts: np.ndarray,
-        points: np.ndarray,
-        point_radii: np.ndarray,
-        minimum_distance: float,
-        detection_distance: float,
-        gain: float,
-        max_step: float,
-    ) -> None: ...
-    def add_diff_drive(
-        self,
-        dofs: np.ndarray,
-        yaw_qpos: int,
-        wheel_radius: float,
-        track_width: float,
-        max_wheel_speed: float,
-    ) -> None: ...
-    def set_levels(self, levels: np.ndarray) -> None: ...
+
+    def add_task(self, name: str, parameters: dict) -> None:
+        """
+        Adds the task kernel `name`, made from its class's kernel_parameters(model).
+        """
+
+    def add_limit(self, name: str, parameters: dict) -> None:
+        """
+        Adds the limit kernel `name`, made from its class's kernel_parameters(model).
+        """
+
+    def limit_dofs(self, index: int) -> list[int]:
+        """The DOFs a limit bounds, in the order of its bounds in the record."""
+
+    def limit_labels(self, index: int) -> tuple[int, int]:
+        """How many labels a limit's equality and inequality rows draw from."""
+
+    def set_levels(self, levels: Annotated[NDArray[numpy.int32], dict(shape=(None,), order='C', device='cpu', writable=False)]) -> None: ...
+
     def task_rows(self) -> list[int]: ...
+
     def finish(self) -> Layout: ...
-    def set_pose_target(self, index: int, target: np.ndarray, quaternion: np.ndarray) -> None: ...
-    def set_relative_pose_target(
-        self, index: int, target: np.ndarray, quaternion: np.ndarray
-    ) -> None: ...
-    def set_com_target(self, index: int, xyz: np.ndarray) -> None: ...
-    def set_posture_target(self, index: int, q: np.ndarray) -> None: ...
-    def set_heading_goal(self, index: int, goal: np.ndarray, heading_only: bool) -> None: ...
-    def daqp_heap_allocations(self) -> int: ...
-    def step(self, dt: float, damping: float, adaptive: np.ndarray | None) -> np.ndarray: ...
-    def solve(
-        self,
-        frame_tasks: np.ndarray,
-        heading_tasks: np.ndarray,
-        position_tol: float,
-        orientation_tol: float,
-        restart_qpos: np.ndarray,
-        restart_low: np.ndarray,
-        restart_high: np.ndarray,
-        restarts: int,
-        dt: float,
-        damping: float,
-        adaptive: np.ndarray | None,
-        max_iters: int,
-        deadline: float,
-        draw: Callable[[int], np.ndarray],
-        retry: Callable[[np.ndarray], bool],
-    ) -> dict[str, Any]: ...
+
+    def set_target(self, index: int, values: Annotated[NDArray[numpy.float64], dict(order='C', device='cpu', writable=False)]) -> None:
+        """Copies a task's target (its class's kernel_target()) into its kernel."""
+
+    def step(self, dt: float, damping: float, adaptive: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)] | None) -> NDArray[numpy.float64]: ...
+
+    def solve(self, position_tol: float, orientation_tol: float, restart_qpos: Annotated[NDArray[numpy.int32], dict(shape=(None,), order='C', device='cpu', writable=False)], restart_low: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], restart_high: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], restarts: int, dt: float, damping: float, adaptive: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)] | None, max_iters: int, deadline: float, draw: Callable, retry: Callable) -> dict: ...
+
+    def daqp_heap_allocations(self) -> int:
+        """
+        Allocations DAQP took from the heap because the arena was too small (then grown).
+        """

@@ -1,14 +1,16 @@
 """The compiled path: steps and solves of the built-in tasks and limits in qpik's C++ core.
 
 :func:`compiled_step` and :func:`compiled_solve` run a step or a solve in ``qpik._core`` when
-every task and limit is exactly a built-in class (not a subclass), the method is "qp" and the
-solver "daqp"; otherwise they return None and the caller takes the Python reference path, which
-gives the same numbers (tests hold the two equal to 1e-12; with strict priority levels, whose
-null-space bases come from another SVD, to 1e-9).
+every task and limit is exactly a class with a kernel (:data:`qpik.kernels.KERNELS`, not a
+subclass), the method is "qp" and the solver "daqp"; otherwise they return None and the caller
+takes the Python reference path, which gives the same numbers (tests hold the two equal to
+1e-12; with strict priority levels, whose null-space bases come from another SVD, to 1e-9).
 
 A *plan* (the kernels and buffers of one configuration with one list of tasks and limits) is
-built on the first step and reused while the same objects come back; a task's target is copied
-into it only when :meth:`set_target` has replaced it.
+built on the first step and reused while the same objects come back: each kernel is made from
+its object's ``kernel_parameters``, a task's target is copied in when ``kernel_target`` gives
+another array, and a changed ``kernel_settings`` rebuilds the plan. Nothing here knows one
+task or limit from another.
 
 If the core cannot be used (it failed to import, or was built against another MuJoCo), the
 steps take the Python path and :data:`AVAILABLE` is False with :data:`REASON` saying why; a
@@ -32,40 +34,16 @@ from ._native import core as _core
 from ._native import unusable as unusable
 from ._validate import LARGEST, SMALLEST_DT, positive
 from .compatibility import check_same_model
-from .configuration import Configuration, frame_id, limited_joints
+from .configuration import Configuration, limited_joints
 from .damping import AdaptiveDamping, resolve_damping
 from .exceptions import CompiledCoreUnavailable, NoSolutionFound, QpikError
-from .limits.collision_avoidance import CollisionAvoidanceLimit
-from .limits.diff_drive import NO_SLIP, WHEELS, DiffDriveBase
-from .limits.equality_constraint import EqualityConstraintLimit
-from .limits.joint_position import BALL_AXIS_ANGLE, BALL_SLIDE, JointPositionLimit
+from .kernels import KERNELS, NO_TARGET
 from .limits.joint_velocity import JointVelocityLimit
 from .limits.limit import Bounds, Equality, Inequality, Limit
 from .methods import METHODS, Solution, StepOptions, StepRecord
 from .problem import Problem, priority_levels
-from .tasks.base_heading import BaseHeadingTask
-from .tasks.com import ComTask
-from .tasks.damping import DampingTask
-from .tasks.pose import PoseTask
-from .tasks.posture import PostureTask
-from .tasks.relative_pose import RelativePoseTask
 from .tasks.task import Task
 
-_TASKS = (PoseTask, PostureTask, BaseHeadingTask, ComTask, DampingTask, RelativePoseTask)
-_LIMITS = (
-    JointPositionLimit,
-    JointVelocityLimit,
-    DiffDriveBase,
-    EqualityConstraintLimit,
-    CollisionAvoidanceLimit,
-)
-_EQUATIONS = {
-    "connect": int(mujoco.mjtEq.mjEQ_CONNECT),
-    "weld": int(mujoco.mjtEq.mjEQ_WELD),
-    "joint": int(mujoco.mjtEq.mjEQ_JOINT),
-}
-_KINDS = {"body": int(mujoco.mjtObj.mjOBJ_BODY), "site": int(mujoco.mjtObj.mjOBJ_SITE)}
-_KINDS["geom"] = int(mujoco.mjtObj.mjOBJ_GEOM)
 _warned = False
 _UNSET = object()  # no target copied into the core yet
 
@@ -79,14 +57,15 @@ def require() -> None:
 def eligible(
     tasks: Sequence[Task], limits: Sequence[Limit], method: str = "qp", solver: str = "daqp"
 ) -> bool:
-    """Whether the compiled path takes these tasks and limits: built-in classes exactly (no
-    subclasses), at any priorities, the "qp" method and the "daqp" solver."""
+    """Whether the compiled path takes these tasks and limits: classes with a kernel exactly
+    (:data:`qpik.kernels.KERNELS`, no subclasses), at any priorities, the "qp" method and the
+    "daqp" solver."""
     return (
         method == "qp"
         and solver == "daqp"
         and len(tasks) > 0
-        and all(type(t) in _TASKS for t in tasks)
-        and all(type(limit) in _LIMITS for limit in limits)
+        and all(type(task) in KERNELS and isinstance(task, Task) for task in tasks)
+        and all(type(limit) in KERNELS and isinstance(limit, Limit) for limit in limits)
     )
 
 
@@ -160,7 +139,8 @@ class CompiledStep:
 
 
 class _Plan:
-    """The core's plan for one configuration and one tuple of tasks and limits."""
+    """The core's plan for one configuration and one tuple of tasks and limits: each one's
+    kernel (:mod:`qpik.kernels`), made from its ``kernel_parameters``."""
 
     def __init__(
         self, config: Configuration, tasks: Sequence[Task], limits: Sequence[Limit]
@@ -170,25 +150,19 @@ class _Plan:
         self.tasks, self.limits = tuple(tasks), tuple(limits)
         self.model, self.data = model, config.data  # the core holds their pointers
         core = self.core = _core.Plan(model._address, config.data._address)
-        self.poses: list[tuple[int, PoseTask]] = []
-        self.postures: list[tuple[int, PostureTask]] = []
-        self.headings: list[tuple[int, BaseHeadingTask]] = []
-        self.centres: list[tuple[int, ComTask]] = []
-        self.relatives: list[tuple[int, RelativePoseTask]] = []
-        self.frames: list[tuple[str, str]] = []
-        self.relative_frames: list[tuple[str, str, str, str]] = []
-        self.seen: list[object] = []
-        for index, task in enumerate(tasks):
-            self.seen.append(_UNSET)
-            self._add_task(index, task)
-        self.wheels: list[tuple[DiffDriveBase, tuple[object, ...]]] = []
-        self.collisions: list[tuple[CollisionAvoidanceLimit, tuple[object, ...]]] = []
+        for task in tasks:
+            core.add_task(KERNELS[type(task)].name, task.kernel_parameters(model))
         self.equality_sources: tuple[tuple[str, str], ...] = ()
         self.inequality_labels: tuple[tuple[str, str], ...] = ()  # each limit's, in order
         self.bounded: list[tuple[int, np.ndarray]] = []  # (limit index, dofs) of bounds
         for index, limit in enumerate(limits):
-            self._add_limit(index, limit)
-        self.goals: tuple[np.ndarray, np.ndarray] | None = None  # solve()'s goals, made once
+            core.add_limit(KERNELS[type(limit)].name, limit.kernel_parameters(model))
+            self._add_labels(index, limit)
+        # What sync() copies and watches: the tasks that take a target, the replaceable settings.
+        self.targets = [(i, t) for i, t in enumerate(tasks) if t.kernel_target() is not NO_TARGET]
+        self.seen: list[object] = [_UNSET] * len(tasks)
+        items: tuple[Task | Limit, ...] = (*tasks, *limits)
+        self.settings = [(item, item.kernel_settings()) for item in items if item.kernel_settings()]
         self._views: tuple[Any, ...] | None = None
         priorities = [task.priority for task in tasks]
         ranks = {priority: rank for rank, priority in enumerate(sorted(set(priorities)))}
@@ -204,130 +178,21 @@ class _Plan:
             self.error_slices.append((start, start + size))
             start += size
 
-    def _add_task(self, index: int, task: Task) -> None:
-        model, core = self.model, self.core
-        if type(task) is PoseTask:
-            self.frames.append((task.frame, task.kind))
-            core.add_pose(
-                _KINDS[task.kind],
-                frame_id(model, task.frame, task.kind),
-                task.cost,
-                task.gain,
-                task.has_orientation,
+    def _add_labels(self, index: int, limit: Limit) -> None:
+        """The limit's row labels and bounded DOFs, as the problem's sources name them."""
+        labels = limit.kernel_labels()
+        counts = (len(labels.equalities), len(labels.inequalities))
+        if self.core.limit_labels(index) != counts:
+            raise RuntimeError(
+                f"{type(limit).__name__}.kernel_labels() gives {counts} equality and inequality "
+                f"labels, its kernel {KERNELS[type(limit)].name!r} "
+                f"{self.core.limit_labels(index)}: they must agree"
             )
-            self.poses.append((index, task))
-        elif type(task) is PostureTask:
-            rotations = task._rotations if task._weighs_rotations else []
-            core.add_posture(task.cost, task.gain, np.asarray(rotations, dtype=np.intc))
-            self.postures.append((index, task))
-        elif type(task) is ComTask:
-            core.add_com(task.cost, task.gain)
-            self.centres.append((index, task))
-        elif type(task) is DampingTask:
-            core.add_damping(task.cost)
-        elif type(task) is RelativePoseTask:
-            self.relative_frames.append((task.frame, task.kind, task.root, task.root_kind))
-            core.add_relative_pose(
-                _KINDS[task.kind],
-                frame_id(model, task.frame, task.kind),
-                _KINDS[task.root_kind],
-                frame_id(model, task.root, task.root_kind),
-                task.cost,
-                task.gain,
-                task.has_orientation,
-            )
-            self.relatives.append((index, task))
-        else:
-            assert type(task) is BaseHeadingTask
-            core.add_base_heading(
-                np.asarray(task.dofs, dtype=np.intc),
-                np.asarray(task.qpos, dtype=np.intc),
-                float(task.cost[0]),
-                task.bearing_gain,
-                task.heading_gain,
-                task.blend_radius,
-            )
-            self.headings.append((index, task))
-
-    def _add_limit(self, index: int, limit: Limit) -> None:
-        model, core = self.model, self.core
-        if type(limit) is JointPositionLimit:
-            dofs = _indices(limit._dofs, model.nv)
-            core.add_joint_position(
-                _indices(limit._qpos, model.nq),
-                dofs,
-                limit._low + limit.margin,
-                limit._high - limit.margin,
-                limit.gain,
-                np.asarray(limit._ball_qpos, dtype=np.intc),
-                np.asarray(limit._ball_dofs, dtype=np.intc),
-                np.ascontiguousarray(limit._ball_max, dtype=float),
-                np.ascontiguousarray(limit._ball_tilt, dtype=float),
-                np.ascontiguousarray(limit._ball_band, dtype=float),
-                limit.margin,
-                BALL_SLIDE,
-                BALL_AXIS_ANGLE,
-            )
-            self.bounded.append((index, dofs.astype(int)))
-            self.inequality_labels += tuple((limit.name, row) for row in limit._ball_labels)
-        elif type(limit) is JointVelocityLimit:
-            dofs = np.asarray(limit.dofs, dtype=np.intc)
-            core.add_joint_velocity(dofs, np.ascontiguousarray(limit.max_velocity))
-            self.bounded.append((index, dofs.astype(int)))
-        elif type(limit) is CollisionAvoidanceLimit:
-            self._add_collision_avoidance(limit)
-        elif type(limit) is EqualityConstraintLimit:
-            equations = [
-                (c.eq_id, _EQUATIONS[c.kind], c.sites, c.rotation) for c in limit.constraints
-            ]
-            core.add_equality_constraint(
-                np.asarray(equations, dtype=np.intc).reshape(-1), limit.gain
-            )
-            self.equality_sources += tuple((limit.name, row) for row in limit.labels)
-        else:
-            assert type(limit) is DiffDriveBase
-            speed = limit.max_wheel_speed
-            radius, track = limit._wheel_data() if speed is not None else (0.0, 0.0)
-            core.add_diff_drive(
-                np.asarray(limit.dofs, dtype=np.intc),
-                limit._yaw_qpos,
-                radius,
-                track,
-                -1.0 if speed is None else speed,
-            )
-            self.wheels.append((limit, _wheel_parameters(limit)))
-            self.equality_sources += tuple((limit.name, row) for row in NO_SLIP)
-            if speed is not None:
-                self.inequality_labels += tuple((limit.name, row) for row in WHEELS)
-
-    def _add_collision_avoidance(self, limit: CollisionAvoidanceLimit) -> None:
-        geoms = np.stack([limit._geoms_a, limit._geoms_b, limit._bodies_a, limit._bodies_b], 1)
-        self.core.add_collision_avoidance(
-            np.ascontiguousarray(geoms, dtype=np.intc).reshape(-1),
-            np.ascontiguousarray(limit._bounded, dtype=np.intc),
-            np.ascontiguousarray(limit._radii, dtype=float),
-            np.ascontiguousarray(limit._planes, dtype=np.intc),
-            np.array([len(points) for points in limit._points], dtype=np.intc),
-            np.ascontiguousarray(np.concatenate(limit._points).reshape(-1), dtype=float),
-            np.ascontiguousarray(limit._point_radii, dtype=float),
-            limit.minimum_distance,
-            limit.detection_distance,
-            limit.gain,
-            limit.max_step,
-        )
-        self.collisions.append((limit, _collision_parameters(limit)))
-        for rows in limit._row_labels:
-            self.inequality_labels += tuple((limit.name, row) for row in rows)
-
-    def solve_goals(self) -> tuple[np.ndarray, np.ndarray]:
-        """What the core's solve() judges: the indices of the tasks whose goal error is the
-        norms of their weighed rows 0-2 and 3-5 (pose, relative pose and centre-of-mass tasks),
-        and of the heading tasks."""
-        frames = [*self.poses, *self.relatives, *self.centres]
-        return (
-            np.array(sorted(i for i, _ in frames), dtype=np.intc),
-            np.array([i for i, _ in self.headings], dtype=np.intc),
-        )
+        self.equality_sources += tuple((limit.name, row) for row in labels.equalities)
+        self.inequality_labels += tuple((limit.name, row) for row in labels.inequalities)
+        dofs = self.core.limit_dofs(index)
+        if dofs:
+            self.bounded.append((index, np.array(dofs, dtype=int)))
 
     def matches(self, tasks: Sequence[Task], limits: Sequence[Limit]) -> bool:
         """Whether ``tasks`` and ``limits`` are this plan's objects, in its order."""
@@ -339,52 +204,19 @@ class _Plan:
         )
 
     def sync(self) -> bool:
-        """Copy changed targets into the core; False if the plan no longer fits (or a target
-        is missing: the Python path then raises its error)."""
+        """Copy replaced targets into the core; False if the plan no longer fits (a setting
+        changed) or a target is missing (the Python path then raises its error)."""
+        for item, settings in self.settings:
+            if item.kernel_settings() != settings:
+                return False
         seen, core = self.seen, self.core
-        for (index, task), (frame, kind) in zip(self.poses, self.frames, strict=True):
-            target = task._transform_target_to_world
+        for index, task in self.targets:
+            target = task.kernel_target()
             if target is not seen[index]:
                 if target is None:
                     return False
-                core.set_pose_target(index, target, task._target_quaternion)
+                core.set_target(index, target)
                 seen[index] = target
-            if task.frame is not frame or task.kind is not kind:
-                return False
-        for (index, relative), frames in zip(self.relatives, self.relative_frames, strict=True):
-            target = relative._transform_target_to_root
-            if target is not seen[index]:
-                if target is None:
-                    return False
-                quaternion = np.empty(4)
-                mujoco.mju_mat2Quat(quaternion, target[:3, :3].flatten())
-                core.set_relative_pose_target(index, target, quaternion)
-                seen[index] = target
-            if (relative.frame, relative.kind, relative.root, relative.root_kind) != frames:
-                return False
-        for index, centre in self.centres:
-            if centre._target is not seen[index]:
-                if centre._target is None:
-                    return False
-                core.set_com_target(index, centre._target)
-                seen[index] = centre._target
-        for index, posture in self.postures:
-            if posture._target is not seen[index]:
-                core.set_posture_target(index, posture._target)
-                seen[index] = posture._target
-        for index, heading in self.headings:
-            goal = heading._goal_vector  # replaced, with heading_only, by set_goal and set_heading
-            if goal is not seen[index]:
-                if goal is None:
-                    return False
-                core.set_heading_goal(index, goal, heading.heading_only)
-                seen[index] = goal
-        for limit, parameters in self.wheels:
-            if _wheel_parameters(limit) != parameters:
-                return False
-        for collision, parameters in self.collisions:
-            if _collision_parameters(collision) != parameters:
-                return False
         return True
 
     def problem(self, record: np.ndarray) -> Problem:
@@ -661,14 +493,8 @@ def compiled_solve(
     plan = plan_for(config, tasks, limits)
     if plan is None:
         return None
-    goals = plan.goals
-    if goals is None:
-        goals = plan.goals = plan.solve_goals()
-    frames, headings = goals
     restart = limited_joints(config.model)  # read now: ranges may be edited between solves
     found = plan.core.solve(
-        frames,
-        headings,
         tolerance[0],
         tolerance[1],
         restart.qpos,
@@ -748,15 +574,3 @@ def trust_region(model: mujoco.MjModel, max_velocity: float) -> JointVelocityLim
     if limit is None:
         limit = cache[max_velocity] = JointVelocityLimit(model, max_velocity)
     return limit
-
-
-def _indices(index: np.ndarray | slice, size: int) -> np.ndarray:
-    return np.ascontiguousarray(np.arange(size)[index], dtype=np.intc)
-
-
-def _wheel_parameters(limit: DiffDriveBase) -> tuple[object, ...]:
-    return (limit.wheel_radius, limit.track_width, limit.max_wheel_speed)
-
-
-def _collision_parameters(limit: CollisionAvoidanceLimit) -> tuple[object, ...]:
-    return (limit.minimum_distance, limit.detection_distance, limit.max_step)

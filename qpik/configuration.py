@@ -25,11 +25,12 @@ from .exceptions import (
 
 FrameKind = Literal["body", "site", "geom"]
 
-_OBJECT_TYPES: dict[str, mujoco.mjtObj] = {
+OBJECT_TYPES: dict[str, mujoco.mjtObj] = {
     "body": mujoco.mjtObj.mjOBJ_BODY,
     "site": mujoco.mjtObj.mjOBJ_SITE,
     "geom": mujoco.mjtObj.mjOBJ_GEOM,
 }
+"""MuJoCo's object type of each frame kind."""
 
 RANGE_TOLERANCE = 1e-9
 """How far [rad or m] a joint may sit past its range before :class:`OutsideJointRange` warns:
@@ -64,12 +65,12 @@ def frame_id(model: mujoco.MjModel, name: str, kind: str) -> int:
         InvalidParameter: if ``kind`` is not "body", "site" or "geom".
         InvalidFrame: if the model has no such frame; the message lists those it has.
     """
-    if kind not in _OBJECT_TYPES:
-        raise InvalidParameter(f"frame kind must be one of {sorted(_OBJECT_TYPES)}, got {kind!r}")
-    index = mujoco.mj_name2id(model, _OBJECT_TYPES[kind], name) if isinstance(name, str) else -1
+    if kind not in OBJECT_TYPES:
+        raise InvalidParameter(f"frame kind must be one of {sorted(OBJECT_TYPES)}, got {kind!r}")
+    index = mujoco.mj_name2id(model, OBJECT_TYPES[kind], name) if isinstance(name, str) else -1
     if index < 0:
         count = {"body": model.nbody, "site": model.nsite, "geom": model.ngeom}[kind]
-        names = (mujoco.mj_id2name(model, _OBJECT_TYPES[kind], i) for i in range(count))
+        names = (mujoco.mj_id2name(model, OBJECT_TYPES[kind], i) for i in range(count))
         raise InvalidFrame(str(name), kind, (n for n in names if n))
     return int(index)
 

@@ -5,7 +5,9 @@
 
 #include "arena.h"
 
+#include <map>
 #include <memory>
+#include <string>
 #include <vector>
 
 namespace qpik {
@@ -49,6 +51,21 @@ void orientation_error(const double* quaternion_target, const double* rotation, 
 // J_r⁻¹(φ) (3 x 3, row-major): log(exp(φ) exp(x)) ≈ φ + J_r⁻¹(φ) x.
 void right_jacobian_inverse(const double* phi, double* out);
 
+// What a kernel's factory reads: the values its Python class's kernel_parameters(model) gives,
+// by name. Each reader throws std::invalid_argument, naming the kernel and the parameter, when it
+// is missing, of another type, or (size >= 0) does not hold size values; fail() throws such an
+// error with a message of the factory's own.
+class Parameters {
+ public:
+  virtual ~Parameters() = default;
+  virtual std::vector<double> doubles(const char* name, int size = -1) const = 0;
+  virtual std::vector<int> ints(const char* name, int size = -1) const = 0;
+  virtual double number(const char* name) const = 0;
+  virtual int integer(const char* name) const = 0;
+  virtual bool flag(const char* name) const = 0;
+  [[noreturn]] virtual void fail(const std::string& message) const = 0;
+};
+
 // A task: error e (size rows) and Jacobian J (size x nv), weighted as Task._weigh does:
 // A = W J and b = g W e on the rows of nonzero cost.
 class TaskKernel {
@@ -64,6 +81,13 @@ class TaskKernel {
   virtual void error(const State& state, double* error) = 0;
   virtual void jacobian(const State& state, const double* error, double* jacobian) = 0;
 
+  // The target, as its Python class's kernel_target() holds it (size values, row-major); the
+  // default takes none. Throws std::invalid_argument for a target of another size.
+  virtual void set_target(const double* values, int size);
+  // Its goal errors, position [m] and orientation [rad], into errors (its Python class's
+  // goal_error, what solve() judges), with e into scratch (size); false: no goal (the default).
+  virtual bool goal_error(const State& state, double* scratch, double* errors);
+
   // A (rows x nv) and b (rows) from e and J (scratch of size x nv).
   void residual(const State& state, double* error, double* scratch, double* jacobian,
                 double* target);
@@ -71,6 +95,11 @@ class TaskKernel {
   double weighed_norm(const double* error, int first, int last) const;
 
  protected:
+  // Throws std::invalid_argument unless a target's size is the expected one.
+  static void expect_target(int size, int expected);
+  // A frame's goal: the weighed norms of e's rows 0-2 and 3-5 (PoseErrorTask.goal_error).
+  bool frame_goal_error(const State& state, double* scratch, double* errors);
+
   std::vector<double> cost_;
   double gain_;
   bool regularizer_;
@@ -96,72 +125,29 @@ class LimitKernel {
   }
 };
 
-std::unique_ptr<TaskKernel> pose_task(int kind, int id, std::vector<double> cost, double gain,
-                                      bool has_orientation);
-void set_pose_target(TaskKernel& task, const double* position, const double* quaternion);
-
-std::unique_ptr<TaskKernel> posture_task(int nq, std::vector<double> cost, double gain,
-                                         std::vector<int> rotations);
-void set_posture_target(TaskKernel& task, const double* q);
-
-std::unique_ptr<TaskKernel> com_task(std::vector<double> cost, double gain);
-void set_com_target(TaskKernel& task, const double* xyz);
-
-std::unique_ptr<TaskKernel> damping_task(std::vector<double> cost);
-
-std::unique_ptr<TaskKernel> relative_pose_task(int nv, Frame frame, Frame root,
-                                               std::vector<double> cost, double gain,
-                                               bool has_orientation);
-void set_relative_pose_target(TaskKernel& task, const double* position,
-                              const double* quaternion);
-
-std::unique_ptr<TaskKernel> base_heading_task(const int* dofs, const int* qpos, double cost,
-                                              double bearing_gain, double heading_gain,
-                                              double blend_radius);
-void set_heading_goal(TaskKernel& task, const double* goal, bool heading_only);
-// The heading error eta [rad] of the base (what solve() judges convergence on).
-double heading_error(const TaskKernel& task, const State& state);
-
-// JointPositionLimit's limited ball joints: qpos and first DOF of each, largest angle θ_max,
-// tilt β and band w of its rows; the margin m, BALL_SLIDE s and BALL_AXIS_ANGLE θ_axis.
-struct Balls {
-  std::vector<int> qpos, dofs;
-  std::vector<double> max, tilt, band;
-  double margin = 0.0, slide = 0.0, axis_angle = 0.0;
+// The kernels by name, as qpik.kernels names them: each kernel's file registers its factory
+// (QPIK_TASK_KERNEL, QPIK_LIMIT_KERNEL) as the module loads; a name taken twice is kept in
+// clashes, and the module refuses to load.
+using TaskFactory = std::unique_ptr<TaskKernel> (*)(const Parameters&, const mjModel*);
+using LimitFactory = std::unique_ptr<LimitKernel> (*)(const Parameters&, const mjModel*);
+template <class Factory>
+struct Registry {
+  std::map<std::string, Factory> factories;
+  std::vector<std::string> clashes;
 };
-std::unique_ptr<LimitKernel> joint_position_limit(std::vector<int> qpos, std::vector<int> dofs,
-                                                  std::vector<double> low,
-                                                  std::vector<double> high, double gain,
-                                                  Balls balls);
-std::unique_ptr<LimitKernel> joint_velocity_limit(std::vector<int> dofs,
-                                                  std::vector<double> max_velocity);
-// One equality of EqualityConstraintLimit: its index, mjtEq type, whether it joins sites, and
-// whether a weld constrains rotation (torquescale != 0).
-struct Equation {
-  int id, kind;
-  bool sites, rotation;
+Registry<TaskFactory>& task_kernels();
+Registry<LimitFactory>& limit_kernels();
+
+struct KernelRegistrar {
+  KernelRegistrar(const char* name, TaskFactory make);
+  KernelRegistrar(const char* name, LimitFactory make);
 };
-std::unique_ptr<LimitKernel> equality_constraint_limit(int nv, std::vector<Equation> equations,
-                                                       double gain);
-// One pair of CollisionAvoidanceLimit: its geoms, their bodies, whether both have bounding
-// spheres, and the sum of their radii; against a plane (plane 0 for geom a, 1 for geom b, else
-// −1), the other geom's points (3 each, in its frame) and their radius.
-struct GeomPair {
-  int geom_a, geom_b, body_a, body_b;
-  bool bounded;
-  double radii;
-  int plane;
-  std::vector<double> points;  // one point, unused, where plane < 0
-  double point_radius;
-  int count() const { return static_cast<int>(points.size() / 3); }
-};
-std::unique_ptr<LimitKernel> collision_avoidance_limit(int nv, std::vector<GeomPair> pairs,
-                                                       double minimum_distance,
-                                                       double detection_distance, double gain,
-                                                       double max_step);
-std::unique_ptr<LimitKernel> diff_drive_limit(int nv, const int* dofs, int yaw_qpos,
-                                              double wheel_radius, double track_width,
-                                              double max_wheel_speed);
+
+// At the end of a kernel's file, in its anonymous namespace: QPIK_TASK_KERNEL("pose", make).
+#define QPIK_TASK_KERNEL(name, factory) \
+  const ::qpik::KernelRegistrar qpik_registered_kernel(name, static_cast<::qpik::TaskFactory>(factory))
+#define QPIK_LIMIT_KERNEL(name, factory) \
+  const ::qpik::KernelRegistrar qpik_registered_kernel(name, static_cast<::qpik::LimitFactory>(factory))
 
 // The record of a step, one list for C++ and Python: Layout's fields, each bound read-only in
 // qpik._core.Layout (module.cpp), which qpik/compiled.py reads by attribute. First the sizes:
@@ -198,6 +184,7 @@ class Plan {
   void finish();  // sizes every buffer
   TaskKernel& task(int index) { return *tasks_.at(index); }
   int task_count() const { return static_cast<int>(tasks_.size()); }
+  const LimitKernel& limit(int index) const { return *limits_.at(index); }
   int levels() const { return static_cast<int>(level_rows_.size()); }
 
   const Layout& layout() const { return layout_; }
@@ -261,11 +248,8 @@ double smallest_singular_value(const double* matrix, int k, int n, double* gram)
 
 namespace qpik {
 
-// What solve() iterates to: the plan's goal tasks and the tolerances on their errors.
+// What solve() iterates to: every goal task (TaskKernel::goal_error) within these tolerances.
 struct Goals {
-  // Plan task indices of the tasks whose goal is the weighed norms of their rows 0-2 [m] and
-  // 3-5 [rad] (PoseTask, RelativePoseTask, ComTask), and of the BaseHeadingTasks.
-  std::vector<int> frames, headings;
   double position_tol = 1e-5, orientation_tol = 1e-5;
 };
 
@@ -305,8 +289,9 @@ double now();
 // q ← q ⊕ dq, then kinematics: Configuration.integrate.
 void integrate(const mjModel* model, mjData* data, const double* dq);
 
-// Largest position [m] and orientation [rad] error over the goals.
-void goal_errors(Plan& plan, const Goals& goals, double* errors, double* scratch);
+// Largest position [m] and orientation [rad] goal error over the plan's tasks; scratch holds
+// the largest task's error.
+void goal_errors(Plan& plan, double* errors, double* scratch);
 
 }  // namespace qpik
 

@@ -2,12 +2,18 @@
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
 #include <nanobind/stl/optional.h>
+#include <nanobind/stl/pair.h>
+#include <nanobind/stl/string.h>
 #include <nanobind/stl/vector.h>
 
 #include <cmath>
 #include <cstdint>
 #include <limits>
 #include <optional>
+#include <set>
+#include <stdexcept>
+#include <string>
+#include <utility>
 
 #include "core.h"
 
@@ -18,6 +24,7 @@ namespace {
 using Doubles = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 using Ints = nb::ndarray<const int, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 using Matrix = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
+using Values = nb::ndarray<const double, nb::c_contig, nb::device::cpu>;  // any shape
 using Array = nb::ndarray<nb::numpy, double>;
 
 std::vector<double> doubles(const Doubles& array) {
@@ -36,79 +43,124 @@ Array fresh(const double* values, std::size_t rows, long columns = -1) {
   return Array(data, {rows, static_cast<std::size_t>(columns)}, owner);
 }
 
+// A kernel's parameters: the dict its Python class's kernel_parameters(model) gave.
+class DictParameters final : public qpik::Parameters {
+ public:
+  DictParameters(std::string kernel, nb::dict values)
+      : kernel_(std::move(kernel)), values_(std::move(values)) {}
+
+  std::vector<double> doubles(const char* name, int size) const override {
+    std::vector<double> values;
+    if (!nb::try_cast(get(name), values)) wrong(name, "a sequence of numbers");
+    counted(name, values.size(), size);
+    return values;
+  }
+  std::vector<int> ints(const char* name, int size) const override {
+    std::vector<int> values;
+    if (!nb::try_cast(get(name), values)) wrong(name, "a sequence of ints");
+    counted(name, values.size(), size);
+    return values;
+  }
+  double number(const char* name) const override {
+    double value = 0.0;
+    if (!nb::try_cast(get(name), value)) wrong(name, "a number");
+    return value;
+  }
+  int integer(const char* name) const override {
+    int value = 0;
+    if (!nb::try_cast(get(name), value)) wrong(name, "an int");
+    return value;
+  }
+  bool flag(const char* name) const override {
+    bool value = false;
+    if (!nb::try_cast(get(name), value)) wrong(name, "a bool");
+    return value;
+  }
+  [[noreturn]] void fail(const std::string& message) const override {
+    throw std::invalid_argument(kernel_ + ": " + message);
+  }
+
+  // Refuses a parameter the factory did not read (a misspelt or stale name on either side).
+  void check_all_read() const {
+    for (auto item : values_) {
+      const std::string name = nb::cast<std::string>(nb::str(item.first));
+      if (read_.count(name) == 0) fail("parameter '" + name + "' is not one the kernel reads");
+    }
+  }
+
+ private:
+  nb::handle get(const char* name) const {
+    read_.insert(name);
+    PyObject* value = PyDict_GetItemString(values_.ptr(), name);  // borrowed
+    if (value == nullptr) fail(std::string("parameter '") + name + "' is missing");
+    return value;
+  }
+  [[noreturn]] void wrong(const char* name, const char* expected) const {
+    const std::string given = nb::cast<std::string>(nb::repr(get(name)));
+    fail(std::string("parameter '") + name + "' must be " + expected + ", got " + given);
+  }
+  void counted(const char* name, std::size_t count, int size) const {
+    if (size >= 0 && count != static_cast<std::size_t>(size)) {
+      fail(std::string("parameter '") + name + "' must hold " + std::to_string(size) +
+           " values, got " + std::to_string(count));
+    }
+  }
+
+  std::string kernel_;
+  nb::dict values_;
+  mutable std::set<std::string> read_;
+};
+
+template <class Factory>
+Factory find_kernel(const qpik::Registry<Factory>& registry, const std::string& name,
+                    const char* what) {
+  const auto found = registry.factories.find(name);
+  if (found != registry.factories.end()) return found->second;
+  std::string names;
+  for (const auto& entry : registry.factories) names += (names.empty() ? "'" : ", '") + entry.first + "'";
+  throw std::invalid_argument(std::string("no ") + what + " kernel named '" + name +
+                              "'; the core has " + names);
+}
+
 // The plan of one (configuration, tasks, limits): its kernels and buffers.
 class PyPlan {
  public:
   PyPlan(std::uintptr_t model, std::uintptr_t data)
       : plan_(reinterpret_cast<const mjModel*>(model), reinterpret_cast<mjData*>(data)) {}
 
-  void add_pose(int kind, int id, const Doubles& cost, double gain, bool has_orientation) {
-    plan_.add_task(qpik::pose_task(kind, id, doubles(cost), gain, has_orientation));
+  // The task kernel `name` (qpik.kernels), made from its parameters.
+  void add_task(const std::string& name, nb::dict parameters) {
+    const qpik::TaskFactory make = find_kernel(qpik::task_kernels(), name, "task");
+    DictParameters read("task kernel '" + name + "'", std::move(parameters));
+    plan_.add_task(make(read, plan_.model()));
+    read.check_all_read();
+    task_names_.push_back(name);
   }
-  void add_posture(const Doubles& cost, double gain, const Ints& rotations) {
-    const mjModel* m = plan_.model();
-    plan_.add_task(qpik::posture_task(m->nq, doubles(cost), gain, ints(rotations)));
+  void add_limit(const std::string& name, nb::dict parameters) {
+    const qpik::LimitFactory make = find_kernel(qpik::limit_kernels(), name, "limit");
+    DictParameters read("limit kernel '" + name + "'", std::move(parameters));
+    plan_.add_limit(make(read, plan_.model()));
+    read.check_all_read();
   }
-  void add_com(const Doubles& cost, double gain) {
-    plan_.add_task(qpik::com_task(doubles(cost), gain));
+  // A limit's DOFs bounded, in the order of its own bounds in the record.
+  std::vector<int> limit_dofs(int index) const {
+    const qpik::LimitKernel& limit = plan_.limit(index);
+    return {limit.dofs(), limit.dofs() + limit.bounded()};
   }
-  void add_damping(const Doubles& cost) { plan_.add_task(qpik::damping_task(doubles(cost))); }
-  void add_relative_pose(int kind, int id, int root_kind, int root_id, const Doubles& cost,
-                         double gain, bool has_orientation) {
-    plan_.add_task(qpik::relative_pose_task(plan_.model()->nv, {kind, id}, {root_kind, root_id},
-                                            doubles(cost), gain, has_orientation));
+  // How many labels a limit's equality and inequality rows draw from.
+  std::pair<int, int> limit_labels(int index) const {
+    const qpik::LimitKernel& limit = plan_.limit(index);
+    return {limit.equalities(), limit.inequality_labels()};
   }
-  void add_base_heading(const Ints& dofs, const Ints& qpos, double cost, double bearing_gain,
-                        double heading_gain, double blend_radius) {
-    plan_.add_task(qpik::base_heading_task(dofs.data(), qpos.data(), cost, bearing_gain,
-                                           heading_gain, blend_radius));
-  }
-  void add_joint_position(const Ints& qpos, const Ints& dofs, const Doubles& low,
-                          const Doubles& high, double gain, const Ints& ball_qpos,
-                          const Ints& ball_dofs, const Doubles& ball_max,
-                          const Doubles& ball_tilt, const Doubles& ball_band, double margin,
-                          double slide, double axis_angle) {
-    qpik::Balls balls{ints(ball_qpos),  ints(ball_dofs), doubles(ball_max), doubles(ball_tilt),
-                      doubles(ball_band), margin,          slide,             axis_angle};
-    plan_.add_limit(qpik::joint_position_limit(ints(qpos), ints(dofs), doubles(low),
-                                               doubles(high), gain, std::move(balls)));
-  }
-  void add_joint_velocity(const Ints& dofs, const Doubles& max_velocity) {
-    plan_.add_limit(qpik::joint_velocity_limit(ints(dofs), doubles(max_velocity)));
-  }
-  // equations: (id, mjtEq type, sites, rotation) of each equality, flattened.
-  void add_equality_constraint(const Ints& equations, double gain) {
-    std::vector<qpik::Equation> list;
-    for (std::size_t i = 0; i + 4 <= equations.shape(0); i += 4) {
-      const int* e = equations.data() + i;
-      list.push_back({e[0], e[1], e[2] != 0, e[3] != 0});
+  // A task's target, as its class's kernel_target() holds it.
+  void set_target(int index, const Values& values) {
+    qpik::TaskKernel& task = plan_.task(index);
+    try {
+      task.set_target(values.data(), static_cast<int>(values.size()));
+    } catch (const std::invalid_argument& error) {
+      throw std::invalid_argument("task " + std::to_string(index) + " (kernel '" +
+                                  task_names_[index] + "'): " + error.what());
     }
-    plan_.add_limit(qpik::equality_constraint_limit(plan_.model()->nv, std::move(list), gain));
-  }
-  // geoms: (geom a, geom b, body a, body b) of each pair, flattened; bounded, radii, planes,
-  // counts (of points) and point_radii per pair; points: each pair's points (3 each), flattened.
-  void add_collision_avoidance(const Ints& geoms, const Ints& bounded, const Doubles& radii,
-                               const Ints& planes, const Ints& counts, const Doubles& points,
-                               const Doubles& point_radii, double minimum_distance,
-                               double detection_distance, double gain, double max_step) {
-    std::vector<qpik::GeomPair> pairs;
-    const double* point = points.data();
-    for (std::size_t i = 0; i < radii.shape(0); ++i) {
-      const int* g = geoms.data() + 4 * i;
-      const int size = 3 * counts.data()[i];
-      pairs.push_back({g[0], g[1], g[2], g[3], bounded.data()[i] != 0, radii.data()[i],
-                       planes.data()[i], std::vector<double>(point, point + size),
-                       point_radii.data()[i]});
-      point += size;
-    }
-    plan_.add_limit(qpik::collision_avoidance_limit(plan_.model()->nv, std::move(pairs),
-                                                    minimum_distance, detection_distance, gain,
-                                                    max_step));
-  }
-  void add_diff_drive(const Ints& dofs, int yaw_qpos, double wheel_radius, double track_width,
-                      double max_wheel_speed) {
-    plan_.add_limit(qpik::diff_drive_limit(plan_.model()->nv, dofs.data(), yaw_qpos,
-                                           wheel_radius, track_width, max_wheel_speed));
   }
 
   long daqp_heap_allocations() const { return plan_.daqp_heap_allocations(); }
@@ -127,27 +179,6 @@ class PyPlan {
     return plan_.layout();
   }
 
-  // target: the 4x4 transform (its translation is read), quaternion: its rotation [w, x, y, z].
-  void set_pose_target(int index, const Matrix& target, const Doubles& quaternion) {
-    const double* t = target.data();
-    const double position[3] = {t[3], t[7], t[11]};
-    qpik::set_pose_target(plan_.task(index), position, quaternion.data());
-  }
-  void set_relative_pose_target(int index, const Matrix& target, const Doubles& quaternion) {
-    const double* t = target.data();
-    const double position[3] = {t[3], t[7], t[11]};
-    qpik::set_relative_pose_target(plan_.task(index), position, quaternion.data());
-  }
-  void set_com_target(int index, const Doubles& xyz) {
-    qpik::set_com_target(plan_.task(index), xyz.data());
-  }
-  void set_posture_target(int index, const Doubles& q) {
-    qpik::set_posture_target(plan_.task(index), q.data());
-  }
-  void set_heading_goal(int index, const Doubles& goal, bool heading_only) {
-    qpik::set_heading_goal(plan_.task(index), goal.data(), heading_only);
-  }
-
   // One step; the record (see Layout) is a fresh array.
   Array step(double dt, double damping, std::optional<Doubles> adaptive) {
     const int size = plan_.layout().size;
@@ -157,15 +188,11 @@ class PyPlan {
     return Array(record, {static_cast<std::size_t>(size)}, owner);
   }
 
-  nb::dict solve(const Ints& frame_tasks, const Ints& heading_tasks, double position_tol,
-                 double orientation_tol, const Ints& restart_qpos,
+  nb::dict solve(double position_tol, double orientation_tol, const Ints& restart_qpos,
                  const Doubles& restart_low, const Doubles& restart_high, int restarts,
                  double dt, double damping, std::optional<Doubles> adaptive, int max_iters,
                  double deadline, nb::callable draw, nb::callable retry) {
-    qpik::Goals goals;
-    goals.frames = ints(frame_tasks);
-    goals.headings = ints(heading_tasks);
-    goals.position_tol = position_tol, goals.orientation_tol = orientation_tol;
+    const qpik::Goals goals{position_tol, orientation_tol};
     qpik::Restarts starts{ints(restart_qpos), doubles(restart_low), doubles(restart_high),
                           restarts};
     auto uniforms = [&draw](std::size_t count) {
@@ -197,12 +224,23 @@ class PyPlan {
 
  private:
   qpik::Plan plan_;
+  std::vector<std::string> task_names_;
 };
 
 }  // namespace
 
 NB_MODULE(_core, module) {
   module.doc() = "qpik's compiled core: the step's kernels, its QP (DAQP) and the solve loop.";
+  for (const auto* clashes : {&qpik::task_kernels().clashes, &qpik::limit_kernels().clashes}) {
+    if (!clashes->empty()) {
+      throw std::runtime_error("two kernels of the core are registered as '" + clashes->front() + "'");
+    }
+  }
+  std::vector<std::string> tasks, limits;
+  for (const auto& entry : qpik::task_kernels().factories) tasks.push_back(entry.first);
+  for (const auto& entry : qpik::limit_kernels().factories) limits.push_back(entry.first);
+  module.attr("TASK_KERNELS") = tasks;
+  module.attr("LIMIT_KERNELS") = limits;
   module.attr("MUJOCO_HEADER_VERSION") = mjVERSION_HEADER;
   module.def("mujoco_library_version", [] { return mj_version(); },
              "mj_version() of the libmujoco this extension loaded.");
@@ -239,6 +277,7 @@ NB_MODULE(_core, module) {
         mju_mat2Quat(quaternion.data(), rotation);
         return true;
       },
+      nb::arg("value"), nb::arg("quaternion"),
       "Whether a 4x4 pose passes se3.transform's checks; if so, its rotation's quaternion "
       "[w, x, y, z] is written to quaternion.");
   module.def(
@@ -252,6 +291,7 @@ NB_MODULE(_core, module) {
         qpik::integrate(m, reinterpret_cast<mjData*>(data), dq.data());
         return true;
       },
+      nb::arg("model"), nb::arg("data"), nb::arg("dq"),
       "q ← q ⊕ dq and kinematics, as Configuration.integrate; False (nothing done) for a dq "
       "of the wrong size, non-finite or beyond 1e100.");
   nb::class_<qpik::Layout> layout(module, "Layout",
@@ -261,28 +301,25 @@ NB_MODULE(_core, module) {
 #undef QPIK_LAYOUT_BIND
   nb::class_<PyPlan>(module, "Plan")
       .def(nb::init<std::uintptr_t, std::uintptr_t>(), nb::arg("model"), nb::arg("data"))
-      .def("add_pose", &PyPlan::add_pose)
-      .def("add_posture", &PyPlan::add_posture)
-      .def("add_com", &PyPlan::add_com)
-      .def("add_damping", &PyPlan::add_damping)
-      .def("add_relative_pose", &PyPlan::add_relative_pose)
-      .def("add_base_heading", &PyPlan::add_base_heading)
-      .def("add_joint_position", &PyPlan::add_joint_position)
-      .def("add_joint_velocity", &PyPlan::add_joint_velocity)
-      .def("add_equality_constraint", &PyPlan::add_equality_constraint)
-      .def("add_collision_avoidance", &PyPlan::add_collision_avoidance)
-      .def("add_diff_drive", &PyPlan::add_diff_drive)
-      .def("set_levels", &PyPlan::set_levels)
+      .def("add_task", &PyPlan::add_task, nb::arg("name"), nb::arg("parameters"),
+           "Adds the task kernel `name`, made from its class's kernel_parameters(model).")
+      .def("add_limit", &PyPlan::add_limit, nb::arg("name"), nb::arg("parameters"),
+           "Adds the limit kernel `name`, made from its class's kernel_parameters(model).")
+      .def("limit_dofs", &PyPlan::limit_dofs, nb::arg("index"),
+           "The DOFs a limit bounds, in the order of its bounds in the record.")
+      .def("limit_labels", &PyPlan::limit_labels, nb::arg("index"),
+           "How many labels a limit's equality and inequality rows draw from.")
+      .def("set_levels", &PyPlan::set_levels, nb::arg("levels"))
       .def("task_rows", &PyPlan::task_rows)
       .def("finish", &PyPlan::finish)
-      .def("set_pose_target", &PyPlan::set_pose_target)
-      .def("set_relative_pose_target", &PyPlan::set_relative_pose_target)
-      .def("set_com_target", &PyPlan::set_com_target)
-      .def("set_posture_target", &PyPlan::set_posture_target)
-      .def("set_heading_goal", &PyPlan::set_heading_goal)
+      .def("set_target", &PyPlan::set_target, nb::arg("index"), nb::arg("values"),
+           "Copies a task's target (its class's kernel_target()) into its kernel.")
       .def("step", &PyPlan::step, nb::arg("dt"), nb::arg("damping"),
            nb::arg("adaptive").none())
-      .def("solve", &PyPlan::solve)
+      .def("solve", &PyPlan::solve, nb::arg("position_tol"), nb::arg("orientation_tol"),
+           nb::arg("restart_qpos"), nb::arg("restart_low"), nb::arg("restart_high"),
+           nb::arg("restarts"), nb::arg("dt"), nb::arg("damping"), nb::arg("adaptive").none(),
+           nb::arg("max_iters"), nb::arg("deadline"), nb::arg("draw"), nb::arg("retry"))
       .def("daqp_heap_allocations", &PyPlan::daqp_heap_allocations,
            "Allocations DAQP took from the heap because the arena was too small (then grown).");
 }

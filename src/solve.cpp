@@ -19,21 +19,15 @@ void integrate(const mjModel* model, mjData* data, const double* dq) {
   mj_comPos(model, data);
 }
 
-// Position: the largest norm of the frame goals' weighed rows 0-2; orientation: of their rows
-// 3-5, and |η| of the headings that weigh it (cost > 0). Rows of cost 0 are free.
-void goal_errors(Plan& plan, const Goals& goals, double* errors, double* scratch) {
+// The largest of the goal tasks' position and orientation errors (0 without goals).
+void goal_errors(Plan& plan, double* errors, double* scratch) {
   const State state{plan.model(), plan.data(), 0.0};
   double position = 0.0, orientation = 0.0;
-  for (int index : goals.frames) {
-    TaskKernel& task = plan.task(index);
-    task.error(state, scratch);
-    position = std::fmax(position, task.weighed_norm(scratch, 0, 3));
-    orientation = std::fmax(orientation, task.weighed_norm(scratch, 3, 6));
-  }
-  for (int index : goals.headings) {
-    const TaskKernel& task = plan.task(index);
-    if (task.rows() > 0) {
-      orientation = std::fmax(orientation, std::fabs(heading_error(task, state)));
+  for (int t = 0; t < plan.task_count(); ++t) {
+    double goal[2];
+    if (plan.task(t).goal_error(state, scratch, goal)) {
+      position = std::fmax(position, goal[0]);
+      orientation = std::fmax(orientation, goal[1]);
     }
   }
   errors[0] = position, errors[1] = orientation;

@@ -29,7 +29,7 @@ bool attempt(Plan& plan, const Goals& goals, double dt, double damping, const do
   run.clear();
   scores.clear();
   double errors[2];
-  goal_errors(plan, goals, errors, scratch.data());
+  goal_errors(plan, errors, scratch.data());
   run.history.insert(run.history.end(), errors, errors + 2);
   run.trajectory.insert(run.trajectory.end(), data->qpos, data->qpos + nq);
   scores.push_back(score(goals, errors));
@@ -47,7 +47,7 @@ bool attempt(Plan& plan, const Goals& goals, double dt, double damping, const do
     integrate(model, data, dq);
     run.displacements.insert(run.displacements.end(), dq, dq + nv);
     run.records.insert(run.records.end(), record.data(), record.data() + size);
-    goal_errors(plan, goals, errors, scratch.data());
+    goal_errors(plan, errors, scratch.data());
     run.history.insert(run.history.end(), errors, errors + 2);
     run.trajectory.insert(run.trajectory.end(), data->qpos, data->qpos + nq);
     scores.push_back(score(goals, errors));
@@ -67,7 +67,9 @@ Solution solve(Plan& plan, const Goals& goals, const Restarts& restarts, double 
   const int nq = model->nq;
   Solution solution;
   Attempt run;
-  std::vector<double> scores, record(plan.layout().size), scratch(64 + 6 * model->nv);
+  int largest = 1;  // the largest task's error, for goal_errors
+  for (int t = 0; t < plan.task_count(); ++t) largest = std::max(largest, plan.task(t).size());
+  std::vector<double> scores, record(plan.layout().size), scratch(largest);
   std::vector<double> uniforms;
   std::size_t used = 0;
   bool have_best = false;

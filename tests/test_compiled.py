@@ -61,7 +61,7 @@ def test_the_cores_constants_are_the_python_paths() -> None:
         "STALL_ITERS": STALL_ITERS,
         "STALL_FACTOR": STALL_FACTOR,
     }
-    own = {"MUJOCO_HEADER_VERSION", "NON_FINITE"}  # the core's own, with no Python twin
+    own = {"MUJOCO_HEADER_VERSION", "NON_FINITE", "TASK_KERNELS", "LIMIT_KERNELS"}  # no twin
     exported = {name for name in dir(compiled._core) if name.isupper()} - own
     assert exported == set(twins)
     for name, value in twins.items():

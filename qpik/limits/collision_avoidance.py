@@ -13,12 +13,21 @@ from .._validate import gain as validate_gain
 from .._validate import positive, scalar
 from ..configuration import Configuration, quiet_configuration
 from ..exceptions import InvalidFrame, InvalidParameter
+from ..kernels import Example, KernelValue, RowLabels, compiled_kernel
 from .limit import Inequality, Limit
 
 GeomGroup = Sequence[str]
 """Geom names, or body names standing for all of a body's geoms."""
 
 
+@compiled_kernel(
+    "collision_avoidance",
+    example=Example(
+        "humanoid",
+        {"pairs": [[["left_hand", "left_forearm"], ["head", "chest"]], [["right_foot"], ["floor"]]],
+         "minimum_distance": 0.02, "detection_distance": 2.0},
+    ),
+)  # fmt: skip
 class CollisionAvoidanceLimit(Limit):
     r"""Keep every geom of one group at least ``minimum_distance`` from every geom of another.
 
@@ -157,6 +166,32 @@ class CollisionAvoidanceLimit(Limit):
     def labels(self) -> tuple[str, ...]:
         """Each pair's label, ``"GEOM_A–GEOM_B"``, in the order of :attr:`geom_pairs`."""
         return self._labels
+
+    def kernel_parameters(self, model: mujoco.MjModel) -> dict[str, KernelValue]:
+        """Per pair: its geoms and their bodies (``geoms``, 4 each), whether both are
+        ``bounded``, the sum of their bounding ``radii``, which one is a plane (``planes``),
+        and the other's ``points`` (``counts`` of them, 3 values each) and ``point_radii``."""
+        geoms = np.stack([self._geoms_a, self._geoms_b, self._bodies_a, self._bodies_b], 1)
+        return {
+            "geoms": geoms.reshape(-1),
+            "bounded": self._bounded.astype(int),
+            "radii": self._radii,
+            "planes": self._planes,
+            "counts": [len(points) for points in self._points],
+            "points": np.concatenate(self._points).reshape(-1),
+            "point_radii": self._point_radii,
+            "minimum_distance": self.minimum_distance,
+            "detection_distance": self.detection_distance,
+            "gain": self.gain,
+            "max_step": self.max_step,
+        }
+
+    def kernel_labels(self) -> RowLabels:
+        """Each pair's rows' labels: its points' distance rows, then its 12 step rows."""
+        return RowLabels(inequalities=tuple(label for rows in self._row_labels for label in rows))
+
+    def kernel_settings(self) -> tuple[object, ...]:
+        return self.minimum_distance, self.detection_distance, self.max_step
 
     def inequality(self, config: Configuration, dt: float) -> Inequality | None:
         model, data = config.model, config.data

@@ -13,6 +13,7 @@ from .._readonly import read_only
 from .._validate import finite_array, positive
 from ..configuration import Configuration
 from ..exceptions import MissingLimits
+from ..kernels import Example, KernelValue, RowLabels, compiled_kernel
 from ..mobile.planar_base import planar_base_joints
 from .limit import Equality, Inequality, Limit
 
@@ -55,6 +56,7 @@ class WheelSpeeds(NamedTuple):
     right: float
 
 
+@compiled_kernel("diff_drive", example=Example("diffdrive_arm", {"max_wheel_speed": 2.0}))
 class DiffDriveBase(Limit):
     r"""A differential-drive base: it moves only along its heading, with bounded wheel speeds.
 
@@ -153,6 +155,24 @@ class DiffDriveBase(Limit):
     def heading(self, q: npt.ArrayLike) -> float:
         r"""The base's heading :math:`\theta` [rad] in the configuration ``q`` ``(nq,)``."""
         return float(finite_array(q, "q", (self._nq,))[self._yaw_qpos])
+
+    def kernel_parameters(self, model: mujoco.MjModel) -> dict[str, KernelValue]:
+        """``max_wheel_speed`` -1 for none (no wheel-speed rows)."""
+        speed = self.max_wheel_speed
+        radius, track = self._wheel_data() if speed is not None else (0.0, 0.0)
+        return {
+            "dofs": self.dofs,
+            "yaw_qpos": self._yaw_qpos,
+            "wheel_radius": radius,
+            "track_width": track,
+            "max_wheel_speed": -1.0 if speed is None else speed,
+        }
+
+    def kernel_labels(self) -> RowLabels:
+        return RowLabels(NO_SLIP, WHEELS if self.max_wheel_speed is not None else ())
+
+    def kernel_settings(self) -> tuple[object, ...]:
+        return self.wheel_radius, self.track_width, self.max_wheel_speed
 
     def equality(self, config: Configuration, dt: float) -> Equality:
         theta = config.data.qpos[self._yaw_qpos]

@@ -12,6 +12,7 @@ from .. import se3
 from .._validate import gain as validate_gain
 from ..configuration import Configuration, quiet_configuration
 from ..exceptions import InvalidParameter
+from ..kernels import Example, KernelValue, RowLabels, compiled_kernel
 from .limit import Equality, Limit
 
 _TYPES = {
@@ -19,6 +20,29 @@ _TYPES = {
     int(mujoco.mjtEq.mjEQ_WELD): "weld",
     int(mujoco.mjtEq.mjEQ_JOINT): "joint",
 }
+
+
+EXAMPLE_CHAIN = """
+<mujoco>
+  <default><geom type="capsule" size="0.02"/></default>
+  <worldbody>
+    <body name="crank"><joint name="j1" axis="0 1 0"/><geom fromto="0 0 0 0 0 1"/>
+      <body name="coupler" pos="0 0 1"><joint name="j2" axis="0 1 0"/><geom fromto="0 0 0 1 0 0"/>
+        <site name="mid" pos="0.5 0 0"/>
+        <body name="rocker" pos="1 0 0"><joint name="j3" axis="0 1 0"/>
+          <geom fromto="0 0 0 0 0 -1"/></body></body></body>
+    <body name="finger" pos="2 0 0"><joint name="f1" axis="0 0 1"/><geom fromto="0 0 0 0.3 0 0"/>
+      <body name="tip" pos="0.3 0 0"><joint name="f2" axis="0 0 1"/><geom fromto="0 0 0 0.2 0 0"/>
+      </body></body>
+  </worldbody>
+  <equality>
+    <connect name="close" body1="rocker" body2="world" anchor="0 0 -1"/>
+    <joint name="curl" joint1="f2" joint2="f1" polycoef="0.1 0.5 0.2 0 0"/>
+  </equality>
+</mujoco>
+"""
+"""A closed four-bar chain, and a finger whose second joint follows its first: the contract
+tests' model of this limit (tests/test_contract.py)."""
 
 
 class _Constraint(NamedTuple):
@@ -29,6 +53,7 @@ class _Constraint(NamedTuple):
     rotation: bool
 
 
+@compiled_kernel("equality_constraint", example=Example(EXAMPLE_CHAIN, {"gain": 0.5}))
 class EqualityConstraintLimit(Limit):
     r"""Hold the model's active ``connect``, ``weld`` and ``joint`` equalities exactly.
 
@@ -117,6 +142,16 @@ class EqualityConstraintLimit(Limit):
     def labels(self) -> tuple[str, ...]:
         """The rows' labels, ``"TYPE:NAME[i]"``, in order."""
         return self._labels
+
+    def kernel_parameters(self, model: mujoco.MjModel) -> dict[str, KernelValue]:
+        """``equations``: each equality's index, mjtEq type, whether it joins sites and whether
+        it constrains rotation, flattened."""
+        types = {kind: number for number, kind in _TYPES.items()}
+        equations = [(c.eq_id, types[c.kind], c.sites, c.rotation) for c in self.constraints]
+        return {"equations": [int(value) for row in equations for value in row], "gain": self.gain}
+
+    def kernel_labels(self) -> RowLabels:
+        return RowLabels(equalities=self.labels)
 
     def residual(self, config: Configuration) -> np.ndarray:
         """The equalities' residuals :math:`r` ``(k,)`` [m for positions, rad otherwise]."""

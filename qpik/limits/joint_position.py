@@ -14,6 +14,7 @@ from .._validate import gain as validate_gain
 from .._validate import positive
 from ..configuration import Configuration
 from ..exceptions import InvalidParameter
+from ..kernels import Example, KernelValue, RowLabels, compiled_kernel
 from .limit import Bounds, Inequality, Limit, compact_index, scalar_joints
 
 BALL_AXIS_ANGLE = 1e-9
@@ -24,6 +25,7 @@ BALL_SLIDE = 0.02
 per degree of freedom, so that it can slide along the limit."""
 
 
+@compiled_kernel("joint_position", example=Example("panda", {"gain": 0.5, "margin": 0.01}))
 class JointPositionLimit(Limit):
     r"""Keep each limited hinge, slide and ball joint inside its range.
 
@@ -176,6 +178,27 @@ class JointPositionLimit(Limit):
     def margin(self) -> float:
         """The safety margin [rad or m], read-only: make a new limit to change it."""
         return self._margin
+
+    def kernel_parameters(self, model: mujoco.MjModel) -> dict[str, KernelValue]:
+        return {
+            "qpos": np.arange(model.nq)[self._qpos],
+            "dofs": np.arange(model.nv)[self._dofs],
+            "low": self._low + self.margin,
+            "high": self._high - self.margin,
+            "gain": self.gain,
+            "ball_qpos": self._ball_qpos,
+            "ball_dofs": self._ball_dofs,
+            "ball_max": self._ball_max,
+            "ball_tilt": self._ball_tilt,
+            "ball_band": self._ball_band,
+            "margin": self.margin,
+            "slide": BALL_SLIDE,
+            "axis_angle": BALL_AXIS_ANGLE,
+        }
+
+    def kernel_labels(self) -> RowLabels:
+        """One label per limited ball joint, its name: each of its rows carries it."""
+        return RowLabels(inequalities=self._ball_labels)
 
     def bounds(self, config: Configuration, dt: float) -> Bounds:
         q = config.data.qpos

@@ -13,6 +13,7 @@ from .._readonly import read_only
 from .._validate import positive
 from ..configuration import Configuration
 from ..exceptions import InvalidParameter, MissingLimits
+from ..kernels import Example, KernelValue, compiled_kernel
 from .limit import Bounds, Limit, any_joint_index, compact_index, scalar_joints
 
 CUSTOM_PREFIX = "max_velocity:"
@@ -24,6 +25,7 @@ Speed = float | Sequence[float]
 """One joint's limit: a number, or ``(linear, angular)`` for a free joint."""
 
 
+@compiled_kernel("joint_velocity", example=Example("panda", {"max_velocity": 1.0}))
 class JointVelocityLimit(Limit):
     r"""Bound each degree of freedom's step by its speed: :math:`|\Delta q_i| \le v_i\,dt`.
 
@@ -95,6 +97,9 @@ class JointVelocityLimit(Limit):
         """Speed limits [rad/s or m/s] of the degrees of freedom ``dofs``, read-only: make a new
         limit to change them."""
         return self._max_velocity
+
+    def kernel_parameters(self, model: mujoco.MjModel) -> dict[str, KernelValue]:
+        return {"dofs": self.dofs, "max_velocity": self.max_velocity}
 
     def bounds(self, config: Configuration, dt: float) -> Bounds:
         if self._bounds is None or self._bounds[0] != dt:

@@ -12,6 +12,7 @@ from .._readonly import ReadOnlyState
 from .._schema import ScenarioSchema, construct
 from ..configuration import Configuration, quiet_configuration
 from ..exceptions import InvalidJoint, MissingLimits
+from ..kernels import KernelValue, RowLabels
 
 
 class Bounds(NamedTuple):
@@ -120,6 +121,25 @@ class Limit(ReadOnlyState, ScenarioSchema):
             residual = inequality.matrix @ dq - inequality.vector
             excess = max(excess, float(np.max(residual, initial=0.0)))
         return {self.name: excess}
+
+    def kernel_parameters(self, model: mujoco.MjModel) -> dict[str, KernelValue]:
+        """What this limit's compiled kernel is made from, by parameter name; a class with a
+        kernel (:mod:`qpik.kernels`) implements it.
+
+        Raises:
+            QpikError: only for what the Python path rejects too, which then raises it.
+        """
+        raise NotImplementedError(f"{type(self).__name__} has no compiled kernel")
+
+    def kernel_labels(self) -> RowLabels:
+        """The labels of the rows its compiled kernel gives, as its own rows carry them; by
+        default none."""
+        return RowLabels()
+
+    def kernel_settings(self) -> tuple[object, ...]:
+        """The settings that may be replaced between steps (a compiled plan is rebuilt when they
+        change); by default none."""
+        return ()
 
     def bounds(self, config: Configuration, dt: float) -> Bounds | None:
         """Bounds on the step from ``config`` over a timestep ``dt`` [s], or None."""

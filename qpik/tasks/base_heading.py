@@ -13,11 +13,17 @@ from .._validate import finite_array, positive, scalar
 from .._validate import gain as validate_gain
 from ..configuration import Configuration
 from ..exceptions import InvalidParameter, InvalidTarget
+from ..kernels import Example, KernelValue, compiled_kernel
 from ..mobile.planar_base import planar_base_joints
 from ..mobile.polar import PolarCoordinates, polar_coordinates
 from .task import Task
 
 
+@compiled_kernel(
+    "base_heading",
+    example=Example("diffdrive_arm", {"goal": [1.0, 0.5, 0.3], "cost": 2.0, "blend_radius": 0.3}),
+    jacobian="partial",
+)
 class BaseHeadingTask(Task):
     r"""Turn a planar base by the polar feedback law :math:`\omega\,dt = p_2 \alpha + p_3 \eta`.
 
@@ -189,7 +195,7 @@ class BaseHeadingTask(Task):
 
     def set_goal(self, x: float, y: float, theta: float) -> None:
         """Set the goal position ``x, y`` [m] and heading ``theta`` [rad] of the base."""
-        self._goal_vector = finite_array([x, y, theta], "goal", (3,))
+        self._goal_vector = read_only(finite_array([x, y, theta], "goal", (3,)))
         self._heading_only = False
 
     def set_heading(self, theta: float) -> None:
@@ -198,8 +204,26 @@ class BaseHeadingTask(Task):
         The goal then moves with the base (:math:`\rho = 0`), so the error is the heading
         error :math:`\eta` alone, asked for with the gain :math:`p_2 + p_3`.
         """
-        self._goal_vector = finite_array([0.0, 0.0, theta], "heading", (3,))
+        self._goal_vector = read_only(finite_array([0.0, 0.0, theta], "heading", (3,)))
         self._heading_only = True
+
+    def kernel_parameters(self, model: mujoco.MjModel) -> dict[str, KernelValue]:
+        return {
+            "dofs": self.dofs,
+            "qpos": self.qpos,
+            "cost": float(self.cost[0]),
+            "bearing_gain": self.bearing_gain,
+            "heading_gain": self.heading_gain,
+            "blend_radius": self.blend_radius,
+            "heading_only": self.heading_only,
+        }
+
+    def kernel_target(self) -> np.ndarray | None:
+        """The goal ``[x, y, theta]``; whether it is a plain heading is a setting."""
+        return self._goal_vector
+
+    def kernel_settings(self) -> tuple[object, ...]:
+        return (self.heading_only,)
 
     def polar(self, config: Configuration) -> PolarCoordinates:
         """The goal's distance, bearing, approach and heading error seen from the base."""

@@ -13,9 +13,14 @@ from .._readonly import read_only
 from .._validate import finite_array
 from ..configuration import Configuration
 from ..exceptions import InvalidTarget
+from ..kernels import Example, KernelValue, compiled_kernel
 from .task import Task, weighed_norm
 
 
+@compiled_kernel(
+    "com",
+    example=Example("humanoid", {"cost": [1.0, 2.0, 0.5], "gain": 0.5, "target": [0.05, 0.0, 0.9]}),
+)
 class ComTask(Task):
     r"""Drive the centre of mass of the whole model to a target in the world.
 
@@ -66,6 +71,12 @@ class ComTask(Task):
     def set_target(self, xyz: npt.ArrayLike) -> None:
         """Set the target point ``(3,)`` [m] in the world frame (copied and validated)."""
         self._target = read_only(finite_array(xyz, "centre-of-mass target", (3,)))
+
+    def kernel_parameters(self, model: mujoco.MjModel) -> dict[str, KernelValue]:
+        return {"cost": self.cost, "gain": self.gain}
+
+    def kernel_target(self) -> np.ndarray | None:
+        return self._target
 
     def error(self, config: Configuration) -> np.ndarray:
         if self._target is None:

@@ -10,9 +10,11 @@ import numpy as np
 import numpy.typing as npt
 
 from ..configuration import Configuration
+from ..kernels import Example, KernelValue, compiled_kernel
 from .task import Residual, Task
 
 
+@compiled_kernel("damping", example=Example("panda", {"cost": 0.1}), jacobian="metric")
 class DampingTask(Task):
     r"""Ask every degree of freedom to stay where it is, weighted per degree of freedom.
 
@@ -49,6 +51,9 @@ class DampingTask(Task):
         self._zero = np.zeros(model.nv)
         self._zero.flags.writeable = False
         self._zero_rows = self._zero[: len(self._rows)]
+
+    def kernel_parameters(self, model: mujoco.MjModel) -> dict[str, KernelValue]:
+        return {"cost": self.cost}
 
     def error(self, config: Configuration) -> np.ndarray:
         return self._zero

@@ -12,8 +12,9 @@ import numpy.typing as npt
 from .. import se3
 from .._readonly import read_only
 from .._validate import cost_vector, finite_array
-from ..configuration import Configuration, Frame, FrameKind
+from ..configuration import OBJECT_TYPES, Configuration, Frame, FrameKind, frame_id
 from ..exceptions import InvalidParameter, InvalidTarget
+from ..kernels import Example, KernelValue, compiled_kernel
 from .task import Residual, Task, weighed_norm
 
 
@@ -60,6 +61,14 @@ class PoseErrorTask(Task):
         return weighed_norm(error, self._position_rows), weighed_norm(error, self._orientation_rows)
 
 
+@compiled_kernel(
+    "pose",
+    example=Example(
+        "panda",
+        {"frame": "ee", "position_cost": [1.0, 2.0, 0.5], "orientation_cost": [0.5, 1.0, 0.0],
+         "gain": 0.5, "position": [0.4, 0.1, 0.5], "quaternion": [0.1, 0.9, 0.3, 0.2]},
+    ),
+)  # fmt: skip
 class PoseTask(PoseErrorTask):
     r"""Drive a frame to a target pose in the world.
 
@@ -152,6 +161,22 @@ class PoseTask(PoseErrorTask):
     def set_target_from_configuration(self, config: Configuration) -> None:
         """Set the target to the frame's current pose in ``config``."""
         self.set_target(config.frame_pose(self.frame, self.kind))
+
+    def kernel_parameters(self, model: mujoco.MjModel) -> dict[str, KernelValue]:
+        frame = frame_id(model, self.frame, self.kind)
+        return {
+            "kind": int(OBJECT_TYPES[self.kind]),
+            "id": frame,
+            "cost": self.cost,
+            "gain": self.gain,
+            "has_orientation": self.has_orientation,
+        }
+
+    def kernel_target(self) -> np.ndarray | None:
+        return self._transform_target_to_world
+
+    def kernel_settings(self) -> tuple[object, ...]:
+        return self.frame, self.kind
 
     def error(self, config: Configuration) -> np.ndarray:
         return self._error(config, config.frame(self.frame, self.kind))

@@ -14,9 +14,13 @@ from .._readonly import read_only
 from .._validate import cost_vector, finite_array
 from ..configuration import Configuration, start_configuration
 from ..exceptions import InvalidParameter
+from ..kernels import Example, KernelValue, compiled_kernel
 from .task import Residual, Task
 
 
+@compiled_kernel(
+    "posture", example=Example("humanoid", {"cost": 0.1, "gain": 0.5, "free_joints": True})
+)
 class PostureTask(Task):
     r"""Drive the degrees of freedom toward a target configuration.
 
@@ -126,6 +130,13 @@ class PostureTask(Task):
     def set_target(self, q: npt.ArrayLike) -> None:
         """Set the target configuration ``(nq,)`` (copied and validated)."""
         self._target = read_only(finite_array(q, "posture target", (self._model.nq,)))
+
+    def kernel_parameters(self, model: mujoco.MjModel) -> dict[str, KernelValue]:
+        rotations = self._rotations if self._weighs_rotations else []
+        return {"cost": self.cost, "gain": self.gain, "rotations": rotations}
+
+    def kernel_target(self) -> np.ndarray:
+        return self._target
 
     def error(self, config: Configuration) -> np.ndarray:
         error = np.empty(self._model.nv)

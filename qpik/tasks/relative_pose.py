@@ -11,12 +11,22 @@ import numpy.typing as npt
 
 from .. import se3
 from .._readonly import read_only
-from ..configuration import Configuration, Frame, FrameKind
+from ..configuration import OBJECT_TYPES, Configuration, Frame, FrameKind, frame_id
 from ..exceptions import InvalidParameter, InvalidTarget
+from ..kernels import Example, KernelValue, compiled_kernel
 from .pose import TARGET_KEYS, PoseErrorTask, PoseTask, scenario_target
 from .task import Residual
 
 
+@compiled_kernel(
+    "relative_pose",
+    example=Example(
+        "humanoid",
+        {"frame": "right_hand", "root": "torso", "position_cost": [1.0, 0.5, 2.0],
+         "orientation_cost": 0.5, "gain": 0.5, "position": [0.3, -0.1, 0.1],
+         "quaternion": [0.9, 0.1, -0.3, 0.2]},
+    ),
+)  # fmt: skip
 class RelativePoseTask(PoseErrorTask):
     r"""Drive a frame to a target pose in the coordinates of a root frame; both may move.
 
@@ -112,6 +122,25 @@ class RelativePoseTask(PoseErrorTask):
         self._transform_target_to_root = read_only(
             se3.transform(transform_target_to_root, "target")
         )
+
+    def kernel_parameters(self, model: mujoco.MjModel) -> dict[str, KernelValue]:
+        frame = frame_id(model, self.frame, self.kind)
+        root = frame_id(model, self.root, self.root_kind)
+        return {
+            "kind": int(OBJECT_TYPES[self.kind]),
+            "id": frame,
+            "root_kind": int(OBJECT_TYPES[self.root_kind]),
+            "root_id": root,
+            "cost": self.cost,
+            "gain": self.gain,
+            "has_orientation": self.has_orientation,
+        }
+
+    def kernel_target(self) -> np.ndarray | None:
+        return self._transform_target_to_root
+
+    def kernel_settings(self) -> tuple[object, ...]:
+        return self.frame, self.kind, self.root, self.root_kind
 
     def relative_pose(self, config: Configuration) -> np.ndarray:
         """The frame's pose in the root's coordinates, ``transform_frame_to_root`` (4x4)."""

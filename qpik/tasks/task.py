@@ -18,6 +18,7 @@ from .._validate import cost_vector
 from .._validate import gain as validate_gain
 from .._validate import priority as validate_priority
 from ..configuration import Configuration
+from ..kernels import NO_TARGET, KernelValue
 
 
 class Residual(NamedTuple):
@@ -130,6 +131,27 @@ class Task(ReadOnlyState, ScenarioSchema, abc.ABC):
     @abc.abstractmethod
     def jacobian(self, config: Configuration) -> np.ndarray:
         r"""Jacobian ``(k, nv)`` with :math:`e(q \oplus \epsilon v) \approx e(q) - \epsilon J v`."""
+
+    def kernel_parameters(self, model: mujoco.MjModel) -> dict[str, KernelValue]:
+        """What this task's compiled kernel is made from, by parameter name; a class with a
+        kernel (:mod:`qpik.kernels`) implements it.
+
+        Raises:
+            QpikError: only for what the Python path rejects too (an unknown frame name), which
+                then raises it.
+        """
+        raise NotImplementedError(f"{type(self).__name__} has no compiled kernel")
+
+    def kernel_target(self) -> np.ndarray | None:
+        """The target as the compiled kernel takes it: the stored read-only array itself, which
+        only the target's setter replaces; None while it has none; by default
+        :data:`~qpik.kernels.NO_TARGET` (the task takes none)."""
+        return NO_TARGET
+
+    def kernel_settings(self) -> tuple[object, ...]:
+        """The settings that may be replaced between steps (a compiled plan is rebuilt when they
+        change); by default none."""
+        return ()
 
     def residual(self, config: Configuration) -> Residual:
         """This task's weighted rows of the step's least-squares objective."""

@@ -15,6 +15,19 @@ namespace {
 
 constexpr int kStepRows = 12;  // ± the six relative motions
 
+// One pair: its geoms, their bodies, whether both have bounding spheres, and the sum of their
+// radii; against a plane (plane 0 for geom a, 1 for geom b, else −1), the other geom's points
+// (3 each, in its frame) and their radius.
+struct GeomPair {
+  int geom_a, geom_b, body_a, body_b;
+  bool bounded;
+  double radii;
+  int plane;
+  std::vector<double> points;  // one point, unused, where plane < 0
+  double point_radius;
+  int count() const { return static_cast<int>(points.size() / 3); }
+};
+
 // A point of a pair: its signed distance, nearest points on a then b, unit normal from a to b.
 struct Contact {
   double distance;
@@ -159,14 +172,32 @@ class CollisionAvoidanceLimit final : public LimitKernel {
   int rows_ = 0;
 };
 
-}  // namespace
-
-std::unique_ptr<LimitKernel> collision_avoidance_limit(int nv, std::vector<GeomPair> pairs,
-                                                       double minimum_distance,
-                                                       double detection_distance, double gain,
-                                                       double max_step) {
-  return std::make_unique<CollisionAvoidanceLimit>(nv, std::move(pairs), minimum_distance,
-                                                   detection_distance, gain, max_step);
+// geoms: (geom a, geom b, body a, body b) of each pair, flattened; bounded, radii, planes,
+// counts (of points) and point_radii per pair; points: each pair's points (3 each), flattened.
+std::unique_ptr<LimitKernel> make(const Parameters& p, const mjModel* m) {
+  const std::vector<double> radii = p.doubles("radii");
+  const int n = static_cast<int>(radii.size());
+  const std::vector<int> geoms = p.ints("geoms", 4 * n), bounded = p.ints("bounded", n),
+                         planes = p.ints("planes", n), counts = p.ints("counts", n);
+  const std::vector<double> point_radii = p.doubles("point_radii", n);
+  int total = 0;
+  for (int count : counts) total += count;
+  const std::vector<double> points = p.doubles("points", 3 * total);
+  std::vector<GeomPair> pairs;
+  const double* point = points.data();
+  for (int i = 0; i < n; ++i) {
+    const int* g = geoms.data() + 4 * i;
+    const int size = 3 * counts[i];
+    pairs.push_back({g[0], g[1], g[2], g[3], bounded[i] != 0, radii[i], planes[i],
+                     std::vector<double>(point, point + size), point_radii[i]});
+    point += size;
+  }
+  return std::make_unique<CollisionAvoidanceLimit>(
+      m->nv, std::move(pairs), p.number("minimum_distance"), p.number("detection_distance"),
+      p.number("gain"), p.number("max_step"));
 }
 
+QPIK_LIMIT_KERNEL("collision_avoidance", make);
+
+}  // namespace
 }  // namespace qpik

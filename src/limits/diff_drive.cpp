@@ -51,13 +51,15 @@ class DiffDriveBase final : public LimitKernel {
   double wheel_radius_, track_width_, max_wheel_speed_;
 };
 
-}  // namespace
-
-std::unique_ptr<LimitKernel> diff_drive_limit(int nv, const int* dofs, int yaw_qpos,
-                                              double wheel_radius, double track_width,
-                                              double max_wheel_speed) {
-  return std::make_unique<DiffDriveBase>(nv, dofs, yaw_qpos, wheel_radius, track_width,
-                                         max_wheel_speed);
+// max_wheel_speed < 0: no wheel-speed rows (the radius and track width then unused).
+std::unique_ptr<LimitKernel> make(const Parameters& p, const mjModel* m) {
+  const std::vector<int> dofs = p.ints("dofs", 3);
+  return std::make_unique<DiffDriveBase>(m->nv, dofs.data(), p.integer("yaw_qpos"),
+                                         p.number("wheel_radius"), p.number("track_width"),
+                                         p.number("max_wheel_speed"));
 }
 
+QPIK_LIMIT_KERNEL("diff_drive", make);
+
+}  // namespace
 }  // namespace qpik

@@ -9,6 +9,13 @@
 namespace qpik {
 namespace {
 
+// One equality: its index, mjtEq type, whether it joins sites, and whether a weld constrains
+// rotation (torquescale != 0).
+struct Equation {
+  int id, kind;
+  bool sites, rotation;
+};
+
 class EqualityConstraintLimit final : public LimitKernel {
  public:
   EqualityConstraintLimit(int nv, std::vector<Equation> equations, double gain)
@@ -113,11 +120,19 @@ class EqualityConstraintLimit final : public LimitKernel {
   std::vector<double> jacobians_;  // J_p and J_ω of both frames, 3 x nv each
 };
 
-}  // namespace
-
-std::unique_ptr<LimitKernel> equality_constraint_limit(int nv, std::vector<Equation> equations,
-                                                       double gain) {
-  return std::make_unique<EqualityConstraintLimit>(nv, std::move(equations), gain);
+// equations: (id, mjtEq type, sites, rotation) of each equality, flattened.
+std::unique_ptr<LimitKernel> make(const Parameters& p, const mjModel* m) {
+  const std::vector<int> flat = p.ints("equations");
+  if (flat.size() % 4 != 0) p.fail("equations must hold 4 ints per equality");
+  std::vector<Equation> equations;
+  for (std::size_t i = 0; i < flat.size(); i += 4) {
+    const int* e = flat.data() + i;
+    equations.push_back({e[0], e[1], e[2] != 0, e[3] != 0});
+  }
+  return std::make_unique<EqualityConstraintLimit>(m->nv, std::move(equations), p.number("gain"));
 }
 
+QPIK_LIMIT_KERNEL("equality_constraint", make);
+
+}  // namespace
 }  // namespace qpik

@@ -10,6 +10,14 @@
 namespace qpik {
 namespace {
 
+// The limited ball joints: qpos and first DOF of each, largest angle θ_max, tilt β and band w
+// of its rows; the margin m, BALL_SLIDE s and BALL_AXIS_ANGLE θ_axis.
+struct Balls {
+  std::vector<int> qpos, dofs;
+  std::vector<double> max, tilt, band;
+  double margin = 0.0, slide = 0.0, axis_angle = 0.0;
+};
+
 class JointPositionLimit final : public LimitKernel {
  public:
   JointPositionLimit(std::vector<int> qpos, std::vector<int> dofs, std::vector<double> low,
@@ -111,14 +119,27 @@ class JointPositionLimit final : public LimitKernel {
   std::vector<double> angles_, axes_;
 };
 
-}  // namespace
-
-std::unique_ptr<LimitKernel> joint_position_limit(std::vector<int> qpos, std::vector<int> dofs,
-                                                  std::vector<double> low,
-                                                  std::vector<double> high, double gain,
-                                                  Balls balls) {
-  return std::make_unique<JointPositionLimit>(std::move(qpos), std::move(dofs), std::move(low),
-                                              std::move(high), gain, std::move(balls));
+// The scalar joints' qpos, their low and high ends (less the margin) and the DOFs bounded (the
+// scalar joints', then three per ball joint).
+std::unique_ptr<LimitKernel> make(const Parameters& p, const mjModel*) {
+  std::vector<int> qpos = p.ints("qpos");
+  const int scalars = static_cast<int>(qpos.size());
+  Balls balls;
+  balls.qpos = p.ints("ball_qpos");
+  const int count = static_cast<int>(balls.qpos.size());
+  balls.dofs = p.ints("ball_dofs", count);
+  balls.max = p.doubles("ball_max", count);
+  balls.tilt = p.doubles("ball_tilt", count);
+  balls.band = p.doubles("ball_band", count);
+  balls.margin = p.number("margin");
+  balls.slide = p.number("slide");
+  balls.axis_angle = p.number("axis_angle");
+  return std::make_unique<JointPositionLimit>(
+      std::move(qpos), p.ints("dofs", scalars + 3 * count), p.doubles("low", scalars),
+      p.doubles("high", scalars), p.number("gain"), std::move(balls));
 }
 
+QPIK_LIMIT_KERNEL("joint_position", make);
+
+}  // namespace
 }  // namespace qpik

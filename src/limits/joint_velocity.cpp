@@ -24,11 +24,13 @@ class JointVelocityLimit final : public LimitKernel {
   std::vector<double> max_velocity_;
 };
 
-}  // namespace
-
-std::unique_ptr<LimitKernel> joint_velocity_limit(std::vector<int> dofs,
-                                                  std::vector<double> max_velocity) {
-  return std::make_unique<JointVelocityLimit>(std::move(dofs), std::move(max_velocity));
+std::unique_ptr<LimitKernel> make(const Parameters& p, const mjModel*) {
+  std::vector<int> dofs = p.ints("dofs");
+  const int count = static_cast<int>(dofs.size());
+  return std::make_unique<JointVelocityLimit>(std::move(dofs), p.doubles("max_velocity", count));
 }
 
+QPIK_LIMIT_KERNEL("joint_velocity", make);
+
+}  // namespace
 }  // namespace qpik

@@ -44,17 +44,25 @@ Polar polar_coordinates(const double* pose, const double* goal) {
 class BaseHeadingTask final : public TaskKernel {
  public:
   BaseHeadingTask(const int* dofs, const int* qpos, double cost, double bearing_gain,
-                  double heading_gain, double blend_radius)
+                  double heading_gain, double blend_radius, bool heading_only)
       : TaskKernel({cost}, bearing_gain + heading_gain, false),
         bearing_gain_(bearing_gain),
         heading_gain_(heading_gain),
-        blend_radius_(blend_radius) {
+        blend_radius_(blend_radius),
+        heading_only_(heading_only) {
     for (int i = 0; i < 3; ++i) dofs_[i] = dofs[i], qpos_[i] = qpos[i];
   }
 
-  void set_goal(const double* goal, bool heading_only) {
-    mju_copy3(goal_, goal);
-    heading_only_ = heading_only;
+  void set_target(const double* values, int size) override {  // the goal [x, y, θ]
+    expect_target(size, 3);
+    mju_copy3(goal_, values);
+  }
+
+  // (0, |η|): the heading error counts as an orientation error; (0, 0) at cost 0.
+  bool goal_error(const State& state, double*, double* errors) override {
+    errors[0] = 0.0;
+    errors[1] = rows() > 0 ? std::fabs(polar(state).heading_error) : 0.0;
+    return true;
   }
 
   Polar polar(const State& state) const {
@@ -87,25 +95,18 @@ class BaseHeadingTask final : public TaskKernel {
 
   int dofs_[3], qpos_[3];
   double bearing_gain_, heading_gain_, blend_radius_;
+  bool heading_only_;
   double goal_[3] = {0, 0, 0};
-  bool heading_only_ = false;
 };
 
+std::unique_ptr<TaskKernel> make(const Parameters& p, const mjModel*) {
+  const std::vector<int> dofs = p.ints("dofs", 3), qpos = p.ints("qpos", 3);
+  return std::make_unique<BaseHeadingTask>(dofs.data(), qpos.data(), p.number("cost"),
+                                           p.number("bearing_gain"), p.number("heading_gain"),
+                                           p.number("blend_radius"), p.flag("heading_only"));
+}
+
+QPIK_TASK_KERNEL("base_heading", make);
+
 }  // namespace
-
-std::unique_ptr<TaskKernel> base_heading_task(const int* dofs, const int* qpos, double cost,
-                                              double bearing_gain, double heading_gain,
-                                              double blend_radius) {
-  return std::make_unique<BaseHeadingTask>(dofs, qpos, cost, bearing_gain, heading_gain,
-                                           blend_radius);
-}
-
-void set_heading_goal(TaskKernel& task, const double* goal, bool heading_only) {
-  static_cast<BaseHeadingTask&>(task).set_goal(goal, heading_only);
-}
-
-double heading_error(const TaskKernel& task, const State& state) {
-  return static_cast<const BaseHeadingTask&>(task).polar(state).heading_error;
-}
-
 }  // namespace qpik

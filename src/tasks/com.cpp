@@ -8,7 +8,14 @@ class ComTask final : public TaskKernel {
  public:
   ComTask(std::vector<double> cost, double gain) : TaskKernel(std::move(cost), gain, false) {}
 
-  void set_target(const double* xyz) { mju_copy3(target_, xyz); }
+  void set_target(const double* values, int size) override {  // the point [m], world frame
+    expect_target(size, 3);
+    mju_copy3(target_, values);
+  }
+
+  bool goal_error(const State& state, double* scratch, double* errors) override {
+    return frame_goal_error(state, scratch, errors);
+  }
 
   void error(const State& state, double* error) override {
     mju_sub3(error, target_, state.data->subtree_com);
@@ -22,14 +29,11 @@ class ComTask final : public TaskKernel {
   double target_[3] = {0, 0, 0};
 };
 
+std::unique_ptr<TaskKernel> make(const Parameters& p, const mjModel*) {
+  return std::make_unique<ComTask>(p.doubles("cost", 3), p.number("gain"));
+}
+
+QPIK_TASK_KERNEL("com", make);
+
 }  // namespace
-
-std::unique_ptr<TaskKernel> com_task(std::vector<double> cost, double gain) {
-  return std::make_unique<ComTask>(std::move(cost), gain);
-}
-
-void set_com_target(TaskKernel& task, const double* xyz) {
-  static_cast<ComTask&>(task).set_target(xyz);
-}
-
 }  // namespace qpik

@@ -17,10 +17,11 @@ class DampingTask final : public TaskKernel {
   }
 };
 
-}  // namespace
-
-std::unique_ptr<TaskKernel> damping_task(std::vector<double> cost) {
-  return std::make_unique<DampingTask>(std::move(cost));
+std::unique_ptr<TaskKernel> make(const Parameters& p, const mjModel* m) {
+  return std::make_unique<DampingTask>(p.doubles("cost", m->nv));
 }
 
+QPIK_TASK_KERNEL("damping", make);
+
+}  // namespace
 }  // namespace qpik

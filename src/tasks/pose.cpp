@@ -13,9 +13,18 @@ class PoseTask final : public TaskKernel {
         frame_{kind, id},
         has_orientation_(has_orientation) {}
 
-  void set_target(const double* position, const double* quaternion) {
-    mju_copy3(position_, position);
-    mju_copy4(quaternion_, quaternion);
+  // The 4x4 target (PoseTask.transform_target_to_world), row-major: its translation, and its
+  // rotation's quaternion as se3.transform_and_quaternion makes it.
+  void set_target(const double* values, int size) override {
+    expect_target(size, 16);
+    const double* t = values;
+    const double rotation[9] = {t[0], t[1], t[2], t[4], t[5], t[6], t[8], t[9], t[10]};
+    position_[0] = t[3], position_[1] = t[7], position_[2] = t[11];
+    mju_mat2Quat(quaternion_, rotation);
+  }
+
+  bool goal_error(const State& state, double* scratch, double* errors) override {
+    return frame_goal_error(state, scratch, errors);
   }
 
   void error(const State& state, double* error) override {
@@ -47,15 +56,12 @@ class PoseTask final : public TaskKernel {
   std::vector<double> angular_;
 };
 
+std::unique_ptr<TaskKernel> make(const Parameters& p, const mjModel*) {
+  return std::make_unique<PoseTask>(p.integer("kind"), p.integer("id"), p.doubles("cost", 6),
+                                    p.number("gain"), p.flag("has_orientation"));
+}
+
+QPIK_TASK_KERNEL("pose", make);
+
 }  // namespace
-
-std::unique_ptr<TaskKernel> pose_task(int kind, int id, std::vector<double> cost, double gain,
-                                      bool has_orientation) {
-  return std::make_unique<PoseTask>(kind, id, std::move(cost), gain, has_orientation);
-}
-
-void set_pose_target(TaskKernel& task, const double* position, const double* quaternion) {
-  static_cast<PoseTask&>(task).set_target(position, quaternion);
-}
-
 }  // namespace qpik

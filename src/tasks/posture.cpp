@@ -10,8 +10,9 @@ class PostureTask final : public TaskKernel {
   PostureTask(int nq, std::vector<double> cost, double gain, std::vector<int> rotations)
       : TaskKernel(std::move(cost), gain, true), target_(nq), rotations_(std::move(rotations)) {}
 
-  void set_target(const double* q) {
-    mju_copy(target_.data(), q, static_cast<int>(target_.size()));
+  void set_target(const double* values, int size) override {  // q_target (nq)
+    expect_target(size, static_cast<int>(target_.size()));
+    mju_copy(target_.data(), values, size);
   }
 
   void error(const State& state, double* error) override {
@@ -36,15 +37,12 @@ class PostureTask final : public TaskKernel {
   std::vector<int> rotations_;  // first DOF of each rotation weighed
 };
 
+std::unique_ptr<TaskKernel> make(const Parameters& p, const mjModel* m) {
+  return std::make_unique<PostureTask>(m->nq, p.doubles("cost", m->nv), p.number("gain"),
+                                       p.ints("rotations"));
+}
+
+QPIK_TASK_KERNEL("posture", make);
+
 }  // namespace
-
-std::unique_ptr<TaskKernel> posture_task(int nq, std::vector<double> cost, double gain,
-                                         std::vector<int> rotations) {
-  return std::make_unique<PostureTask>(nq, std::move(cost), gain, std::move(rotations));
-}
-
-void set_posture_target(TaskKernel& task, const double* q) {
-  static_cast<PostureTask&>(task).set_target(q);
-}
-
 }  // namespace qpik

@@ -19,9 +19,17 @@ class RelativePoseTask final : public TaskKernel {
         root_linear_(3 * nv),
         root_angular_(3 * nv) {}
 
-  void set_target(const double* position, const double* quaternion) {
-    mju_copy3(position_, position);
-    mju_copy4(quaternion_, quaternion);
+  // The 4x4 target in the root (RelativePoseTask.transform_target_to_root), row-major.
+  void set_target(const double* values, int size) override {
+    expect_target(size, 16);
+    const double* t = values;
+    const double rotation[9] = {t[0], t[1], t[2], t[4], t[5], t[6], t[8], t[9], t[10]};
+    position_[0] = t[3], position_[1] = t[7], position_[2] = t[11];
+    mju_mat2Quat(quaternion_, rotation);
+  }
+
+  bool goal_error(const State& state, double* scratch, double* errors) override {
+    return frame_goal_error(state, scratch, errors);
   }
 
   void error(const State& state, double* error) override {
@@ -78,18 +86,14 @@ class RelativePoseTask final : public TaskKernel {
   std::vector<double> frame_linear_, frame_angular_, root_linear_, root_angular_;
 };
 
+std::unique_ptr<TaskKernel> make(const Parameters& p, const mjModel* m) {
+  const Frame frame{p.integer("kind"), p.integer("id")};
+  const Frame root{p.integer("root_kind"), p.integer("root_id")};
+  return std::make_unique<RelativePoseTask>(m->nv, frame, root, p.doubles("cost", 6),
+                                            p.number("gain"), p.flag("has_orientation"));
+}
+
+QPIK_TASK_KERNEL("relative_pose", make);
+
 }  // namespace
-
-std::unique_ptr<TaskKernel> relative_pose_task(int nv, Frame frame, Frame root,
-                                               std::vector<double> cost, double gain,
-                                               bool has_orientation) {
-  return std::make_unique<RelativePoseTask>(nv, frame, root, std::move(cost), gain,
-                                            has_orientation);
-}
-
-void set_relative_pose_target(TaskKernel& task, const double* position,
-                              const double* quaternion) {
-  static_cast<RelativePoseTask&>(task).set_target(position, quaternion);
-}
-
 }  // namespace qpik
