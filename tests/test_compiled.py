@@ -9,6 +9,7 @@ import pickle
 import re
 import zlib
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import mujoco
@@ -67,6 +68,17 @@ def test_the_cores_constants_are_the_python_paths() -> None:
     for name, value in twins.items():
         assert getattr(compiled._core, name) == value, name
         assert type(getattr(compiled._core, name)) is type(value), name
+
+
+@pytest.mark.skipif(not compiled.AVAILABLE, reason="the compiled core is not available")
+def test_the_committed_stub_is_what_stubgen_writes_for_the_built_core(tmp_path: Path) -> None:
+    """qpik/_core.pyi is generated: after a change to src/module.cpp, regenerate it with
+    ``python -m nanobind.stubgen -q -m qpik._core -o qpik/_core.pyi``."""
+    stubgen = pytest.importorskip("nanobind.stubgen", reason="nanobind is not installed")
+    written = tmp_path / "_core.pyi"
+    stubgen.main(["-q", "-m", "qpik._core", "-o", str(written)])
+    committed = Path(qpik.__file__).with_name("_core.pyi")
+    assert written.read_text() == committed.read_text(), "regenerate qpik/_core.pyi"
 
 
 def test_a_core_built_against_another_mujoco_is_refused_with_a_reinstall_hint() -> None:
