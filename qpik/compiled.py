@@ -294,7 +294,15 @@ _PLANS: weakref.WeakKeyDictionary[Configuration, _Plan] = weakref.WeakKeyDiction
 
 def plan_for(config: Configuration, tasks: Sequence[Task], limits: Sequence[Limit]) -> _Plan | None:
     """The cached plan of ``config`` with ``tasks`` and ``limits`` (built if they changed), its
-    targets current; None if the compiled path cannot take them."""
+    targets current; None if the compiled path does not take them (:func:`eligible`, the core
+    unavailable), or their own input is wrong (a :class:`QpikError` while building: a frame
+    name the model lacks, another model's limit; or a target missing), which the Python path
+    then raises.
+
+    Raises:
+        Exception: anything else that fails while building a plan (a kernel's parameters that
+            its factory does not read as given): a glue bug, never a slower step in Python.
+    """
     global _warned
     last, plan = _last
     if last is None or last() is not config:
@@ -307,16 +315,12 @@ def plan_for(config: Configuration, tasks: Sequence[Task], limits: Sequence[Limi
                 warnings.warn(f"{REASON}; stepping in Python", RuntimeWarning, stacklevel=4)
                 _warned = True
             return None
-        try:
-            plan = _Plan(config, tasks, limits)
-        except Exception:  # the Python path raises the user's error
+        plan = _build(config, tasks, limits)
+        if plan is None:
             return None
         _PLANS[config] = plan
-    if not plan.sync():  # a frame or wheel setting changed, or a target is missing
-        try:
-            plan = _Plan(config, tasks, limits)
-        except Exception:
-            plan = None
+    if not plan.sync():  # a setting changed, or a target is missing
+        plan = _build(config, tasks, limits)
         if plan is None or not plan.sync():
             _PLANS.pop(config, None)
             _last[:] = [None, None]
@@ -325,6 +329,14 @@ def plan_for(config: Configuration, tasks: Sequence[Task], limits: Sequence[Limi
     if plan is not _last[1]:
         _last[:] = [weakref.ref(config), plan]
     return plan
+
+
+def _build(config: Configuration, tasks: Sequence[Task], limits: Sequence[Limit]) -> _Plan | None:
+    """A new plan, or None where the user's input is wrong (the Python path raises it)."""
+    try:
+        return _Plan(config, tasks, limits)
+    except QpikError:
+        return None
 
 
 _last: list[Any] = [None, None]

@@ -10,18 +10,21 @@ import re
 import zlib
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import mujoco
 import numpy as np
 import pytest
+from helpers import TASKS
 from test_equality import FOUR_BAR, TWO_ARMS, random_two_arms_q
 
 import qpik
 from qpik import compiled, methods
 from qpik._validate import LARGEST
 from qpik.damping import resolve_damping
+from qpik.experiments.scenario import load_scenario
 from qpik.hierarchy import MARGIN, RANK_TOLERANCE
+from qpik.kernels import KERNELS, RowLabels
 from qpik.problem import Problem, build_problem
 from qpik.se3 import ORTHONORMAL_TOLERANCE
 from qpik.solve import STALL_FACTOR, STALL_ITERS, random_configuration
@@ -387,6 +390,73 @@ def test_other_tasks_limits_and_methods_take_the_python_path(panda: mujoco.MjMod
     assert compiled.compiled_step(config, [plain], [], 0.01, 1e-2, method="dls") is None
     assert compiled.compiled_step(config, [], [], 0.01, 1e-2) is None
     assert compiled.compiled_step(config, [plain], [], 0.01, 1e-2) is not None
+
+
+class Misglued(qpik.ComTask):
+    """A ComTask registered with the "com" kernel whose glue is wrong: its kernel parameters,
+    target or kernel name as a test gives them."""
+
+    parameters: ClassVar[dict[str, Any]] = {}
+    target: ClassVar[np.ndarray | None] = None
+
+    def kernel_parameters(self, model: mujoco.MjModel) -> dict[str, Any]:
+        return self.parameters
+
+    def kernel_target(self) -> np.ndarray | None:
+        return super().kernel_target() if self.target is None else self.target
+
+
+@pytest.mark.parametrize(
+    ("glue", "error", "message"),
+    [
+        ({"cost": np.ones(3)}, ValueError, "task kernel 'com': parameter 'gain' is missing"),
+        ({"cost": np.ones(3), "gain": "x"}, ValueError, "parameter 'gain' must be a number"),
+        ({"cost": np.ones(2), "gain": 1.0}, ValueError, "'cost' must hold 3 values, got 2"),
+        ({"cost": [1, "a", 2], "gain": 1.0}, ValueError, "'cost' must be a sequence of numbers"),
+        ({"cost": np.ones(3), "gain": 1.0, "speed": 2.0}, ValueError, "'speed' is not one the"),
+        ({"kernel": "centre"}, ValueError, "no task kernel named 'centre'; the core has 'base_"),
+        ({"target": np.zeros(4)}, ValueError, "task 0 (kernel 'com'): a target of 3 values, got 4"),
+    ],
+)
+def test_a_glue_bug_raises_instead_of_stepping_in_python(
+    monkeypatch: pytest.MonkeyPatch, glue: dict[str, Any], error: type, message: str
+) -> None:
+    """Before: the plan's build swallowed every error (except Exception: return None), and the
+    step went on in Python, slower and silent."""
+    config = qpik.Configuration(qpik.load_robot("panda"))
+    kernel = KERNELS[qpik.ComTask]
+    good = {"cost": np.ones(3), "gain": 1.0}
+    monkeypatch.setitem(KERNELS, Misglued, kernel._replace(name=glue.pop("kernel", kernel.name)))
+    monkeypatch.setattr(Misglued, "target", glue.pop("target", None))
+    monkeypatch.setattr(Misglued, "parameters", glue or good)
+    task = Misglued()
+    task.set_target(config.data.subtree_com[0])
+    with pytest.raises(error, match=re.escape(message)):
+        qpik.step(config, [task], 0.01)
+
+
+def test_a_limits_labels_must_match_its_kernels_rows(monkeypatch: pytest.MonkeyPatch) -> None:
+    model = qpik.load_robot("diffdrive_arm")
+    config = qpik.Configuration(model)
+    base = qpik.PoseTask("base", "body", orientation_cost=0.0)
+    base.set_target_from_configuration(config)
+
+    class Unlabelled(qpik.DiffDriveBase):
+        def kernel_labels(self) -> RowLabels:
+            return RowLabels(equalities=("no slip",))  # but not its four wheel rows
+
+    monkeypatch.setitem(KERNELS, Unlabelled, KERNELS[qpik.DiffDriveBase])
+    with pytest.raises(RuntimeError, match=r"gives \(1, 0\) .* 'diff_drive' \(1, 4\)"):
+        qpik.step(config, [base], 0.01, [Unlabelled(model, max_wheel_speed=2.0)])
+
+
+@pytest.mark.parametrize("path", sorted(TASKS.glob("*.toml")), ids=lambda path: path.stem)
+def test_every_bundled_scenario_takes_the_compiled_path(path: Path) -> None:
+    scenario = load_scenario(path)
+    config = scenario.configuration()
+    assert compiled.plan_for(config, scenario.tasks, scenario.limits) is not None
+    result = qpik.step(config, scenario.tasks, scenario.dt, scenario.limits)
+    assert isinstance(result.computed, compiled.CompiledStep)
 
 
 @pytest.mark.parametrize(
