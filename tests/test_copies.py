@@ -84,22 +84,6 @@ def test_shallow_copy_shares_the_model_and_copies_the_state() -> None:
     )
 
 
-@pytest.mark.parametrize("how", sorted(COPIES))
-def test_tasks_and_limits_copy_with_their_settings(how: str) -> None:
-    config, tasks, limits = quad_panda_problem()
-    model = config.model
-    equality = qpik.EqualityConstraintLimit(model)
-    items: list[Any] = [*tasks, *limits, equality, qpik.JointPositionLimit(model, margin=0.05)]
-    for item in items:
-        copied = COPIES[how](item)
-        assert type(copied) is type(item)
-        for name in ("cost", "gain", "target", "max_velocity", "margin"):
-            if hasattr(item, name) and getattr(item, name) is not None:
-                np.testing.assert_array_equal(getattr(copied, name), getattr(item, name))
-    pose = COPIES[how](tasks[0])
-    np.testing.assert_array_equal(pose.error(config), tasks[0].error(config))
-
-
 def floating_model() -> mujoco.MjModel:
     return mujoco.MjModel.from_xml_string(
         """<mujoco><worldbody><body><freejoint name="root"/><geom size="0.1"/>

@@ -22,7 +22,8 @@ from .task import Residual
     "relative_pose",
     example=Example(
         "humanoid",
-        {"frame": "right_hand", "root": "torso", "position_cost": [1.0, 0.5, 2.0],
+        {"frame": "right_hand", "kind": "site", "root": "torso", "root_kind": "body",
+         "position_cost": [1.0, 0.5, 2.0],
          "orientation_cost": 0.5, "gain": 0.5, "position": [0.3, -0.1, 0.1],
          "quaternion": [0.9, 0.1, -0.3, 0.2]},
     ),
