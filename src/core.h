@@ -45,6 +45,10 @@ struct Frame {
   void jacobian(const State& state, double* linear, double* angular) const;
 };
 
+// The translation (3) and the rotation's quaternion [w, x, y, z] (4, mju_mat2Quat's, as
+// se3.transform_and_quaternion makes it) of a 4x4 transform (16, row-major).
+void split_transform(const double* transform, double* position, double* quaternion);
+
 // log(R_target Rᵀ) (3) of a target quaternion [w, x, y, z] and a rotation matrix (9, row-major).
 void orientation_error(const double* quaternion_target, const double* rotation, double* error);
 
@@ -144,10 +148,12 @@ struct KernelRegistrar {
 };
 
 // At the end of a kernel's file, in its anonymous namespace: QPIK_TASK_KERNEL("pose", make).
-#define QPIK_TASK_KERNEL(name, factory) \
-  const ::qpik::KernelRegistrar qpik_registered_kernel(name, static_cast<::qpik::TaskFactory>(factory))
-#define QPIK_LIMIT_KERNEL(name, factory) \
-  const ::qpik::KernelRegistrar qpik_registered_kernel(name, static_cast<::qpik::LimitFactory>(factory))
+#define QPIK_TASK_KERNEL(name, factory)                    \
+  const ::qpik::KernelRegistrar qpik_registered_kernel( \
+      name, static_cast<::qpik::TaskFactory>(factory))
+#define QPIK_LIMIT_KERNEL(name, factory)                   \
+  const ::qpik::KernelRegistrar qpik_registered_kernel( \
+      name, static_cast<::qpik::LimitFactory>(factory))
 
 // The record of a step, one list for C++ and Python: Layout's fields, each bound read-only in
 // qpik._core.Layout (module.cpp), which qpik/compiled.py reads by attribute. First the sizes:

@@ -117,7 +117,9 @@ Factory find_kernel(const qpik::Registry<Factory>& registry, const std::string& 
   const auto found = registry.factories.find(name);
   if (found != registry.factories.end()) return found->second;
   std::string names;
-  for (const auto& entry : registry.factories) names += (names.empty() ? "'" : ", '") + entry.first + "'";
+  for (const auto& entry : registry.factories) {
+    names += (names.empty() ? "'" : ", '") + entry.first + "'";
+  }
   throw std::invalid_argument(std::string("no ") + what + " kernel named '" + name +
                               "'; the core has " + names);
 }
@@ -233,7 +235,8 @@ NB_MODULE(_core, module) {
   module.doc() = "qpik's compiled core: the step's kernels, its QP (DAQP) and the solve loop.";
   for (const auto* clashes : {&qpik::task_kernels().clashes, &qpik::limit_kernels().clashes}) {
     if (!clashes->empty()) {
-      throw std::runtime_error("two kernels of the core are registered as '" + clashes->front() + "'");
+      throw std::runtime_error("two kernels of the core are registered as '" +
+                               clashes->front() + "'");
     }
   }
   std::vector<std::string> tasks, limits;

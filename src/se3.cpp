@@ -22,6 +22,13 @@ void right_jacobian_inverse(const double* phi, double* out) {
   for (int i = 0; i < 9; ++i) out[i] = matrix[i];
 }
 
+void split_transform(const double* transform, double* position, double* quaternion) {
+  const double* t = transform;
+  const double rotation[9] = {t[0], t[1], t[2], t[4], t[5], t[6], t[8], t[9], t[10]};
+  position[0] = t[3], position[1] = t[7], position[2] = t[11];
+  mju_mat2Quat(quaternion, rotation);
+}
+
 // log(R_target Rᵀ) as the rotation vector of q_target q⁻¹.
 void orientation_error(const double* quaternion_target, const double* rotation, double* error) {
   double quaternion[4];

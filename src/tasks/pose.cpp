@@ -13,14 +13,10 @@ class PoseTask final : public TaskKernel {
         frame_{kind, id},
         has_orientation_(has_orientation) {}
 
-  // The 4x4 target (PoseTask.transform_target_to_world), row-major: its translation, and its
-  // rotation's quaternion as se3.transform_and_quaternion makes it.
+  // PoseTask.transform_target_to_world (4x4, row-major)
   void set_target(const double* values, int size) override {
     expect_target(size, 16);
-    const double* t = values;
-    const double rotation[9] = {t[0], t[1], t[2], t[4], t[5], t[6], t[8], t[9], t[10]};
-    position_[0] = t[3], position_[1] = t[7], position_[2] = t[11];
-    mju_mat2Quat(quaternion_, rotation);
+    split_transform(values, position_, quaternion_);
   }
 
   bool goal_error(const State& state, double* scratch, double* errors) override {

@@ -19,13 +19,10 @@ class RelativePoseTask final : public TaskKernel {
         root_linear_(3 * nv),
         root_angular_(3 * nv) {}
 
-  // The 4x4 target in the root (RelativePoseTask.transform_target_to_root), row-major.
+  // RelativePoseTask.transform_target_to_root (4x4, row-major)
   void set_target(const double* values, int size) override {
     expect_target(size, 16);
-    const double* t = values;
-    const double rotation[9] = {t[0], t[1], t[2], t[4], t[5], t[6], t[8], t[9], t[10]};
-    position_[0] = t[3], position_[1] = t[7], position_[2] = t[11];
-    mju_mat2Quat(quaternion_, rotation);
+    split_transform(values, position_, quaternion_);
   }
 
   bool goal_error(const State& state, double* scratch, double* errors) override {
