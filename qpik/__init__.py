@@ -56,6 +56,7 @@ from .step import step as step
 from .tasks.base_heading import BaseHeadingTask as BaseHeadingTask
 from .tasks.com import ComTask as ComTask
 from .tasks.damping import DampingTask as DampingTask
+from .tasks.kinetic_energy import KineticEnergyTask as KineticEnergyTask
 from .tasks.pose import PoseTask as PoseTask
 from .tasks.posture import PostureTask as PostureTask
 from .tasks.relative_pose import RelativePoseTask as RelativePoseTask
