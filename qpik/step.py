@@ -10,7 +10,7 @@ import mujoco
 import numpy as np
 
 from ._util.compatibility import check_same_model
-from ._util.validate import positive
+from ._util.validate import SMALLEST_DT, positive
 from .compiled import CompiledStep, compiled_step
 from .configuration import Configuration
 from .exceptions import InvalidParameter
@@ -23,9 +23,6 @@ from .qp.types import Solution, StepOptions, StepRecord
 from .tasks.task import Task
 
 Method = Literal["qp", "dls", "pinv", "transpose", "nullspace"]
-
-SMALLEST_DT = 1e-9
-"""Shortest timestep [s]: below it speeds ``dq / dt`` overflow."""
 
 BOUND_TOLERANCE = 1e-9
 """A degree of freedom within this distance [rad or m] of a bound counts as at the bound, and a

@@ -1,8 +1,8 @@
-// Strict task priorities: qpik.hierarchy.strict_qp on the plan's QP, one DAQP solve per level.
+// Strict task priorities: qpik.qp.hierarchy.strict_qp on the plan's QP, one DAQP solve per level.
 //
 // The top level is the QP with its own rows; level k solves for z in Δq = Δq_{k−1} + Z z, with
 // Z an orthonormal basis of what the levels above leave free (Eigen's SVD, with the rank
-// decisions of qpik.hierarchy), the bounds becoming rows.
+// decisions of qpik.qp.hierarchy), the bounds becoming rows.
 #include <Eigen/SVD>
 
 #include <algorithm>
@@ -16,10 +16,8 @@ namespace qpik {
 namespace {
 
 constexpr double kInfinity = std::numeric_limits<double>::infinity();
-// methods.SOLVER_OPTIONS["daqp"]["primal_tol"], methods.LEVEL_OPTIONS["daqp"]["eta_prox"]
-constexpr Tolerances kLevelTolerances{1e-12, 1e-14};
-constexpr double kMargin = 1e-9;          // hierarchy.MARGIN
-constexpr double kRankTolerance = 1e-10;  // hierarchy.RANK_TOLERANCE
+// A level's DAQP tolerances: a step's primal tolerance, and proximal iterations run to 1e-14.
+constexpr Tolerances kLevelTolerances{kPrimalTolerance, kLevelProxStationarity};
 
 // How many singular values (in decreasing order) exceed kRankTolerance × scale.
 int rank_above(const Eigen::VectorXd& values, double scale) {

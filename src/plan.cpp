@@ -14,11 +14,9 @@ namespace qpik {
 namespace {
 constexpr double kInfinity = std::numeric_limits<double>::infinity();
 constexpr int kDaqpEqual = 5;  // DAQP's sense of an equality row
-constexpr Tolerances kStepTolerances{1e-12, DAQP_DEFAULT_ETA};  // methods.SOLVER_OPTIONS["daqp"]
-constexpr double kWellScaled[] = {1e-6, 1e6};     // methods.WELL_SCALED
-constexpr double kColumnScales[] = {1e-8, 1e3};   // conditioning.COLUMN_SCALES
+constexpr Tolerances kStepTolerances{kPrimalTolerance, DAQP_DEFAULT_ETA};
 
-// qpik.conditioning.condition on DAQP's arrays, with the same operations in the same order:
+// qpik.qp.conditioning.condition on DAQP's arrays, with the same operations in the same order:
 // D_jj = 1/√H_jj clipped into kColumnScales (the largest where H_jj = 0), H ← DHD/σ with
 // σ = max diag(DHD), f ← Df/σ, the bounds over D, and each of the rows (m_i, its bounds) times
 // r_i = 1/max_j |m_ij D_jj|. D goes to columns, r to row_scales; returns σ.
@@ -373,7 +371,7 @@ int Plan::solve_reduced(const double* jacobian, const double* target, int rows,
     qp_lower_[n + neq + r] = -kInfinity;
     sense_[n + neq + r] = 0;
   }
-  // As methods._verified: the QP as it is where H's diagonal lies in methods.WELL_SCALED, else
+  // As qp.driver._verified: the QP as it is where H's diagonal lies in kWellScaled, else
   // conditioned, in x = D⁻¹ dq; then dq = D x, and the multipliers σ/D (bounds), σ r (rows).
   bool well_scaled = true;
   for (int j = 0; j < n; ++j) {
@@ -410,8 +408,9 @@ int Plan::solve_reduced(const double* jacobian, const double* target, int rows,
     for (int r = 0; r < constraints; ++r) multipliers[n + r] *= row_scales_[r] * objective;
   }
   for (int j = 0; j < n; ++j) x[j] = std::fmin(std::fmax(x[j], lower[j]), upper[j]);
-  // Every row must hold (qpik.verification's test): |m x − v| (equality), m x − v (inequality)
-  // ≤ 1e-9 max(1, |v|, Σ|m_j x_j|); else the step is unverified and Python retries it.
+  // Every row must hold (qpik.qp.verification's test): |m x − v| (equality), m x − v (inequality)
+  // ≤ kFeasibilityTolerance max(1, |v|, Σ|m_j x_j|); else the step is unverified and Python
+  // retries it.
   for (int r = 0; r < constraints; ++r) {
     const bool equal = r < neq;
     const double* line = equal ? equality + r * n : inequality + (r - neq) * n;
@@ -419,7 +418,9 @@ int Plan::solve_reduced(const double* jacobian, const double* target, int rows,
     double value = 0.0, size = 0.0;
     for (int j = 0; j < n; ++j) value += line[j] * x[j], size += std::fabs(line[j] * x[j]);
     const double residual = equal ? std::fabs(value - v) : value - v;
-    if (!(residual <= 1e-9 * std::fmax(std::fmax(1.0, std::fabs(v)), size))) return kUnverified;
+    if (!(residual <= kFeasibilityTolerance * std::fmax(std::fmax(1.0, std::fabs(v)), size))) {
+      return kUnverified;
+    }
   }
   return result.exitflag;
 }

@@ -9,20 +9,29 @@ import pickle
 import re
 import zlib
 from collections.abc import Callable
-from typing import Any
+from pathlib import Path
+from typing import Any, ClassVar
 
 import mujoco
 import numpy as np
 import pytest
-from helpers import scenario_run
+from helpers import TASKS, scenario_run
 from test_equality import FOUR_BAR, TWO_ARMS, random_two_arms_q
 
 import qpik
 from qpik import compiled
+from qpik._util.validate import LARGEST
+from qpik.experiments.scenario import load_scenario
+from qpik.kernels import KERNELS, RowLabels
 from qpik.qp import driver
+from qpik.qp.backends import backend
+from qpik.qp.conditioning import COLUMN_SCALES
 from qpik.qp.damping import resolve_damping
+from qpik.qp.hierarchy import MARGIN, RANK_TOLERANCE
 from qpik.qp.problem import Problem, build_problem
-from qpik.solve import random_configuration
+from qpik.qp.verification import FEASIBILITY_TOLERANCE
+from qpik.se3 import ORTHONORMAL_TOLERANCE
+from qpik.solve import STALL_FACTOR, STALL_ITERS, random_configuration
 from qpik.step import binding, step_options, step_with
 
 pytestmark = pytest.mark.filterwarnings("ignore::qpik.OutsideJointRange")  # near the ends
@@ -43,6 +52,41 @@ class PythonPose(qpik.PoseTask):
 def test_the_core_is_built_and_loads() -> None:
     assert compiled.AVAILABLE, compiled.REASON
     assert compiled._core.MUJOCO_HEADER_VERSION == mujoco.mj_version()
+
+
+def test_the_cores_constants_are_the_python_paths() -> None:
+    """Each constant that src/ shares with the Python path is exported by the core, once, and
+    equals its Python twin; a new one must join this table."""
+    twins = {
+        "LARGEST": LARGEST,
+        "ORTHONORMAL_TOLERANCE": ORTHONORMAL_TOLERANCE,
+        "PRIMAL_TOLERANCE": backend("daqp").options["primal_tol"],
+        "LEVEL_PROX_STATIONARITY": backend("daqp").level_options["eta_prox"],
+        "WELL_SCALED": driver.WELL_SCALED,
+        "COLUMN_SCALES": COLUMN_SCALES,
+        "MARGIN": MARGIN,
+        "RANK_TOLERANCE": RANK_TOLERANCE,
+        "FEASIBILITY_TOLERANCE": FEASIBILITY_TOLERANCE,
+        "STALL_ITERS": STALL_ITERS,
+        "STALL_FACTOR": STALL_FACTOR,
+    }
+    own = {"MUJOCO_HEADER_VERSION", "NON_FINITE", "TASK_KERNELS", "LIMIT_KERNELS"}  # no twin
+    exported = {name for name in dir(compiled._core) if name.isupper()} - own
+    assert exported == set(twins)
+    for name, value in twins.items():
+        assert getattr(compiled._core, name) == value, name
+        assert type(getattr(compiled._core, name)) is type(value), name
+
+
+@pytest.mark.skipif(not compiled.AVAILABLE, reason="the compiled core is not available")
+def test_the_committed_stub_is_what_stubgen_writes_for_the_built_core(tmp_path: Path) -> None:
+    """qpik/_core.pyi is generated: after a change to src/module.cpp, regenerate it with
+    ``python -m nanobind.stubgen -q -m qpik._core -o qpik/_core.pyi``."""
+    stubgen = pytest.importorskip("nanobind.stubgen", reason="nanobind is not installed")
+    written = tmp_path / "_core.pyi"
+    stubgen.main(["-q", "-m", "qpik._core", "-o", str(written)])
+    committed = Path(qpik.__file__).with_name("_core.pyi")
+    assert written.read_text() == committed.read_text(), "regenerate qpik/_core.pyi"
 
 
 def test_a_core_built_against_another_mujoco_is_refused_with_a_reinstall_hint() -> None:
@@ -420,6 +464,73 @@ def test_other_tasks_limits_and_methods_take_the_python_path(panda: mujoco.MjMod
     assert compiled.compiled_step(config, [plain], [], 0.01, 1e-2, method="dls") is None
     assert compiled.compiled_step(config, [], [], 0.01, 1e-2) is None
     assert compiled.compiled_step(config, [plain], [], 0.01, 1e-2) is not None
+
+
+class Misglued(qpik.ComTask):
+    """A ComTask registered with the "com" kernel whose glue is wrong: its kernel parameters,
+    target or kernel name as a test gives them."""
+
+    parameters: ClassVar[dict[str, Any]] = {}
+    target: ClassVar[np.ndarray | None] = None
+
+    def kernel_parameters(self, model: mujoco.MjModel) -> dict[str, Any]:
+        return self.parameters
+
+    def kernel_target(self) -> np.ndarray | None:
+        return super().kernel_target() if self.target is None else self.target
+
+
+@pytest.mark.parametrize(
+    ("glue", "error", "message"),
+    [
+        ({"cost": np.ones(3)}, ValueError, "task kernel 'com': parameter 'gain' is missing"),
+        ({"cost": np.ones(3), "gain": "x"}, ValueError, "parameter 'gain' must be a number"),
+        ({"cost": np.ones(2), "gain": 1.0}, ValueError, "'cost' must hold 3 values, got 2"),
+        ({"cost": [1, "a", 2], "gain": 1.0}, ValueError, "'cost' must be a sequence of numbers"),
+        ({"cost": np.ones(3), "gain": 1.0, "speed": 2.0}, ValueError, "'speed' is not one the"),
+        ({"kernel": "centre"}, ValueError, "no task kernel named 'centre'; the core has 'base_"),
+        ({"target": np.zeros(4)}, ValueError, "task 0 (kernel 'com'): a target of 3 values, got 4"),
+    ],
+)
+def test_a_glue_bug_raises_instead_of_stepping_in_python(
+    monkeypatch: pytest.MonkeyPatch, glue: dict[str, Any], error: type, message: str
+) -> None:
+    """Before: the plan's build swallowed every error (except Exception: return None), and the
+    step went on in Python, slower and silent."""
+    config = qpik.Configuration(qpik.load_robot("panda"))
+    kernel = KERNELS[qpik.ComTask]
+    good = {"cost": np.ones(3), "gain": 1.0}
+    monkeypatch.setitem(KERNELS, Misglued, kernel._replace(name=glue.pop("kernel", kernel.name)))
+    monkeypatch.setattr(Misglued, "target", glue.pop("target", None))
+    monkeypatch.setattr(Misglued, "parameters", glue or good)
+    task = Misglued()
+    task.set_target(config.data.subtree_com[0])
+    with pytest.raises(error, match=re.escape(message)):
+        qpik.step(config, [task], 0.01)
+
+
+def test_a_limits_labels_must_match_its_kernels_rows(monkeypatch: pytest.MonkeyPatch) -> None:
+    model = qpik.load_robot("diffdrive_arm")
+    config = qpik.Configuration(model)
+    base = qpik.PoseTask("base", "body", orientation_cost=0.0)
+    base.set_target_from_configuration(config)
+
+    class Unlabelled(qpik.DiffDriveBase):
+        def kernel_labels(self) -> RowLabels:
+            return RowLabels(equalities=("no slip",))  # but not its four wheel rows
+
+    monkeypatch.setitem(KERNELS, Unlabelled, KERNELS[qpik.DiffDriveBase])
+    with pytest.raises(RuntimeError, match=r"gives \(1, 0\) .* 'diff_drive' \(1, 4\)"):
+        qpik.step(config, [base], 0.01, [Unlabelled(model, max_wheel_speed=2.0)])
+
+
+@pytest.mark.parametrize("path", sorted(TASKS.glob("*.toml")), ids=lambda path: path.stem)
+def test_every_bundled_scenario_takes_the_compiled_path(path: Path) -> None:
+    scenario = load_scenario(path)
+    config = scenario.configuration()
+    assert compiled.plan_for(config, scenario.tasks, scenario.limits) is not None
+    result = qpik.step(config, scenario.tasks, scenario.dt, scenario.limits)
+    assert isinstance(result.computed, compiled.CompiledStep)
 
 
 @pytest.mark.parametrize(
@@ -1044,7 +1155,7 @@ def test_a_step_solved_by_the_retry_fills_its_record_as_the_core_does(levels: bo
         core = compiled.CompiledStep(plan, record, 0.01)
         retried = record.copy()
         retried[: plan.nv] = np.nan
-        start = plan.layout["multipliers"]
+        start = plan.layout.multipliers
         retried[start : start + len(core.multipliers)] = np.nan
         retried[plan.exitflag] = -1.0
         assert compiled._Retry(plan, 0.01)(retried)

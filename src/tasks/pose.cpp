@@ -13,9 +13,14 @@ class PoseTask final : public TaskKernel {
         frame_{kind, id},
         has_orientation_(has_orientation) {}
 
-  void set_target(const double* position, const double* quaternion) {
-    mju_copy3(position_, position);
-    mju_copy4(quaternion_, quaternion);
+  // PoseTask.transform_target_to_world (4x4, row-major)
+  void set_target(const double* values, int size) override {
+    expect_target(size, 16);
+    split_transform(values, position_, quaternion_);
+  }
+
+  bool goal_error(const State& state, double* scratch, double* errors) override {
+    return frame_goal_error(state, scratch, errors);
   }
 
   void error(const State& state, double* error) override {
@@ -47,15 +52,12 @@ class PoseTask final : public TaskKernel {
   std::vector<double> angular_;
 };
 
+std::unique_ptr<TaskKernel> make(const Parameters& p, const mjModel*) {
+  return std::make_unique<PoseTask>(p.integer("kind"), p.integer("id"), p.doubles("cost", 6),
+                                    p.number("gain"), p.flag("has_orientation"));
+}
+
+QPIK_TASK_KERNEL("pose", make);
+
 }  // namespace
-
-std::unique_ptr<TaskKernel> pose_task(int kind, int id, std::vector<double> cost, double gain,
-                                      bool has_orientation) {
-  return std::make_unique<PoseTask>(kind, id, std::move(cost), gain, has_orientation);
-}
-
-void set_pose_target(TaskKernel& task, const double* position, const double* quaternion) {
-  static_cast<PoseTask&>(task).set_target(position, quaternion);
-}
-
 }  // namespace qpik
