@@ -14,7 +14,7 @@ is its registry entry, and the class's own methods say how its parameters reach 
 * a limit's ``kernel_labels()``: the binding report's labels of its rows (:class:`RowLabels`).
 
 The compiled path (:mod:`qpik.compiled`) takes a step when every task and limit is exactly a
-registered class (not a subclass). This module imports nothing of qpik's but ``_readonly``, so
+registered class (not a subclass). This module imports nothing of qpik's but ``_util.readonly``, so
 that every task and limit module can import it.
 """
 

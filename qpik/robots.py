@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
+import html
 import math
 import os
 import re
 from pathlib import Path
 from xml.etree import ElementTree
-from xml.sax.saxutils import escape
 
 import mujoco
 
@@ -92,9 +92,9 @@ def _urdf_spec(path: Path) -> mujoco.MjSpec:
         package, rest = match.group(1), match.group(2)
         for parent in (folder, *folder.parents):
             if parent.name == package:
-                return escape(str(parent / rest), _ATTRIBUTE_ENTITIES)
+                return html.escape(str(parent / rest))
             if (parent / package).is_dir():
-                return escape(str(parent / package / rest), _ATTRIBUTE_ENTITIES)
+                return html.escape(str(parent / package / rest))
         return match.group(0)
 
     text = re.sub(r"package://([^/\"']+)/([^\"']+)", resolve, text)
@@ -127,4 +127,3 @@ def _urdf_spec(path: Path) -> mujoco.MjSpec:
 
 
 _MOVING = ("revolute", "continuous", "prismatic")
-_ATTRIBUTE_ENTITIES = {'"': "&quot;", "'": "&apos;"}
