@@ -28,6 +28,7 @@ from .exceptions import UnknownRobot as UnknownRobot
 from .experiments.compare import Comparison as Comparison
 from .experiments.compare import RunSummary as RunSummary
 from .experiments.compare import compare as compare
+from .limits.acceleration import AccelerationLimit as AccelerationLimit
 from .limits.collision_avoidance import CollisionAvoidanceLimit as CollisionAvoidanceLimit
 from .limits.diff_drive import BaseVelocity as BaseVelocity
 from .limits.diff_drive import DiffDriveBase as DiffDriveBase
@@ -59,6 +60,7 @@ from .tasks.base_heading import BaseHeadingTask as BaseHeadingTask
 from .tasks.com import ComTask as ComTask
 from .tasks.damping import DampingTask as DampingTask
 from .tasks.kinetic_energy import KineticEnergyTask as KineticEnergyTask
+from .tasks.low_acceleration import LowAccelerationTask as LowAccelerationTask
 from .tasks.pose import PoseTask as PoseTask
 from .tasks.posture import PostureTask as PostureTask
 from .tasks.relative_pose import RelativePoseTask as RelativePoseTask

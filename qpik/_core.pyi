@@ -47,9 +47,9 @@ def pose_target(value: Annotated[NDArray[numpy.float64], dict(shape=(None, None)
     Whether a 4x4 pose passes se3.transform's checks; if so, its rotation's quaternion [w, x, y, z] is written to quaternion.
     """
 
-def integrate(model: int, data: int, dq: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)]) -> bool:
+def integrate(model: int, data: int, dq: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], previous: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu')]) -> bool:
     """
-    q ← q ⊕ dq and kinematics, as Configuration.integrate; False (nothing done) for a dq of the wrong size, non-finite or beyond 1e100.
+    q ← q ⊕ dq and kinematics, and previous ← dq, as Configuration.integrate; False (nothing done) for a dq or previous of the wrong size, or a dq non-finite or beyond 1e100.
     """
 
 class Layout:
@@ -125,7 +125,7 @@ class Layout:
     def size(self) -> int: ...
 
 class Plan:
-    def __init__(self, model: int, data: int) -> None: ...
+    def __init__(self, model: int, data: int, previous: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu')]) -> None: ...
 
     def add_task(self, name: str, parameters: dict) -> None:
         """

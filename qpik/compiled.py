@@ -150,8 +150,9 @@ class _Plan:
         model = config.model
         check_same_model(model, tasks, limits)  # raises: the Python path then says so
         self.tasks, self.limits = tuple(tasks), tuple(limits)
-        self.model, self.data = model, config.data  # the core holds their pointers
-        core = self.core = _core.Plan(model._address, config.data._address)
+        # The core holds pointers to these three: the previous displacement is written in place.
+        self.model, self.data, self.previous = model, config.data, config._previous
+        core = self.core = _core.Plan(model._address, config.data._address, config._previous)
         for task in tasks:
             core.add_task(KERNELS[type(task)].name, task.kernel_parameters(model))
         self.equality_sources: tuple[tuple[str, str], ...] = ()

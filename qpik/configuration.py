@@ -188,8 +188,13 @@ class Configuration:
     ``mj_integratePos`` and ``mj_kinematics`` treat it), so :attr:`q` always holds unit
     quaternions; a zero quaternion has no rotation and is refused.
 
-    Copies are exact and independent: ``copy.copy`` shares the model and copies the state,
-    ``copy.deepcopy`` and ``pickle`` copy both; each copy looks its frames up afresh.
+    The configuration remembers the displacement it last integrated (:attr:`previous_dq`), which
+    :class:`LowAccelerationTask` and :class:`AccelerationLimit` compare the next step with; a
+    fresh configuration has none, and :meth:`update` (a jump) forgets it.
+
+    Copies are exact and independent: ``copy.copy`` shares the model and copies the state (the
+    previous displacement included), ``copy.deepcopy`` and ``pickle`` copy both; each copy looks
+    its frames up afresh.
 
     Args:
         model: The MuJoCo model.
@@ -218,6 +223,8 @@ class Configuration:
         self._data = mujoco.MjData(model)
         self._frames: dict[tuple[str, str], Frame] = {}
         self._quaternions = quaternion_addresses(model)
+        # The last integrated dq, NaN for none; the compiled core reads and writes it in place.
+        self._previous = np.full(model.nv, np.nan)
         self.update(start_configuration(model, keyframe) if q is None else q)
         self._range_warned: np.ndarray | None = None
 
@@ -243,7 +250,10 @@ class Configuration:
 
     def __copy__(self) -> Configuration:
         copied = Configuration.__new__(Configuration)
-        copied.__setstate__({**self.__getstate__(), "_data": copy.copy(self.data)})
+        state = self.__getstate__()
+        copied.__setstate__(
+            {**state, "_data": copy.copy(self.data), "_previous": self._previous.copy()}
+        )
         return copied
 
     def warn_outside_ranges(self, stacklevel: int = 2) -> None:
@@ -273,10 +283,17 @@ class Configuration:
         """A copy of the configuration ``(nq,)``."""
         return self.data.qpos.copy()
 
+    @property
+    def previous_dq(self) -> np.ndarray | None:
+        """A copy of the displacement ``(nv,)`` that :meth:`integrate` last applied, or None if
+        there is none: a fresh configuration, or one set by :meth:`update` since."""
+        return None if self.model.nv == 0 or np.isnan(self._previous[0]) else self._previous.copy()
+
     def update(self, q: npt.ArrayLike | None = None) -> None:
         """Set the configuration to ``q`` ``(nq,)`` (``model.qpos0`` if None) and run kinematics.
 
-        Ball and free joints' quaternions are normalised.
+        Ball and free joints' quaternions are normalised. It is a jump, not a step: the
+        configuration forgets its previous displacement (:attr:`previous_dq` becomes None).
 
         Raises:
             InvalidShape: if ``q`` is not ``(nq,)``.
@@ -298,6 +315,7 @@ class Configuration:
                 )
             values[self._quaternions] = quaternions / norms[:, None]
         self.data.qpos[:] = values
+        self._previous.fill(np.nan)
         self._kinematics()
 
     def sync(self) -> None:
@@ -314,18 +332,20 @@ class Configuration:
         mujoco.mj_comPos(self.model, self.data)
 
     def integrate(self, dq: npt.ArrayLike) -> None:
-        r"""Move by the tangent displacement ``dq`` ``(nv,)``: :math:`q \gets q \oplus \Delta q`."""
-        if (  # the compiled core checks and integrates a float array in one call
+        r"""Move by the tangent displacement ``dq`` ``(nv,)``: :math:`q \gets q \oplus \Delta q`,
+        and remember ``dq`` as :attr:`previous_dq`."""
+        if (  # the compiled core checks, integrates and records a float array in one call
             core is not None
             and type(dq) is np.ndarray
             and dq.dtype == np.float64
             and dq.ndim == 1
             and dq.flags.c_contiguous
-            and core.integrate(self.model._address, self.data._address, dq)
+            and core.integrate(self.model._address, self.data._address, dq, self._previous)
         ):
             return
         displacement = finite_array(dq, "dq", (self.model.nv,))
         mujoco.mj_integratePos(self.model, self.data.qpos, displacement, 1.0)
+        self._previous[:] = displacement
         self._kinematics()
 
     def frame(self, name: str, kind: FrameKind) -> Frame:

@@ -33,8 +33,10 @@ KernelValue = float | int | bool | np.ndarray | Sequence[float] | Sequence[int]
 Jacobian = Literal["derivative", "partial", "metric"]
 """What a task's Jacobian is: "derivative", :math:`J = -\\partial e / \\partial q` in every
 direction; "partial", that derivative along the degrees of freedom its rows touch, which are the
-ones it drives (:class:`qpik.BaseHeadingTask`); "metric", :math:`e = 0` and :math:`J` weighs the
-step (:class:`qpik.DampingTask`). Limits are "derivative"."""
+ones it drives (:class:`qpik.BaseHeadingTask`); "metric", :math:`J` weighs the step and
+:math:`e` does not depend on :math:`q`: 0 (:class:`qpik.DampingTask`), or the configuration's
+previous step (:class:`qpik.LowAccelerationTask`, 0 at a fresh configuration). Limits are
+"derivative"."""
 
 
 class Example(NamedTuple):

@@ -39,11 +39,14 @@ constexpr double kColumnScales[] = {1e-8, 1e3};  // qp.conditioning.COLUMN_SCALE
 constexpr int kStallIters = 20;                 // solve.STALL_ITERS
 constexpr double kStallFactor = 2.0;            // solve.STALL_FACTOR
 
-// Where a step is evaluated: the model, its data (kinematics current), and the timestep [s].
+// Where a step is evaluated: the model, its data (kinematics current), the timestep [s], and
+// the displacement the configuration last integrated (nv; nullptr for none: a fresh or jumped
+// configuration, Configuration.previous_dq None).
 struct State {
   const mjModel* model;
   mjData* data;
   double dt;
+  const double* previous = nullptr;
 };
 
 // A body, site or geom (kind an mjtObj) of the model.
@@ -132,6 +135,13 @@ class LimitKernel {
   virtual int inequality_labels() const { return inequalities(); }
   // Each kind a limit does not contribute stays empty (count 0, nothing written).
   virtual void bounds(const State&, double* /*lower*/, double* /*upper*/) {}
+  // A limit whose bounds give way to the other limits' box (Limit.yielding_bounds): the plan
+  // calls yielding_bounds, not bounds, after every other limit's bounds, with their intersection
+  // (box_lower, box_upper: nv each).
+  virtual bool yields() const { return false; }
+  virtual void yielding_bounds(const State&, const double* /*box_lower*/,
+                               const double* /*box_upper*/, double* /*lower*/,
+                               double* /*upper*/) {}
   virtual void equality(const State&, double* /*matrix*/, double* /*vector*/) {}
   // This step's inequality rows and each one's label index; returns how many.
   virtual int inequality(const State&, double* /*matrix*/, double* /*vector*/, int* /*labels*/) {
@@ -188,7 +198,9 @@ struct Layout {
 //   min ½‖A dq − b‖² + ½λ²‖dq‖²  s.t.  lower ≤ dq ≤ upper,  M_eq dq = v_eq,  M_in dq ≤ v_in.
 class Plan {
  public:
-  Plan(const mjModel* model, mjData* data);
+  // previous: the configuration's last integrated displacement (nv, NaN for none), which
+  // integrate() writes and the kernels read through State::previous.
+  Plan(const mjModel* model, mjData* data, double* previous);
   Plan(const Plan&) = delete;
   Plan& operator=(const Plan&) = delete;
 
@@ -207,6 +219,7 @@ class Plan {
   const mjModel* model() const { return model_; }
   long daqp_heap_allocations() const { return arena_.heap_allocations(); }
   mjData* data() const { return data_; }
+  double* previous() const { return previous_; }
 
   // One step into record (layout().size doubles); returns DAQP's exit flag (>= 1: solved).
   // damping < 0 asks for adaptive damping with (threshold, max, min) = adaptive.
@@ -241,6 +254,7 @@ class Plan {
 
   const mjModel* model_;
   mjData* data_;
+  double* previous_;
   std::vector<std::unique_ptr<TaskKernel>> tasks_;
   std::vector<std::unique_ptr<LimitKernel>> limits_;
   Layout layout_;
@@ -303,8 +317,11 @@ Solution solve(Plan& plan, const Goals& goals, const Restarts& restarts, double 
 // Wall time [s] on the clock of Python's time.perf_counter.
 double now();
 
-// q ← q ⊕ dq, then kinematics: Configuration.integrate.
-void integrate(const mjModel* model, mjData* data, const double* dq);
+// q ← q ⊕ dq, then kinematics, and previous ← dq: Configuration.integrate.
+void integrate(const mjModel* model, mjData* data, const double* dq, double* previous);
+
+// previous ← none (NaN), as Configuration.update does on a jump of q.
+void forget_previous(int nv, double* previous);
 
 // Largest position [m] and orientation [rad] goal error over the plan's tasks; scratch holds
 // the largest task's error.

@@ -26,6 +26,7 @@ using Ints = nb::ndarray<const int, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 using Matrix = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
 using Values = nb::ndarray<const double, nb::c_contig, nb::device::cpu>;  // any shape
 using Array = nb::ndarray<nb::numpy, double>;
+using Writable = nb::ndarray<double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 
 std::vector<double> doubles(const Doubles& array) {
   return {array.data(), array.data() + array.shape(0)};
@@ -127,8 +128,10 @@ Factory find_kernel(const qpik::Registry<Factory>& registry, const std::string& 
 // The plan of one (configuration, tasks, limits): its kernels and buffers.
 class PyPlan {
  public:
-  PyPlan(std::uintptr_t model, std::uintptr_t data)
-      : plan_(reinterpret_cast<const mjModel*>(model), reinterpret_cast<mjData*>(data)) {}
+  // previous: the configuration's _previous array (nv), which outlives the plan.
+  PyPlan(std::uintptr_t model, std::uintptr_t data, Writable previous)
+      : plan_(reinterpret_cast<const mjModel*>(model), reinterpret_cast<mjData*>(data),
+              previous.data()) {}
 
   // The task kernel `name` (qpik.kernels), made from its parameters.
   void add_task(const std::string& name, nb::dict parameters) {
@@ -287,25 +290,28 @@ NB_MODULE(_core, module) {
       "[w, x, y, z] is written to quaternion.");
   module.def(
       "integrate",
-      [](std::uintptr_t model, std::uintptr_t data, const Doubles& dq) {
+      [](std::uintptr_t model, std::uintptr_t data, const Doubles& dq, Writable previous) {
         const mjModel* m = reinterpret_cast<const mjModel*>(model);
         if (static_cast<int>(dq.shape(0)) != m->nv) return false;
+        if (static_cast<int>(previous.shape(0)) != m->nv) return false;
         for (std::size_t i = 0; i < dq.shape(0); ++i) {
           if (!(std::fabs(dq.data()[i]) <= qpik::kLargest)) return false;  // also NaN
         }
-        qpik::integrate(m, reinterpret_cast<mjData*>(data), dq.data());
+        qpik::integrate(m, reinterpret_cast<mjData*>(data), dq.data(), previous.data());
         return true;
       },
-      nb::arg("model"), nb::arg("data"), nb::arg("dq"),
-      "q ← q ⊕ dq and kinematics, as Configuration.integrate; False (nothing done) for a dq "
-      "of the wrong size, non-finite or beyond 1e100.");
+      nb::arg("model"), nb::arg("data"), nb::arg("dq"), nb::arg("previous"),
+      "q ← q ⊕ dq and kinematics, and previous ← dq, as Configuration.integrate; False "
+      "(nothing done) for a dq or previous of the wrong size, or a dq non-finite or beyond "
+      "1e100.");
   nb::class_<qpik::Layout> layout(module, "Layout",
                                  "Where the parts of a step lie in its record (src/core.h).");
 #define QPIK_LAYOUT_BIND(name) layout.def_ro(#name, &qpik::Layout::name);
   QPIK_LAYOUT(QPIK_LAYOUT_BIND)
 #undef QPIK_LAYOUT_BIND
   nb::class_<PyPlan>(module, "Plan")
-      .def(nb::init<std::uintptr_t, std::uintptr_t>(), nb::arg("model"), nb::arg("data"))
+      .def(nb::init<std::uintptr_t, std::uintptr_t, Writable>(), nb::arg("model"),
+           nb::arg("data"), nb::arg("previous"))
       .def("add_task", &PyPlan::add_task, nb::arg("name"), nb::arg("parameters"),
            "Adds the task kernel `name`, made from its class's kernel_parameters(model).")
       .def("add_limit", &PyPlan::add_limit, nb::arg("name"), nb::arg("parameters"),

@@ -83,7 +83,8 @@ double TaskKernel::weighed_norm(const double* error, int first, int last) const 
   return std::sqrt(squares);
 }
 
-Plan::Plan(const mjModel* model, mjData* data) : model_(model), data_(data) {}
+Plan::Plan(const mjModel* model, mjData* data, double* previous)
+    : model_(model), data_(data), previous_(previous) {}
 
 void Plan::finish() {
   Layout& l = layout_;
@@ -173,7 +174,8 @@ void Plan::finish() {
 }
 
 int Plan::step(double dt, double damping, const double* adaptive, double* record) {
-  const State state{model_, data_, dt};
+  const bool moved = model_->nv > 0 && !std::isnan(previous_[0]);
+  const State state{model_, data_, dt, moved ? previous_ : nullptr};
   assemble(state, damping, adaptive, record);
   const Layout& l = layout_;
   const int exitflag = levels() > 1 ? solve_levels(record)
@@ -221,17 +223,21 @@ void Plan::assemble(const State& state, double damping, const double* adaptive,
   double* in_vector = record + l.in_vector;
   double* in_labels = record + l.in_labels;
   int inequalities = 0, first_label = 0;
+  auto intersect = [lower, upper](const LimitKernel& limit, const double* box) {
+    const int n = limit.bounded();
+    const int* dofs = limit.dofs();
+    for (int i = 0; i < n; ++i) {
+      lower[dofs[i]] = std::fmax(lower[dofs[i]], box[i]);
+      upper[dofs[i]] = std::fmin(upper[dofs[i]], box[n + i]);
+    }
+  };
   for (const auto& limit : limits_) {
     const int n = limit->bounded();
-    if (n > 0) {
+    if (n > 0 && !limit->yields()) {
       limit->bounds(state, own, own + n);
-      const int* dofs = limit->dofs();
-      for (int i = 0; i < n; ++i) {
-        lower[dofs[i]] = std::fmax(lower[dofs[i]], own[i]);
-        upper[dofs[i]] = std::fmin(upper[dofs[i]], own[n + i]);
-      }
-      own += 2 * n;
+      intersect(*limit, own);
     }
+    own += 2 * n;
     if (limit->equalities() > 0) {
       limit->equality(state, eq_matrix, eq_vector);
       eq_matrix += limit->equalities() * nv;
@@ -246,6 +252,15 @@ void Plan::assemble(const State& state, double damping, const double* adaptive,
     }
   }
   record[l.in_count] = inequalities;
+  own = record + l.own_bounds;
+  for (const auto& limit : limits_) {  // the bounds that give way to the others'
+    const int n = limit->bounded();
+    if (n > 0 && limit->yields()) {
+      limit->yielding_bounds(state, lower, upper, own, own + n);
+      intersect(*limit, own);
+    }
+    own += 2 * n;
+  }
 }
 
 // Fixed DOFs (lower == upper) are eliminated: x_fixed = lower, and the rest is solved with

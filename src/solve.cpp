@@ -1,7 +1,9 @@
 // The pieces of solve() that are not templated on the caller's random generator.
 #include <time.h>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "core.h"
 
@@ -13,10 +15,15 @@ double now() {
   return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
 }
 
-void integrate(const mjModel* model, mjData* data, const double* dq) {
+void integrate(const mjModel* model, mjData* data, const double* dq, double* previous) {
   mj_integratePos(model, data->qpos, dq, 1.0);
+  mju_copy(previous, dq, model->nv);
   mj_kinematics(model, data);
   mj_comPos(model, data);
+}
+
+void forget_previous(int nv, double* previous) {
+  std::fill(previous, previous + nv, std::numeric_limits<double>::quiet_NaN());
 }
 
 // The largest of the goal tasks' position and orientation errors (0 without goals).

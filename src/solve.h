@@ -44,7 +44,7 @@ bool attempt(Plan& plan, const Goals& goals, double dt, double damping, const do
     }
     run.times.push_back(now() - start);
     const double* dq = record.data() + plan.layout().dq;
-    integrate(model, data, dq);
+    integrate(model, data, dq, plan.previous());
     run.displacements.insert(run.displacements.end(), dq, dq + nv);
     run.records.insert(run.records.end(), record.data(), record.data() + size);
     goal_errors(plan, errors, scratch.data());
@@ -87,6 +87,7 @@ Solution solve(Plan& plan, const Goals& goals, const Restarts& restarts, double 
         const double low = restarts.low[i], high = restarts.high[i];
         data->qpos[restarts.qpos[i]] = low + (high - low) * uniforms[used++];
       }
+      forget_previous(model->nv, plan.previous());  // a jump, as Configuration.update
       mj_kinematics(model, data);
       mj_comPos(model, data);
     }
@@ -104,6 +105,7 @@ Solution solve(Plan& plan, const Goals& goals, const Restarts& restarts, double 
   solution.total_iterations = max_iters - budget;
   const double* last = solution.best.trajectory.data() + solution.best.trajectory.size() - nq;
   mju_copy(data->qpos, last, nq);
+  forget_previous(model->nv, plan.previous());
   mj_kinematics(model, data);
   mj_comPos(model, data);
   return solution;

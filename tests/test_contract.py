@@ -115,8 +115,8 @@ def test_the_compiled_step_is_the_reference(cls: type) -> None:
 @pytest.mark.parametrize("cls", TASKS, ids=ids)
 def test_the_jacobian_is_the_derivative_of_the_error(cls: type) -> None:
     """:math:`J v = -\\partial e / \\partial q \\cdot v` by central differences on the manifold;
-    along its own DOFs for a "partial" Jacobian; a "metric" task's error is 0 (its Jacobian
-    weighs the step)."""
+    along its own DOFs for a "partial" Jacobian; a "metric" task's error is 0 at a fresh
+    configuration (its Jacobian weighs the step; its error is 0, or the previous step)."""
     model = example_model(cls)
     rng = np.random.default_rng(3)
     for _ in range(5):
@@ -126,8 +126,9 @@ def test_the_jacobian_is_the_derivative_of_the_error(cls: type) -> None:
         jacobian = task.jacobian(config)
         assert jacobian.shape == (len(task.cost), model.nv)
         kind = KERNELS[cls].jacobian
-        if kind == "metric":
-            np.testing.assert_array_equal(task.error(config), 0.0)
+        if kind == "metric":  # e does not depend on q: 0, but for the step it was given last
+            fresh = qpik.Configuration(model, config.q)
+            np.testing.assert_array_equal(task.error(fresh), 0.0)
             continue
         directions = [rng.normal(size=model.nv) for _ in range(3)]
         if kind == "partial":

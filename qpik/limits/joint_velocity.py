@@ -64,8 +64,8 @@ class JointVelocityLimit(Limit):
             limits = {}
             for name, speed in max_velocity.items():
                 joint = any_joint_index(model, name)
-                limits[joint] = _joint_limits(model, joint, speed, f"max_velocity[{name!r}]")
-        elif _is_number(max_velocity):
+                limits[joint] = joint_dof_limits(model, joint, speed, f"max_velocity[{name!r}]")
+        elif is_number(max_velocity):
             v = positive(max_velocity, "max_velocity", allow_zero=True)
             limits = {joint: [v] for joint in scalar_joints(model)}
         else:
@@ -125,25 +125,36 @@ class JointVelocityLimit(Limit):
         return {"speed/lim": float(ratios.max(initial=0.0))}
 
 
-def _is_number(value: Any) -> bool:
+def is_number(value: Any) -> bool:
     """A real number, numpy's scalar types included, but not a bool."""
     return isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
 
 
-def _joint_limits(model: mujoco.MjModel, joint: int, speed: Any, name: str) -> list[float]:
-    """The per-DOF limits of ``joint`` from its given ``speed``, checked against its type."""
+def joint_dof_limits(
+    model: mujoco.MjModel,
+    joint: int,
+    speed: Any,
+    name: str,
+    units: tuple[str, str] = ("m/s", "rad/s"),
+) -> list[float]:
+    """The per-DOF limits of ``joint`` from its given ``speed`` (in ``units``, linear and
+    angular), checked against its type."""
+    linear_unit, angular_unit = units
     kind = int(model.jnt_type[joint])
     if kind == mujoco.mjtJoint.mjJNT_FREE:
         values = list(speed) if isinstance(speed, Sequence | np.ndarray) else None
-        if values is None or len(values) != 2 or not all(map(_is_number, values)):
+        if values is None or len(values) != 2 or not all(map(is_number, values)):
             raise InvalidParameter(
-                f"{name} is a free joint's: give (linear [m/s], angular [rad/s]), got {speed!r}"
+                f"{name} is a free joint's: give (linear [{linear_unit}], angular "
+                f"[{angular_unit}]), got {speed!r}"
             )
         linear = positive(values[0], f"{name} linear", allow_zero=True)
         angular = positive(values[1], f"{name} angular", allow_zero=True)
         return [linear] * 3 + [angular] * 3
-    if not _is_number(speed):
-        raise InvalidParameter(f"{name} must be a number [rad/s or m/s], got {speed!r}")
+    if not is_number(speed):
+        raise InvalidParameter(
+            f"{name} must be a number [{angular_unit} or {linear_unit}], got {speed!r}"
+        )
     v = positive(speed, name, allow_zero=True)
     return [v] * (3 if kind == mujoco.mjtJoint.mjJNT_BALL else 1)
 
@@ -156,7 +167,7 @@ def _model_velocity_limits(model: mujoco.MjModel) -> dict[int, list[float]]:
             joint = any_joint_index(model, name.removeprefix(CUSTOM_PREFIX))
             data = [float(v) for v in model.numeric(i).data]
             is_free = int(model.jnt_type[joint]) == mujoco.mjtJoint.mjJNT_FREE
-            limits[joint] = _joint_limits(model, joint, data if is_free else data[0], name)
+            limits[joint] = joint_dof_limits(model, joint, data if is_free else data[0], name)
     if not limits:
         raise MissingLimits(
             "the model carries no velocity limits (custom numeric 'max_velocity:JOINT'); "

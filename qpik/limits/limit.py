@@ -145,6 +145,19 @@ class Limit(ReadOnlyState, ScenarioSchema):
         """Bounds on the step from ``config`` over a timestep ``dt`` [s], or None."""
         return None
 
+    def yielding_bounds(
+        self, config: Configuration, dt: float, lower: np.ndarray, upper: np.ndarray
+    ) -> Bounds | None:
+        """Bounds that give way to the other limits' box, or None (the default).
+
+        A step takes them after every limit's :meth:`bounds`, with the intersection of those
+        boxes, ``lower <= dq <= upper`` ``(nv,)`` (``-inf``, ``+inf`` where nothing bounds a
+        DOF; read, never written), so they need not allow ``dq = 0``: they must only meet that
+        box, as :class:`qpik.AccelerationLimit`'s do. A limit gives its bounds here or in
+        :meth:`bounds`, not both.
+        """
+        return None
+
     def equality(self, config: Configuration, dt: float) -> Equality | None:
         """Equality rows on the step from ``config`` over a timestep ``dt`` [s], or None."""
         return None

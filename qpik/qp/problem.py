@@ -133,18 +133,19 @@ def build_problem(
     for limit in limits:
         box, equality, inequality = _limit_outputs(limit, config, dt, nv)
         if box is not None:
-            dofs = box.dofs
-            if isinstance(dofs, slice):
-                np.maximum(lower[dofs], box.lower, out=lower[dofs])
-                np.minimum(upper[dofs], box.upper, out=upper[dofs])
-            else:
-                lower[dofs] = np.maximum(lower[dofs], box.lower)
-                upper[dofs] = np.minimum(upper[dofs], box.upper)
+            _intersect(lower, upper, box)
         bounds.append(box)
         if equality is not None and len(equality.vector):
             equalities.append((equality, limit.name))
         if inequality is not None and len(inequality.vector):
             inequalities.append((inequality, limit.name))
+    seen_lower, seen_upper = lower.view(), upper.view()  # what yielding limits read
+    seen_lower.flags.writeable = seen_upper.flags.writeable = False
+    for index, limit in enumerate(limits):  # the bounds that give way to the others'
+        box = _yielding_bounds(limit, config, dt, seen_lower, seen_upper)
+        if box is not None:
+            _intersect(lower, upper, box)
+            bounds[index] = box
     stacked_equality, equality_sources = _stack(equalities, Equality)
     stacked_inequality, inequality_sources = _stack(inequalities, Inequality)
     problem = Problem(
@@ -182,6 +183,28 @@ def _residual(task: Task, config: Configuration, nv: int) -> Residual:
     """A task's residual, checked (:mod:`qpik.qp.protocol`) unless it is a built-in."""
     residual = task.residual(config)
     return residual if trusted(task) else checked_residual(type(task).__name__, residual, nv)
+
+
+def _intersect(lower: np.ndarray, upper: np.ndarray, box: Bounds) -> None:
+    """``lower``, ``upper`` ``(nv,)`` tightened in place to a limit's ``box``."""
+    dofs = box.dofs
+    if isinstance(dofs, slice):
+        np.maximum(lower[dofs], box.lower, out=lower[dofs])
+        np.minimum(upper[dofs], box.upper, out=upper[dofs])
+    else:
+        lower[dofs] = np.maximum(lower[dofs], box.lower)
+        upper[dofs] = np.minimum(upper[dofs], box.upper)
+
+
+def _yielding_bounds(
+    limit: Limit, config: Configuration, dt: float, lower: np.ndarray, upper: np.ndarray
+) -> Bounds | None:
+    """A limit's bounds that give way to the box ``lower``, ``upper`` of the others, checked
+    (:mod:`qpik.qp.protocol`) unless it is a built-in."""
+    box = limit.yielding_bounds(config, dt, lower, upper)
+    if box is None or trusted(limit):
+        return box
+    return checked_bounds(limit.name, box, config.model.nv, meets=(lower, upper))
 
 
 def _limit_outputs(

@@ -41,9 +41,13 @@ def checked_residual(name: str, residual: object, nv: int) -> Residual:
     return Residual(jacobian, target, error)
 
 
-def checked_bounds(name: str, box: object, nv: int) -> Bounds | None:
+def checked_bounds(
+    name: str, box: object, nv: int, meets: tuple[np.ndarray, np.ndarray] | None = None
+) -> Bounds | None:
     """``box`` if it is None or :class:`Bounds` with valid ``dofs`` and ``lower <= 0 <= upper``
-    of their size (infinite allowed, NaN not); else a :class:`QpikError` naming the limit."""
+    of their size (infinite allowed, NaN not), or for yielding bounds (``meets``, the other
+    limits' box ``(nv,)`` each) ``lower <= upper`` meeting that box; else a :class:`QpikError`
+    naming the limit."""
     if box is None:
         return None
     if not isinstance(box, Bounds):
@@ -62,7 +66,14 @@ def checked_bounds(name: str, box: object, nv: int) -> Bounds | None:
         )
     if np.isnan(lower).any() or np.isnan(upper).any():
         raise NonFiniteValue(f"limit {name}'s bounds hold NaN: lower {lower}, upper {upper}")
-    if (lower > 0.0).any() or (upper < 0.0).any():
+    if meets is not None:
+        others_lower, others_upper = meets[0][box.dofs], meets[1][box.dofs]
+        if (np.maximum(lower, others_lower) > np.minimum(upper, others_upper)).any():
+            raise NonFiniteValue(
+                f"limit {name}'s yielding bounds must meet the other limits' box "
+                f"[{others_lower}, {others_upper}], got lower {lower} and upper {upper}"
+            )
+    elif (lower > 0.0).any() or (upper < 0.0).any():
         raise NonFiniteValue(
             f"limit {name}'s bounds must allow no motion (lower <= 0 <= upper), got lower "
             f"{lower} and upper {upper}"
