@@ -1,5 +1,5 @@
 """The smoothing experiments of LowAccelerationTask and AccelerationLimit, which the tests run
-short and benchmarks/acceleration_soak.py runs at full length."""
+short and benchmarks/acceleration.py runs at full length."""
 
 from __future__ import annotations
 

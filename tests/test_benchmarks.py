@@ -16,6 +16,7 @@ ROOT = Path(__file__).resolve().parents[1]
 BENCHMARKS = ROOT / "benchmarks"
 GENERATED = ROOT / "docs" / "_generated"
 QUICK = {
+    "acceleration": ["--quick"],
     "collision_margin": ["--quick"],
     "hard_steps": ["--quick"],
     "reliability": ["--quick"],
