@@ -188,9 +188,9 @@ class Configuration:
     ``mj_integratePos`` and ``mj_kinematics`` treat it), so :attr:`q` always holds unit
     quaternions; a zero quaternion has no rotation and is refused.
 
-    The configuration remembers the displacement it last integrated (:attr:`previous_dq`), which
-    :class:`LowAccelerationTask` and :class:`AccelerationLimit` compare the next step with; a
-    fresh configuration has none, and :meth:`update` (a jump) forgets it.
+    The configuration remembers the displacement it last integrated (:attr:`previous_dq`),
+    which :class:`qpik.LowAccelerationTask` and :class:`qpik.AccelerationLimit` compare the
+    next step with; a fresh configuration has none, and :meth:`update` (a jump) forgets it.
 
     Copies are exact and independent: ``copy.copy`` shares the model and copies the state (the
     previous displacement included), ``copy.deepcopy`` and ``pickle`` copy both; each copy looks

@@ -10,7 +10,7 @@ import mujoco
 import numpy as np
 import pytest
 from smoothing import acceleration_soak, noisy_hand
-from test_compiled import PythonPose
+from test_compiled import PythonPose, assert_same_step
 
 import qpik
 from qpik import compiled
@@ -141,12 +141,12 @@ def test_the_acceleration_limit_holds_over_a_soak_without_refusal(robot: str) ->
 def test_where_the_velocity_limit_shrank_the_bound_gives_way(panda: mujoco.MjModel) -> None:
     """After a step of 0.02 rad per joint, a velocity limit of 1 rad/s (0.01 per step) cannot be
     reached at 1 rad/s²: the bound is widened to the velocity limit's nearest point, the step
-    is held there, and it is feasible."""
+    is held there, and it is feasible; the compiled step is the reference's."""
     config = qpik.Configuration(panda)
     config.integrate(np.full(panda.nv, 0.02))
     limit = qpik.AccelerationLimit(panda, 1.0)
     limits = [qpik.JointVelocityLimit(panda, 1.0), limit]
-    result = qpik.step(config, [reaching(panda, 4)], 0.01, limits)
+    result = assert_same_step(config, [reaching(panda, 4)], limits)
     box = result.problem.bounds[1]
     assert box is not None
     np.testing.assert_allclose(box.lower, 0.01, rtol=0, atol=1e-15)

@@ -28,12 +28,12 @@ class AccelerationLimit(Limit):
     \le a_i\,dt^2`.
 
     :math:`\Delta q_{k-1}` is the displacement the configuration last integrated
-    (:attr:`Configuration.previous_dq`), so :math:`(\Delta q - \Delta q_{k-1}) / dt^2` is the
-    step's finite-difference acceleration at a constant timestep. A configuration without a
-    previous step (fresh, or set by :meth:`Configuration.update`) is not bounded (its bounds are
-    infinite).
+    (:attr:`qpik.Configuration.previous_dq`), so :math:`(\Delta q - \Delta q_{k-1}) / dt^2` is
+    the step's finite-difference acceleration at a constant timestep. A configuration without a
+    previous step (fresh, or set by :meth:`qpik.Configuration.update`) is not bounded (its
+    bounds are infinite).
 
-    The bounds give way to the other limits' (:meth:`Limit.yielding_bounds`): with
+    The bounds give way to the other limits' (:meth:`qpik.Limit.yielding_bounds`): with
     :math:`[l_i, u_i]` the box of every other limit's bounds on a DOF (the position and velocity
     limits', ``-inf`` and ``+inf`` where none) they are
 

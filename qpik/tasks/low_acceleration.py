@@ -20,7 +20,7 @@ class LowAccelerationTask(Task):
     r"""Ask each step to repeat the one before: a smooth motion, with little joint acceleration.
 
     With :math:`\Delta q_{k-1}` the displacement the configuration last integrated
-    (:attr:`Configuration.previous_dq`) and :math:`D = \mathrm{diag}(\text{cost})`,
+    (:attr:`qpik.Configuration.previous_dq`) and :math:`D = \mathrm{diag}(\text{cost})`,
 
     .. math::
 
@@ -29,7 +29,7 @@ class LowAccelerationTask(Task):
 
     :math:`\tfrac12 dt^4 \|D \ddot q\|^2` for the finite-difference acceleration
     :math:`\ddot q = (\Delta q - \Delta q_{k-1}) / dt^2` at a constant timestep. A configuration
-    without a previous step (fresh, or set by :meth:`Configuration.update`) gives
+    without a previous step (fresh, or set by :meth:`qpik.Configuration.update`) gives
     :math:`e = 0, J = 0`: the task then does nothing. It sets no goal (:meth:`goal_error` is
     None). A free or ball joint's angular DOFs are compared in the body frame of each step, so
     for them :math:`\Delta q - \Delta q_{k-1}` is the change of the body-frame rotation rate.
