@@ -152,6 +152,11 @@ class Plan:
     def set_target(self, index: int, values: Annotated[NDArray[numpy.float64], dict(order='C', device='cpu', writable=False)]) -> None:
         """Copies a task's target (its class's kernel_target()) into its kernel."""
 
+    def tune(self, index: int, cost: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], gain: float, lm_damping: float) -> bool:
+        """
+        A task's new cost, gain and lm_damping (its class's kernel_tuning()); False where its rows of nonzero cost would change, and then the plan must be rebuilt.
+        """
+
     def step(self, dt: float, damping: float, adaptive: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)] | None) -> NDArray[numpy.float64]: ...
 
     def solve(self, position_tol: float, orientation_tol: float, restart_qpos: Annotated[NDArray[numpy.int32], dict(shape=(None,), order='C', device='cpu', writable=False)], restart_low: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], restart_high: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], restarts: int, dt: float, damping: float, adaptive: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)] | None, max_iters: int, deadline: float, draw: Callable, retry: Callable) -> dict: ...

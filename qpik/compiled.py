@@ -163,6 +163,10 @@ class _Plan:
         # What sync() copies and watches: the tasks that take a target, the replaceable settings.
         self.targets = [(i, t) for i, t in enumerate(tasks) if t.kernel_target() is not NO_TARGET]
         self.seen: list[object] = [_UNSET] * len(tasks)
+        self.tuning = [task.kernel_tuning() for task in tasks]  # as the kernels hold them
+        for index, (cost, gain, lm_damping, _) in enumerate(self.tuning):
+            if lm_damping:
+                core.tune(index, cost, gain, lm_damping)
         items: tuple[Task | Limit, ...] = (*tasks, *limits)
         self.settings = [(item, item.kernel_settings()) for item in items if item.kernel_settings()]
         self._views: tuple[Any, ...] | None = None
@@ -206,11 +210,17 @@ class _Plan:
         )
 
     def sync(self) -> bool:
-        """Copy replaced targets into the core; False if the plan no longer fits (a setting
-        changed) or a target is missing (the Python path then raises its error)."""
+        """Copy replaced targets and tasks' new costs, gains and ``lm_damping`` into the core;
+        False if the plan no longer fits (a setting or a priority changed, or the rows of
+        nonzero cost) or a target is missing (the Python path then raises its error)."""
         for item, settings in self.settings:
             if item.kernel_settings() != settings:
                 return False
+        for task, tuned in zip(self.tasks, self.tuning, strict=True):
+            if task.kernel_tuning() is not tuned:
+                if not self._retune():
+                    return False
+                break
         seen, core = self.seen, self.core
         for index, task in self.targets:
             target = task.kernel_target()
@@ -219,6 +229,21 @@ class _Plan:
                     return False
                 core.set_target(index, target)
                 seen[index] = target
+        return True
+
+    def _retune(self) -> bool:
+        """Copy the tasks' new costs, gains and ``lm_damping`` into their kernels; False if a
+        priority or a task's rows of nonzero cost changed (the plan must be rebuilt)."""
+        tuning = self.tuning
+        for index, task in enumerate(self.tasks):
+            tuned = task.kernel_tuning()
+            if tuned is not tuning[index]:
+                cost, gain, lm_damping, priority = tuned
+                if priority != tuning[index][3]:
+                    return False
+                if not self.core.tune(index, cost, gain, lm_damping):
+                    return False
+                tuning[index] = tuned
         return True
 
     def problem(self, record: np.ndarray) -> Problem:

@@ -102,6 +102,13 @@ class TaskKernel {
   // goal_error, what solve() judges), with e into scratch (size); false: no goal (the default).
   virtual bool goal_error(const State& state, double* scratch, double* errors);
 
+  // New weights (size values), gain and Levenberg-Marquardt scale, as the Python class's setters
+  // store them (Task.kernel_tuning); false, and nothing changed, where the rows of nonzero cost
+  // would change (the plan's sizes follow them). Throws std::invalid_argument for another size.
+  bool tune(const double* cost, int size, double gain, double lm_damping);
+  // μ = lm_damping ‖b‖² of this task's b (rows values), added to the step's λ².
+  double lm_term(const double* target) const;
+
   // A (rows x nv) and b (rows) from e and J (scratch of size x nv).
   void residual(const State& state, double* error, double* scratch, double* jacobian,
                 double* target);
@@ -116,6 +123,7 @@ class TaskKernel {
 
   std::vector<double> cost_;
   double gain_;
+  double lm_damping_ = 0.0;
   bool regularizer_;
   std::vector<int> kept_;  // rows of nonzero cost
 };

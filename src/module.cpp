@@ -165,6 +165,18 @@ class PyPlan {
     }
   }
 
+  // A task's new cost, gain and lm_damping (its class's kernel_tuning()); false where its rows
+  // of nonzero cost would change (the plan must be rebuilt).
+  bool tune(int index, const Doubles& cost, double gain, double lm_damping) {
+    qpik::TaskKernel& task = plan_.task(index);
+    try {
+      return task.tune(cost.data(), static_cast<int>(cost.shape(0)), gain, lm_damping);
+    } catch (const std::invalid_argument& error) {
+      throw std::invalid_argument("task " + std::to_string(index) + " (kernel '" +
+                                  task_names_[index] + "'): " + error.what());
+    }
+  }
+
   long daqp_heap_allocations() const { return plan_.daqp_heap_allocations(); }
 
   // Each task's priority level (0, 1, ..., each used); before finish().
@@ -319,6 +331,10 @@ NB_MODULE(_core, module) {
       .def("finish", &PyPlan::finish)
       .def("set_target", &PyPlan::set_target, nb::arg("index"), nb::arg("values"),
            "Copies a task's target (its class's kernel_target()) into its kernel.")
+      .def("tune", &PyPlan::tune, nb::arg("index"), nb::arg("cost"), nb::arg("gain"),
+           nb::arg("lm_damping"),
+           "A task's new cost, gain and lm_damping (its class's kernel_tuning()); False where its "
+           "rows of nonzero cost would change, and then the plan must be rebuilt.")
       .def("step", &PyPlan::step, nb::arg("dt"), nb::arg("damping"),
            nb::arg("adaptive").none())
       .def("solve", &PyPlan::solve, nb::arg("position_tol"), nb::arg("orientation_tol"),

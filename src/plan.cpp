@@ -2,6 +2,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
+#include <string>
 
 extern "C" {
 #include <api.h>
@@ -58,6 +60,29 @@ TaskKernel::TaskKernel(std::vector<double> cost, double gain, bool regularizer)
   for (int i = 0; i < size(); ++i) {
     if (cost_[i] > 0.0) kept_.push_back(i);
   }
+}
+
+bool TaskKernel::tune(const double* cost, int size, double gain, double lm_damping) {
+  if (size != this->size()) {
+    throw std::invalid_argument("a cost of " + std::to_string(this->size()) + " values, got " +
+                                std::to_string(size));
+  }
+  int kept = 0;
+  for (int i = 0; i < size; ++i) {
+    if (cost[i] > 0.0 && (kept >= rows() || kept_[kept++] != i)) return false;
+  }
+  if (kept != rows()) return false;
+  cost_.assign(cost, cost + size);
+  gain_ = gain;
+  lm_damping_ = lm_damping;
+  return true;
+}
+
+double TaskKernel::lm_term(const double* target) const {
+  if (lm_damping_ == 0.0) return 0.0;
+  double squares = 0.0;
+  for (int r = 0; r < rows(); ++r) squares += target[r] * target[r];
+  return lm_damping_ * squares;
 }
 
 // A = W J, b = g W e, on the rows of nonzero cost.
@@ -191,8 +216,10 @@ void Plan::assemble(const State& state, double damping, const double* adaptive,
   double* jacobian = record + l.jacobian;
   double* target = record + l.target;
   int goal_rows = 0;
+  double lm = 0.0;  // Σ μ_i of the tasks' Levenberg-Marquardt terms
   for (const auto& task : tasks_) {
     task->residual(state, error, scratch_.data(), jacobian, target);
+    lm += task->lm_term(target);
     if (adaptive != nullptr && !task->regularizer()) {
       mju_copy(goal_rows_.data() + goal_rows * nv, jacobian, task->rows() * nv);
       goal_rows += task->rows();
@@ -208,6 +235,7 @@ void Plan::assemble(const State& state, double damping, const double* adaptive,
     const double ramp = std::max(0.0, 1.0 - ratio * ratio);
     damping = std::sqrt(adaptive[2] * adaptive[2] + ramp * adaptive[1] * adaptive[1]);
   }
+  if (lm > 0.0) damping = std::sqrt(damping * damping + lm);  // λ² + Σ μ_i
   record[l.damping] = damping;
 
   double* lower = record + l.lower;

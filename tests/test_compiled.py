@@ -1236,6 +1236,16 @@ SETTINGS: dict[str, object] = {
 """The public settings of the built-in tasks and limits that may be replaced, with a new value
 each: a plan is rebuilt when one changes. Everything else they expose is read-only."""
 
+TUNING: dict[str, object] = {
+    "cost": 0.5,
+    "position_cost": [1.0, 0.0, 1.0],
+    "orientation_cost": 0.0,
+    "gain": 0.5,
+    "priority": 1,
+    "lm_damping": 0.2,
+}
+"""The tasks' settings beside :data:`SETTINGS`: weights, gain, level (tests/test_tuning.py)."""
+
 
 def public_state(item: object) -> list[str]:
     """The public attributes of an object's own state: its properties and instance attributes
@@ -1251,14 +1261,18 @@ def public_state(item: object) -> list[str]:
 def assert_seen_alike(
     config: qpik.Configuration, tasks: list[qpik.Task], limits: list[qpik.Limit]
 ) -> None:
-    """The compiled step equals the reference, or both raise the same error."""
+    """The compiled step equals the reference (its levels' where a priority makes several), or
+    both raise the same error."""
     try:
-        step_with(config, tasks, limits, step_options(0.01, 1e-2, "qp", "daqp", None))
+        python = step_with(config, tasks, limits, step_options(0.01, 1e-2, "qp", "daqp", None))
     except qpik.QpikError as error:
         with pytest.raises(type(error), match=re.escape(str(error))):
             qpik.step(config, tasks, 0.01, limits)
         return
-    assert_same_step(config, tasks, limits, conditioned=True)
+    if python.problem.levels:
+        assert_same_strict_step(config, tasks, limits)
+    else:
+        assert_same_step(config, tasks, limits, conditioned=True)
 
 
 def assert_read_only(owner: str, value: Any) -> None:
@@ -1287,6 +1301,7 @@ def test_no_write_to_a_task_or_limit_makes_the_paths_differ(
     other_model = mujoco.MjModel.from_xml_string("<mujoco/>")
     for item in [config, *tasks, *limits]:
         owner = type(item).__name__
+        settings = SETTINGS | TUNING if isinstance(item, qpik.Task) else SETTINGS
         for name in public_state(item):
             value = getattr(item, name)
             if value is not getattr(item, name):  # a fresh copy on each access: nothing shared
@@ -1301,10 +1316,10 @@ def test_no_write_to_a_task_or_limit_makes_the_paths_differ(
             try:
                 setattr(item, name, replaced)
             except AttributeError:
-                assert name not in SETTINGS, f"{owner}.{name} is a setting"
+                assert name not in settings, f"{owner}.{name} is a setting"
                 continue
-            assert name in SETTINGS, f"{owner}.{name} can be replaced behind the compiled plan"
-            setattr(item, name, SETTINGS[name])
+            assert name in settings, f"{owner}.{name} can be replaced behind the compiled plan"
+            setattr(item, name, settings[name])
             assert_seen_alike(config, tasks, limits)
             setattr(item, name, value)
             assert_seen_alike(config, tasks, limits)

@@ -129,8 +129,6 @@ def test_settings_that_caches_depend_on_are_read_only() -> None:
     posture = qpik.PostureTask(PANDA)
     speed = qpik.JointVelocityLimit(PANDA, 1.0)
     for owner, name in (
-        (task, "gain"),
-        (task, "cost"),
         (task, "transform_target_to_world"),
         (posture, "target"),
         (speed, "max_velocity"),

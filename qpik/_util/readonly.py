@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from array import array
 from typing import Any
 
 import mujoco
@@ -15,6 +16,11 @@ def read_only(value: npt.ArrayLike) -> np.ndarray:
     into it raise ``ValueError``. (An array that owns its memory may be made writeable again.)"""
     array = np.asarray(value)
     return np.frombuffer(array.tobytes(), dtype=array.dtype).reshape(array.shape)
+
+
+def read_only_floats(values: list[float]) -> np.ndarray:
+    """:func:`read_only` of a list of floats, without numpy's conversion of a list."""
+    return np.frombuffer(array("d", values).tobytes())
 
 
 class ReadOnlyState:

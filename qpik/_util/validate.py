@@ -43,6 +43,15 @@ def cost_vector(value: npt.ArrayLike, name: str, size: int) -> np.ndarray:
     return array
 
 
+def cost_values(value: npt.ArrayLike, name: str, size: int) -> list[float]:
+    """:func:`cost_vector`'s check, as a list; a Python float or int in range is taken without
+    numpy (a loop may set a cost every step)."""
+    if (type(value) is float or type(value) is int) and 0.0 <= value <= LARGEST:
+        return [float(value)] * size
+    values: list[float] = cost_vector(value, name, size).tolist()
+    return values
+
+
 def positive(value: float, name: str, *, allow_zero: bool = False) -> float:
     """Return ``value`` as a float after checking it is finite and > 0 (or >= 0)."""
     number = scalar(value, name)

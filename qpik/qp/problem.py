@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TypeVar
@@ -33,7 +34,8 @@ class Problem:
     Attributes:
         jacobian: :math:`A`, the tasks' weighted Jacobians stacked ``(m, nv)``.
         target: :math:`b`, their weighted, gained errors stacked ``(m,)``.
-        damping: :math:`\lambda` (its square enters the cost).
+        damping: :math:`\lambda` (its square enters the cost), the tasks' ``lm_damping`` terms
+            included (:func:`lm_term`).
         lower: ``(nv,)``, the tightest lower bound of all limits, ``-inf`` where none.
         upper: ``(nv,)``, likewise, ``+inf`` where none.
         bounds: Each limit's own bounds (None for a limit without any), in the limits' order.
@@ -113,7 +115,8 @@ def build_problem(
 ) -> tuple[Problem, tuple[np.ndarray, ...]]:
     """Assemble the step's QP from ``config``; also return each task's unweighted error.
 
-    An :class:`AdaptiveDamping` is evaluated on the goal tasks' Jacobian to give this step's λ.
+    An :class:`AdaptiveDamping` is evaluated on the goal tasks' Jacobian to give this step's λ;
+    the tasks' Levenberg-Marquardt terms then add to its square (:func:`lm_term`).
     """
     if not tasks:
         raise InvalidParameter("a step needs at least one task")
@@ -126,6 +129,9 @@ def build_problem(
         target = np.concatenate([r.target for r in residuals])
     if isinstance(damping, AdaptiveDamping):
         damping = damping(goal_jacobian(config, tasks, residuals))
+    lm = lm_term(tasks, residuals)
+    if lm > 0.0:
+        damping = math.sqrt(damping * damping + lm)
     lower, upper = _unbounded(nv)
     bounds: list[Bounds | None] = []
     equalities: list[tuple[Equality, str]] = []
@@ -162,6 +168,18 @@ def build_problem(
         priority_levels([task.priority for task in tasks], [len(r.target) for r in residuals]),
     )
     return problem, tuple(r.error for r in residuals)
+
+
+def lm_term(tasks: Sequence[Task], residuals: Sequence[Residual]) -> float:
+    r""":math:`\sum_i \mu_i`, :math:`\mu_i = \text{lm\_damping}_i \|b_i\|^2` with
+    :math:`b_i = W_i g_i e_i` (:attr:`Task.lm_damping`, mink's Levenberg-Marquardt term): what
+    the tasks add to the step's :math:`\lambda^2`."""
+    lm = 0.0
+    for task, residual in zip(tasks, residuals, strict=True):
+        if task.lm_damping:
+            target = residual.target
+            lm += task.lm_damping * float(target @ target)
+    return lm
 
 
 def priority_levels(priorities: Sequence[int], sizes: Sequence[int]) -> tuple[np.ndarray, ...]:

@@ -124,6 +124,7 @@ class BaseHeadingTask(Task):
     """
 
     scenario_type = "base_heading"
+    _scalar_cost = "the task has one row"
     scenario_keys: ClassVar[Mapping[str, Any]] = {
         "x": str,
         "y": str,
@@ -164,8 +165,6 @@ class BaseHeadingTask(Task):
         blend_radius: float = 0.01,
         priority: int = 0,
     ) -> None:
-        if np.ndim(cost) != 0:
-            raise InvalidParameter(f"cost must be a scalar (the task has one row), got {cost!r}")
         self._bearing_gain = positive(bearing_gain, "bearing_gain")
         self._heading_gain = scalar(heading_gain, "heading_gain")
         total = validate_gain(self.bearing_gain + self.heading_gain, "bearing_gain + heading_gain")
@@ -196,14 +195,22 @@ class BaseHeadingTask(Task):
         :meth:`set_goal` and :meth:`set_heading`."""
         return self._heading_only
 
+    def _set_gain(self, gain: float) -> None:
+        """The gain is ``bearing_gain + heading_gain``: a new one scales both, keeping the
+        law's blend :math:`p_3 / p_2` (a compiled plan is rebuilt)."""
+        scale = gain / self._gain
+        self._bearing_gain *= scale
+        self._heading_gain *= scale
+        super()._set_gain(gain)
+
     @property
     def bearing_gain(self) -> float:
-        """:math:`p_2` per step, read-only: make a new task to change it."""
+        """:math:`p_2` per step, read-only (setting :attr:`gain` scales it)."""
         return self._bearing_gain
 
     @property
     def heading_gain(self) -> float:
-        """:math:`p_3` per step, read-only: make a new task to change it."""
+        """:math:`p_3` per step, read-only (setting :attr:`gain` scales it)."""
         return self._heading_gain
 
     @property
@@ -247,7 +254,7 @@ class BaseHeadingTask(Task):
         return self._goal_vector
 
     def kernel_settings(self) -> tuple[object, ...]:
-        return (self.heading_only,)
+        return (self.heading_only, self.bearing_gain, self.heading_gain)
 
     def polar(self, config: Configuration) -> PolarCoordinates:
         """The goal's distance, bearing, approach and heading error seen from the base."""

@@ -38,6 +38,8 @@ class ComTask(Task):
             mass over a point on the floor and leaves its height free.
         gain: Fraction of the error asked for in one step, in (0, 1].
         priority: Level of the task, an int >= 0, 0 the highest.
+        lm_damping: Levenberg-Marquardt scale >= 0: the step's :math:`\lambda^2` grows by
+            ``lm_damping`` times the squared weighted error (:attr:`Task.lm_damping`).
     """
 
     scenario_type = "com"
@@ -45,6 +47,7 @@ class ComTask(Task):
         "cost": (float, list),
         "gain": float,
         "priority": int,
+        "lm_damping": float,
         "target": list,
     }
 
@@ -58,8 +61,16 @@ class ComTask(Task):
         task.set_target(options.get("target", config.data.subtree_com[0]))
         return task
 
-    def __init__(self, cost: npt.ArrayLike = 1.0, gain: float = 1.0, priority: int = 0) -> None:
-        super().__init__(cost, gain, 3, priority=priority)
+    def __init__(
+        self,
+        cost: npt.ArrayLike = 1.0,
+        gain: float = 1.0,
+        priority: int = 0,
+        lm_damping: float = 0.0,
+    ) -> None:
+        super().__init__(cost, gain, 3, priority=priority, lm_damping=lm_damping)
+
+    def _rows_changed(self) -> None:
         self._goal_rows = tuple(self._rows.tolist())
         self._target: np.ndarray | None = None
 

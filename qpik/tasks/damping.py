@@ -42,14 +42,16 @@ class DampingTask(Task):
     def __init__(
         self, model: mujoco.MjModel, cost: npt.ArrayLike = 1e-2, priority: int = 0
     ) -> None:
-        super().__init__(cost, 1.0, model.nv, priority=priority)
-        self._model = model
         self._identity = np.eye(model.nv)
         self._identity.flags.writeable = False
-        self._weighted_identity = self._identity[self._rows] * self._weights[:, None]
-        self._weighted_identity.flags.writeable = False
         self._zero = np.zeros(model.nv)
         self._zero.flags.writeable = False
+        super().__init__(cost, 1.0, model.nv, priority=priority)
+        self._model = model
+
+    def _weights_changed(self) -> None:
+        self._weighted_identity = self._identity[self._rows] * self._weights[:, None]
+        self._weighted_identity.flags.writeable = False
         self._zero_rows = self._zero[: len(self._rows)]
 
     def kernel_parameters(self, model: mujoco.MjModel) -> dict[str, KernelValue]:
@@ -62,4 +64,5 @@ class DampingTask(Task):
         return self._identity
 
     def residual(self, config: Configuration) -> Residual:
+        self._fresh_weights()
         return Residual(self._weighted_identity, self._zero_rows, self._zero)

@@ -11,7 +11,6 @@ import numpy.typing as npt
 
 from .._util.readonly import read_only
 from ..configuration import Configuration
-from ..exceptions import InvalidParameter
 from ..kernels import Example, KernelValue, compiled_kernel
 from .task import Task
 
@@ -57,12 +56,11 @@ class KineticEnergyTask(Task):
 
     scenario_type = "kinetic_energy"
     scenario_keys: ClassVar[Mapping[str, Any]] = {"cost": float, "priority": int}
+    _scalar_cost = "it weighs M as a whole"
 
     def __init__(
         self, model: mujoco.MjModel, cost: npt.ArrayLike = 1e-2, priority: int = 0
     ) -> None:
-        if np.ndim(cost) != 0:
-            raise InvalidParameter(f"cost must be a scalar (it weighs M as a whole), got {cost!r}")
         super().__init__(cost, 1.0, model.nv, priority=priority)
         self._model = model
         self._zero = read_only(np.zeros(model.nv))

@@ -11,7 +11,7 @@ import numpy.typing as npt
 
 from .. import se3
 from .._util.readonly import read_only
-from .._util.validate import cost_vector, finite_array
+from .._util.validate import cost_values, finite_array
 from ..configuration import OBJECT_TYPES, Configuration, Frame, FrameKind, frame_id
 from ..exceptions import InvalidParameter, InvalidTarget
 from ..kernels import Example, KernelValue, compiled_kernel
@@ -36,13 +36,36 @@ class PoseErrorTask(Task):
         orientation_cost: npt.ArrayLike,
         gain: float,
         priority: int,
+        lm_damping: float = 0.0,
     ) -> None:
-        position = cost_vector(position_cost, "position_cost", 3)
-        orientation = cost_vector(orientation_cost, "orientation_cost", 3)
-        super().__init__(np.concatenate([position, orientation]), gain, 6, priority=priority)
+        position = cost_values(position_cost, "position_cost", 3)
+        orientation = cost_values(orientation_cost, "orientation_cost", 3)
+        super().__init__(position + orientation, gain, 6, priority=priority, lm_damping=lm_damping)
+
+    def _rows_changed(self) -> None:
         rows = self._rows.tolist()
         self._position_rows = tuple(row for row in rows if row < 3)
         self._orientation_rows = tuple(row for row in rows if row >= 3)
+
+    @property
+    def position_cost(self) -> np.ndarray:
+        """Weights of the position error's rows ``(3,)`` [1/m], settable (a scalar or
+        ``(3,)``, each >= 0): the first three of :attr:`cost`."""
+        return self.cost[:3]
+
+    @position_cost.setter
+    def position_cost(self, value: npt.ArrayLike) -> None:
+        self._set_cost(cost_values(value, "position_cost", 3) + self._cost_values[3:])
+
+    @property
+    def orientation_cost(self) -> np.ndarray:
+        """Weights of the orientation error's rows ``(3,)`` [1/rad], settable (a scalar or
+        ``(3,)``, each >= 0): the last three of :attr:`cost`."""
+        return self.cost[3:]
+
+    @orientation_cost.setter
+    def orientation_cost(self, value: npt.ArrayLike) -> None:
+        self._set_cost(self._cost_values[:3] + cost_values(value, "orientation_cost", 3))
 
     @property
     def has_position(self) -> bool:
@@ -95,6 +118,8 @@ class PoseTask(PoseErrorTask):
             position-only task, a component of 0 frees it.
         gain: Fraction of the error asked for in one step, in (0, 1].
         priority: Level of the task, an int >= 0, 0 the highest.
+        lm_damping: Levenberg-Marquardt scale >= 0: the step's :math:`\lambda^2` grows by
+            ``lm_damping`` times the squared weighted error (:attr:`Task.lm_damping`).
     """
 
     scenario_type = "pose"
@@ -105,6 +130,7 @@ class PoseTask(PoseErrorTask):
         "orientation_cost": (float, list),
         "gain": float,
         "priority": int,
+        "lm_damping": float,
         "position": list,
         "quaternion": list,
     }
@@ -130,6 +156,7 @@ class PoseTask(PoseErrorTask):
         orientation_cost: npt.ArrayLike = 1.0,
         gain: float = 1.0,
         priority: int = 0,
+        lm_damping: float = 0.0,
     ) -> None:
         if not isinstance(frame, str):
             raise InvalidParameter(f"frame must be a frame name (str), got {frame!r}")
@@ -137,7 +164,7 @@ class PoseTask(PoseErrorTask):
             raise InvalidParameter(f"kind must be 'body', 'site' or 'geom', got {kind!r}")
         self.frame = frame
         self.kind: FrameKind = kind
-        super().__init__(position_cost, orientation_cost, gain, priority)
+        super().__init__(position_cost, orientation_cost, gain, priority, lm_damping)
         self._transform_target_to_world: np.ndarray | None = None
 
     @property

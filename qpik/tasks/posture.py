@@ -11,7 +11,7 @@ import numpy.typing as npt
 
 from .. import se3
 from .._util.readonly import read_only
-from .._util.validate import cost_vector, finite_array
+from .._util.validate import finite_array
 from ..configuration import Configuration, start_configuration
 from ..exceptions import InvalidParameter
 from ..kernels import Example, KernelValue, compiled_kernel
@@ -53,6 +53,8 @@ class PostureTask(Task):
             at 0, and a ``(nv,)`` cost must be 0 on them.
         keyframe: Name of the keyframe to start the target at; by default the keyframe "home"
             if the model has one, else its first keyframe if it has any, else ``model.qpos0``.
+        lm_damping: Levenberg-Marquardt scale >= 0: the step's :math:`\lambda^2` grows by
+            ``lm_damping`` times the squared weighted error (:attr:`Task.lm_damping`).
 
     Raises:
         UnknownKeyframe: if the model has no keyframe ``keyframe``.
@@ -66,6 +68,7 @@ class PostureTask(Task):
         "cost": (float, list),
         "gain": float,
         "priority": int,
+        "lm_damping": float,
         "free_joints": bool,
         "keyframe": str,
         "target": list,
@@ -89,33 +92,47 @@ class PostureTask(Task):
         priority: int = 0,
         free_joints: bool = False,
         keyframe: str | None = None,
+        lm_damping: float = 0.0,
     ) -> None:
-        costs = cost_vector(cost, "cost", model.nv)
-        rotations = []
+        self._model = model
+        self._free_joints = bool(free_joints)
+        self._rotations = []
         for joint in range(model.njnt):
             kind, dof = int(model.jnt_type[joint]), int(model.jnt_dofadr[joint])
             if kind == mujoco.mjtJoint.mjJNT_FREE:
-                if not free_joints:
-                    if np.ndim(cost) and np.any(costs[dof : dof + 6] > 0.0):
-                        raise InvalidParameter(
-                            f"cost weighs free joint {model.joint(joint).name!r} (degrees of "
-                            f"freedom {dof}..{dof + 5}) but free_joints is False: pass "
-                            "free_joints=True to weigh it, or cost 0 there"
-                        )
-                    costs[dof : dof + 6] = 0.0
-                rotations.append(dof + 3)
+                self._rotations.append(dof + 3)
             elif kind == mujoco.mjtJoint.mjJNT_BALL:
-                rotations.append(dof)
-        super().__init__(costs, gain, model.nv, priority=priority)
-        self._model = model
-        self._free_joints = bool(free_joints)
+                self._rotations.append(dof)
         self._identity = np.eye(model.nv)
         self._identity.flags.writeable = False
+        super().__init__(cost, gain, model.nv, priority=priority, lm_damping=lm_damping)
+        self.set_target(start_configuration(model, keyframe))
+
+    def _checked_cost(self, value: npt.ArrayLike) -> list[float]:
+        """A free joint's six costs are 0 unless ``free_joints``; a cost vector that weighs one
+        then raises."""
+        costs = super()._checked_cost(value)
+        model = self._model
+        for joint in np.flatnonzero(model.jnt_type == mujoco.mjtJoint.mjJNT_FREE):
+            dof = int(model.jnt_dofadr[joint])
+            if not self._free_joints:
+                if np.ndim(value) and any(c > 0.0 for c in costs[dof : dof + 6]):
+                    raise InvalidParameter(
+                        f"cost weighs free joint {model.joint(joint).name!r} (degrees of "
+                        f"freedom {dof}..{dof + 5}) but free_joints is False: pass "
+                        "free_joints=True to weigh it, or cost 0 there"
+                    )
+                costs[dof : dof + 6] = [0.0] * 6
+        return costs
+
+    def _rows_changed(self) -> None:
+        self._weighs_rotations = any(
+            np.any(self.cost[dof : dof + 3] > 0.0) for dof in self._rotations
+        )
+
+    def _weights_changed(self) -> None:
         self._weighted_identity = self._identity[self._rows] * self._weights[:, None]
         self._weighted_identity.flags.writeable = False
-        self._rotations = rotations
-        self._weighs_rotations = any(np.any(self.cost[dof : dof + 3] > 0.0) for dof in rotations)
-        self.set_target(start_configuration(model, keyframe))
 
     @property
     def free_joints(self) -> bool:
@@ -160,5 +177,6 @@ class PostureTask(Task):
         error = self.error(config)
         if self._weighs_rotations:
             return self._weigh(self._jacobian(error), error)
+        self._fresh_weights()
         target = self._gained * (error if self._all_rows else error[self._rows])
         return Residual(self._weighted_identity, target, error)

@@ -63,6 +63,8 @@ class RelativePoseTask(PoseErrorTask):
             position-only task, a component of 0 frees it.
         gain: Fraction of the error asked for in one step, in (0, 1].
         priority: Level of the task, an int >= 0, 0 the highest.
+        lm_damping: Levenberg-Marquardt scale >= 0: the step's :math:`\lambda^2` grows by
+            ``lm_damping`` times the squared weighted error (:attr:`Task.lm_damping`).
     """
 
     scenario_type = "relative_pose"
@@ -99,6 +101,7 @@ class RelativePoseTask(PoseErrorTask):
         orientation_cost: npt.ArrayLike = 1.0,
         gain: float = 1.0,
         priority: int = 0,
+        lm_damping: float = 0.0,
     ) -> None:
         for name, value, what in ((frame, kind, "frame"), (root, root_kind, "root")):
             if not isinstance(name, str) or not name:
@@ -109,7 +112,7 @@ class RelativePoseTask(PoseErrorTask):
                 )
         self.frame, self.kind = frame, kind
         self.root, self.root_kind = root, root_kind
-        super().__init__(position_cost, orientation_cost, gain, priority)
+        super().__init__(position_cost, orientation_cost, gain, priority, lm_damping)
         self._transform_target_to_root: np.ndarray | None = None
 
     @property

@@ -12,12 +12,13 @@ import mujoco
 import numpy as np
 import numpy.typing as npt
 
-from .._util.readonly import ReadOnlyState, read_only
+from .._util.readonly import ReadOnlyState, read_only_floats
 from .._util.schema import ScenarioSchema, construct
-from .._util.validate import cost_vector
+from .._util.validate import cost_values, positive
 from .._util.validate import gain as validate_gain
 from .._util.validate import priority as validate_priority
 from ..configuration import Configuration
+from ..exceptions import InvalidParameter
 from ..kernels import NO_TARGET, KernelValue
 
 
@@ -47,8 +48,18 @@ class Task(ReadOnlyState, ScenarioSchema, abc.ABC):
     A subclass that sets :attr:`scenario_type` and :attr:`scenario_keys` can be named in scenario
     files (its module must be imported first); :meth:`from_scenario` builds it from a table.
 
-    Cost, gain and priority are read-only, as are the arrays the built-in tasks hold and their
-    copies' (:class:`~qpik._util.readonly.ReadOnlyState`); a target changes only by ``set_target``.
+    Cost, gain, priority and ``lm_damping`` may be set on a live task (``task.cost = 0.5``),
+    each checked as the constructor checks it; the cost array stays read-only (set a new one,
+    never write into it), as do the other arrays the built-in tasks hold and their copies'
+    (:class:`~qpik._util.readonly.ReadOnlyState`); a target changes only by ``set_target``. A
+    compiled plan takes a new cost or gain without being rebuilt while the rows of nonzero
+    cost stay the same; a new set of such rows, or a new priority, rebuilds it.
+
+    ``lm_damping`` is mink's Levenberg-Marquardt term: the step's damping grows with the
+    task's weighted error, :math:`\lambda^2 \to \lambda^2 + \sum_i \mu_i` with
+    :math:`\mu_i = \text{lm\_damping}_i \|W_i g_i e_i\|^2` summed over the tasks (one
+    :math:`\lambda` for the whole step, every priority level included), so a task far from a
+    target it cannot reach takes smaller, smoother steps.
 
     Args:
         cost: Weights of the error's rows, a scalar or ``(k,)``, each >= 0.
@@ -57,9 +68,14 @@ class Task(ReadOnlyState, ScenarioSchema, abc.ABC):
         name: How errors name ``cost``.
         priority: Level of the task, an int >= 0, 0 the highest; tasks of one level are
             weighted together, levels are solved in order.
+        lm_damping: The Levenberg-Marquardt scale, >= 0 (0, the default, adds nothing).
     """
 
     registry: ClassVar[dict[str, type]] = {}
+    _scalar_cost: ClassVar[str | None] = None
+    """Why a class's cost must be one number (errors say so; ``(k,)`` of one value, as
+    :attr:`cost` reads, is taken too), or None: a scalar or any ``(k,)``."""
+    _row_list: list[int] | None = None  # the rows of nonzero cost, set with the cost
 
     @classmethod
     def from_scenario(
@@ -81,37 +97,119 @@ class Task(ReadOnlyState, ScenarioSchema, abc.ABC):
         size: int,
         name: str = "cost",
         priority: int = 0,
+        lm_damping: float = 0.0,
     ) -> None:
+        self._size, self._cost_name = size, name
         self._priority = validate_priority(priority)
-        self._cost = read_only(cost_vector(cost, name, size))
+        self._lm_damping = positive(lm_damping, "lm_damping", allow_zero=True)
         self._gain = validate_gain(gain)
-        self._rows = np.flatnonzero(self.cost > 0.0)
-        self._all_rows = len(self._rows) == size
-        self._weights = self.cost[self._rows]
-        self._gained = self.gain * self._weights
-        self._unweighted = self._all_rows and self.gain == 1.0 and bool(np.all(self.cost == 1.0))
+        self._set_cost(self._checked_cost(cost))
+
+    def _checked_cost(self, value: npt.ArrayLike) -> list[float]:
+        name = self._cost_name
+        if self._scalar_cost is not None and np.ndim(value) != 0:
+            one_value = np.shape(value) == (self._size,) and len(set(np.ravel(value).tolist())) == 1
+            if not one_value:
+                raise InvalidParameter(
+                    f"{name} must be a scalar ({self._scalar_cost}), got {value!r}"
+                )
+        return cost_values(value, name, self._size)
+
+    def _set_cost(self, values: list[float]) -> None:
+        """Store a checked cost; what the Python path weighs with is derived when it is next
+        needed (:meth:`_reweigh`), so that a compiled loop setting a cost each step does not
+        pay for it."""
+        self._cost = read_only_floats(values)
+        self._cost_values = values
+        rows = [row for row, value in enumerate(values) if value > 0.0]
+        if rows != self._row_list:
+            self._row_list, self._rows = rows, np.array(rows, dtype=int)
+            self._rows_changed()
+        self._weighing = False
+        self._retune()
+
+    def _fresh_weights(self) -> None:
+        """Derive the weights if the cost or the gain changed since they were."""
+        if not self._weighing:
+            self._reweigh()
+
+    def _reweigh(self) -> None:
+        """The weights the Python path applies (:meth:`_weigh`), from the cost and the gain."""
+        self._all_rows = len(self._rows) == self._size
+        self._weights = self._cost if self._all_rows else self._cost[self._rows]
+        self._gained = self._gain * self._weights
+        self._unweighted = (
+            self._all_rows and self._gain == 1.0 and all(v == 1.0 for v in self._cost_values)
+        )
+        self._weights_changed()
+        self._weighing = True
+
+    def _retune(self) -> None:
+        self._tuning = (self._cost, self._gain, self._lm_damping, self._priority)
+
+    def _rows_changed(self) -> None:
+        """Refresh what a subclass derives from the rows of nonzero cost (:attr:`_rows`)."""
+
+    def _weights_changed(self) -> None:
+        """Refresh what a subclass derives from the weights (cost and gain), when the Python
+        path next weighs (:meth:`_reweigh`)."""
 
     @property
     def cost(self) -> np.ndarray:
-        """Weights of the error's rows ``(k,)``, read-only: make a new task to change them."""
+        """Weights of the error's rows ``(k,)``, read-only; settable as a whole (a scalar or
+        ``(k,)``, each >= 0), checked as in the constructor."""
         return self._cost
+
+    @cost.setter
+    def cost(self, value: npt.ArrayLike) -> None:
+        self._set_cost(self._checked_cost(value))
 
     @property
     def gain(self) -> float:
-        """The gain in (0, 1], read-only: make a new task to change it."""
+        """The gain in (0, 1], settable (checked as in the constructor)."""
         return self._gain
+
+    @gain.setter
+    def gain(self, value: float) -> None:
+        self._set_gain(validate_gain(value))
+
+    def _set_gain(self, gain: float) -> None:
+        self._gain = gain
+        self._weighing = False
+        self._retune()
 
     @property
     def priority(self) -> int:
-        """The task's level, 0 the highest, read-only: make a new task to change it."""
+        """The task's level, 0 the highest, settable (an int >= 0; a compiled plan is rebuilt)."""
         return self._priority
+
+    @priority.setter
+    def priority(self, value: int) -> None:
+        self._priority = validate_priority(value)
+        self._retune()
+
+    @property
+    def lm_damping(self) -> float:
+        r"""The Levenberg-Marquardt scale >= 0, settable: this task adds
+        :math:`\mu = \text{lm\_damping}\,\|W g e\|^2` to the step's :math:`\lambda^2`."""
+        return self._lm_damping
+
+    @lm_damping.setter
+    def lm_damping(self, value: float) -> None:
+        self._lm_damping = positive(value, "lm_damping", allow_zero=True)
+        self._retune()
+
+    def kernel_tuning(self) -> tuple[np.ndarray, float, float, int]:
+        """``(cost, gain, lm_damping, priority)`` as stored: a new tuple whenever a setter
+        runs, so a compiled plan sees a change by the tuple's identity."""
+        return self._tuning
 
     def at_priority(self, priority: int) -> Task:
         """A copy of this task at level ``priority`` (an int >= 0), e.g. to run a hierarchy's
         tasks weighted at one level. The copy is shallow: it shares the target until either's
         ``set_target``."""
         task = copy.copy(self)
-        task._priority = validate_priority(priority)
+        task.priority = priority
         return task
 
     def goal_error(self, config: Configuration) -> tuple[float, float] | None:
@@ -158,6 +256,7 @@ class Task(ReadOnlyState, ScenarioSchema, abc.ABC):
         return self._weigh(self.jacobian(config), self.error(config))
 
     def _weigh(self, jacobian: np.ndarray, error: np.ndarray) -> Residual:
+        self._fresh_weights()
         if self._unweighted:
             return Residual(jacobian, error, error)
         if self._all_rows:
