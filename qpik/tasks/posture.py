@@ -108,10 +108,10 @@ class PostureTask(Task):
         super().__init__(cost, gain, model.nv, priority=priority, lm_damping=lm_damping)
         self.set_target(start_configuration(model, keyframe))
 
-    def _checked_cost(self, value: npt.ArrayLike) -> list[float]:
+    def _checked_cost(self, value: npt.ArrayLike, read_back: bool = False) -> list[float]:
         """A free joint's six costs are 0 unless ``free_joints``; a cost vector that weighs one
         then raises."""
-        costs = super()._checked_cost(value)
+        costs = super()._checked_cost(value, read_back)
         model = self._model
         for joint in np.flatnonzero(model.jnt_type == mujoco.mjtJoint.mjJNT_FREE):
             dof = int(model.jnt_dofadr[joint])

@@ -73,8 +73,7 @@ class Task(ReadOnlyState, ScenarioSchema, abc.ABC):
 
     registry: ClassVar[dict[str, type]] = {}
     _scalar_cost: ClassVar[str | None] = None
-    """Why a class's cost must be one number (errors say so; ``(k,)`` of one value, as
-    :attr:`cost` reads, is taken too), or None: a scalar or any ``(k,)``."""
+    """Why a class's cost must be one number (errors say so), or None: a scalar or ``(k,)``."""
     _row_list: list[int] | None = None  # the rows of nonzero cost, set with the cost
 
     @classmethod
@@ -105,11 +104,13 @@ class Task(ReadOnlyState, ScenarioSchema, abc.ABC):
         self._gain = validate_gain(gain)
         self._set_cost(self._checked_cost(cost))
 
-    def _checked_cost(self, value: npt.ArrayLike) -> list[float]:
+    def _checked_cost(self, value: npt.ArrayLike, read_back: bool = False) -> list[float]:
+        """``value`` checked as a cost; ``read_back`` (the setter) also takes a one-number
+        class's ``(k,)`` of one value, as :attr:`cost` reads, so ``task.cost = task.cost``."""
         name = self._cost_name
         if self._scalar_cost is not None and np.ndim(value) != 0:
             one_value = np.shape(value) == (self._size,) and len(set(np.ravel(value).tolist())) == 1
-            if not one_value:
+            if not (read_back and one_value):
                 raise InvalidParameter(
                     f"{name} must be a scalar ({self._scalar_cost}), got {value!r}"
                 )
@@ -157,12 +158,13 @@ class Task(ReadOnlyState, ScenarioSchema, abc.ABC):
     @property
     def cost(self) -> np.ndarray:
         """Weights of the error's rows ``(k,)``, read-only; settable as a whole (a scalar or
-        ``(k,)``, each >= 0), checked as in the constructor."""
+        ``(k,)``, each >= 0), checked as in the constructor (a task whose cost is one number
+        also takes the ``(k,)`` this reads)."""
         return self._cost
 
     @cost.setter
     def cost(self, value: npt.ArrayLike) -> None:
-        self._set_cost(self._checked_cost(value))
+        self._set_cost(self._checked_cost(value, read_back=True))
 
     @property
     def gain(self) -> float:
