@@ -55,10 +55,12 @@ from .solve import solve as solve
 from .step import ActiveLimit as ActiveLimit
 from .step import StepResult as StepResult
 from .step import step as step
+from .tasks.axis_align import AxisAlignTask as AxisAlignTask
 from .tasks.base_heading import BaseHeadingTask as BaseHeadingTask
 from .tasks.com import ComTask as ComTask
 from .tasks.damping import DampingTask as DampingTask
 from .tasks.kinetic_energy import KineticEnergyTask as KineticEnergyTask
+from .tasks.look_at import LookAtTask as LookAtTask
 from .tasks.pose import PoseTask as PoseTask
 from .tasks.posture import PostureTask as PostureTask
 from .tasks.relative_pose import RelativePoseTask as RelativePoseTask

@@ -43,6 +43,15 @@ def cost_vector(value: npt.ArrayLike, name: str, size: int) -> np.ndarray:
     return array
 
 
+def unit_vector(value: npt.ArrayLike, name: str) -> np.ndarray:
+    """Return a nonzero ``(3,)`` vector scaled to unit length (a direction, an axis)."""
+    array = finite_array(value, name, (3,))
+    norm = float(np.linalg.norm(array))
+    if norm == 0.0:
+        raise InvalidParameter(f"{name} must be a nonzero 3-vector (a direction), got {array}")
+    return array / norm
+
+
 def positive(value: float, name: str, *, allow_zero: bool = False) -> float:
     """Return ``value`` as a float after checking it is finite and > 0 (or >= 0)."""
     number = scalar(value, name)
