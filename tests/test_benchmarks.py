@@ -25,6 +25,7 @@ QUICK = {
     "step_speed": ["--quick"],
     "strict_backends": ["--quick", "--scenario", "panda_hand_over_elbow.toml"],
     "strict_speed": ["--quick"],
+    "task_cost": ["--quick"],
 }
 """Each script that writes a table into docs/_generated, and its shortest run."""
 

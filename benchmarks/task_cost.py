@@ -1,0 +1,82 @@
+"""What a task adds to a step: the Panda's pose + posture step with and without it, compiled.
+
+The base step is case (a) of step_speed.py on a fixed target: a pose task on the "ee" site, a
+posture, joint position and speed limits, step + integrate through ``qpik.step``. Each row adds
+one built-in task to it (on the "ee" site, its goal 30° to 40° away so that it works every step)
+and reports the median time per step and its ratio to the base step, measured alternately in
+one process.
+
+    python benchmarks/task_cost.py              # 15 repeats of 1000 steps
+    python benchmarks/task_cost.py --quick      # 3 repeats of 200 steps
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable
+
+from _common import add_out_option, machine, median, per_call_us, written
+
+import qpik
+
+DT, DAMPING, POSTURE_COST = 0.01, 1e-2, 1e-2
+
+
+def added_tasks(config: qpik.Configuration) -> dict[str, list[qpik.Task]]:
+    """Each row's added tasks, by the row's name."""
+    ahead = config.frame_pose("ee")[:3, 3] + [0.5, 0.3, -0.2]
+    return {
+        "(none)": [],
+        "AxisAlignTask": [qpik.AxisAlignTask("ee", "site", direction=[0.5, 0.3, -0.8], cost=0.5)],
+        "LookAtTask": [qpik.LookAtTask("ee", "site", point=ahead, cost=0.5)],
+    }
+
+
+def loop(name: str) -> Callable[[int], None]:
+    model = qpik.load_robot("panda")
+    config = qpik.Configuration(model)
+    pose = qpik.PoseTask("ee")
+    target = config.frame_pose("ee", "site")
+    target[:3, 3] += 0.05
+    pose.set_target(target)
+    tasks = [pose, qpik.PostureTask(model, cost=POSTURE_COST), *added_tasks(config)[name]]
+    limits = [qpik.JointPositionLimit(model), qpik.JointVelocityLimit(model)]
+    start = config.q
+
+    def run(calls: int) -> None:
+        config.update(start)  # each repeat from the same start: the same QPs
+        for _ in range(calls):
+            config.integrate(qpik.step(config, tasks, DT, limits=limits, damping=DAMPING).dq)
+
+    return run
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="3 repeats of 200 steps")
+    add_out_option(parser)
+    args = parser.parse_args()
+    repeats, calls = (3, 200) if args.quick else (15, 1000)
+    names = list(added_tasks(qpik.Configuration(qpik.load_robot("panda"))))
+    loops = {name: loop(name) for name in names}
+    times: dict[str, list[float]] = {name: [] for name in names}
+    for run in loops.values():
+        run(calls // 2)
+    for _ in range(repeats):
+        for name, run in loops.items():
+            times[name].append(per_call_us(run, calls))
+    base = median(times["(none)"])
+    with written(__file__, args.out, full=not args.quick) as say:
+        say(
+            "Panda pose + posture + joint limits, step + integrate, one task added, "
+            f"medians of {repeats} x {calls}; {machine()}"
+        )
+        say()
+        say("| task added | [us] | ratio |")
+        say("|---|---:|---:|")
+        for name in names:
+            say(f"| {name} | {median(times[name]):.1f} | {median(times[name]) / base:.2f} |")
+
+
+if __name__ == "__main__":
+    main()
