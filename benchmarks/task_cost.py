@@ -1,10 +1,10 @@
-"""What a task adds to a step: the Panda's pose + posture step with and without it, compiled.
+"""What a task or limit adds to a step: the Panda's pose + posture step with and without it.
 
 The base step is case (a) of step_speed.py on a fixed target: a pose task on the "ee" site, a
-posture, joint position and speed limits, step + integrate through ``qpik.step``. Each row adds
-one built-in task to it (on the "ee" site, its goal 30° to 40° away so that it works every step)
-and reports the median time per step and its ratio to the base step, measured alternately in
-one process.
+posture, joint position and speed limits, step + integrate through ``qpik.step``, compiled.
+Each row adds one built-in task or limit to it (on the "ee" site: a task's goal 30° to 40° away
+so that it works every step, a cone the axis sits on the edge of) and reports the median time
+per step and its ratio to the base step, measured alternately in one process.
 
     python benchmarks/task_cost.py              # 15 repeats of 1000 steps
     python benchmarks/task_cost.py --quick      # 3 repeats of 200 steps
@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable
 
+import numpy as np
 from _common import add_out_option, machine, median, per_call_us, written
 
 import qpik
@@ -22,13 +23,23 @@ import qpik
 DT, DAMPING, POSTURE_COST = 0.01, 1e-2, 1e-2
 
 
-def added_tasks(config: qpik.Configuration) -> dict[str, list[qpik.Task]]:
-    """Each row's added tasks, by the row's name."""
+def added(config: qpik.Configuration) -> dict[str, tuple[list[qpik.Task], list[qpik.Limit]]]:
+    """Each row's added tasks and limits, by the row's name."""
+    model = config.model
     ahead = config.frame_pose("ee")[:3, 3] + [0.5, 0.3, -0.2]
+    axis = config.frame_pose("ee")[:3, 2]
     return {
-        "(none)": [],
-        "AxisAlignTask": [qpik.AxisAlignTask("ee", "site", direction=[0.5, 0.3, -0.8], cost=0.5)],
-        "LookAtTask": [qpik.LookAtTask("ee", "site", point=ahead, cost=0.5)],
+        "(none)": ([], []),
+        "AxisAlignTask": ([qpik.AxisAlignTask("ee", direction=[0.5, 0.3, -0.8], cost=0.5)], []),
+        "LookAtTask": ([qpik.LookAtTask("ee", point=ahead, cost=0.5)], []),
+        "ConeLimit": (
+            [],
+            [
+                qpik.ConeLimit(
+                    model, "ee", direction=axis + np.array([0.3, 0.0, 0.0]), max_angle=0.29
+                )
+            ],
+        ),
     }
 
 
@@ -39,8 +50,9 @@ def loop(name: str) -> Callable[[int], None]:
     target = config.frame_pose("ee", "site")
     target[:3, 3] += 0.05
     pose.set_target(target)
-    tasks = [pose, qpik.PostureTask(model, cost=POSTURE_COST), *added_tasks(config)[name]]
-    limits = [qpik.JointPositionLimit(model), qpik.JointVelocityLimit(model)]
+    tasks, limits = added(config)[name]
+    tasks = [pose, qpik.PostureTask(model, cost=POSTURE_COST), *tasks]
+    limits = [qpik.JointPositionLimit(model), qpik.JointVelocityLimit(model), *limits]
     start = config.q
 
     def run(calls: int) -> None:
@@ -57,7 +69,7 @@ def main() -> None:
     add_out_option(parser)
     args = parser.parse_args()
     repeats, calls = (3, 200) if args.quick else (15, 1000)
-    names = list(added_tasks(qpik.Configuration(qpik.load_robot("panda"))))
+    names = list(added(qpik.Configuration(qpik.load_robot("panda"))))
     loops = {name: loop(name) for name in names}
     times: dict[str, list[float]] = {name: [] for name in names}
     for run in loops.values():
@@ -68,11 +80,11 @@ def main() -> None:
     base = median(times["(none)"])
     with written(__file__, args.out, full=not args.quick) as say:
         say(
-            "Panda pose + posture + joint limits, step + integrate, one task added, "
+            "Panda pose + posture + joint limits, step + integrate, one task or limit added, "
             f"medians of {repeats} x {calls}; {machine()}"
         )
         say()
-        say("| task added | [us] | ratio |")
+        say("| added | [us] | ratio |")
         say("|---|---:|---:|")
         for name in names:
             say(f"| {name} | {median(times[name]):.1f} | {median(times[name]) / base:.2f} |")

@@ -29,6 +29,7 @@ from .experiments.compare import Comparison as Comparison
 from .experiments.compare import RunSummary as RunSummary
 from .experiments.compare import compare as compare
 from .limits.collision_avoidance import CollisionAvoidanceLimit as CollisionAvoidanceLimit
+from .limits.cone import ConeLimit as ConeLimit
 from .limits.diff_drive import BaseVelocity as BaseVelocity
 from .limits.diff_drive import DiffDriveBase as DiffDriveBase
 from .limits.diff_drive import WheelSpeeds as WheelSpeeds

@@ -201,3 +201,74 @@ def test_bad_targets_are_refused_and_a_missing_one_is_named() -> None:
             qpik.step(config, [task], 0.01)
         with pytest.raises(qpik.InvalidTarget, match="set_target"):
             task.error(config)
+
+
+def cone_start(model: mujoco.MjModel, direction: list[float]) -> qpik.Configuration:
+    """The Panda with its ee's z axis along ``direction``."""
+    config = qpik.Configuration(model)
+    task = qpik.AxisAlignTask("ee", "site", direction=direction)
+    return qpik.Configuration(model, qpik.solve(config, [task], tol=1e-9).q)
+
+
+def test_a_cone_limit_turns_the_axis_back_and_holds_it_on_the_edge() -> None:
+    """The ee's z axis 0.64 rad from straight down, a cone of 0.3 rad, a posture holding it
+    there: each step turns it back by max_step (0.05 rad), then it stays on the edge."""
+    model = qpik.load_robot("panda")
+    config = cone_start(model, [0.6, 0.0, -0.8])
+    cone = qpik.ConeLimit(model, "ee", "site", direction=[0, 0, -1], max_angle=0.3)
+    start = cone.angle(config)
+    assert start == pytest.approx(np.arctan2(0.6, 0.8))
+    posture = qpik.PostureTask(model, cost=1e-2)
+    posture.set_target(config.q)
+    limits = [qpik.JointPositionLimit(model), qpik.JointVelocityLimit(model), cone]
+    for k in range(1, 16):
+        result = qpik.step(config, [posture], 0.01, limits)
+        config.integrate(result.dq)
+        assert isinstance(result.computed, compiled.CompiledStep)
+        assert cone.angle(config) <= max(start - 0.05 * k + 1e-4, 0.3 + 1e-9)
+        assert [a.label for a in result.active] == ["site ee cone"]
+    assert cone.angle(config) == pytest.approx(0.3, abs=1e-9)
+    assert cone.violation(config.q, np.zeros(model.nv), 0.01) == {"cone [rad]": 0.0}
+
+
+def test_a_cone_limit_holds_against_a_pull_that_circles_outside_it() -> None:
+    """An axis-align task pulls the ee's z axis toward a direction 0.8 rad from straight down
+    that circles once a second, at the Panda's joint speeds; a 0.3 rad cone keeps the axis
+    within 0.02 rad of its edge (the second-order angle a step along the edge gains, which the
+    next step takes back), where without it the axis follows the pull out to 0.8 rad."""
+    model = qpik.load_robot("panda")
+    tilt, steps = 0.8, 300
+    cone = qpik.ConeLimit(model, "ee", "site", direction=[0, 0, -1], max_angle=0.3)
+    outcomes = []
+    for limits in ([], [cone]):
+        config = qpik.Configuration(model)
+        task = qpik.AxisAlignTask("ee", "site", direction=[0, 0, -1])
+        tasks = [task, qpik.PostureTask(model, cost=1e-3)]
+        limits = [qpik.JointPositionLimit(model), qpik.JointVelocityLimit(model), *limits]
+        angles = []
+        for k in range(steps):
+            phi = 2 * np.pi * k / 100
+            task.set_target([np.sin(tilt) * np.cos(phi), np.sin(tilt) * np.sin(phi), -np.cos(tilt)])
+            config.integrate(qpik.step(config, tasks, 0.01, limits).dq)
+            angles.append(cone.angle(config))
+        outcomes.append(max(angles))
+    free, held = outcomes
+    assert free > 0.7
+    assert held < 0.3 + 0.02
+
+
+@pytest.mark.parametrize(
+    ("arguments", "name"),
+    [
+        ({"max_angle": 0.0}, "max_angle"),
+        ({"max_angle": np.pi}, "max_angle"),
+        ({"max_step": 0.0}, "max_step"),
+        ({"direction": [0.0, 0.0, 0.0]}, "direction"),
+        ({"axis": [0.0, 0.0, 0.0]}, "axis"),
+        ({"frame": "nose"}, "nose"),
+    ],
+)
+def test_bad_cone_arguments_are_refused(arguments: dict[str, object], name: str) -> None:
+    model = qpik.load_robot("panda")
+    with pytest.raises(qpik.QpikError, match=name):
+        qpik.ConeLimit(model, **{"frame": "ee"} | arguments)  # type: ignore[arg-type]
