@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import abc
 import math
 from collections.abc import Mapping
 from typing import Any, ClassVar
@@ -24,14 +25,28 @@ class AxisTask(Task):
     its scalar cost, and its goal, the angle :math:`\theta = \operatorname{atan2}(\|a \times d\|,
     a \cdot d) \in [0, \pi]` [rad] between :math:`a` and the direction :math:`d` it asks for.
 
-    ``frame`` and ``kind`` may be changed between steps; the axis, cost and gain are read-only.
+    ``frame`` and ``kind`` may be changed between steps; the target (a direction, a point)
+    changes by ``set_target``; the axis, cost and gain are read-only.
     """
+
+    target_name: ClassVar[str]
+    """What the target is, as errors name it."""
+
+    scenario_keys: ClassVar[Mapping[str, Any]] = {
+        "frame": str,
+        "kind": str,
+        "axis": list,
+        "cost": float,
+        "gain": float,
+        "priority": int,
+    }
 
     def __init__(
         self,
         frame: str,
         kind: FrameKind,
         axis: npt.ArrayLike,
+        target: npt.ArrayLike | None,
         cost: npt.ArrayLike,
         gain: float,
         priority: int,
@@ -48,6 +63,24 @@ class AxisTask(Task):
         self.kind: FrameKind = kind
         self._axis = read_only(unit_vector(axis, "axis"))
         super().__init__(cost, gain, 3, priority=priority)
+        self._target: np.ndarray | None = None
+        if target is not None:
+            self.set_target(target)
+
+    @abc.abstractmethod
+    def set_target(self, target: npt.ArrayLike) -> None:
+        """Set the target ``(3,)`` (copied and validated)."""
+
+    def kernel_target(self) -> np.ndarray | None:
+        return self._target
+
+    def _checked_target(self) -> np.ndarray:
+        if self._target is None:
+            raise InvalidTarget(
+                f"{type(self).__name__} on {self.kind} {self.frame!r} has no {self.target_name}: "
+                "call set_target"
+            )
+        return self._target
 
     @property
     def axis(self) -> np.ndarray:
@@ -134,15 +167,8 @@ class AxisAlignTask(AxisTask):
     """
 
     scenario_type = "axis_align"
-    scenario_keys: ClassVar[Mapping[str, Any]] = {
-        "frame": str,
-        "kind": str,
-        "axis": list,
-        "direction": list,
-        "cost": float,
-        "gain": float,
-        "priority": int,
-    }
+    scenario_keys: ClassVar[Mapping[str, Any]] = {**AxisTask.scenario_keys, "direction": list}
+    target_name = "direction"
 
     def __init__(
         self,
@@ -154,29 +180,19 @@ class AxisAlignTask(AxisTask):
         gain: float = 1.0,
         priority: int = 0,
     ) -> None:
-        super().__init__(frame, kind, axis, cost, gain, priority)
-        self._direction: np.ndarray | None = None
-        if direction is not None:
-            self.set_target(direction)
+        super().__init__(frame, kind, axis, direction, cost, gain, priority)
 
     @property
     def direction(self) -> np.ndarray | None:
         """The world direction, unit ``(3,)`` (read-only), None until :meth:`set_target`."""
-        return self._direction
+        return self._target
 
-    def set_target(self, direction: npt.ArrayLike) -> None:
+    def set_target(self, target: npt.ArrayLike) -> None:
         """Set the world direction ``(3,)``, nonzero (copied and normalised)."""
-        self._direction = read_only(unit_vector(direction, "direction"))
-
-    def kernel_target(self) -> np.ndarray | None:
-        return self._direction
+        self._target = read_only(unit_vector(target, "direction"))
 
     def error(self, config: Configuration) -> np.ndarray:
-        if self._direction is None:
-            raise InvalidTarget(
-                f"AxisAlignTask on {self.kind} {self.frame!r} has no direction: call set_target"
-            )
-        return self._direction - self.world_axis(config.frame(self.frame, self.kind))
+        return self._checked_target() - self.world_axis(config.frame(self.frame, self.kind))
 
     def jacobian(self, config: Configuration) -> np.ndarray:
         frame = config.frame(self.frame, self.kind)

@@ -13,7 +13,6 @@ import numpy.typing as npt
 from .._util.readonly import read_only
 from .._util.validate import finite_array
 from ..configuration import Configuration, Frame, FrameKind
-from ..exceptions import InvalidTarget
 from ..kernels import Example, KernelValue, compiled_kernel
 from .axis_align import AxisTask
 
@@ -64,15 +63,8 @@ class LookAtTask(AxisTask):
     """
 
     scenario_type = "look_at"
-    scenario_keys: ClassVar[Mapping[str, Any]] = {
-        "frame": str,
-        "kind": str,
-        "axis": list,
-        "point": list,
-        "cost": float,
-        "gain": float,
-        "priority": int,
-    }
+    scenario_keys: ClassVar[Mapping[str, Any]] = {**AxisTask.scenario_keys, "point": list}
+    target_name = "point"
 
     def __init__(
         self,
@@ -84,25 +76,19 @@ class LookAtTask(AxisTask):
         gain: float = 1.0,
         priority: int = 0,
     ) -> None:
-        super().__init__(frame, kind, axis, cost, gain, priority)
-        self._point: np.ndarray | None = None
-        if point is not None:
-            self.set_target(point)
+        super().__init__(frame, kind, axis, point, cost, gain, priority)
 
     @property
     def point(self) -> np.ndarray | None:
         """The world point [m] ``(3,)`` (read-only), None until :meth:`set_target`."""
-        return self._point
+        return self._target
 
-    def set_target(self, point: npt.ArrayLike) -> None:
+    def set_target(self, target: npt.ArrayLike) -> None:
         """Set the world point [m] ``(3,)`` (copied and validated)."""
-        self._point = read_only(finite_array(point, "point", (3,)))
+        self._target = read_only(finite_array(target, "point", (3,)))
 
     def kernel_parameters(self, model: mujoco.MjModel) -> dict[str, KernelValue]:
         return super().kernel_parameters(model) | {"shortest_sight": SHORTEST_SIGHT}
-
-    def kernel_target(self) -> np.ndarray | None:
-        return self._point
 
     def error(self, config: Configuration) -> np.ndarray:
         frame = config.frame(self.frame, self.kind)
@@ -128,8 +114,4 @@ class LookAtTask(AxisTask):
 
     def _sight(self, frame: Frame) -> np.ndarray:
         """:math:`p_{target} - p` ``(3,)`` [m]."""
-        if self._point is None:
-            raise InvalidTarget(
-                f"LookAtTask on {self.kind} {self.frame!r} has no point: call set_target"
-            )
-        return self._point - frame.position
+        return self._checked_target() - frame.position
