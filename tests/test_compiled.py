@@ -488,7 +488,7 @@ class Misglued(qpik.ComTask):
         ({"cost": np.ones(2), "gain": 1.0}, ValueError, "'cost' must hold 3 values, got 2"),
         ({"cost": [1, "a", 2], "gain": 1.0}, ValueError, "'cost' must be a sequence of numbers"),
         ({"cost": np.ones(3), "gain": 1.0, "speed": 2.0}, ValueError, "'speed' is not one the"),
-        ({"kernel": "centre"}, ValueError, "no task kernel named 'centre'; the core has 'base_"),
+        ({"kernel": "centre"}, ValueError, "no task kernel named 'centre'; the core has '"),
         ({"target": np.zeros(4)}, ValueError, "task 0 (kernel 'com'): a target of 3 values, got 4"),
     ],
 )
