@@ -272,3 +272,34 @@ def test_bad_cone_arguments_are_refused(arguments: dict[str, object], name: str)
     model = qpik.load_robot("panda")
     with pytest.raises(qpik.QpikError, match=name):
         qpik.ConeLimit(model, **{"frame": "ee"} | arguments)  # type: ignore[arg-type]
+
+
+class PythonAxisAlign(qpik.AxisAlignTask):
+    """A subclass: the compiled path leaves it, and the whole solve, to Python."""
+
+
+def test_a_compiled_solve_with_pointing_goals_equals_the_python_loop() -> None:
+    """The humanoid looks at a point while its right hand's x axis turns onto a direction and
+    its head's z axis stays within 0.1 rad of up (which binds): the compiled solve (goal errors
+    in the core) and the Python reference take the same iterations to the same configurations."""
+    model = qpik.load_robot("humanoid")
+    start = qpik.Configuration(model)
+    point = start.frame_pose("head")[:3, 3] + [1.0, 0.6, 0.3]
+    limits = [
+        qpik.JointPositionLimit(model),
+        qpik.JointVelocityLimit(model),
+        qpik.ConeLimit(model, "head", "site", axis=[0, 0, 1], direction=[0, 0, 1], max_angle=0.1),
+    ]
+    results = []
+    for align in (qpik.AxisAlignTask, PythonAxisAlign):
+        hand = align("right_hand", "site", axis=[1, 0, 0], direction=[0.3, -0.2, -1.0])
+        look = qpik.LookAtTask("head", "site", axis=[1, 0, 0], point=point)
+        damping = qpik.DampingTask(model, cost=1e-3)
+        config = qpik.Configuration(model)
+        results.append(qpik.solve(config, [hand, look, damping], limits, tol=1e-6, max_iters=80))
+    ours, theirs = results
+    assert ours.converged
+    assert limits[2].angle(qpik.Configuration(model, ours.q)) == pytest.approx(0.1, abs=1e-6)
+    assert (ours.iterations, ours.converged) == (theirs.iterations, theirs.converged)
+    np.testing.assert_allclose(ours.trajectory, theirs.trajectory, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(ours.error_history, theirs.error_history, rtol=0, atol=1e-9)
