@@ -3,10 +3,13 @@
 The base step is case (a) of step_speed.py on a fixed target: a pose task on the "ee" site, a
 posture, joint position and speed limits, step + integrate through ``qpik.step``, compiled.
 Each row adds one built-in task or limit to it (on the "ee" site: a task's goal 30° to 40° away
-so that it works every step, a cone the axis sits on the edge of) and reports the median time
-per step and its ratio to the base step, measured alternately in one process.
+so that it works every step, a cone the axis sits on the edge of) and reports the time per
+step and its ratio to the base step, measured alternately in one process. The time is the
+least over the repeats (timeit's rule): on a shared machine the other repeats are slowed by
+the machine's other work, not by the step: between runs a ratio of medians moved by up to 0.6
+where the least moved by 0.03.
 
-    python benchmarks/task_cost.py              # 15 repeats of 1000 steps
+    python benchmarks/task_cost.py              # 40 repeats of 250 steps
     python benchmarks/task_cost.py --quick      # 3 repeats of 200 steps
 """
 
@@ -16,7 +19,7 @@ import argparse
 from collections.abc import Callable
 
 import numpy as np
-from _common import add_out_option, machine, median, per_call_us, written
+from _common import add_out_option, machine, per_call_us, written
 
 import qpik
 
@@ -68,7 +71,7 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="3 repeats of 200 steps")
     add_out_option(parser)
     args = parser.parse_args()
-    repeats, calls = (3, 200) if args.quick else (15, 1000)
+    repeats, calls = (3, 200) if args.quick else (40, 250)
     names = list(added(qpik.Configuration(qpik.load_robot("panda"))))
     loops = {name: loop(name) for name in names}
     times: dict[str, list[float]] = {name: [] for name in names}
@@ -77,17 +80,17 @@ def main() -> None:
     for _ in range(repeats):
         for name, run in loops.items():
             times[name].append(per_call_us(run, calls))
-    base = median(times["(none)"])
+    base = min(times["(none)"])
     with written(__file__, args.out, full=not args.quick) as say:
         say(
             "Panda pose + posture + joint limits, step + integrate, one task or limit added, "
-            f"medians of {repeats} x {calls}; {machine()}"
+            f"least of {repeats} x {calls}; {machine()}"
         )
         say()
         say("| added | [us] | ratio |")
         say("|---|---:|---:|")
         for name in names:
-            say(f"| {name} | {median(times[name]):.1f} | {median(times[name]) / base:.2f} |")
+            say(f"| {name} | {min(times[name]):.1f} | {min(times[name]) / base:.2f} |")
 
 
 if __name__ == "__main__":
