@@ -45,12 +45,14 @@ class ConeLimit(Limit):
         -u^\top J_\omega\, \Delta q \le \max\left(g\, (\theta_{max} - \theta),\ -s\right).
 
     The row is exact to first order only: a step that turns the axis along the cone's edge
-    gains a second-order angle, which the next step's row takes back, so the angle stays within
-    the rounding of that (of order :math:`\|\omega\|^2 \cot\theta_{max} / 2` a step) of
-    :math:`\theta_{max}`. On the axis (:math:`a = d`) the row is :math:`0 \le g\theta_{max}`.
-    At the antipode (:math:`a = -d`) no first-order motion turns the axis back: the row is
-    :math:`0 \le -s`, and the step has no solution (the QP reports it), which only a start
-    there can reach.
+    gains a second-order angle, which the next step's row takes back, so the angle exceeds
+    :math:`\theta_{max}` by at most about one step's gain, of order
+    :math:`\|\omega_t\|^2 \cot\theta_{max} / 2` for a step :math:`\omega_t` along the edge
+    (0.011 rad against a pull circling outside a 0.3 rad cone at the Panda's joint speeds).
+    On the axis (:math:`a = d`) the row is :math:`0 \le g\theta_{max}`.
+    At the antipode (:math:`a = -d`) the axis to turn about is undefined: exactly there the row
+    is :math:`0 \le -s` and the step has no solution (the QP reports it); a rounding away, the
+    row turns the axis back about whichever :math:`u` the rounding gives.
 
     Args:
         model: The MuJoCo model.
