@@ -30,6 +30,7 @@ from .experiments.compare import RunSummary as RunSummary
 from .experiments.compare import compare as compare
 from .limits.acceleration import AccelerationLimit as AccelerationLimit
 from .limits.collision_avoidance import CollisionAvoidanceLimit as CollisionAvoidanceLimit
+from .limits.cone import ConeLimit as ConeLimit
 from .limits.diff_drive import BaseVelocity as BaseVelocity
 from .limits.diff_drive import DiffDriveBase as DiffDriveBase
 from .limits.diff_drive import WheelSpeeds as WheelSpeeds
@@ -56,10 +57,12 @@ from .solve import solve as solve
 from .step import ActiveLimit as ActiveLimit
 from .step import StepResult as StepResult
 from .step import step as step
+from .tasks.axis_align import AxisAlignTask as AxisAlignTask
 from .tasks.base_heading import BaseHeadingTask as BaseHeadingTask
 from .tasks.com import ComTask as ComTask
 from .tasks.damping import DampingTask as DampingTask
 from .tasks.kinetic_energy import KineticEnergyTask as KineticEnergyTask
+from .tasks.look_at import LookAtTask as LookAtTask
 from .tasks.low_acceleration import LowAccelerationTask as LowAccelerationTask
 from .tasks.pose import PoseTask as PoseTask
 from .tasks.posture import PostureTask as PostureTask

@@ -27,6 +27,7 @@ QUICK = {
     "strict_backends": ["--quick", "--scenario", "panda_hand_over_elbow.toml"],
     "strict_speed": ["--quick"],
     "tuning_speed": ["--quick"],
+    "task_cost": ["--quick"],
 }
 """Each script that writes a table into docs/_generated, and its shortest run."""
 
