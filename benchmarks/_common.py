@@ -13,7 +13,7 @@ import shlex
 import statistics
 import sys
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -42,6 +42,20 @@ def per_call_us(run: Callable[[int], None], calls: int) -> float:
     start = time.perf_counter()
     run(calls)
     return (time.perf_counter() - start) / calls * 1e6
+
+
+def interleaved(
+    loops: Mapping[str, Callable[[int], None]], repeats: int, calls: int
+) -> dict[str, list[float]]:
+    """Each loop's :func:`per_call_us` over ``repeats`` rounds, the loops taking turns within a
+    round so that the machine's load falls on all alike; each warmed up first (``calls // 2``)."""
+    for run in loops.values():
+        run(calls // 2)
+    times: dict[str, list[float]] = {name: [] for name in loops}
+    for _ in range(repeats):
+        for name, run in loops.items():
+            times[name].append(per_call_us(run, calls))
+    return times
 
 
 def median(values: list[float]) -> float:

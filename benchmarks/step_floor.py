@@ -17,7 +17,7 @@ import argparse
 import daqp
 import mujoco
 import numpy as np
-from _common import add_out_option, machine, median, per_call_us, written
+from _common import add_out_option, interleaved, machine, median, written
 
 import qpik
 from qpik import se3
@@ -91,13 +91,7 @@ def main() -> None:
     add_out_option(parser)
     args = parser.parse_args()
     repeats, calls = (3, 200) if args.quick else (15, 1000)
-    fused, ours = fused_loop(), qpik_loop()
-    fused(calls // 2)
-    ours(calls // 2)
-    fused_times, qpik_times = [], []
-    for _ in range(repeats):
-        fused_times.append(per_call_us(fused, calls))
-        qpik_times.append(per_call_us(ours, calls))
+    times = interleaved({"fused": fused_loop(), "qpik": qpik_loop()}, repeats, calls)
     with written(__file__, args.out, full=not args.quick) as say:
         say(
             "Panda pose + posture, fixed target, step + integrate, "
@@ -106,8 +100,8 @@ def main() -> None:
         say()
         say("| loop | [us] |")
         say("|---|---:|")
-        say(f"| hand-fused floor | {median(fused_times):.1f} |")
-        say(f"| qpik.step + integrate | {median(qpik_times):.1f} |")
+        say(f"| hand-fused floor | {median(times['fused']):.1f} |")
+        say(f"| qpik.step + integrate | {median(times['qpik']):.1f} |")
 
 
 if __name__ == "__main__":

@@ -19,7 +19,7 @@ import argparse
 from collections.abc import Callable
 
 import numpy as np
-from _common import add_out_option, machine, per_call_us, written
+from _common import add_out_option, interleaved, machine, written
 
 import qpik
 
@@ -73,13 +73,7 @@ def main() -> None:
     args = parser.parse_args()
     repeats, calls = (3, 200) if args.quick else (40, 250)
     names = list(added(qpik.Configuration(qpik.load_robot("panda"))))
-    loops = {name: loop(name) for name in names}
-    times: dict[str, list[float]] = {name: [] for name in names}
-    for run in loops.values():
-        run(calls // 2)
-    for _ in range(repeats):
-        for name, run in loops.items():
-            times[name].append(per_call_us(run, calls))
+    times = interleaved({name: loop(name) for name in names}, repeats, calls)
     base = min(times["(none)"])
     with written(__file__, args.out, full=not args.quick) as say:
         say(

@@ -15,7 +15,7 @@ import argparse
 from collections.abc import Callable
 
 import numpy as np
-from _common import add_out_option, machine, median, per_call_us, written
+from _common import add_out_option, interleaved, machine, median, written
 
 import qpik
 
@@ -58,13 +58,7 @@ def main() -> None:
     args = parser.parse_args()
     repeats, calls = (3, 200) if args.quick else (15, 1000)
     kinds = ("unchanged", "set cost", "new tasks")
-    loops = {kind: loop(kind) for kind in kinds}
-    times: dict[str, list[float]] = {kind: [] for kind in kinds}
-    for run in loops.values():
-        run(calls // 2)
-    for _ in range(repeats):
-        for kind, run in loops.items():
-            times[kind].append(per_call_us(run, calls))
+    times = interleaved({kind: loop(kind) for kind in kinds}, repeats, calls)
     base = median(times["unchanged"])
     with written(__file__, args.out, full=not args.quick) as say:
         say(
