@@ -477,3 +477,75 @@ def test_a_free_joints_binding_bounds_are_named_by_axis() -> None:
     pelvis.set_target(target)
     result = qpik.step(config, [pelvis], dt=0.01, limits=[qpik.JointVelocityLimit(model)])
     assert "root[0] upper (JointVelocityLimit)" in [str(a) for a in result.active]
+
+
+PAIRS_BY_RULE = """
+<mujoco>
+  <worldbody>
+    <geom name="floor" type="plane" size="1 1 0.1"/>
+    <body name="A">
+      <joint type="hinge" axis="0 0 1"/>
+      <geom name="a" type="sphere" size="0.05"/>
+      <geom name="a2" type="sphere" size="0.05" pos="0.1 0 0"/>
+      <body name="B" pos="0 0 0.3">
+        <joint type="hinge" axis="0 1 0"/>
+        <geom name="b" type="capsule" fromto="0 0 0 0 0 0.2" size="0.03"/>
+        <body name="C" pos="0 0 0.3">
+          <joint type="hinge" axis="0 1 0"/>
+          <geom name="c" type="sphere" size="0.04" group="2"/>
+          <geom name="c_visual" type="sphere" size="0.04" contype="0" conaffinity="0" group="3"/>
+          <body name="D" pos="0 0 0.2">
+            <joint type="hinge" axis="1 0 0"/>
+            <geom name="d" type="sphere" size="0.03" contype="2" conaffinity="2" group="2"/>
+          </body>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+
+def test_collision_pairs_by_rule_give_the_expected_pairs() -> None:
+    model = mujoco.MjModel.from_xml_string(PAIRS_BY_RULE)
+
+    def labels(pairs: object, **options: object) -> tuple[str, ...]:
+        return qpik.CollisionAvoidanceLimit(model, pairs, **options).labels  # type: ignore[arg-type]
+
+    # the floor is the world's; a–a2 and c–c_visual share a body, A–B, B–C, C–D are parent and
+    # child; c_visual (contype 0) and d (contype 2) collide with none of a, a2, b
+    assert labels("self") == ("a–c", "a2–c")
+    unfiltered = ("a–c", "a–c_visual", "a–d", "a2–c", "a2–c_visual", "a2–d", "b–d")
+    assert labels("self", filter_contacts=False) == unfiltered
+    assert labels([(["d"], ["B"])]) == ("d–b",)  # B stands for its subtree: b, c, c_visual, d
+    assert labels([(["floor"], ["B"])]) == ("floor–b", "floor–c", "floor–c_visual", "floor–d")
+    by_group = ("c–floor", "c–a", "c–a2", "d–floor", "d–a", "d–a2", "d–b")  # c–b: child, parent
+    assert labels([({"group": 2}, {"group": 0})]) == by_group
+    assert labels(["self", (["d"], ["B"]), (["c"], ["a"])]) == ("a–c", "a2–c", "d–b")
+    with pytest.raises(qpik.InvalidParameter, match=r"no geom in group 7.*\[0, 2, 3\]"):
+        labels([({"group": 7}, ["a"])])
+    with pytest.raises(qpik.InvalidParameter, match="a geom group is"):
+        labels([({"groups": 2}, ["a"])])
+    with pytest.raises(qpik.InvalidParameter, match='"self" or'):
+        labels(["others"])
+    with pytest.raises(qpik.InvalidFrame, match=r"no geom or body named 'E'.*'B'"):
+        labels([(["E"], ["a"])])
+
+
+def test_self_collision_pairs_on_the_humanoid(humanoid: mujoco.MjModel) -> None:
+    limit = qpik.CollisionAvoidanceLimit(humanoid, "self")
+    bodies = humanoid.geom_bodyid
+    parent = humanoid.body_parentid
+    expected = {
+        (a, b)
+        for a in range(humanoid.ngeom)
+        for b in range(a + 1, humanoid.ngeom)
+        if 0 not in (bodies[a], bodies[b])
+        and bodies[a] != bodies[b]
+        and parent[bodies[a]] != bodies[b]
+        and parent[bodies[b]] != bodies[a]
+    }
+    assert set(limit.geom_pairs) == expected and len(limit.geom_pairs) == len(expected)
+    named = {frozenset(label.split("–")) for label in limit.labels}
+    assert not any("floor" in pair for pair in named)
+    assert {"left_hand", "chest"} in named and {"chest", "left_upper_arm"} not in named

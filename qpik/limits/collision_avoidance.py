@@ -16,8 +16,14 @@ from ..exceptions import InvalidFrame, InvalidParameter
 from ..kernels import Example, KernelValue, RowLabels, compiled_kernel
 from .limit import Inequality, Limit
 
-GeomGroup = Sequence[str]
-"""Geom names, or body names standing for all of a body's geoms."""
+GeomGroup = Sequence[str | Mapping[str, int]] | Mapping[str, int]
+"""Geom names, body names standing for all geoms of the body's subtree, and ``{"group": k}``
+standing for every geom of MuJoCo geom group ``k``; a lone ``{"group": k}`` may stand for the
+list."""
+
+PairRule = str | tuple[GeomGroup, GeomGroup]
+"""``"self"``, or ``(geoms_a, geoms_b)``: every geom of one group against every geom of the
+other."""
 
 
 @compiled_kernel(
@@ -83,44 +89,62 @@ class CollisionAvoidanceLimit(Limit):
     opposite directions. Pairs farther than ``detection_distance`` get no rows, so it must
     exceed how far two geoms can approach in one step (bound that with a
     :class:`JointVelocityLimit`). Pairs whose geoms share a body, or sit on a body and its
-    parent other than the world (links that meet at a joint), are left out. Capsules and spheres
-    suit it best: between boxes the closest points jump from corner to corner.
+    parent other than the world (links that meet at a joint), or on bodies fixed to each other
+    (``body_weldid``: no step moves them apart), are left out. Capsules and spheres suit it best:
+    between boxes the closest points jump from corner to corner.
+
+    Pairs by rule. ``pairs`` is ``"self"`` or a list of rules, each ``"self"`` or
+    ``(geoms_a, geoms_b)``; a group lists geom names, body names (a body stands for every geom of
+    its subtree: ``"torso"`` for the torso, arms and head) and ``{"group": k}`` (every geom of
+    MuJoCo geom group ``k``), or is one ``{"group": k}``: ``[("left_hand", "torso")]`` is wrong
+    (a group is a list), ``[(["left_hand"], ["torso"]), ({"group": 2}, {"group": 3})]`` is
+    right. ``"self"`` is every pair of the model's geoms but those of the world body itself (the
+    floor, the scenery: pair them by name), less the pairs above, and with ``filter_contacts``
+    only those MuJoCo would let collide, ``(contype_a & conaffinity_b) or
+    (contype_b & conaffinity_a)``. Pairs follow the rules' order, each pair once;
+    :attr:`geom_pairs` and :attr:`labels` list them.
 
     ``minimum_distance``, ``detection_distance`` and ``max_step`` may be changed between steps
     (a compiled plan is rebuilt); the rest is read-only.
 
     Args:
         model: The MuJoCo model.
-        pairs: ``[(geoms_a, geoms_b), ...]``, each group a list of geom names or body names (a
-            body stands for all its geoms; a geom's name wins where a body has the same name).
+        pairs: ``"self"`` or ``["self" | (geoms_a, geoms_b), ...]``, each group a list of geom
+            names, body names (a body stands for its subtree's geoms; a geom's name wins where a
+            body has the same name) and ``{"group": k}``, or one ``{"group": k}``.
         minimum_distance: The margin :math:`d_{min}` [m] to keep between the geoms of a pair.
         detection_distance: Distance [m] below which a pair gets rows, > ``minimum_distance``.
         gain: Fraction :math:`g \in (0, 1]` of the gap to the margin a step may close.
         max_step: :math:`s` [m], > 0: how far a near pair may move relative to each other in
             one step, per axis.
+        filter_contacts: Whether ``"self"`` keeps only the pairs whose contype and conaffinity
+            let them collide (pairs named by group are kept whatever their contype).
 
     Raises:
         InvalidFrame: if a name is neither a geom nor a body with geoms; it lists the valid ones.
-        InvalidParameter: if the groups make no pair, or a distance or gain is invalid.
+        InvalidParameter: if a rule is malformed, a geom group has no geom, the rules make no
+            pair, or a distance or gain is invalid.
     """
 
     scenario_type = "collision_avoidance"
     scenario_keys: ClassVar[Mapping[str, Any]] = {
-        "pairs": list,
+        "pairs": (str, list),
         "minimum_distance": float,
         "detection_distance": float,
         "gain": float,
         "max_step": float,
+        "filter_contacts": bool,
     }
 
     def __init__(
         self,
         model: mujoco.MjModel,
-        pairs: Sequence[tuple[GeomGroup, GeomGroup]],
+        pairs: str | Sequence[PairRule],
         minimum_distance: float = 0.005,
         detection_distance: float = 0.05,
         gain: float = 1.0,
         max_step: float = 0.005,
+        filter_contacts: bool = True,
     ) -> None:
         super().__init__(model)
         self._gain = validate_gain(gain)
@@ -132,7 +156,7 @@ class CollisionAvoidanceLimit(Limit):
                 f"detection_distance must be > 0 and > minimum_distance "
                 f"({self.minimum_distance}), got {self.detection_distance}"
             )
-        self._geom_pairs = tuple(_geom_pairs(model, pairs))
+        self._geom_pairs = tuple(_geom_pairs(model, pairs, filter_contacts))
         self._labels = tuple(
             f"{_geom_name(model, a)}–{_geom_name(model, b)}" for a, b in self.geom_pairs
         )
@@ -355,12 +379,29 @@ def _geom_name(model: mujoco.MjModel, geom: int) -> str:
     return model.geom(geom).name or f"geom {geom}"
 
 
+def _subtree_geoms(model: mujoco.MjModel, body: int) -> np.ndarray:
+    """Geom indices of a body and its descendants (a body's parent precedes it)."""
+    inside = np.zeros(model.nbody, dtype=bool)
+    inside[body] = True
+    for child in range(body + 1, model.nbody):
+        inside[child] |= inside[model.body_parentid[child]]
+    return np.flatnonzero(inside[model.geom_bodyid])
+
+
 def _group_geoms(model: mujoco.MjModel, group: Any, where: str) -> list[int]:
-    """Geom indices of a group of geom or body names."""
+    """Geom indices of a group of geom names, body names (their subtrees) and
+    ``{"group": k}``."""
+    if isinstance(group, Mapping):
+        group = [group]
     if isinstance(group, str) or not isinstance(group, Sequence):
-        raise InvalidParameter(f"{where} must be a list of geom or body names, got {group!r}")
-    geoms = []
+        raise InvalidParameter(
+            f'{where} must be a list of geom or body names or {{"group": k}}, got {group!r}'
+        )
+    geoms: list[int] = []
     for name in group:
+        if isinstance(name, Mapping):
+            geoms.extend(_numbered_group(model, name, where))
+            continue
         geom = (
             mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)
             if isinstance(name, str)
@@ -374,42 +415,86 @@ def _group_geoms(model: mujoco.MjModel, group: Any, where: str) -> list[int]:
             if isinstance(name, str)
             else -1
         )
-        if body >= 0 and model.body_geomnum[body] > 0:
-            start = model.body_geomadr[body]
-            geoms.extend(range(start, start + model.body_geomnum[body]))
+        subtree = _subtree_geoms(model, body) if body >= 0 else []
+        if len(subtree):
+            geoms.extend(int(g) for g in subtree)
             continue
         geom_names = (model.geom(g).name for g in range(model.ngeom))
-        body_names = (model.body(b).name for b in range(model.nbody) if model.body_geomnum[b])
+        body_names = (
+            model.body(b).name for b in range(model.nbody) if len(_subtree_geoms(model, b))
+        )
         valid = {n for n in itertools.chain(geom_names, body_names) if n}
         raise InvalidFrame(str(name), "geom or body", valid, kinds="geoms and bodies with geoms")
     return geoms
 
 
+def _numbered_group(model: mujoco.MjModel, rule: Mapping[str, Any], where: str) -> list[int]:
+    """Geom indices of MuJoCo geom group ``rule["group"]``."""
+    number = rule.get("group")
+    groups = sorted({int(g) for g in model.geom_group})
+    if set(rule) != {"group"} or isinstance(number, bool) or not isinstance(number, int):
+        raise InvalidParameter(f'{where}: a geom group is {{"group": k}}, got {dict(rule)!r}')
+    geoms = [int(g) for g in np.flatnonzero(model.geom_group == number)]
+    if not geoms:
+        raise InvalidParameter(f"{where}: no geom in group {number}; the model's groups: {groups}")
+    return geoms
+
+
+def _self_pairs(model: mujoco.MjModel, filter_contacts: bool) -> list[tuple[int, int]]:
+    """Every pair of geoms not on the world body, those MuJoCo would let collide with
+    ``filter_contacts``."""
+    robot = np.flatnonzero(model.geom_bodyid != 0)
+    contype, conaffinity = model.geom_contype, model.geom_conaffinity
+    return [
+        (int(a), int(b))
+        for a, b in itertools.combinations(robot, 2)
+        if not filter_contacts
+        or (contype[a] & conaffinity[b]) != 0
+        or (contype[b] & conaffinity[a]) != 0
+    ]
+
+
+def _separable(model: mujoco.MjModel, a: int, b: int) -> bool:
+    """Whether a pair of geoms may be kept apart: not on one body or bodies fixed together, nor on
+    a body and its parent other than the world."""
+    body_a, body_b = model.geom_bodyid[a], model.geom_bodyid[b]
+    adjacent = (body_b != 0 and model.body_parentid[body_a] == body_b) or (
+        body_a != 0 and model.body_parentid[body_b] == body_a
+    )
+    return model.body_weldid[body_a] != model.body_weldid[body_b] and not adjacent
+
+
+def _is_self(rule: Any) -> bool:
+    return isinstance(rule, str) and rule == "self"
+
+
 def _geom_pairs(
-    model: mujoco.MjModel, pairs: Sequence[tuple[GeomGroup, GeomGroup]]
+    model: mujoco.MjModel, pairs: str | Sequence[PairRule], filter_contacts: bool
 ) -> list[tuple[int, int]]:
-    """Every pair of geoms one from each group, once, less those on one body or a body and its
-    parent."""
-    if isinstance(pairs, str) or not isinstance(pairs, Sequence) or not pairs:
+    """The pairs of geoms the rules make, in order, each once, less those :func:`_separable`
+    rejects."""
+    rules = [pairs] if _is_self(pairs) else pairs
+    if isinstance(rules, str) or not isinstance(rules, Sequence) or not rules:
         raise InvalidParameter(
-            f"pairs must be a non-empty list of (geoms_a, geoms_b), got {pairs!r}"
+            f'pairs must be "self" or a non-empty list of "self" and (geoms_a, geoms_b), '
+            f"got {pairs!r}"
         )
     found: dict[tuple[int, int], None] = {}
-    for i, pair in enumerate(pairs):
-        if isinstance(pair, str) or not isinstance(pair, Sequence) or len(pair) != 2:
-            raise InvalidParameter(f"pairs[{i}] must be (geoms_a, geoms_b), got {pair!r}")
-        group_a = _group_geoms(model, pair[0], f"pairs[{i}][0]")
-        group_b = _group_geoms(model, pair[1], f"pairs[{i}][1]")
-        for a, b in itertools.product(group_a, group_b):
-            body_a, body_b = model.geom_bodyid[a], model.geom_bodyid[b]
-            adjacent = (body_b != 0 and model.body_parentid[body_a] == body_b) or (
-                body_a != 0 and model.body_parentid[body_b] == body_a
-            )
-            if body_a != body_b and not adjacent and (b, a) not in found:
+    for i, rule in enumerate(rules):
+        if _is_self(rule):
+            candidates: Any = _self_pairs(model, filter_contacts)
+        elif isinstance(rule, str) or not isinstance(rule, Sequence) or len(rule) != 2:
+            raise InvalidParameter(f'pairs[{i}] must be "self" or (geoms_a, geoms_b), got {rule!r}')
+        else:
+            group_a = _group_geoms(model, rule[0], f"pairs[{i}][0]")
+            group_b = _group_geoms(model, rule[1], f"pairs[{i}][1]")
+            candidates = itertools.product(group_a, group_b)
+        for a, b in candidates:
+            if _separable(model, a, b) and (b, a) not in found:
                 found[(a, b)] = None
     if not found:
         raise InvalidParameter(
-            "pairs make no pair of geoms to keep apart (geoms of one body, or of a body and its "
-            "parent, are left out)"
+            "pairs make no pair of geoms to keep apart (geoms of one body, of bodies fixed "
+            "together, or of a body and its parent, are left out)"
         )
     return list(found)
