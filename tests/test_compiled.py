@@ -1107,6 +1107,22 @@ def test_collision_avoidance_equals_the_reference(detection: float) -> None:
     assert plan is not None and plan.core.daqp_heap_allocations() == 0
 
 
+def test_self_collision_avoidance_equals_the_reference() -> None:
+    model = qpik.load_robot("humanoid")
+    config = qpik.Configuration(model)
+    hand = qpik.RelativePoseTask("left_hand", "site", "chest", "geom", 1.0, 0.0)
+    hand.set_target(np.eye(4))  # into the chest: the "self" pairs must hold it off
+    margin = qpik.CollisionAvoidanceLimit(model, "self", 0.02, 0.1)
+    limits = [qpik.JointPositionLimit(model), qpik.JointVelocityLimit(model), margin]
+    tasks = [hand, qpik.PostureTask(model, cost=1e-2)]
+    binding = 0
+    for _ in range(40):
+        result = assert_same_step(config, tasks, limits, conditioned=True)
+        binding += any(a.limit == margin.name for a in result.active)
+        config.integrate(result.dq)
+    assert binding >= 5, "the self pairs' rows bind"
+
+
 def test_collision_avoidance_against_a_plane_equals_the_reference() -> None:
     model = qpik.load_robot("humanoid")
     rng = np.random.default_rng(41)

@@ -549,3 +549,24 @@ def test_self_collision_pairs_on_the_humanoid(humanoid: mujoco.MjModel) -> None:
     named = {frozenset(label.split("–")) for label in limit.labels}
     assert not any("floor" in pair for pair in named)
     assert {"left_hand", "chest"} in named and {"chest", "left_upper_arm"} not in named
+
+
+def test_self_collision_keeps_the_arms_out_of_the_body(humanoid: mujoco.MjModel) -> None:
+    config = qpik.Configuration(humanoid)
+    hands = []
+    for side in ("left", "right"):
+        hand = qpik.RelativePoseTask(f"{side}_hand", "site", "chest", "geom", 1.0, 0.0)
+        hand.set_target(np.eye(4))  # both hands into the centre of the chest
+        hands.append(hand)
+    margin = qpik.CollisionAvoidanceLimit(humanoid, "self", 0.02, 0.1)
+    limits = [qpik.JointPositionLimit(humanoid), qpik.JointVelocityLimit(humanoid), margin]
+    tasks = [*feet_tasks(config), *hands, qpik.PostureTask(humanoid, cost=1e-2)]
+    closest = np.inf
+    for _ in range(100):
+        result = qpik.step(config, tasks, 0.01, limits)
+        assert margin.violation(config.q, result.dq, 0.01)["collision [m]"] <= 1e-3
+        config.integrate(result.dq)
+        closest = min(closest, float(margin.distances(config).min()))
+    assert closest >= 0.019
+    hand_to_chest = [margin.labels.index(f"chest–{side}_hand") for side in ("left", "right")]
+    assert max(margin.distances(config)[hand_to_chest]) < 0.03  # the hands came up to it

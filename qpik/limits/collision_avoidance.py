@@ -415,7 +415,7 @@ def _group_geoms(model: mujoco.MjModel, group: Any, where: str) -> list[int]:
             if isinstance(name, str)
             else -1
         )
-        subtree = _subtree_geoms(model, body) if body >= 0 else []
+        subtree = _subtree_geoms(model, body) if body >= 0 else np.zeros(0, dtype=int)
         if len(subtree):
             geoms.extend(int(g) for g in subtree)
             continue
