@@ -3,6 +3,8 @@ speed limits of free and ball joints."""
 
 from __future__ import annotations
 
+import pathlib
+
 import mujoco
 import numpy as np
 import pytest
@@ -570,3 +572,25 @@ def test_self_collision_keeps_the_arms_out_of_the_body(humanoid: mujoco.MjModel)
     assert closest >= 0.019
     hand_to_chest = [margin.labels.index(f"chest–{side}_hand") for side in ("left", "right")]
     assert max(margin.distances(config)[hand_to_chest]) < 0.03  # the hands came up to it
+
+
+def test_scenario_files_take_collision_pairs_by_rule(
+    humanoid: mujoco.MjModel, tmp_path: pathlib.Path
+) -> None:
+    from qpik.experiments.scenario import load_scenario
+
+    text = (TASKS / "humanoid_reach.toml").read_text()
+    old = next(line for line in text.splitlines() if line.startswith("pairs = "))
+    rules = 'pairs = ["self", [{group = 0}, ["head"]]]\nfilter_contacts = false'
+    path = tmp_path / "rules.toml"
+    path.write_text(text.replace(old, rules))
+    loaded = next(
+        limit
+        for limit in load_scenario(path).limits
+        if isinstance(limit, qpik.CollisionAvoidanceLimit)
+    )
+    direct = qpik.CollisionAvoidanceLimit(
+        humanoid, ["self", ({"group": 0}, ["head"])], filter_contacts=False
+    )
+    assert loaded.geom_pairs == direct.geom_pairs
+    assert "floor–head" in loaded.labels
