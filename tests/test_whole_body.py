@@ -594,3 +594,19 @@ def test_scenario_files_take_collision_pairs_by_rule(
     )
     assert loaded.geom_pairs == direct.geom_pairs
     assert "floor–head" in loaded.labels
+
+
+def test_collision_pairs_leave_out_bodies_fixed_together() -> None:
+    model = mujoco.MjModel.from_xml_string("""
+<mujoco><worldbody>
+  <body name="table"><geom name="top" type="box" size="0.5 0.5 0.02"/>
+    <body name="leg"><geom name="leg" type="box" size="0.02 0.02 0.3" pos="0 0 -0.3"/></body>
+  </body>
+  <body name="shelf" pos="1 0 0"><geom name="shelf" type="box" size="0.2 0.2 0.02"/></body>
+  <body name="arm" pos="0 0 1"><joint type="hinge"/>
+    <geom name="arm" type="sphere" size="0.05"/></body>
+</worldbody></mujoco>""")
+    limit = qpik.CollisionAvoidanceLimit(model, "self")
+    assert limit.labels == ("top–arm", "leg–arm", "shelf–arm")  # no step moves top from shelf
+    with pytest.raises(qpik.InvalidParameter, match="fixed together"):
+        qpik.CollisionAvoidanceLimit(model, [(["leg"], ["shelf"])])
