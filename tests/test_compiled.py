@@ -16,7 +16,7 @@ import mujoco
 import numpy as np
 import pytest
 from helpers import TASKS, scenario_run
-from test_equality import FOUR_BAR, TWO_ARMS, random_two_arms_q
+from test_equality import FOUR_BAR, HAND, TWO_ARMS, random_two_arms_q
 
 import qpik
 from qpik import compiled
@@ -1053,6 +1053,18 @@ def test_equality_constraints_equal_the_reference(names: list[str] | None) -> No
         assert result.problem.equality_sources == tuple(
             (limit.name, label) for label in limit.labels
         )
+
+
+def test_tendon_equalities_equal_the_reference() -> None:
+    model = mujoco.MjModel.from_xml_string(HAND)
+    rng = np.random.default_rng(53)
+    config = qpik.Configuration(model)
+    limit = qpik.EqualityConstraintLimit(model, gain=0.7)
+    for _ in range(6):
+        config.update(model.qpos0 + rng.normal(size=model.nq))
+        posture = qpik.PostureTask(model)
+        posture.set_target(model.qpos0 + rng.normal(size=model.nq))
+        assert_same_step(config, [posture], [limit])
 
 
 @pytest.mark.parametrize("gain", [1.0, 0.4])

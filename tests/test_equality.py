@@ -218,6 +218,45 @@ def test_urdf_mimic_joints_are_held(tmp_path: Path) -> None:
     np.testing.assert_allclose(config.q, [0.03, 0.03], atol=1e-9)
 
 
+HAND = """
+<mujoco>
+  <worldbody>
+    <body><joint name="p" axis="0 0 1" ref="0.2"/><geom size="0.05"/>
+      <body pos="0.1 0 0"><joint name="m" axis="0 0 1"/><geom size="0.05"/>
+        <body pos="0.1 0 0"><joint name="d" axis="0 0 1"/><geom size="0.05"/></body></body>
+    </body>
+    <body pos="1 0 0"><joint name="w" axis="0 1 0"/><geom size="0.05"/></body>
+  </worldbody>
+  <tendon>
+    <fixed name="flexor"><joint joint="m" coef="1"/><joint joint="d" coef="-0.7"/></fixed>
+    <fixed name="drive"><joint joint="p" coef="0.5"/><joint joint="w" coef="1.5"/></fixed>
+    <fixed name="lock"><joint joint="d" coef="2"/></fixed>
+  </tendon>
+  <equality>
+    <tendon name="couple" tendon1="flexor" tendon2="drive" polycoef="0.05 0.8 0.3 -0.2 0.1"/>
+    <tendon name="hold" tendon1="lock" polycoef="0.1 0 0 0 0"/>
+  </equality>
+</mujoco>
+"""
+
+
+def test_fixed_tendon_equalities_follow_mujoco() -> None:
+    """A tendon equality's residual is MuJoCo's efc_pos, its row the residual's derivative."""
+    model = mujoco.MjModel.from_xml_string(HAND)
+    limit = qpik.EqualityConstraintLimit(model)
+    assert limit.labels == ("tendon:couple[0]", "tendon:hold[0]")
+    rng = np.random.default_rng(3)
+    data = mujoco.MjData(model)
+    for _ in range(5):
+        config = qpik.Configuration(model, model.qpos0 + rng.normal(size=model.nq))
+        data.qpos[:] = config.q
+        mujoco.mj_fwdPosition(model, data)
+        np.testing.assert_allclose(limit.residual(config), data.efc_pos[: data.ne], atol=1e-12)
+        np.testing.assert_allclose(
+            limit.jacobian(config), data.efc_J.reshape(-1, model.nv)[: data.ne], atol=1e-12
+        )
+
+
 def test_unsupported_and_unknown_equalities_say_what_is_valid() -> None:
     model = mujoco.MjModel.from_xml_string(
         """<mujoco><worldbody>
@@ -228,10 +267,13 @@ def test_unsupported_and_unknown_equalities_say_what_is_valid() -> None:
         <equality><tendon name="rope" tendon1="t"/><joint name="pair" joint1="a" joint2="b"/>
         </equality></mujoco>"""
     )
-    with pytest.raises(qpik.InvalidParameter, match=r"'rope' is of type mjEQ_TENDON.*names="):
+    with pytest.raises(qpik.InvalidParameter, match=r"'rope' joins spatial tendon 't'.*names="):
         qpik.EqualityConstraintLimit(model)
-    with pytest.raises(qpik.InvalidParameter, match="named 'rope'; the model's are: 'pair'"):
+    with pytest.raises(qpik.InvalidParameter, match="spatial tendon 't'"):
         qpik.EqualityConstraintLimit(model, names=["rope"])
+    valid = "named 'cord'; the model's are: 'rope', 'pair'"
+    with pytest.raises(qpik.InvalidParameter, match=valid):
+        qpik.EqualityConstraintLimit(model, names=["cord"])
     assert qpik.EqualityConstraintLimit(model, names=["pair"]).labels == ("joint:pair[0]",)
     with pytest.raises(qpik.InvalidParameter, match="gain"):
         qpik.EqualityConstraintLimit(model, gain=0.0, names=["pair"])
@@ -239,3 +281,4 @@ def test_unsupported_and_unknown_equalities_say_what_is_valid() -> None:
     config = qpik.Configuration(mujoco.MjModel.from_xml_string(FOUR_BAR))
     assert none.equality(config, 0.01) is None
     assert none.violation(config.q, np.zeros(3), 0.01) == {"equality [m]": 0.0}
+

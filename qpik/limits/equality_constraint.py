@@ -1,4 +1,4 @@
-"""EqualityConstraintLimit: the model's connect, weld and joint equalities as hard rows."""
+"""EqualityConstraintLimit: the model's connect, weld, joint and tendon equalities as hard rows."""
 
 from __future__ import annotations
 
@@ -19,6 +19,7 @@ _TYPES = {
     int(mujoco.mjtEq.mjEQ_CONNECT): "connect",
     int(mujoco.mjtEq.mjEQ_WELD): "weld",
     int(mujoco.mjtEq.mjEQ_JOINT): "joint",
+    int(mujoco.mjtEq.mjEQ_TENDON): "tendon",
 }
 
 
@@ -55,7 +56,7 @@ class _Constraint(NamedTuple):
 
 @compiled_kernel("equality_constraint", example=Example(EXAMPLE_CHAIN, {"gain": 0.5}))
 class EqualityConstraintLimit(Limit):
-    r"""Hold the model's active ``connect``, ``weld`` and ``joint`` equalities exactly.
+    r"""Hold the model's active ``connect``, ``weld``, ``joint`` and ``tendon`` equalities exactly.
 
     Each equality has a residual :math:`r(q)`, zero when it holds, and rows
     :math:`J \Delta q = -g\, r` with :math:`r(q \oplus \Delta q) \approx r + J \Delta q`, so a
@@ -83,6 +84,10 @@ class EqualityConstraintLimit(Limit):
       or :math:`r = q_1 - q_{1,0} - c_0` without a joint 2. A URDF ``<mimic>`` joint is such an
       equality (MuJoCo's URDF reader makes one, ``polycoef = [offset, multiplier]``), so this
       limit holds mimic joints too.
+    * ``tendon`` (1 row): the same quartic on fixed tendons' lengths
+      :math:`L_i = \sum_w c_w q_w` from their lengths at ``qpos0`` (``tendon_length0``), with
+      :math:`J = J_{L_1} - (\sum_k k\, c_k (L_2 - L_{2,0})^{k-1}) J_{L_2}`. Spatial tendons
+      are refused.
 
     Rows are labelled ``"TYPE:NAME[i]"`` (NAME the equality's name, or its index).
 
@@ -93,9 +98,10 @@ class EqualityConstraintLimit(Limit):
             (``eq_active0``).
 
     Raises:
-        InvalidParameter: if the gain is not in (0, 1], a name is not a connect, weld or joint
-            equality of the model, or (by default) an active equality is of a type this limit
-            does not hold (tendon, flex): pass ``names`` to hold the others.
+        InvalidParameter: if the gain is not in (0, 1], a name is not a connect, weld, joint or
+            tendon equality of the model, a tendon equality joins a spatial tendon, or (by
+            default) an active equality is of a type this limit does not hold (flex): pass
+            ``names`` to hold the others.
     """
 
     scenario_type = "equality_constraint"
@@ -117,9 +123,12 @@ class EqualityConstraintLimit(Limit):
             if kind is None:
                 raise InvalidParameter(
                     f"equality {label!r} is of type {mujoco.mjtEq(model.eq_type[i]).name}, which "
-                    "EqualityConstraintLimit does not hold (only connect, weld and joint); pass "
+                    "EqualityConstraintLimit does not hold (only connect, weld, joint and "
+                    "tendon); pass "
                     "names=[...] with the equalities to hold"
                 )
+            if kind == "tendon":
+                _require_fixed_tendons(model, i, label)
             sites = int(model.eq_objtype[i]) == mujoco.mjtObj.mjOBJ_SITE
             rotation = kind == "weld" and float(model.eq_data[i, 10]) != 0.0
             constraints.append(_Constraint(i, kind, label, sites, rotation))
@@ -186,8 +195,8 @@ class EqualityConstraintLimit(Limit):
         for c in self.constraints:
             k = _size(c)
             block = matrix[row : row + k] if jacobian else None
-            if c.kind == "joint":
-                residual[row] = _joint(model, data, c.eq_id, block)
+            if c.kind in ("joint", "tendon"):
+                residual[row] = _coupling(model, data, c, block)
             else:
                 residual[row : row + k] = _frames(model, data, c, block)
             row += k
@@ -195,7 +204,8 @@ class EqualityConstraintLimit(Limit):
 
 
 def _size(constraint: _Constraint) -> int:
-    return {"connect": 3, "joint": 1}.get(constraint.kind, 6 if constraint.rotation else 3)
+    rows = 6 if constraint.rotation else 3
+    return {"connect": 3, "joint": 1, "tendon": 1}.get(constraint.kind, rows)
 
 
 def _equality_index(model: mujoco.MjModel, name: str) -> int:
@@ -211,28 +221,63 @@ def _equality_index(model: mujoco.MjModel, name: str) -> int:
             if int(model.eq_type[i]) in _TYPES and model.equality(i).name
         ]
         raise InvalidParameter(
-            f"no connect, weld or joint equality named {name!r}; the model's are: "
+            f"no connect, weld, joint or tendon equality named {name!r}; the model's are: "
             f"{', '.join(valid) or 'none'}"
         )
     return int(index)
 
 
-def _joint(
-    model: mujoco.MjModel, data: mujoco.MjData, index: int, block: np.ndarray | None
+def _require_fixed_tendons(model: mujoco.MjModel, index: int, label: str) -> None:
+    for tendon in (int(model.eq_obj1id[index]), int(model.eq_obj2id[index])):
+        if tendon < 0:
+            continue
+        start, count = int(model.tendon_adr[tendon]), int(model.tendon_num[tendon])
+        if any(
+            int(model.wrap_type[w]) != mujoco.mjtWrap.mjWRAP_JOINT
+            for w in range(start, start + count)
+        ):
+            raise InvalidParameter(
+                f"tendon equality {label!r} joins spatial tendon "
+                f"{model.tendon(tendon).name or tendon!r}; EqualityConstraintLimit holds only "
+                "fixed (joint) tendons: pass names=[...] with the equalities to hold"
+            )
+
+
+def _length(
+    model: mujoco.MjModel, data: mujoco.MjData, kind: str, index: int, row: np.ndarray | None
 ) -> float:
-    coefficients = model.eq_data[index, :5]
-    first, second = int(model.eq_obj1id[index]), int(model.eq_obj2id[index])
-    adr1 = int(model.jnt_qposadr[first])
-    residual = data.qpos[adr1] - model.qpos0[adr1] - coefficients[0]
-    if block is not None:
-        block[0, model.jnt_dofadr[first]] += 1.0
+    """Joint position or fixed tendon length from its reference, L = sum_w c_w q_w, and its
+    gradient added into ``row``."""
+    if kind == "joint":
+        adr = int(model.jnt_qposadr[index])
+        if row is not None:
+            row[model.jnt_dofadr[index]] += 1.0
+        return float(data.qpos[adr] - model.qpos0[adr])
+    start = int(model.tendon_adr[index])
+    length = 0.0
+    for w in range(start, start + int(model.tendon_num[index])):
+        joint, coefficient = int(model.wrap_objid[w]), float(model.wrap_prm[w])
+        length += coefficient * data.qpos[model.jnt_qposadr[joint]]
+        if row is not None:
+            row[model.jnt_dofadr[joint]] += coefficient
+    return length - float(model.tendon_length0[index])
+
+
+def _coupling(
+    model: mujoco.MjModel, data: mujoco.MjData, c: _Constraint, block: np.ndarray | None
+) -> float:
+    """Residual of a joint or tendon equality, x1 - poly(x2), and its Jacobian into ``block``."""
+    coefficients = model.eq_data[c.eq_id, :5]
+    first, second = int(model.eq_obj1id[c.eq_id]), int(model.eq_obj2id[c.eq_id])
+    row = None if block is None else block[0]
+    residual = _length(model, data, c.kind, first, row) - coefficients[0]
     if second >= 0:
-        adr2 = int(model.jnt_qposadr[second])
-        x = data.qpos[adr2] - model.qpos0[adr2]
+        gradient = None if block is None else np.zeros(model.nv)
+        x = _length(model, data, c.kind, second, gradient)
         c1, c2, c3, c4 = coefficients[1:]
         residual -= x * (c1 + x * (c2 + x * (c3 + x * c4)))
-        if block is not None:
-            block[0, model.jnt_dofadr[second]] -= c1 + x * (2 * c2 + x * (3 * c3 + x * 4 * c4))
+        if block is not None and gradient is not None:
+            block[0] -= (c1 + x * (2 * c2 + x * (3 * c3 + x * 4 * c4))) * gradient
     return float(residual)
 
 

@@ -3,7 +3,8 @@
 //   connect: r = p₁ − p₂, p_i = x_i + R_i a_i (or the sites), J = J_p(b₁, p₁) − J_p(b₂, p₂);
 //   weld: p₁ = x₁ + R₁ c, p₂ = x₂ + R₂ a, then φ = log(R₂ᵀ R₁ R_rel),
 //         J_φ = J_l⁻¹(φ) R₂ᵀ (J_ω(b₁) − J_ω(b₂));
-//   joint: r = (q₁ − q₁₀) − Σ_k c_k (q₂ − q₂₀)^k, J = e₁ᵀ − (Σ_k k c_k (q₂ − q₂₀)^(k−1)) e₂ᵀ.
+//   joint: r = (q₁ − q₁₀) − Σ_k c_k (q₂ − q₂₀)^k, J = e₁ᵀ − (Σ_k k c_k (q₂ − q₂₀)^(k−1)) e₂ᵀ;
+//   tendon: the same on fixed tendons' lengths L = Σ_w c_w q_w from tendon_length0.
 #include "core.h"
 
 namespace qpik {
@@ -29,8 +30,8 @@ class EqualityConstraintLimit final : public LimitKernel {
     const int nv = state.model->nv;
     mju_zero(matrix, rows_ * nv);
     for (const Equation& e : equations_) {
-      if (e.kind == mjEQ_JOINT) {
-        joint(state, e, matrix, vector);
+      if (e.kind == mjEQ_JOINT || e.kind == mjEQ_TENDON) {
+        coupling(state, e, matrix, vector);
       } else {
         frames(state, e, matrix, vector);
       }
@@ -42,21 +43,36 @@ class EqualityConstraintLimit final : public LimitKernel {
 
  private:
   static int size(const Equation& e) {
-    return e.kind == mjEQ_JOINT ? 1 : e.kind == mjEQ_WELD && e.rotation ? 6 : 3;
+    return e.kind == mjEQ_JOINT || e.kind == mjEQ_TENDON ? 1 : e.kind == mjEQ_WELD && e.rotation ? 6 : 3;
   }
 
-  static void joint(const State& state, const Equation& e, double* row, double* residual) {
+  // Joint position or fixed tendon length from its reference, its gradient added into row.
+  static double length(const mjModel* m, const mjData* d, int kind, int id, double* row) {
+    if (kind == mjEQ_JOINT) {
+      row[m->jnt_dofadr[id]] += 1.0;
+      return d->qpos[m->jnt_qposadr[id]] - m->qpos0[m->jnt_qposadr[id]];
+    }
+    double value = 0;
+    for (int w = m->tendon_adr[id]; w < m->tendon_adr[id] + m->tendon_num[id]; ++w) {
+      const int joint = m->wrap_objid[w];
+      value += m->wrap_prm[w] * d->qpos[m->jnt_qposadr[joint]];
+      row[m->jnt_dofadr[joint]] += m->wrap_prm[w];
+    }
+    return value - m->tendon_length0[id];
+  }
+
+  void coupling(const State& state, const Equation& e, double* row, double* residual) {
     const mjModel* m = state.model;
     const double* c = m->eq_data + mjNEQDATA * e.id;
     const int first = m->eq_obj1id[e.id], second = m->eq_obj2id[e.id];
-    const int adr1 = m->jnt_qposadr[first];
-    double r = state.data->qpos[adr1] - m->qpos0[adr1] - c[0];
-    row[m->jnt_dofadr[first]] += 1.0;
+    double r = length(m, state.data, e.kind, first, row) - c[0];
     if (second >= 0) {
-      const int adr2 = m->jnt_qposadr[second];
-      const double x = state.data->qpos[adr2] - m->qpos0[adr2];
+      double* gradient = jacobians_.data();
+      mju_zero(gradient, m->nv);
+      const double x = length(m, state.data, e.kind, second, gradient);
       r -= x * (c[1] + x * (c[2] + x * (c[3] + x * c[4])));
-      row[m->jnt_dofadr[second]] -= c[1] + x * (2 * c[2] + x * (3 * c[3] + x * 4 * c[4]));
+      const double slope = c[1] + x * (2 * c[2] + x * (3 * c[3] + x * 4 * c[4]));
+      for (int i = 0; i < m->nv; ++i) row[i] -= slope * gradient[i];
     }
     *residual = r;
   }
