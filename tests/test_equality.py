@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import qpik
+from qpik.step import step_options, step_with
 
 FOUR_BAR = """
 <mujoco>
@@ -282,3 +283,56 @@ def test_unsupported_and_unknown_equalities_say_what_is_valid() -> None:
     assert none.equality(config, 0.01) is None
     assert none.violation(config.q, np.zeros(3), 0.01) == {"equality [m]": 0.0}
 
+
+MIMIC = """
+<mujoco>
+  <worldbody>
+    <body><joint name="lead" axis="0 0 1"/><geom size="0.05"/>
+      <body pos="0.1 0 0"><joint name="twin" axis="0 0 1"/><geom size="0.05"/></body></body>
+  </worldbody>
+  <equality><joint name="mimic" joint1="twin" joint2="lead" polycoef="0 1 0 0 0"/></equality>
+</mujoco>
+"""
+
+
+GRIP = (
+    TWO_ARMS.split("<equality>")[0].replace("<freejoint/>", "")
+    + """<equality>
+    <weld name="grip" body1="h1" body2="h2"/></equality></mujoco>"""
+)
+"""TWO_ARMS' hands, on a fixed base, welded as they are at qpos0."""
+
+
+@pytest.mark.parametrize(
+    ("xml", "velocity"),
+    [(MIMIC, 1.0), (GRIP, 2.0)],  # a URDF-style mimic, a weld, each broken by 0.1 rad
+)
+def test_a_broken_start_is_corrected_within_the_speed_limits(xml: str, velocity: float) -> None:
+    """One step cannot remove the residual at this speed (the QP with the full correction has no
+    solution); each step relaxes the rows, and the residual falls every step to zero."""
+    model = mujoco.MjModel.from_xml_string(xml)
+    q = model.qpos0.copy()
+    q[model.jnt_qposadr[model.joint("twin" if xml is MIMIC else "b1").id]] += 0.1
+    config = qpik.Configuration(model, q)
+    equality = qpik.EqualityConstraintLimit(model)
+    speed = qpik.JointVelocityLimit(model, velocity)
+    posture = qpik.PostureTask(model)
+    posture.set_target(config.q)
+    dt, residuals = 0.01, [np.max(np.abs(equality.residual(config)))]
+    for _ in range(300):
+        limits: list[qpik.Limit] = [equality, speed]
+        found = qpik.step(config, [posture], dt, limits)
+        options = step_options(dt, 1e-2, "qp", "daqp", None)
+        reference = step_with(config, [posture], limits, options)
+        np.testing.assert_allclose(found.dq, reference.dq, rtol=0, atol=1e-12)
+        assert found.status == reference.status
+        if len(residuals) == 1:
+            assert found.status.startswith("optimal, equalities relaxed to alpha=")
+        assert np.all(np.abs(found.dq) <= velocity * dt * (1 + 1e-9) + 1e-12)
+        config.integrate(found.dq)
+        residuals.append(np.max(np.abs(equality.residual(config))))
+    assert residuals[0] > 0.02
+    falling = np.diff(residuals)
+    moving = np.array(residuals[:-1]) > 1e-9
+    assert np.all(falling[moving] < 0), residuals
+    assert residuals[-1] < 1e-9

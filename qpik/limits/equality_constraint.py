@@ -89,7 +89,10 @@ class EqualityConstraintLimit(Limit):
       :math:`J = J_{L_1} - (\sum_k k\, c_k (L_2 - L_{2,0})^{k-1}) J_{L_2}`. Spatial tendons
       are refused.
 
-    Rows are labelled ``"TYPE:NAME[i]"`` (NAME the equality's name, or its index).
+    Rows are labelled ``"TYPE:NAME[i]"`` (NAME the equality's name, or its index). A start
+    that breaks an equality by more than the other limits (speeds) let one step remove is
+    corrected over several steps, each removing the largest fraction of :math:`-g\, r` it can
+    (to within 2**-12): the "qp" method relaxes the rows, and the step's status says so.
 
     Args:
         model: The MuJoCo model.
