@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import qpik
+from qpik.step import step_options, step_with
 
 FOUR_BAR = """
 <mujoco>
@@ -218,6 +219,45 @@ def test_urdf_mimic_joints_are_held(tmp_path: Path) -> None:
     np.testing.assert_allclose(config.q, [0.03, 0.03], atol=1e-9)
 
 
+HAND = """
+<mujoco>
+  <worldbody>
+    <body><joint name="p" axis="0 0 1" ref="0.2"/><geom size="0.05"/>
+      <body pos="0.1 0 0"><joint name="m" axis="0 0 1"/><geom size="0.05"/>
+        <body pos="0.1 0 0"><joint name="d" axis="0 0 1"/><geom size="0.05"/></body></body>
+    </body>
+    <body pos="1 0 0"><joint name="w" axis="0 1 0"/><geom size="0.05"/></body>
+  </worldbody>
+  <tendon>
+    <fixed name="flexor"><joint joint="m" coef="1"/><joint joint="d" coef="-0.7"/></fixed>
+    <fixed name="drive"><joint joint="p" coef="0.5"/><joint joint="w" coef="1.5"/></fixed>
+    <fixed name="lock"><joint joint="d" coef="2"/></fixed>
+  </tendon>
+  <equality>
+    <tendon name="couple" tendon1="flexor" tendon2="drive" polycoef="0.05 0.8 0.3 -0.2 0.1"/>
+    <tendon name="hold" tendon1="lock" polycoef="0.1 0 0 0 0"/>
+  </equality>
+</mujoco>
+"""
+
+
+def test_fixed_tendon_equalities_follow_mujoco() -> None:
+    """A tendon equality's residual is MuJoCo's efc_pos, its row the residual's derivative."""
+    model = mujoco.MjModel.from_xml_string(HAND)
+    limit = qpik.EqualityConstraintLimit(model)
+    assert limit.labels == ("tendon:couple[0]", "tendon:hold[0]")
+    rng = np.random.default_rng(3)
+    data = mujoco.MjData(model)
+    for _ in range(5):
+        config = qpik.Configuration(model, model.qpos0 + rng.normal(size=model.nq))
+        data.qpos[:] = config.q
+        mujoco.mj_fwdPosition(model, data)
+        np.testing.assert_allclose(limit.residual(config), data.efc_pos[: data.ne], atol=1e-12)
+        np.testing.assert_allclose(
+            limit.jacobian(config), data.efc_J.reshape(-1, model.nv)[: data.ne], atol=1e-12
+        )
+
+
 def test_unsupported_and_unknown_equalities_say_what_is_valid() -> None:
     model = mujoco.MjModel.from_xml_string(
         """<mujoco><worldbody>
@@ -228,10 +268,13 @@ def test_unsupported_and_unknown_equalities_say_what_is_valid() -> None:
         <equality><tendon name="rope" tendon1="t"/><joint name="pair" joint1="a" joint2="b"/>
         </equality></mujoco>"""
     )
-    with pytest.raises(qpik.InvalidParameter, match=r"'rope' is of type mjEQ_TENDON.*names="):
+    with pytest.raises(qpik.InvalidParameter, match=r"'rope' joins spatial tendon 't'.*names="):
         qpik.EqualityConstraintLimit(model)
-    with pytest.raises(qpik.InvalidParameter, match="named 'rope'; the model's are: 'pair'"):
+    with pytest.raises(qpik.InvalidParameter, match="spatial tendon 't'"):
         qpik.EqualityConstraintLimit(model, names=["rope"])
+    valid = "named 'cord'; the model's are: 'rope', 'pair'"
+    with pytest.raises(qpik.InvalidParameter, match=valid):
+        qpik.EqualityConstraintLimit(model, names=["cord"])
     assert qpik.EqualityConstraintLimit(model, names=["pair"]).labels == ("joint:pair[0]",)
     with pytest.raises(qpik.InvalidParameter, match="gain"):
         qpik.EqualityConstraintLimit(model, gain=0.0, names=["pair"])
@@ -239,3 +282,57 @@ def test_unsupported_and_unknown_equalities_say_what_is_valid() -> None:
     config = qpik.Configuration(mujoco.MjModel.from_xml_string(FOUR_BAR))
     assert none.equality(config, 0.01) is None
     assert none.violation(config.q, np.zeros(3), 0.01) == {"equality [m]": 0.0}
+
+
+MIMIC = """
+<mujoco>
+  <worldbody>
+    <body><joint name="lead" axis="0 0 1"/><geom size="0.05"/>
+      <body pos="0.1 0 0"><joint name="twin" axis="0 0 1"/><geom size="0.05"/></body></body>
+  </worldbody>
+  <equality><joint name="mimic" joint1="twin" joint2="lead" polycoef="0 1 0 0 0"/></equality>
+</mujoco>
+"""
+
+
+GRIP = (
+    TWO_ARMS.split("<equality>")[0].replace("<freejoint/>", "")
+    + """<equality>
+    <weld name="grip" body1="h1" body2="h2"/></equality></mujoco>"""
+)
+"""TWO_ARMS' hands, on a fixed base, welded as they are at qpos0."""
+
+
+@pytest.mark.parametrize(
+    ("xml", "velocity"),
+    [(MIMIC, 1.0), (GRIP, 2.0)],  # a URDF-style mimic, a weld, each broken by 0.1 rad
+)
+def test_a_broken_start_is_corrected_within_the_speed_limits(xml: str, velocity: float) -> None:
+    """One step cannot remove the residual at this speed (the QP with the full correction has no
+    solution); each step relaxes the rows, and the residual falls every step to zero."""
+    model = mujoco.MjModel.from_xml_string(xml)
+    q = model.qpos0.copy()
+    q[model.jnt_qposadr[model.joint("twin" if xml is MIMIC else "b1").id]] += 0.1
+    config = qpik.Configuration(model, q)
+    equality = qpik.EqualityConstraintLimit(model)
+    speed = qpik.JointVelocityLimit(model, velocity)
+    posture = qpik.PostureTask(model)
+    posture.set_target(config.q)
+    dt, residuals = 0.01, [np.max(np.abs(equality.residual(config)))]
+    for _ in range(300):
+        limits: list[qpik.Limit] = [equality, speed]
+        found = qpik.step(config, [posture], dt, limits)
+        options = step_options(dt, 1e-2, "qp", "daqp", None)
+        reference = step_with(config, [posture], limits, options)
+        np.testing.assert_allclose(found.dq, reference.dq, rtol=0, atol=1e-12)
+        assert found.status == reference.status
+        if len(residuals) == 1:
+            assert found.status.startswith("optimal, equalities relaxed to alpha=")
+        assert np.all(np.abs(found.dq) <= velocity * dt * (1 + 1e-9) + 1e-12)
+        config.integrate(found.dq)
+        residuals.append(np.max(np.abs(equality.residual(config))))
+    assert residuals[0] > 0.02
+    falling = np.diff(residuals)
+    moving = np.array(residuals[:-1]) > 1e-9
+    assert np.all(falling[moving] < 0), residuals
+    assert residuals[-1] < 1e-9
