@@ -30,6 +30,7 @@ from .experiments.compare import RunSummary as RunSummary
 from .experiments.compare import compare as compare
 from .limits.acceleration import AccelerationLimit as AccelerationLimit
 from .limits.collision_avoidance import CollisionAvoidanceLimit as CollisionAvoidanceLimit
+from .limits.com_polygon import ComPolygonLimit as ComPolygonLimit
 from .limits.cone import ConeLimit as ConeLimit
 from .limits.diff_drive import BaseVelocity as BaseVelocity
 from .limits.diff_drive import DiffDriveBase as DiffDriveBase
