@@ -7,6 +7,7 @@ from typing import Any, ClassVar, NamedTuple, cast
 
 import mujoco
 import numpy as np
+import numpy.typing as npt
 
 from .._util.readonly import ReadOnlyState
 from .._util.schema import ScenarioSchema, construct
@@ -49,14 +50,21 @@ class Inequality(NamedTuple):
     Attributes:
         matrix: :math:`M` ``(k, nv)``.
         vector: :math:`v` ``(k,)``, each >= 0 so that :math:`\Delta q = 0` is always allowed,
-            unless the limit means the step to undo a violation (a collision pair below its
-            margin asks to separate again).
+            or on a restoring row down to :math:`-r`: the step that undoes a violation (a
+            collision pair below its margin asks to separate again).
         labels: A name per row for the binding-limit report, or None for ``"0"``, ``"1"``, ...
+        restoring: :math:`r \ge 0`, a number or one per row ``(k,)``: how far below 0 a row's
+            vector may go, so that a custom barrier can push back once violated (the restoring
+            row of :class:`qpik.CollisionAvoidanceLimit`); None (the default) for none, every
+            :math:`v \ge 0`. A restoring row asks for motion, so with others it can make the
+            step infeasible (:class:`qpik.NoSolutionFound`): keep :math:`r` to what one step can
+            give back.
     """
 
     matrix: np.ndarray
     vector: np.ndarray
     labels: tuple[str, ...] | None = None
+    restoring: npt.ArrayLike | None = None
 
 
 class Limit(ReadOnlyState, ScenarioSchema):

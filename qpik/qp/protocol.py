@@ -10,7 +10,7 @@ from typing import TypeVar
 
 import numpy as np
 
-from ..exceptions import InvalidShape, NonFiniteValue
+from ..exceptions import InvalidParameter, InvalidShape, NonFiniteValue
 from ..limits.limit import Bounds, Equality, Inequality
 from ..tasks.task import Residual
 
@@ -84,7 +84,8 @@ def checked_bounds(
 def checked_rows(name: str, rows: object, nv: int, kind: type[_Rows]) -> _Rows | None:
     """``rows`` if None or a ``kind`` (:class:`Equality` or :class:`Inequality`) with a finite
     matrix ``(k, nv)``, a finite vector ``(k,)`` (each >= 0 for inequality rows, so that no
-    motion stays allowed) and ``k`` labels if any; else a :class:`QpikError` naming the limit."""
+    motion stays allowed, or >= ``-restoring`` where the rows declare it) and ``k`` labels if
+    any; else a :class:`QpikError` naming the limit."""
     if rows is None:
         return None
     label = kind.__name__.lower()
@@ -101,11 +102,15 @@ def checked_rows(name: str, rows: object, nv: int, kind: type[_Rows]) -> _Rows |
             f"labels), got shapes {matrix.shape} and {vector.shape}"
         )
     _finite(name, f"{label} rows", matrix, vector)
-    if kind is Inequality and (vector < 0.0).any():
+    if not isinstance(rows, Inequality):
+        return kind(matrix, vector, labels)
+    restoring = _restoring(name, rows.restoring, count)
+    if (vector < -restoring).any():
         raise NonFiniteValue(
-            f"limit {name}'s inequality vector must be >= 0 (no motion allowed), got {vector}"
+            f"limit {name}'s inequality vector must be >= 0 (no motion allowed), or >= "
+            f"-restoring {-restoring} on restoring rows, got {vector}"
         )
-    return kind(matrix, vector, labels)
+    return kind(matrix, vector, labels, None if rows.restoring is None else restoring)
 
 
 _TRUSTED: dict[type, bool] = {}
@@ -117,6 +122,22 @@ def _array(name: str, value: object) -> np.ndarray:
         return np.asarray(value, dtype=float)
     except (TypeError, ValueError) as error:
         raise InvalidShape(f"{name} returned a non-numeric array: {value!r}") from error
+
+
+def _restoring(name: str, restoring: object, count: int) -> np.ndarray:
+    """An inequality's ``restoring`` as ``(count,)``, each finite and >= 0 (0 for None)."""
+    if restoring is None:
+        return np.zeros(count)
+    values = _array(name, restoring)
+    if values.shape not in ((), (count,)):
+        raise InvalidShape(
+            f"limit {name}'s restoring must be a number or one per row ({count},), got shape "
+            f"{values.shape}"
+        )
+    _finite(name, "restoring", values)
+    if (values < 0.0).any():
+        raise InvalidParameter(f"limit {name}'s restoring must be >= 0, got {values}")
+    return np.broadcast_to(values, (count,)).copy()
 
 
 def _finite(name: str, what: str, *arrays: np.ndarray) -> None:
