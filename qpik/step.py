@@ -13,12 +13,12 @@ from ._util.compatibility import check_same_model
 from ._util.validate import SMALLEST_DT, positive
 from .compiled import CompiledStep, compiled_step
 from .configuration import Configuration
-from .exceptions import InvalidParameter
+from .exceptions import InvalidParameter, NoSolutionFound
 from .limits.limit import Limit
 from .qp.backends import check_solver
 from .qp.damping import AdaptiveDamping, resolve_damping
 from .qp.methods import METHODS
-from .qp.problem import Problem, build_problem
+from .qp.problem import Problem, build_problem, relaxed
 from .qp.types import Solution, StepOptions, StepRecord
 from .tasks.task import Task
 
@@ -75,6 +75,10 @@ class StepResult:
         task_errors: Each task's unweighted error before the step, in the order given.
         limits_ignored: True for the unconstrained methods, which never see the limits.
         model: The model stepped.
+        relaxed: The (limit name, row label) of each restoring row
+            (:attr:`qpik.Inequality.restoring`) relaxed to "no further out" (its vector set to
+            0) because with it the QP had no solution; empty when none was. The
+            :attr:`problem` and the binding report (:attr:`active`) are then the relaxed QP's.
 
     The assembled :attr:`problem` and the method's :attr:`solution` come from the step's
     ``computed`` record: the Python path's, or the compiled core's, which builds them on first
@@ -90,6 +94,7 @@ class StepResult:
     limits_ignored: bool
     model: mujoco.MjModel
     computed: Computed = field(repr=False)
+    relaxed: tuple[tuple[str, str], ...] = ()
     _active: tuple[ActiveLimit, ...] | None = field(default=None, init=False, repr=False)
 
     @property
@@ -225,7 +230,15 @@ def step_with(
     check_same_model(config.model, tasks, limits)
     problem, errors = build_problem(config, tasks, limits, options.dt, options.damping)
     method = METHODS[options.method]
-    solution = method.solve(problem, options)
+    relaxed_rows: tuple[tuple[str, str], ...] = ()
+    try:
+        solution = method.solve(problem, options)
+    except NoSolutionFound:
+        relaxation = relaxed(problem) if method.sees_limits else None
+        if relaxation is None:
+            raise
+        problem, relaxed_rows = relaxation
+        solution = method.solve(problem, options)
     return StepResult(
         dq=solution.dq,
         dt=options.dt,
@@ -236,6 +249,7 @@ def step_with(
         limits_ignored=not method.sees_limits,
         model=config.model,
         computed=StepRecord(problem, solution),
+        relaxed=relaxed_rows,
     )
 
 

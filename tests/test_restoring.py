@@ -69,3 +69,20 @@ def test_a_bad_restoring_is_refused(restoring: object, error: type) -> None:
     config, _, tasks = panda_below(0.0)
     with pytest.raises(error, match="restoring"):
         qpik.step(config, tasks, 0.01, [Bad()])
+
+
+def test_an_infeasible_restoring_row_relaxes_to_no_further_out_and_says_so() -> None:
+    config, height, tasks = panda_below(0.03)
+    barrier = AbovePlane(config.model, "ee", height, back=0.005)
+    slow = qpik.JointVelocityLimit(config.model, 1e-3)  # 1e-5 rad a step: 5 mm is out of reach
+    z = config.frame_pose("ee")[2, 3]
+    result = qpik.step(config, tasks, 0.01, [slow, barrier])
+    assert result.relaxed == (("AbovePlane", "plane"),)
+    assert result.problem.inequality is not None
+    assert result.problem.inequality.vector[0] == 0.0
+    row = barrier.inequality(config, 0.01).matrix
+    assert float((row @ result.dq)[0]) <= 1e-12  # no further out
+    config.integrate(result.dq)
+    assert config.frame_pose("ee")[2, 3] >= z - 1e-9
+    fine = qpik.step(config, tasks, 0.01, [qpik.JointVelocityLimit(config.model), barrier])
+    assert fine.relaxed == ()

@@ -56,9 +56,9 @@ class Inequality(NamedTuple):
         restoring: :math:`r \ge 0`, a number or one per row ``(k,)``: how far below 0 a row's
             vector may go, so that a custom barrier can push back once violated (the restoring
             row of :class:`qpik.CollisionAvoidanceLimit`); None (the default) for none, every
-            :math:`v \ge 0`. A restoring row asks for motion, so with others it can make the
-            step infeasible (:class:`qpik.NoSolutionFound`): keep :math:`r` to what one step can
-            give back.
+            :math:`v \ge 0`. Where a custom limit's restoring rows make the QP infeasible, the
+            step relaxes those that ask for motion to :math:`v = 0` ("no further out") and
+            lists them in :attr:`qpik.StepResult.relaxed`.
     """
 
     matrix: np.ndarray

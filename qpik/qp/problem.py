@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -154,6 +155,9 @@ def build_problem(
             bounds[index] = box
     stacked_equality, equality_sources = _stack(equalities, Equality)
     stacked_inequality, inequality_sources = _stack(inequalities, Inequality)
+    restoring = _restoring(inequalities)
+    if stacked_inequality is not None and restoring is not None:
+        stacked_inequality = stacked_inequality._replace(restoring=restoring)
     problem = Problem(
         jacobian,
         target,
@@ -273,6 +277,35 @@ def _stack(
     matrix = np.concatenate([block.matrix for block, _ in blocks])
     vector = np.concatenate([block.vector for block, _ in blocks])
     return kind(matrix, vector), sources
+
+
+def _restoring(blocks: Sequence[tuple[Inequality, str]]) -> np.ndarray | None:
+    """The stacked rows' :attr:`Inequality.restoring` (0 on rows without), or None if no block
+    declares any; each declared one is ``(k,)`` (:func:`qpik.qp.protocol.checked_rows`)."""
+    if all(block.restoring is None for block, _ in blocks):
+        return None
+    return np.concatenate(
+        [
+            np.zeros(len(block.vector)) if block.restoring is None else np.asarray(block.restoring)
+            for block, _ in blocks
+        ]
+    )
+
+
+def relaxed(problem: Problem) -> tuple[Problem, tuple[tuple[str, str], ...]] | None:
+    r"""``problem`` with its restoring rows that ask for motion (:attr:`Inequality.restoring`,
+    a vector below 0) relaxed to "no further out", :math:`v = 0`, which :math:`\Delta q = 0`
+    satisfies, and the (limit name, row label) of each; None when it has no such row."""
+    rows = problem.inequality
+    if rows is None or rows.restoring is None:
+        return None
+    relax = (np.asarray(rows.restoring) > 0.0) & (rows.vector < 0.0)
+    if not relax.any():
+        return None
+    vector = np.where(relax, 0.0, rows.vector)
+    sources = tuple(s for s, r in zip(problem.inequality_sources, relax, strict=True) if r)
+    inequality = Inequality(rows.matrix, vector, None, rows.restoring)
+    return dataclasses.replace(problem, inequality=inequality), sources
 
 
 _Rows = TypeVar("_Rows", Equality, Inequality)
