@@ -114,6 +114,7 @@ def test_the_top_level_is_short() -> None:
 
 
 def test_a_compiled_step_does_not_import_qpsolvers() -> None:
+    """Nor scipy.optimize (0.4 s), which only a ComPolygonLimit's construction needs."""
     script = """
 import sys
 import qpik
@@ -123,7 +124,8 @@ task = qpik.PoseTask("ee", "site")
 task.set_target(config.frame_pose("ee", "site"))
 result = qpik.step(config, [task], dt=0.01, limits=[qpik.JointPositionLimit(model)])
 assert qpik.compiled.AVAILABLE
-loaded = sorted(name for name in sys.modules if name.split(".")[0] in ("qpsolvers", "proxsuite"))
+heavy = ("qpsolvers", "proxsuite", "scipy.optimize")
+loaded = sorted(name for name in heavy if name in sys.modules)
 print(loaded)
 """
     run = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)

@@ -8,8 +8,6 @@ from typing import Any, ClassVar
 import mujoco
 import numpy as np
 import numpy.typing as npt
-from scipy.optimize import linprog
-from scipy.spatial import ConvexHull, QhullError
 
 from .._util.readonly import read_only
 from .._util.validate import finite_array, positive
@@ -96,6 +94,9 @@ class ComPolygonLimit(Limit):
             points = _foot_points(model, tuple(feet), kind)
         else:
             raise InvalidParameter(f"give polygon (m, 2) or feet (frame names), got {feet!r}")
+        from scipy.optimize import linprog  # here, not at import: scipy.optimize costs ~0.4 s
+        from scipy.spatial import ConvexHull, QhullError
+
         try:
             hull = ConvexHull(points)
         except (QhullError, ValueError) as error:
