@@ -14,7 +14,7 @@ from .._util.validate import positive, scalar
 from ..configuration import Configuration, quiet_configuration
 from ..exceptions import InvalidFrame, InvalidParameter
 from ..kernels import Example, KernelValue, RowLabels, compiled_kernel
-from .limit import Inequality, Limit
+from .limit import Inequality, Limit, integrated
 
 GeomGroup = Sequence[str | Mapping[str, int]] | Mapping[str, int]
 """Geom names, body names standing for all geoms of the body's subtree, and ``{"group": k}``
@@ -266,8 +266,7 @@ class CollisionAvoidanceLimit(Limit):
     def violation(self, q: np.ndarray, dq: np.ndarray, dt: float) -> dict[str, float]:
         r"""``collision [m]``: how far the closest pair lies below ``minimum_distance`` at the
         configuration after the step, :math:`q \oplus \Delta q` (0 when every pair keeps it)."""
-        after = np.array(q, dtype=float)
-        mujoco.mj_integratePos(self.model, after, np.asarray(dq, dtype=float), 1.0)
+        after = integrated(self.model, q, dq)
         closest = float(self.distances(quiet_configuration(self.model, after)).min())
         return {"collision [m]": max(0.0, self.minimum_distance - closest)}
 

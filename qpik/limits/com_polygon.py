@@ -15,7 +15,7 @@ from .._util.validate import gain as validate_gain
 from ..configuration import Configuration, FrameKind, quiet_configuration
 from ..exceptions import InvalidParameter
 from ..kernels import Example, KernelValue, RowLabels, compiled_kernel
-from .limit import Inequality, Limit
+from .limit import Inequality, Limit, integrated
 
 
 @compiled_kernel(
@@ -173,8 +173,7 @@ class ComPolygonLimit(Limit):
     def violation(self, q: np.ndarray, dq: np.ndarray, dt: float) -> dict[str, float]:
         r"""``com polygon [m]``: :meth:`outside` at the configuration after the step,
         :math:`q \oplus \Delta q`, or 0 inside."""
-        after = np.array(q, dtype=float)
-        mujoco.mj_integratePos(self.model, after, np.asarray(dq, dtype=float), 1.0)
+        after = integrated(self.model, q, dq)
         return {"com polygon [m]": max(0.0, self.outside(quiet_configuration(self.model, after)))}
 
 

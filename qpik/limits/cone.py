@@ -17,7 +17,7 @@ from ..configuration import OBJECT_TYPES, Configuration, FrameKind, frame_id, qu
 from ..exceptions import InvalidParameter
 from ..kernels import Example, KernelValue, RowLabels, compiled_kernel
 from ..tasks.axis_align import axis_angle
-from .limit import Inequality, Limit
+from .limit import Inequality, Limit, integrated
 
 
 @compiled_kernel(
@@ -174,8 +174,7 @@ class ConeLimit(Limit):
     def violation(self, q: np.ndarray, dq: np.ndarray, dt: float) -> dict[str, float]:
         r"""``cone [rad]``: how far the angle exceeds ``max_angle`` at the configuration after
         the step, :math:`q \oplus \Delta q` (0 inside the cone)."""
-        after = np.array(q, dtype=float)
-        mujoco.mj_integratePos(self.model, after, np.asarray(dq, dtype=float), 1.0)
+        after = integrated(self.model, q, dq)
         return {
             "cone [rad]": max(
                 0.0, self.angle(quiet_configuration(self.model, after)) - self._max_angle

@@ -13,7 +13,7 @@ from .._util.validate import gain as validate_gain
 from ..configuration import Configuration, quiet_configuration
 from ..exceptions import InvalidParameter
 from ..kernels import Example, KernelValue, RowLabels, compiled_kernel
-from .limit import Equality, Limit
+from .limit import Equality, Limit, integrated
 
 _TYPES = {
     int(mujoco.mjtEq.mjEQ_CONNECT): "connect",
@@ -182,8 +182,7 @@ class EqualityConstraintLimit(Limit):
     def violation(self, q: np.ndarray, dq: np.ndarray, dt: float) -> dict[str, float]:
         """``equality [m]``: the largest residual after the step ``dq`` ``(nv,)`` from ``q``
         ``(nq,)`` [m for positions; rad for orientations and joints]."""
-        after = np.array(q, dtype=float)
-        mujoco.mj_integratePos(self.model, after, np.asarray(dq, dtype=float), 1.0)
+        after = integrated(self.model, q, dq)
         if not self.constraints:
             return {"equality [m]": 0.0}
         residual = self.residual(quiet_configuration(self.model, after))

@@ -16,7 +16,7 @@ from ..configuration import Configuration
 from ..exceptions import InvalidParameter
 from ..joints import compact_index, scalar_joints
 from ..kernels import Example, KernelValue, RowLabels, compiled_kernel
-from .limit import Bounds, Inequality, Limit
+from .limit import Bounds, Inequality, Limit, integrated
 
 BALL_AXIS_ANGLE = 1e-9
 """Below this rotation angle [rad] a ball joint's axis is undefined: its box alone holds it."""
@@ -262,8 +262,7 @@ class JointPositionLimit(Limit):
     def violation(self, q: np.ndarray, dq: np.ndarray, dt: float) -> dict[str, float]:
         """``range viol [rad]``: how far ``q`` ``(nq,)`` or the configuration after the step
         ``dq`` ``(nv,)`` lies outside the ranges [rad or m] (:meth:`range_violation`)."""
-        after = np.array(q, dtype=float)
-        mujoco.mj_integratePos(self.model, after, np.asarray(dq, dtype=float), 1.0)
+        after = integrated(self.model, q, dq)
         return {"range viol [rad]": max(self.range_violation(q), self.range_violation(after))}
 
 

@@ -177,3 +177,11 @@ class Limit(ReadOnlyState, ScenarioSchema):
 
 SCENARIO_LIMITS = cast("dict[str, type[Limit]]", Limit.registry)
 """Limit classes by their scenario ``type``, filled as the classes are defined."""
+
+
+def integrated(model: mujoco.MjModel, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+    r""":math:`q \oplus \Delta q` ``(nq,)``, a new array (``mj_integratePos``): the configuration a
+    limit's ``violation`` measures after the step."""
+    after = np.array(q, dtype=float)
+    mujoco.mj_integratePos(model, after, np.asarray(dq, dtype=float), 1.0)
+    return after
