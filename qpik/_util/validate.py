@@ -118,3 +118,11 @@ def priority(value: int) -> int:
     if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 0:
         raise InvalidParameter(f"priority must be an int >= 0, got {value!r}")
     return int(value)
+
+
+def check_frame(frame: object, kind: object) -> None:
+    """Check a frame argument: a name (str) and its kind, "body", "site" or "geom"."""
+    if not isinstance(frame, str):
+        raise InvalidParameter(f"frame must be a frame name (str), got {frame!r}")
+    if kind not in ("body", "site", "geom"):
+        raise InvalidParameter(f"kind must be 'body', 'site' or 'geom', got {kind!r}")

@@ -12,9 +12,9 @@ import numpy as np
 import numpy.typing as npt
 
 from .._util.readonly import read_only
-from .._util.validate import unit_vector
+from .._util.validate import check_frame, unit_vector
 from ..configuration import OBJECT_TYPES, Configuration, Frame, FrameKind, frame_id
-from ..exceptions import InvalidParameter, InvalidTarget
+from ..exceptions import InvalidTarget
 from ..kernels import Example, KernelValue, compiled_kernel
 from .task import Task
 
@@ -53,10 +53,7 @@ class AxisTask(Task):
         gain: float,
         priority: int,
     ) -> None:
-        if not isinstance(frame, str):
-            raise InvalidParameter(f"frame must be a frame name (str), got {frame!r}")
-        if kind not in ("body", "site", "geom"):
-            raise InvalidParameter(f"kind must be 'body', 'site' or 'geom', got {kind!r}")
+        check_frame(frame, kind)
         self.frame = frame
         self.kind: FrameKind = kind
         self._axis = read_only(unit_vector(axis, "axis"))

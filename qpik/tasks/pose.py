@@ -11,7 +11,7 @@ import numpy.typing as npt
 
 from .. import se3
 from .._util.readonly import read_only
-from .._util.validate import cost_values, finite_array
+from .._util.validate import check_frame, cost_values, finite_array
 from ..configuration import OBJECT_TYPES, Configuration, Frame, FrameKind, frame_id
 from ..exceptions import InvalidParameter, InvalidTarget
 from ..kernels import Example, KernelValue, compiled_kernel
@@ -158,10 +158,7 @@ class PoseTask(PoseErrorTask):
         priority: int = 0,
         lm_damping: float = 0.0,
     ) -> None:
-        if not isinstance(frame, str):
-            raise InvalidParameter(f"frame must be a frame name (str), got {frame!r}")
-        if kind not in ("body", "site", "geom"):
-            raise InvalidParameter(f"kind must be 'body', 'site' or 'geom', got {kind!r}")
+        check_frame(frame, kind)
         self.frame = frame
         self.kind: FrameKind = kind
         super().__init__(position_cost, orientation_cost, gain, priority, lm_damping)
