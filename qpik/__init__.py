@@ -4,12 +4,15 @@ from ._util import environment as _environment  # noqa: F401  (first: imports Mu
 
 # isort: split
 from . import compiled as compiled
+from . import retarget as retarget
 from .configuration import Configuration as Configuration
 from .exceptions import CompiledCoreUnavailable as CompiledCoreUnavailable
 from .exceptions import IgnoredEnvironment as IgnoredEnvironment
 from .exceptions import InvalidConfiguration as InvalidConfiguration
 from .exceptions import InvalidFrame as InvalidFrame
 from .exceptions import InvalidJoint as InvalidJoint
+from .exceptions import InvalidMapping as InvalidMapping
+from .exceptions import InvalidMotion as InvalidMotion
 from .exceptions import InvalidOutput as InvalidOutput
 from .exceptions import InvalidParameter as InvalidParameter
 from .exceptions import InvalidShape as InvalidShape

@@ -83,6 +83,17 @@ class NoSolutionFound(QpikError):
         self.status = status
 
 
+class InvalidMotion(QpikError):
+    """A motion file or array that is no valid motion (a truncated or malformed file, a NaN or
+    zero quaternion, a missing joint, arrays of the wrong shape); the message names the file and
+    what is wrong."""
+
+
+class InvalidMapping(QpikError):
+    """A retargeting mapping that cannot be used: unknown keys, missing fields, or a robot body
+    or human body that the model or the motion lacks; the message names the file and the fix."""
+
+
 class MissingDependency(QpikError):
     """An optional package that a feature needs is not installed; the message names the extra."""
 

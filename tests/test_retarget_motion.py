@@ -1,0 +1,152 @@
+"""qpik.retarget's motions: the DeepMimic, BVH and keypoint loaders, resampling, bad files."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import qpik
+from qpik.retarget import Motion, deepmimic_clips, load_motion
+from qpik.retarget.deepmimic import humanoid_skeleton
+
+pytest.importorskip("pybullet_data")
+
+
+def walk_path() -> Path:
+    return next(path for path in deepmimic_clips() if path.name == "humanoid3d_walk.txt")
+
+
+def bone_lengths(motion: Motion) -> np.ndarray:
+    """``(T, K − 1)`` distances from each link to its parent."""
+    parents = list(humanoid_skeleton().skeleton.parents[1:])
+    return np.linalg.norm(motion.positions[:, 1:] - motion.positions[:, parents], axis=-1)
+
+
+@pytest.mark.parametrize("path", deepmimic_clips(), ids=lambda path: path.name)
+def test_every_deepmimic_clip_loads_on_a_rigid_skeleton(path: Path) -> None:
+    motion = load_motion(path)
+    assert motion.frames > 10 and 10 < motion.fps < 100
+    assert motion.names == humanoid_skeleton().skeleton.names
+    lengths = bone_lengths(motion)
+    np.testing.assert_allclose(lengths, np.broadcast_to(lengths[0], lengths.shape), atol=1e-9)
+    np.testing.assert_allclose(np.linalg.norm(motion.orientations, axis=-1), 1.0, atol=1e-12)
+
+
+def test_the_bundled_clips_are_the_twenty_humanoid_ones() -> None:
+    clips = deepmimic_clips()
+    assert len(clips) == 20 and all(path.is_file() for path in clips)
+
+
+def test_a_walk_stands_on_the_ground_z_up_facing_x() -> None:
+    motion = load_motion(walk_path())
+    feet = motion.positions[:, [motion.index("left_ankle"), motion.index("right_ankle")], 2]
+    # the ankle sits 5 cm above the sole of the URDF's foot box: one foot is down in every frame
+    assert np.all((feet.min(axis=1) > 0.02) & (feet.min(axis=1) < 0.12))
+    root = motion.positions[:, 0]
+    assert np.all((root[:, 2] > 0.75) & (root[:, 2] < 0.95))  # the URDF at 1/4 of its scale
+    assert root[-1, 0] - root[0, 0] > 0.8  # forward is +x
+    left, right = motion.index("left_hip"), motion.index("right_hip")
+    assert np.all(motion.positions[:, left, 1] > motion.positions[:, right, 1])  # left is +y
+    assert np.all(motion.positions[:, motion.index("neck"), 2] > root[:, 2] + 0.4)
+
+
+def test_a_frame_held_twice_as_long_is_resampled_onto_the_clip_rate(tmp_path: Path) -> None:
+    data = json.loads(walk_path().read_text())
+    step = data["Frames"][0][0]
+    data["Frames"][4][0] = 2 * step
+    path = tmp_path / "held.txt"
+    path.write_text(json.dumps(data))
+    motion = load_motion(path)
+    assert motion.frames == len(data["Frames"]) + 1
+    assert motion.fps == pytest.approx(1 / step)
+    lengths = bone_lengths(motion)
+    np.testing.assert_allclose(lengths, np.broadcast_to(lengths[0], lengths.shape), atol=1e-9)
+
+
+def broken_clip(tmp_path: Path, edit: str) -> Path:
+    text = walk_path().read_text()
+    data = json.loads(text)
+    if edit == "truncated":
+        out = text[: len(text) // 2]
+    else:
+        if edit == "nan":
+            data["Frames"][3][8] = float("nan")  # the chest quaternion's w
+        elif edit == "zero":
+            data["Frames"][3][8:12] = [0.0, 0.0, 0.0, 0.0]
+        elif edit == "short":
+            data["Frames"][5] = data["Frames"][5][:-5]
+        elif edit == "frames":
+            data = {"Loop": "wrap"}
+        out = json.dumps(data)
+    path = tmp_path / f"{edit}.txt"
+    path.write_text(out)
+    return path
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        ("truncated", "not valid JSON"),
+        ("nan", "frame 3: 'chest' holds a non-finite value"),
+        ("zero", "quaternion of 'chest' at frame 3 is zero"),
+        ("short", "frame 5 has 39 values, a DeepMimic humanoid frame has 44"),
+        ("frames", "'Frames' is a non-empty list"),
+    ],
+)
+def test_a_bad_deepmimic_clip_names_the_file_and_the_fault(
+    tmp_path: Path, edit: str, message: str
+) -> None:
+    path = broken_clip(tmp_path, edit)
+    with pytest.raises(qpik.InvalidMotion, match=re.escape(str(path))) as error:
+        load_motion(path)
+    assert message in str(error.value)
+
+
+def test_a_short_frame_names_the_joint_it_lacks(tmp_path: Path) -> None:
+    with pytest.raises(qpik.InvalidMotion, match="'left_shoulder'"):
+        load_motion(broken_clip(tmp_path, "short"))
+
+
+def test_resampling_keeps_the_source_frames_and_interpolates_between() -> None:
+    motion = load_motion(walk_path())
+    double = motion.resample(2 * motion.fps)
+    assert double.frames == 2 * motion.frames - 1
+    np.testing.assert_allclose(double.positions[::2], motion.positions, atol=1e-12)
+    np.testing.assert_allclose(
+        np.abs(np.sum(double.orientations[::2] * motion.orientations, axis=-1)), 1.0, atol=1e-12
+    )
+    midpoint = 0.5 * (motion.positions[:-1] + motion.positions[1:])
+    np.testing.assert_allclose(double.positions[1::2], midpoint, atol=1e-12)
+    # a slerp midpoint is equally far (in angle) from both ends
+    near = np.abs(np.sum(double.orientations[1::2] * motion.orientations[:-1], axis=-1))
+    far = np.abs(np.sum(double.orientations[1::2] * motion.orientations[1:], axis=-1))
+    np.testing.assert_allclose(near, far, atol=1e-9)
+    half = motion.resample(motion.fps / 2)
+    np.testing.assert_allclose(half.positions, motion.positions[::2], atol=1e-12)
+    assert half.duration <= motion.duration
+
+
+def test_slice_takes_python_ranges_and_rejects_an_empty_one() -> None:
+    motion = load_motion(walk_path())
+    part = motion.slice(5, 15)
+    assert part.frames == 10
+    np.testing.assert_array_equal(part.positions, motion.positions[5:15])
+    assert motion.slice(-3).frames == 3
+    with pytest.raises(qpik.InvalidParameter, match="holds no frame"):
+        motion.slice(10, 10)
+
+
+def test_a_motion_is_read_only_and_checked() -> None:
+    motion = load_motion(walk_path())
+    with pytest.raises(ValueError):
+        motion.positions[0, 0, 0] = 1.0
+    with pytest.raises(qpik.InvalidMotion, match="shape"):
+        Motion(("a", "b"), np.zeros((3, 1, 3)), np.zeros((3, 1, 4)), 30.0)
+    with pytest.raises(qpik.InvalidMotion, match="norm"):
+        Motion(("a",), np.zeros((3, 1, 3)), np.full((3, 1, 4), 0.9), 30.0)
+    with pytest.raises(qpik.InvalidMotion, match="fps"):
+        Motion(("a",), np.zeros((1, 1, 3)), np.array([[[1.0, 0, 0, 0]]]), 0.0)
