@@ -150,3 +150,117 @@ def test_a_motion_is_read_only_and_checked() -> None:
         Motion(("a",), np.zeros((3, 1, 3)), np.full((3, 1, 4), 0.9), 30.0)
     with pytest.raises(qpik.InvalidMotion, match="fps"):
         Motion(("a",), np.zeros((1, 1, 3)), np.array([[[1.0, 0, 0, 0]]]), 0.0)
+
+
+LEG_BVH = """HIERARCHY
+ROOT Hips
+{
+  OFFSET 0 0 0
+  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
+  JOINT Knee
+  {
+    OFFSET 0 -40 0
+    CHANNELS 3 Zrotation Xrotation Yrotation
+    End Site
+    {
+      OFFSET 0 -40 0
+    }
+  }
+}
+MOTION
+Frames: 2
+Frame Time: 0.04
+0 90 0 0 0 0 0 0 0
+10 90 0 0 0 90 90 90 0
+"""
+
+
+def test_a_bvh_file_gives_its_forward_kinematics_in_z_up_metres(tmp_path: Path) -> None:
+    path = tmp_path / "leg.bvh"
+    path.write_text(LEG_BVH)
+    motion = load_motion(path)
+    assert motion.names == ("Hips", "Knee", "Knee_end") and motion.fps == pytest.approx(25)
+    # frame 0 stands straight: (0, 90, 0), (0, 50, 0), (0, 10, 0) cm, Y-up
+    np.testing.assert_allclose(motion.positions[0], [[0, 0, 0.9], [0, 0, 0.5], [0, 0, 0.1]])
+    # frame 1: the hips yaw 90° about Y-up's y, the knee turns Rz(90°) Rx(90°) in that order,
+    # so its bone (0, -40, 0) becomes (0, 0, -40) and then (-40, 0, 0) in the world
+    np.testing.assert_allclose(
+        motion.positions[1], [[0.1, 0, 0.9], [0.1, 0, 0.5], [-0.3, 0, 0.5]], atol=1e-12
+    )
+    yaw = np.array([np.cos(np.pi / 4), 0, 0, np.sin(np.pi / 4)])  # 90° about z, Z-up
+    np.testing.assert_allclose(motion.orientations[1, 0], yaw, atol=1e-12)
+    z_up = load_motion(path, up="z", scale=1.0)
+    np.testing.assert_allclose(z_up.positions[0, 1], [0, 50, 0])
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda text: text.rsplit("\n", 2)[0] + "\n", "'Frames: 2' but the file holds 1 frames"),
+        (lambda text: text.replace("10 90 0 0", "10 nan 0 0"), "frame 1 holds a non-finite"),
+        (lambda text: text.replace("10 90 0 0 0", "10 90 0 0"), "other than 9 numbers"),
+        (lambda text: text.split("MOTION")[0], "no MOTION section"),
+        (lambda text: text.replace("Zrotation X", "Wrotation X"), "has channels"),
+        (lambda text: text.replace("  }\n}\nMOTION", "}\nMOTION"), "braces do not balance"),
+    ],
+)
+def test_a_bad_bvh_file_names_the_file_and_the_fault(
+    tmp_path: Path, edit: object, message: str
+) -> None:
+    path = tmp_path / "bad.bvh"
+    path.write_text(edit(LEG_BVH))  # type: ignore[operator]
+    with pytest.raises(qpik.InvalidMotion, match=re.escape(str(path))) as error:
+        load_motion(path)
+    assert message in str(error.value)
+
+
+def test_a_keypoint_archive_round_trips(tmp_path: Path) -> None:
+    motion = load_motion(walk_path())
+    saved = motion.save(tmp_path / "walk.npz")
+    again = load_motion(saved)
+    assert again.names == motion.names and again.fps == motion.fps and again.oriented
+    np.testing.assert_array_equal(again.positions, motion.positions)
+    np.testing.assert_allclose(again.orientations, motion.orientations, rtol=0, atol=1e-15)
+    np.savez(tmp_path / "points.npz", names=["a"], positions=np.ones((4, 1, 3)), fps=50.0)
+    points = load_motion(tmp_path / "points.npz")
+    assert not points.oriented and points.frames == 4
+    np.testing.assert_array_equal(points.orientations, np.tile([1.0, 0, 0, 0], (4, 1, 1)))
+
+
+@pytest.mark.parametrize(
+    ("arrays", "message"),
+    [
+        ({"names": ["a", "b"], "positions": np.zeros((4, 1, 3)), "fps": 30.0}, "(T, 2, 3)"),
+        ({"names": ["a"], "positions": np.zeros((4, 1, 3))}, "lacks fps"),
+        (
+            {
+                "names": ["a"],
+                "positions": np.zeros((2, 1, 3)),
+                "orientations": np.array([[[1.0, 0, 0, 0]], [[np.nan, 0, 0, 0]]]),
+                "fps": 30.0,
+            },
+            "the quaternion of 'a' at frame 1 is not finite",
+        ),
+        (
+            {"names": ["a"], "positions": np.zeros((2, 1, 3)), "velocity": 1, "fps": 3},
+            "unknown arrays velocity",
+        ),
+    ],
+)
+def test_a_bad_keypoint_archive_names_the_file_and_the_fault(
+    tmp_path: Path, arrays: dict[str, object], message: str
+) -> None:
+    path = tmp_path / "bad.npz"
+    np.savez(path, **arrays)  # type: ignore[arg-type]
+    with pytest.raises(qpik.InvalidMotion, match=re.escape(str(path))) as error:
+        load_motion(path)
+    assert message in str(error.value)
+
+
+def test_load_motion_needs_a_known_format_and_an_existing_file(tmp_path: Path) -> None:
+    with pytest.raises(qpik.InvalidParameter, match="format='deepmimic', 'bvh' or 'npz'"):
+        load_motion(tmp_path / "clip.fbx")
+    with pytest.raises(qpik.InvalidMotion, match="no such motion file"):
+        load_motion(tmp_path / "missing.bvh")
+    with pytest.raises(qpik.InvalidParameter, match="BVH files only"):
+        load_motion(walk_path(), scale=0.01)
