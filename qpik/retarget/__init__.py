@@ -1,5 +1,9 @@
 """Motion retargeting: human motions (DeepMimic clips, BVH, keypoint arrays) onto robots."""
 
 from .deepmimic import deepmimic_clips as deepmimic_clips
+from .mapping import Entry as Entry
+from .mapping import Mapping as Mapping
+from .mapping import bundled_mappings as bundled_mappings
+from .mapping import load_mapping as load_mapping
 from .motion import Motion as Motion
 from .sources import load_motion as load_motion
