@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
+from .._util.output import check_output
 from ..exceptions import InvalidMotion, InvalidParameter
 from . import quaternion
 
@@ -145,9 +146,7 @@ class Motion:
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Write the keypoint ``.npz`` that :func:`load_motion` reads back (``names``,
         ``positions``, ``orientations``, ``fps``); returns the path."""
-        target = Path(path)
-        if target.suffix != ".npz":
-            raise InvalidParameter(f"a motion saves to a .npz file, not {target.name!r}")
+        target = check_output(path, (".npz",), "motion")
         with open(target, "wb") as stream:
             np.savez(
                 stream,
