@@ -85,8 +85,8 @@ class DeepMimicSkeleton:
 @functools.cache
 def humanoid_skeleton() -> DeepMimicSkeleton:
     """The skeleton of ``pybullet_data/humanoid/humanoid.urdf`` scaled by :data:`URDF_SCALE`:
-    every joint's ``origin xyz`` (all its ``rpy`` are zero, so a joint frame is its parent's
-    frame moved) and each revolute joint's ``axis``."""
+    every joint's ``origin xyz`` (its ``rpy`` must be zero, as they all are, so that a joint
+    frame is its parent's frame moved) and each revolute joint's ``axis``."""
     urdf = pybullet_data_dir() / "humanoid" / "humanoid.urdf"
     root = ElementTree.fromstring(urdf.read_bytes().replace(b"\0", b""))  # it ends in a NUL byte
     names, parents, offsets = ["root"], [-1], [np.zeros(3)]
@@ -105,6 +105,8 @@ def humanoid_skeleton() -> DeepMimicSkeleton:
             pending.remove(joint)
             child = _attribute(joint, "child", "link")
             xyz = _attribute(joint, "origin", "xyz") or "0 0 0"
+            if np.any(np.array((_attribute(joint, "origin", "rpy") or "0 0 0").split(), float)):
+                raise InvalidMotion(f"{urdf}: joint {joint.get('name')!r} turns its frame (rpy)")
             names.append(child)
             parents.append(names.index(_attribute(joint, "parent", "link")))
             offsets.append(URDF_SCALE * np.array(xyz.split(), dtype=float))
