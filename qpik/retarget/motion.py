@@ -147,14 +147,10 @@ class Motion:
         """Write the keypoint ``.npz`` that :func:`load_motion` reads back (``names``,
         ``positions``, ``orientations``, ``fps``); returns the path."""
         target = check_output(path, (".npz",), "motion")
-        with open(target, "wb") as stream:
-            np.savez(
-                stream,
-                names=np.array(self.names),
-                positions=self.positions,
-                orientations=self.orientations,
-                fps=np.array(self.fps),
-            )
+        names, fps = np.array(self.names), np.array(self.fps)
+        np.savez(
+            target, names=names, positions=self.positions, orientations=self.orientations, fps=fps
+        )
         return target
 
 

@@ -111,16 +111,15 @@ class RobotMotion:
         """
         target = check_output(path, (".npz", ".pkl"), "robot motion")
         if target.suffix.lower() == ".npz":
-            with open(target, "wb") as stream:
-                np.savez(
-                    stream,
-                    fps=np.array(self.fps),
-                    qpos=self.qpos,
-                    root_pos=self.root_pos,
-                    root_rot=self.root_rot,
-                    dof_pos=self.dof_pos,
-                    joint_names=np.array(self.joint_names),
-                )
+            np.savez(
+                target,
+                fps=np.array(self.fps),
+                qpos=self.qpos,
+                root_pos=self.root_pos,
+                root_rot=self.root_rot,
+                dof_pos=self.dof_pos,
+                joint_names=np.array(self.joint_names),
+            )
             return target
         bodies: list[str] | None = None
         local: np.ndarray | None = None
