@@ -264,3 +264,21 @@ def test_load_motion_needs_a_known_format_and_an_existing_file(tmp_path: Path) -
         load_motion(tmp_path / "missing.bvh")
     with pytest.raises(qpik.InvalidParameter, match="BVH files only"):
         load_motion(walk_path(), scale=0.01)
+
+
+def test_a_lafan1_style_file_translates_each_joint_by_its_position_channels(
+    tmp_path: Path,
+) -> None:
+    """LAFAN1 gives every joint position channels (equal to its offset); a joint translated by
+    them moves its subtree."""
+    six = "CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation"
+    text = LEG_BVH.replace("    CHANNELS 3 Zrotation Xrotation Yrotation", f"    {six}")
+    text = text.replace("0 90 0 0 0 0 0 0 0\n", "0 90 0 0 0 0 0 -40 0 0 0 0\n")
+    text = text.replace("10 90 0 0 0 90 90 90 0\n", "10 90 0 0 0 0 0 -30 0 0 0 0\n")
+    path = tmp_path / "lafan.bvh"
+    path.write_text(text)
+    motion = load_motion(path)
+    np.testing.assert_allclose(motion.positions[0], [[0, 0, 0.9], [0, 0, 0.5], [0, 0, 0.1]])
+    np.testing.assert_allclose(
+        motion.positions[1], [[0.1, 0, 0.9], [0.1, 0, 0.6], [0.1, 0, 0.2]], atol=1e-12
+    )
