@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 
 import qpik
-from qpik.retarget import Motion, deepmimic_clips, load_motion
+from qpik.retarget import Motion, deepmimic_clips, load_motion, quaternion
 from qpik.retarget.deepmimic import humanoid_skeleton
+from qpik.retarget.skeleton import Y_UP_TO_Z_UP
 
 pytest.importorskip("pybullet_data")
 
@@ -34,6 +35,14 @@ def test_every_deepmimic_clip_loads_on_a_rigid_skeleton(path: Path) -> None:
     lengths = bone_lengths(motion)
     np.testing.assert_allclose(lengths, np.broadcast_to(lengths[0], lengths.shape), atol=1e-9)
     np.testing.assert_allclose(np.linalg.norm(motion.orientations, axis=-1), 1.0, atol=1e-12)
+    # the orientations carry the positions: p_child = p_parent + R_parent C offset_child
+    skeleton = humanoid_skeleton().skeleton
+    parents = list(skeleton.parents[1:])
+    rotations = quaternion.to_matrix(motion.orientations[:, parents])
+    bones = np.einsum("tkij,kj->tki", rotations, skeleton.offsets[1:] @ Y_UP_TO_Z_UP.T)
+    np.testing.assert_allclose(
+        motion.positions[:, 1:], motion.positions[:, parents] + bones, atol=1e-12
+    )
 
 
 def test_the_bundled_clips_are_the_twenty_humanoid_ones() -> None:
