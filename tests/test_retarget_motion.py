@@ -291,3 +291,24 @@ def test_a_lafan1_style_file_translates_each_joint_by_its_position_channels(
     np.testing.assert_allclose(
         motion.positions[1], [[0.1, 0, 0.9], [0.1, 0, 0.6], [0.1, 0, 0.2]], atol=1e-12
     )
+
+
+def test_quaternions_match_their_matrices_and_slerp_turns_evenly() -> None:
+    rng = np.random.default_rng(7)
+    q = rng.normal(size=(200, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    p = rng.normal(size=(200, 4))
+    p /= np.linalg.norm(p, axis=1, keepdims=True)
+    back = quaternion.from_matrix(quaternion.to_matrix(q))
+    np.testing.assert_allclose(back, q * np.sign(q[:, :1]), atol=1e-12)
+    np.testing.assert_allclose(
+        quaternion.to_matrix(quaternion.multiply(q, p)),
+        quaternion.to_matrix(q) @ quaternion.to_matrix(p),
+        atol=1e-12,
+    )
+    for t in (0.0, 0.25, 1.0):
+        between = quaternion.slerp(q, p, np.full(200, t))
+        # the angle from q grows linearly in t (on the shorter arc)
+        whole = 2 * np.arccos(np.clip(np.abs(np.sum(q * p, axis=1)), 0, 1))
+        part = 2 * np.arccos(np.clip(np.abs(np.sum(q * between, axis=1)), 0, 1))
+        np.testing.assert_allclose(part, t * whole, atol=1e-6)
