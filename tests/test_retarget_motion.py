@@ -11,7 +11,7 @@ import pytest
 
 import qpik
 from qpik.retarget import Motion, deepmimic_clips, load_motion, quaternion
-from qpik.retarget.deepmimic import humanoid_skeleton
+from qpik.retarget.deepmimic import JOINT_ORDER, humanoid_skeleton
 from qpik.retarget.skeleton import Y_UP_TO_Z_UP
 
 pytest.importorskip("pybullet_data")
@@ -312,3 +312,58 @@ def test_quaternions_match_their_matrices_and_slerp_turns_evenly() -> None:
         whole = 2 * np.arccos(np.clip(np.abs(np.sum(q * p, axis=1)), 0, 1))
         part = 2 * np.arccos(np.clip(np.abs(np.sum(q * between, axis=1)), 0, 1))
         np.testing.assert_allclose(part, t * whole, atol=1e-6)
+
+
+def test_deepmimic_forward_kinematics_agrees_with_pybullet_s_own() -> None:
+    """pybullet poses the URDF at 1/4 scale from a clip's frame: the same link frames, Y-up
+    (to its single precision)."""
+    pybullet = pytest.importorskip("pybullet")
+    import pybullet_data
+
+    path = next(path for path in deepmimic_clips() if path.name == "humanoid3d_spinkick.txt")
+    frames = json.loads(path.read_text())["Frames"]
+    motion = load_motion(path)
+    kinds = humanoid_skeleton().kinds
+    client = pybullet.connect(pybullet.DIRECT)
+    try:
+        urdf = str(Path(pybullet_data.getDataPath()) / "humanoid" / "humanoid.urdf")
+        body = pybullet.loadURDF(urdf, globalScaling=0.25, physicsClientId=client)
+        joints = {
+            pybullet.getJointInfo(body, j, physicsClientId=client)[1].decode(): j
+            for j in range(pybullet.getNumJoints(body, physicsClientId=client))
+        }
+        for t in (0, 20, 50):
+            frame = frames[t]
+            xyzw = [frame[5], frame[6], frame[7], frame[4]]
+            pybullet.resetBasePositionAndOrientation(body, frame[1:4], xyzw, physicsClientId=client)
+            column = 8
+            for name in JOINT_ORDER:
+                if kinds[name] == "spherical":
+                    w, x, y, z = np.array(frame[column : column + 4]) / np.linalg.norm(
+                        frame[column : column + 4]
+                    )
+                    pybullet.resetJointStateMultiDof(
+                        body, joints[name], [x, y, z, w], physicsClientId=client
+                    )
+                    column += 4
+                else:
+                    pybullet.resetJointState(
+                        body, joints[name], frame[column], physicsClientId=client
+                    )
+                    column += 1
+            for k, name in enumerate(motion.names[1:], start=1):
+                state = pybullet.getLinkState(
+                    body, joints[name], computeForwardKinematics=True, physicsClientId=client
+                )
+                position, (x, y, z, w) = np.array(state[4]), state[5]
+                rotation = quaternion.to_matrix(np.array([w, x, y, z]))
+                np.testing.assert_allclose(
+                    motion.positions[t, k], Y_UP_TO_Z_UP @ position, atol=1e-5
+                )
+                np.testing.assert_allclose(
+                    quaternion.to_matrix(motion.orientations[t, k]),
+                    Y_UP_TO_Z_UP @ rotation @ Y_UP_TO_Z_UP.T,
+                    atol=1e-5,
+                )
+    finally:
+        pybullet.disconnect(client)
