@@ -123,6 +123,7 @@ nanobind_add_module(_core NB_STATIC
   src/solve.cpp
   src/hierarchy.cpp
   src/se3.cpp
+  src/track.cpp
   ${QPIK_KERNEL_SOURCES})
 target_include_directories(_core PRIVATE src)
 target_include_directories(_core SYSTEM PRIVATE "${QPIK_EIGEN_DIR}")

@@ -70,5 +70,7 @@ from .tasks.posture import PostureTask as PostureTask
 from .tasks.relative_pose import RelativePoseTask as RelativePoseTask
 from .tasks.task import Residual as Residual
 from .tasks.task import Task as Task
+from .track import Trajectory as Trajectory
+from .track import track as track
 
 __version__ = "0.1.0"

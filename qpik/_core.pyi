@@ -2,7 +2,7 @@
 qpik's compiled core: the step's kernels, its QP (DAQP) and the solve loop.
 """
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Annotated
 
 import numpy
@@ -41,6 +41,8 @@ FEASIBILITY_TOLERANCE: float = 1e-09
 STALL_ITERS: int = 20
 
 STALL_FACTOR: float = 2.0
+
+BOUND_TOLERANCE: float = 1e-09
 
 def pose_target(value: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], quaternion: Annotated[NDArray[numpy.float64], dict(shape=(4), order='C')]) -> bool:
     """
@@ -164,4 +166,9 @@ class Plan:
     def daqp_heap_allocations(self) -> int:
         """
         Allocations DAQP took from the heap because the arena was too small (then grown).
+        """
+
+    def track(self, targets: Sequence[tuple[int, Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)]]], frames: int, steps_per_frame: int, dt: float, damping: float, adaptive: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)] | None, retry: Callable) -> dict:
+        """
+        qpik.track's frames, the GIL released: q, dq (of each frame's last step) and the tasks' error norms after each frame, and which limits bound in it.
         """

@@ -614,3 +614,42 @@ def trust_region(model: mujoco.MjModel, max_velocity: float) -> JointVelocityLim
     if limit is None:
         limit = cache[max_velocity] = JointVelocityLimit(model, max_velocity)
     return limit
+
+
+def compiled_track(
+    config: Configuration,
+    tasks: Sequence[Task],
+    limits: Sequence[Limit],
+    options: StepOptions,
+    targets: Sequence[tuple[int, np.ndarray]],
+    frames: int,
+    steps_per_frame: int,
+    retry: Callable[[int], Sequence[bool]],
+) -> dict[str, np.ndarray] | None:
+    """:func:`qpik.track`'s frames in the core, or None if it cannot take them.
+
+    ``options`` are checked already (:func:`qpik.step.step_options`), ``targets`` hold each
+    mapped task's index and its kernel targets ``(frames, size)`` (what ``kernel_target()``
+    gives after ``set_target`` of each row), and the tasks hold frame 0's targets. A step the
+    core's DAQP does not solve is ``retry(frame)``'s: it steps and integrates ``config`` as
+    :func:`qpik.step` would, and gives whether each limit bound. Returns ``q``, ``dq`` (each
+    frame's last step), ``errors`` ``(frames, tasks)`` and ``bound`` ``(frames, limits)``.
+    """
+    if options.method != "qp" or options.solver != "daqp" or type(config) is not Configuration:
+        return None
+    damping, adaptive = options.damping, _adaptive(options.damping)
+    if not isinstance(damping, float) and adaptive is None:
+        return None
+    plan = plan_for(config, tasks, limits)
+    if plan is None:
+        return None
+    found: dict[str, np.ndarray] = plan.core.track(
+        targets,
+        frames,
+        steps_per_frame,
+        options.dt,
+        damping if adaptive is None else 0.0,
+        adaptive,
+        retry,
+    )
+    return found

@@ -9,7 +9,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ._native import core
-from ._util.validate import finite_array
+from ._util.validate import LARGEST, finite_array
 from .exceptions import InvalidParameter, InvalidTarget
 
 ORTHONORMAL_TOLERANCE = 1e-6
@@ -79,6 +79,32 @@ def pose(
         matrix[:3, :3] = finite_array(rotation, "rotation", (3, 3))
         transform(matrix, "pose(rotation=...)")
     return matrix
+
+
+def are_transforms(values: np.ndarray) -> bool:
+    """Whether a float array ``(T, 4, 4)`` holds ``T`` transforms that :func:`transform` accepts,
+    by its checks in its order of operations, on all at once."""
+    if values.ndim != 3 or values.shape[1:] != (4, 4):
+        return False
+    if len(values) == 0:
+        return True
+    if not np.abs(values).max() <= LARGEST:  # also False for NaN
+        return False
+    if not (values[:, 3] == [0.0, 0.0, 0.0, 1.0]).all():
+        return False
+    (a, b, c), (d, e, f), (g, h, i) = np.moveaxis(values[:, :3, :3], 0, -1)
+    determinant = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+    gram = np.abs(
+        [
+            a * a + d * d + g * g - 1.0,
+            b * b + e * e + h * h - 1.0,
+            c * c + f * f + i * i - 1.0,
+            a * b + d * e + g * h,
+            a * c + d * f + g * i,
+            b * c + e * f + h * i,
+        ]
+    )
+    return bool((determinant > 0.0).all() and gram.max() <= ORTHONORMAL_TOLERANCE)
 
 
 def transform_and_quaternion(

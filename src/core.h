@@ -221,6 +221,7 @@ class Plan {
   TaskKernel& task(int index) { return *tasks_.at(index); }
   int task_count() const { return static_cast<int>(tasks_.size()); }
   const LimitKernel& limit(int index) const { return *limits_.at(index); }
+  int limit_count() const { return static_cast<int>(limits_.size()); }
   int levels() const { return static_cast<int>(level_rows_.size()); }
 
   const Layout& layout() const { return layout_; }

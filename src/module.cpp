@@ -16,6 +16,7 @@
 #include <utility>
 
 #include "core.h"
+#include "track.h"
 
 namespace nb = nanobind;
 
@@ -239,6 +240,48 @@ class PyPlan {
     return result;
   }
 
+  // qpik.track's frames in the core, the GIL released: targets are (task index, its kernel
+  // targets (frames, size)); retry(frame) steps and integrates as the Python path does a step
+  // DAQP did not solve, and gives which limits bound (it raises where that has no solution).
+  nb::dict track(const std::vector<std::pair<int, Matrix>>& targets, int frames,
+                 int steps_per_frame, double dt, double damping, std::optional<Doubles> adaptive,
+                 nb::callable retry) {
+    std::vector<qpik::TaskTargets> rows;
+    for (const auto& [task, values] : targets) {
+      if (task < 0 || task >= plan_.task_count() || values.shape(0) != std::size_t(frames)) {
+        throw std::invalid_argument("track: targets of task " + std::to_string(task) +
+                                    " do not fit the plan or the frames");
+      }
+      rows.push_back({task, values.data(), static_cast<int>(values.shape(1))});
+    }
+    const int limits = plan_.limit_count();
+    auto retried = [&retry, limits](int frame, unsigned char* bound) {
+      nb::gil_scoped_acquire acquire;
+      const auto marks = nb::cast<std::vector<bool>>(retry(frame));
+      for (int i = 0; i < limits && i < static_cast<int>(marks.size()); ++i) {
+        if (marks[i]) bound[i] = 1;
+      }
+    };
+    qpik::Track out;
+    {
+      nb::gil_scoped_release release;
+      out = qpik::track(plan_, rows, frames, steps_per_frame, dt, damping,
+                        adaptive ? adaptive->data() : nullptr, retried);
+    }
+    const mjModel* m = plan_.model();
+    const std::size_t count = out.bound.size();
+    bool* bound = new bool[count ? count : 1];
+    std::copy(out.bound.begin(), out.bound.end(), bound);
+    nb::capsule owner(bound, [](void* p) noexcept { delete[] static_cast<bool*>(p); });
+    nb::dict result;
+    result["q"] = fresh(out.q.data(), frames, m->nq);
+    result["dq"] = fresh(out.dq.data(), frames, m->nv);
+    result["errors"] = fresh(out.errors.data(), frames, plan_.task_count());
+    result["bound"] = nb::ndarray<nb::numpy, bool>(
+        bound, {static_cast<std::size_t>(frames), static_cast<std::size_t>(limits)}, owner);
+    return result;
+  }
+
  private:
   qpik::Plan plan_;
   std::vector<std::string> task_names_;
@@ -274,6 +317,7 @@ NB_MODULE(_core, module) {
   module.attr("FEASIBILITY_TOLERANCE") = qpik::kFeasibilityTolerance;
   module.attr("STALL_ITERS") = qpik::kStallIters;
   module.attr("STALL_FACTOR") = qpik::kStallFactor;
+  module.attr("BOUND_TOLERANCE") = qpik::kBoundTolerance;
   module.def(
       "pose_target",
       [](const Matrix& value, nb::ndarray<double, nb::shape<4>, nb::c_contig> quaternion) {
@@ -348,5 +392,10 @@ NB_MODULE(_core, module) {
            nb::arg("restarts"), nb::arg("dt"), nb::arg("damping"), nb::arg("adaptive").none(),
            nb::arg("max_iters"), nb::arg("deadline"), nb::arg("draw"), nb::arg("retry"))
       .def("daqp_heap_allocations", &PyPlan::daqp_heap_allocations,
-           "Allocations DAQP took from the heap because the arena was too small (then grown).");
+           "Allocations DAQP took from the heap because the arena was too small (then grown).")
+      .def("track", &PyPlan::track, nb::arg("targets"), nb::arg("frames"),
+           nb::arg("steps_per_frame"), nb::arg("dt"), nb::arg("damping"),
+           nb::arg("adaptive").none(), nb::arg("retry"),
+           "qpik.track's frames, the GIL released: q, dq (of each frame's last step) and the "
+           "tasks' error norms after each frame, and which limits bound in it.");
 }

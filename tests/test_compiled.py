@@ -32,7 +32,7 @@ from qpik.qp.problem import Problem, build_problem
 from qpik.qp.verification import FEASIBILITY_TOLERANCE
 from qpik.se3 import ORTHONORMAL_TOLERANCE
 from qpik.solve import STALL_FACTOR, STALL_ITERS, random_configuration
-from qpik.step import binding, step_options, step_with
+from qpik.step import BOUND_TOLERANCE, binding, step_options, step_with
 
 pytestmark = pytest.mark.filterwarnings("ignore::qpik.OutsideJointRange")  # near the ends
 
@@ -69,6 +69,7 @@ def test_the_cores_constants_are_the_python_paths() -> None:
         "FEASIBILITY_TOLERANCE": FEASIBILITY_TOLERANCE,
         "STALL_ITERS": STALL_ITERS,
         "STALL_FACTOR": STALL_FACTOR,
+        "BOUND_TOLERANCE": BOUND_TOLERANCE,
     }
     own = {"MUJOCO_HEADER_VERSION", "NON_FINITE", "TASK_KERNELS", "LIMIT_KERNELS"}  # no twin
     exported = {name for name in dir(compiled._core) if name.isupper()} - own

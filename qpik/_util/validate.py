@@ -34,6 +34,11 @@ def finite_array(value: npt.ArrayLike, name: str, shape: tuple[int, ...]) -> np.
     return array
 
 
+def finite_rows(values: np.ndarray, shape: tuple[int, ...]) -> bool:
+    """Whether a float array holds rows that :func:`finite_array` accepts with ``shape``."""
+    return values.shape[1:] == shape and (values.size == 0 or np.abs(values).max() <= LARGEST)
+
+
 def cost_vector(value: npt.ArrayLike, name: str, size: int) -> np.ndarray:
     """Return a cost given as a scalar or ``size`` values, as a non-negative ``(size,)`` array."""
     values: npt.ArrayLike = np.full(size, value) if np.ndim(value) == 0 else value

@@ -10,7 +10,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .._util.readonly import read_only
-from .._util.validate import finite_array
+from .._util.validate import finite_array, finite_rows
 from ..configuration import Configuration
 from ..exceptions import InvalidTarget
 from ..kernels import Example, KernelValue, compiled_kernel
@@ -82,6 +82,11 @@ class ComTask(Task):
     def set_target(self, xyz: npt.ArrayLike) -> None:
         """Set the target point ``(3,)`` [m] in the world frame (copied and validated)."""
         self._target = read_only(finite_array(xyz, "centre-of-mass target", (3,)))
+
+    def kernel_targets(self, targets: np.ndarray) -> np.ndarray:
+        if finite_rows(targets, (3,)):
+            return targets.copy()
+        return super().kernel_targets(targets)
 
     def kernel_parameters(self, model: mujoco.MjModel) -> dict[str, KernelValue]:
         return {"cost": self.cost, "gain": self.gain}

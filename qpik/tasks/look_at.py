@@ -11,7 +11,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .._util.readonly import read_only
-from .._util.validate import finite_array
+from .._util.validate import finite_array, finite_rows
 from ..configuration import Configuration, Frame, FrameKind
 from ..kernels import Example, KernelValue, compiled_kernel
 from .axis_align import AxisTask
@@ -86,6 +86,11 @@ class LookAtTask(AxisTask):
     def set_target(self, target: npt.ArrayLike) -> None:
         """Set the world point [m] ``(3,)`` (copied and validated)."""
         self._target = read_only(finite_array(target, "point", (3,)))
+
+    def kernel_targets(self, targets: np.ndarray) -> np.ndarray:
+        if finite_rows(targets, (3,)):
+            return targets.copy()
+        return super().kernel_targets(targets)
 
     def kernel_parameters(self, model: mujoco.MjModel) -> dict[str, KernelValue]:
         return super().kernel_parameters(model) | {"shortest_sight": SHORTEST_SIGHT}

@@ -11,7 +11,7 @@ import numpy.typing as npt
 
 from .. import se3
 from .._util.readonly import read_only
-from .._util.validate import finite_array
+from .._util.validate import finite_array, finite_rows
 from ..configuration import Configuration, start_configuration
 from ..exceptions import InvalidParameter
 from ..kernels import Example, KernelValue, compiled_kernel
@@ -147,6 +147,11 @@ class PostureTask(Task):
     def set_target(self, q: npt.ArrayLike) -> None:
         """Set the target configuration ``(nq,)`` (copied and validated)."""
         self._target = read_only(finite_array(q, "posture target", (self._model.nq,)))
+
+    def kernel_targets(self, targets: np.ndarray) -> np.ndarray:
+        if finite_rows(targets, (self._model.nq,)):
+            return targets.copy()
+        return super().kernel_targets(targets)
 
     def kernel_parameters(self, model: mujoco.MjModel) -> dict[str, KernelValue]:
         rotations = self._rotations if self._weighs_rotations else []

@@ -143,6 +143,11 @@ class RelativePoseTask(PoseErrorTask):
     def kernel_target(self) -> np.ndarray | None:
         return self._transform_target_to_root
 
+    def kernel_targets(self, targets: np.ndarray) -> np.ndarray:
+        if se3.are_transforms(targets):
+            return targets.reshape(len(targets), 16).copy()
+        return super().kernel_targets(targets)
+
     def kernel_settings(self) -> tuple[object, ...]:
         return self.frame, self.kind, self.root, self.root_kind
 

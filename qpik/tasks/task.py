@@ -18,7 +18,7 @@ from .._util.validate import cost_values, positive
 from .._util.validate import gain as validate_gain
 from .._util.validate import priority as validate_priority
 from ..configuration import Configuration
-from ..exceptions import InvalidParameter
+from ..exceptions import InvalidParameter, InvalidShape, InvalidTarget, NonFiniteValue
 from ..kernels import NO_TARGET, KernelValue
 
 
@@ -252,6 +252,28 @@ class Task(ReadOnlyState, ScenarioSchema, abc.ABC):
         """The settings that may be replaced between steps (a compiled plan is rebuilt when they
         change); by default none."""
         return ()
+
+    def kernel_targets(self, targets: np.ndarray) -> np.ndarray:
+        """The kernel targets ``(T, size)`` of ``T`` targets ``(T, ...)`` (each what
+        ``set_target`` takes): each one's :meth:`kernel_target` after ``set_target``, taken on a
+        copy of this task, so each is checked as ``set_target`` checks it and this task keeps its
+        own (``(T, 0)`` for a task with no kernel target). A subclass may check all at once, to
+        the same result.
+
+        Raises:
+            QpikError: what ``set_target`` raises for the first target it rejects, its message
+                prefixed by the target's row, "row 3: ...".
+        """
+        probe = copy.copy(self)
+        rows = []
+        for row, target in enumerate(targets):
+            try:
+                probe.set_target(target)  # type: ignore[attr-defined]
+            except (InvalidShape, NonFiniteValue, InvalidTarget, InvalidParameter) as error:
+                raise type(error)(f"row {row}: {error}") from error
+            kernel = probe.kernel_target()
+            rows.append(() if kernel is NO_TARGET else kernel)
+        return np.array(rows, dtype=float).reshape(len(targets), -1)
 
     def residual(self, config: Configuration) -> Residual:
         """This task's weighted rows of the step's least-squares objective."""
