@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable
 
+import numpy as np
 from _common import add_out_option, interleaved, machine, median, written
 from step_speed import CASES, DAMPING, DT, Case, core_loop, qpik_loop, qpik_tasks, targets
 
@@ -30,17 +31,17 @@ LOOPS: dict[str, Callable[[Case, list], Callable[[int], None] | None]] = {
 
 
 def track_loop(case: Case, poses: list) -> Callable[[int], None]:
-    """qpik.track over the first ``calls`` frames of ``poses``, from where the last call ended."""
+    """qpik.track over the first ``calls`` frames of ``poses`` (an array per task, as a user
+    holds them), from where the last call ended."""
     model = qpik.load_robot(case.robot)
     config = qpik.Configuration(model)
     tasks = qpik_tasks(case, config)
     limits = [qpik.JointPositionLimit(model), qpik.JointVelocityLimit(model)]
     moving = tasks[: len(case.frames)]
+    rows = {task: np.array([frame[i] for frame in poses]) for i, task in enumerate(moving)}
 
     def run(calls: int) -> None:
-        frames = {
-            task: [poses[k % len(poses)][i] for k in range(calls)] for i, task in enumerate(moving)
-        }
+        frames = {task: values[:calls] for task, values in rows.items()}
         qpik.track(config, tasks, frames, limits, dt=DT, damping=DAMPING)
 
     return run

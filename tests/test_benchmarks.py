@@ -28,6 +28,7 @@ QUICK = {
     "strict_speed": ["--quick"],
     "tuning_speed": ["--quick"],
     "task_cost": ["--quick"],
+    "track_speed": ["--quick"],
 }
 """Each script that writes a table into docs/_generated, and its shortest run."""
 

@@ -3,6 +3,8 @@ integrate, its Trajectory, and its checks of the targets."""
 
 from __future__ import annotations
 
+import threading
+import time
 from collections.abc import Callable
 
 import mujoco
@@ -222,3 +224,26 @@ def test_a_frame_without_a_solution_is_named_in_both_paths() -> None:
         config = qpik.Configuration(model, inside)
         with pytest.raises(qpik.NoSolutionFound, match="at frame 0"):
             qpik.track(config, [task], {task: [home, home]}, limits, dt=DT)
+
+
+def test_the_frames_run_without_the_gil() -> None:
+    """While a long track runs in a thread, this thread keeps running Python: the longest pause
+    it sees is a small part of the track's time (holding the GIL, it would be nearly all)."""
+    config, tasks, targets, limits = panda_case()
+    frames = 20_000
+    targets = {tasks[0]: np.resize(targets[tasks[0]], (frames, 4, 4))}
+    took: list[float] = []
+
+    def run() -> None:
+        start = time.perf_counter()
+        qpik.track(config, tasks, targets, limits, dt=DT)
+        took.append(time.perf_counter() - start)
+
+    thread = threading.Thread(target=run)
+    stamps = [time.perf_counter()]
+    thread.start()
+    while thread.is_alive():
+        stamps.append(time.perf_counter())
+    thread.join()
+    assert took and took[0] > 0.05
+    assert np.diff(stamps).max() < 0.5 * took[0]
