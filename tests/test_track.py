@@ -3,6 +3,7 @@ integrate, its Trajectory, and its checks of the targets."""
 
 from __future__ import annotations
 
+import copy
 import threading
 import time
 from collections.abc import Callable
@@ -14,6 +15,7 @@ import pytest
 import qpik
 from qpik import compiled
 from qpik.step import step_options
+from qpik.track import _retry
 
 DT = 0.01
 
@@ -208,9 +210,9 @@ def test_bad_options_are_refused(options: dict, match: str) -> None:
         qpik.track(config, tasks, targets, limits, **{"dt": DT, **options})
 
 
-def test_a_frame_without_a_solution_is_named_in_both_paths() -> None:
+def arm_in_a_box() -> tuple[qpik.Configuration, np.ndarray, list]:
     """The arm inside a box that its collision rows ask it to leave while its ranges bar it
-    (test_solve): the core's DAQP fails, the Python step too, and track names the frame."""
+    (test_solve): no step has a solution, in the core or in Python."""
     panda_xml = (qpik.robots.ROBOTS_DIR / "panda.xml").read_text()
     box = '<geom name="box" type="box" size="0.1 0.1 0.1" pos="0.5 0 0.3"/>'
     model = mujoco.MjModel.from_xml_string(panda_xml.replace("<worldbody>", f"<worldbody>{box}", 1))
@@ -220,10 +222,54 @@ def test_a_frame_without_a_solution_is_named_in_both_paths() -> None:
     ]
     inside = np.array([1.764, -1.76, -1.556, -2.272, -0.374, 2.031, -2.897])
     home = qpik.Configuration(model).frame_pose("ee")
+    return qpik.Configuration(model, inside), home, limits
+
+
+def test_a_frame_without_a_solution_is_named_in_both_paths() -> None:
     for task in (qpik.PoseTask("ee"), PythonPose("ee")):
-        config = qpik.Configuration(model, inside)
+        config, home, limits = arm_in_a_box()
+        start = config.q
         with pytest.raises(qpik.NoSolutionFound, match="at frame 0"):
             qpik.track(config, [task], {task: [home, home]}, limits, dt=DT)
+        np.testing.assert_array_equal(config.q, start)
+
+
+def test_a_step_the_core_does_not_solve_is_the_retrys() -> None:
+    """The core hands each step its DAQP fails to retry(frame), with the GIL, and goes on with
+    the limits it marks."""
+    config, home, limits = arm_in_a_box()
+    task = qpik.PoseTask("ee")
+    task.set_target(home)
+    assert compiled.compiled_step(config, [task], limits, DT, 1e-2) is None
+    options = step_options(DT, 1e-2, "qp", "daqp", None)
+    calls: list[int] = []
+
+    def retry(frame: int) -> list[bool]:
+        calls.append(frame)
+        config.integrate(np.zeros(config.model.nv))
+        return [False, True]
+
+    kernel = [(0, np.array([home.ravel()] * 3))]
+    found = compiled.compiled_track(config, [task], limits, options, kernel, 3, 2, retry)
+    assert found is not None and calls == [0, 0, 1, 1, 2, 2]
+    assert found["bound"].tolist() == [[False, True]] * 3
+    np.testing.assert_array_equal(found["dq"], 0.0)
+
+
+def test_the_retry_is_a_python_step() -> None:
+    """qpik.track's retry of a frame: that frame's targets, then step_with and integrate."""
+    config, tasks, targets, limits = panda_case()
+    other = copy.copy(config)
+    options = step_options(DT, 1e-2, "qp", "daqp", None)
+    rows = {task: np.asarray(values) for task, values in targets.items()}
+    bound = _retry(config, tasks, limits, options, rows, 5)
+    for task, values in rows.items():
+        task.set_target(values[5])
+    result = qpik.step(other, tasks, DT, limits)
+    other.integrate(result.dq)
+    np.testing.assert_allclose(config.q, other.q, rtol=0, atol=1e-12)
+    names = {active.limit for active in result.active}
+    assert bound == [limit.name in names for limit in limits]
 
 
 def test_the_frames_run_without_the_gil() -> None:
@@ -247,3 +293,51 @@ def test_the_frames_run_without_the_gil() -> None:
     thread.join()
     assert took and took[0] > 0.05
     assert np.diff(stamps).max() < 0.5 * took[0]
+
+
+def random_poses(rng: np.random.Generator, count: int, scale: float = 1.0) -> np.ndarray:
+    poses = np.repeat(np.eye(4)[None], count, axis=0)
+    for pose in poses:
+        rotation = np.empty(9)
+        quaternion = rng.normal(size=4)
+        mujoco.mju_quat2Mat(rotation, quaternion / np.linalg.norm(quaternion))
+        pose[:3, :3] = rotation.reshape(3, 3) * scale
+        pose[:3, 3] = rng.normal(size=3)
+    return poses
+
+
+def one_at_a_time(task: qpik.Task, rows: np.ndarray) -> np.ndarray | type:
+    """The base class's kernel_targets (set_target row by row), or the error it raises."""
+    try:
+        return qpik.Task.kernel_targets(task, rows)
+    except qpik.QpikError as error:
+        return type(error)
+
+
+@pytest.mark.parametrize("scale", [1.0, 1 + 4e-7, 1 + 6e-7, -1.0])  # tolerance 1e-6 on 2 eps
+def test_kernel_targets_at_once_are_set_target_row_by_row(scale: float) -> None:
+    """Each task that checks its targets at once gives what set_target gives row by row, and
+    refuses what it refuses (a rotation just within or beyond the tolerance, a reflection)."""
+    model = qpik.load_robot("panda")
+    rng = np.random.default_rng(0)
+    poses = random_poses(rng, 20, scale)
+    points = rng.normal(size=(20, 3))
+    cases = [
+        (qpik.PoseTask("ee"), poses),
+        (qpik.RelativePoseTask("ee", "site", "link0", "body"), poses),
+        (qpik.ComTask(), points),
+        (qpik.LookAtTask("ee", "site", [0.0, 0.0, 1.0]), points),
+        (qpik.PostureTask(model), rng.normal(size=(20, model.nq))),
+        (qpik.AxisAlignTask("ee", "site", [0.0, 0.0, 1.0]), points),  # the default
+    ]
+    for task, rows in cases:
+        expected = one_at_a_time(task, rows)
+        if isinstance(expected, type):
+            with pytest.raises(expected, match="row 0: "):
+                task.kernel_targets(rows)
+        else:
+            np.testing.assert_array_equal(task.kernel_targets(rows), expected)
+    bad = points.copy()
+    bad[4, 1] = np.inf
+    with pytest.raises(qpik.NonFiniteValue, match="row 4: "):
+        qpik.ComTask().kernel_targets(bad)
