@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -28,9 +29,22 @@ def transform(value: npt.ArrayLike, name: str = "transform") -> np.ndarray:
     rows = matrix.tolist()
     if rows[3] != [0.0, 0.0, 0.0, 1.0]:
         raise InvalidTarget(f"{name} must have last row [0, 0, 0, 1], got {matrix[3]}")
-    (a, b, c), (d, e, f), (g, h, i) = rows[0][:3], rows[1][:3], rows[2][:3]
+    determinant, gram = _rotation_test(rows[0][:3], rows[1][:3], rows[2][:3])
+    if determinant <= 0.0 or max(map(abs, gram)) > ORTHONORMAL_TOLERANCE:
+        raise InvalidTarget(
+            f"the rotation block of {name} must be a rotation matrix (orthonormal to "
+            f"{ORTHONORMAL_TOLERANCE:g}, det +1), got {matrix[:3, :3]}"
+        )
+    return matrix
+
+
+def _rotation_test(first: Any, second: Any, third: Any) -> tuple[Any, tuple[Any, ...]]:
+    """The determinant of a 3x3 block given by its rows, and its Gram matrix's departure from
+    the identity (the columns' squared norms minus 1, then their dot products: all ~0 for a
+    rotation); on floats, or elementwise on arrays of blocks' entries."""
+    (a, b, c), (d, e, f), (g, h, i) = first, second, third
     determinant = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
-    gram = (  # columns' squared norms minus 1, then their dot products: all ~0 for a rotation
+    gram = (
         a * a + d * d + g * g - 1.0,
         b * b + e * e + h * h - 1.0,
         c * c + f * f + i * i - 1.0,
@@ -38,12 +52,7 @@ def transform(value: npt.ArrayLike, name: str = "transform") -> np.ndarray:
         a * c + d * f + g * i,
         b * c + e * f + h * i,
     )
-    if determinant <= 0.0 or max(map(abs, gram)) > ORTHONORMAL_TOLERANCE:
-        raise InvalidTarget(
-            f"the rotation block of {name} must be a rotation matrix (orthonormal to "
-            f"{ORTHONORMAL_TOLERANCE:g}, det +1), got {matrix[:3, :3]}"
-        )
-    return matrix
+    return determinant, gram
 
 
 def pose(
@@ -92,19 +101,8 @@ def are_transforms(values: np.ndarray) -> bool:
         return False
     if not (values[:, 3] == [0.0, 0.0, 0.0, 1.0]).all():
         return False
-    (a, b, c), (d, e, f), (g, h, i) = np.moveaxis(values[:, :3, :3], 0, -1)
-    determinant = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
-    gram = np.abs(
-        [
-            a * a + d * d + g * g - 1.0,
-            b * b + e * e + h * h - 1.0,
-            c * c + f * f + i * i - 1.0,
-            a * b + d * e + g * h,
-            a * c + d * f + g * i,
-            b * c + e * f + h * i,
-        ]
-    )
-    return bool((determinant > 0.0).all() and gram.max() <= ORTHONORMAL_TOLERANCE)
+    determinant, gram = _rotation_test(*np.moveaxis(values[:, :3, :3], (0, 1), (-1, 0)))
+    return bool((determinant > 0.0).all() and np.abs(gram).max() <= ORTHONORMAL_TOLERANCE)
 
 
 def transform_and_quaternion(

@@ -67,3 +67,18 @@ def scenario_run(name: str, steps: int | None = None) -> tuple[Scenario, np.ndar
     if steps is not None:
         scenario = dataclasses.replace(scenario, steps=steps)
     return scenario, scenario.run().trajectory
+
+
+def arm_in_a_box() -> tuple[mujoco.MjModel, list[qpik.Limit], np.ndarray]:
+    """A Panda with a box, its ranges and collision rows, and a configuration with the arm
+    inside the box, where each collision pair asks to leave it and the ranges bar it: no step
+    has a solution (an rng-0 restart of a solve once began there)."""
+    panda_xml = (qpik.robots.ROBOTS_DIR / "panda.xml").read_text()
+    box = '<geom name="box" type="box" size="0.1 0.1 0.1" pos="0.5 0 0.3"/>'
+    model = mujoco.MjModel.from_xml_string(panda_xml.replace("<worldbody>", f"<worldbody>{box}", 1))
+    limits = [
+        qpik.JointPositionLimit(model),
+        qpik.CollisionAvoidanceLimit(model, [(["link5", "link6", "link7", "hand"], ["box"])]),
+    ]
+    inside = np.array([1.764, -1.76, -1.556, -2.272, -0.374, 2.031, -2.897])
+    return model, limits, inside

@@ -5,6 +5,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
+from helpers import arm_in_a_box
 
 import qpik
 from qpik.qp.backends.daqp import BACKEND as DAQP
@@ -271,14 +272,7 @@ class PythonPose(qpik.PoseTask):
 def test_an_attempt_without_a_solution_fails_and_the_next_restart_goes_on() -> None:
     """Before: solve() raised NoSolutionFound on 1 in 95 random reachable targets of this Panda
     (from rng 0, seed 13, restarts=20), where a restart began deep in the box."""
-    panda_xml = (qpik.robots.ROBOTS_DIR / "panda.xml").read_text()
-    box = '<geom name="box" type="box" size="0.1 0.1 0.1" pos="0.5 0 0.3"/>'
-    model = mujoco.MjModel.from_xml_string(panda_xml.replace("<worldbody>", f"<worldbody>{box}", 1))
-    limits = [
-        qpik.JointPositionLimit(model),
-        qpik.CollisionAvoidanceLimit(model, [(["link5", "link6", "link7", "hand"], ["box"])]),
-    ]
-    inside = np.array([1.764, -1.76, -1.556, -2.272, -0.374, 2.031, -2.897])  # the arm in the box
+    model, limits, inside = arm_in_a_box()
     assert limits[1].distances(qpik.Configuration(model, inside)).max() < -0.03
     home = qpik.PoseTask("ee")
     home.set_target(qpik.Configuration(model).frame_pose("ee"))

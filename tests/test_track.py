@@ -11,6 +11,7 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 import pytest
+from helpers import arm_in_a_box
 
 import qpik
 from qpik import compiled
@@ -210,24 +211,15 @@ def test_bad_options_are_refused(options: dict, match: str) -> None:
         qpik.track(config, tasks, targets, limits, **{"dt": DT, **options})
 
 
-def arm_in_a_box() -> tuple[qpik.Configuration, np.ndarray, list]:
-    """The arm inside a box that its collision rows ask it to leave while its ranges bar it
-    (test_solve): no step has a solution, in the core or in Python."""
-    panda_xml = (qpik.robots.ROBOTS_DIR / "panda.xml").read_text()
-    box = '<geom name="box" type="box" size="0.1 0.1 0.1" pos="0.5 0 0.3"/>'
-    model = mujoco.MjModel.from_xml_string(panda_xml.replace("<worldbody>", f"<worldbody>{box}", 1))
-    limits = [
-        qpik.JointPositionLimit(model),
-        qpik.CollisionAvoidanceLimit(model, [(["link5", "link6", "link7", "hand"], ["box"])]),
-    ]
-    inside = np.array([1.764, -1.76, -1.556, -2.272, -0.374, 2.031, -2.897])
-    home = qpik.Configuration(model).frame_pose("ee")
-    return qpik.Configuration(model, inside), home, limits
+def box_case() -> tuple[qpik.Configuration, np.ndarray, list]:
+    """helpers.arm_in_a_box: no step has a solution, in the core or in Python."""
+    model, limits, inside = arm_in_a_box()
+    return qpik.Configuration(model, inside), qpik.Configuration(model).frame_pose("ee"), limits
 
 
 def test_a_frame_without_a_solution_is_named_in_both_paths() -> None:
     for task in (qpik.PoseTask("ee"), PythonPose("ee")):
-        config, home, limits = arm_in_a_box()
+        config, home, limits = box_case()
         start = config.q
         with pytest.raises(qpik.NoSolutionFound, match="at frame 0"):
             qpik.track(config, [task], {task: [home, home]}, limits, dt=DT)
@@ -237,7 +229,7 @@ def test_a_frame_without_a_solution_is_named_in_both_paths() -> None:
 def test_a_step_the_core_does_not_solve_is_the_retrys() -> None:
     """The core hands each step its DAQP fails to retry(frame), with the GIL, and goes on with
     the limits it marks."""
-    config, home, limits = arm_in_a_box()
+    config, home, limits = box_case()
     task = qpik.PoseTask("ee")
     task.set_target(home)
     assert compiled.compiled_step(config, [task], limits, DT, 1e-2) is None
