@@ -4,6 +4,7 @@ integrate, its Trajectory, and its checks of the targets."""
 from __future__ import annotations
 
 import copy
+import pickle
 import threading
 import time
 from collections.abc import Callable
@@ -163,6 +164,9 @@ def test_tasks_not_in_targets_keep_theirs_and_limit_names_come_once() -> None:
     assert posture.kernel_target() is held
     assert trajectory.limit_names == ("JointPositionLimit", "JointVelocityLimit")
     assert trajectory.bound.shape == (40, 2) and trajectory.bound[:, 1].any()
+    copied = pickle.loads(pickle.dumps(trajectory))
+    np.testing.assert_array_equal(copied.q, trajectory.q)
+    assert copied.active == trajectory.active
 
 
 @pytest.mark.parametrize(
