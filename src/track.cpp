@@ -10,17 +10,18 @@ namespace qpik {
 // max |c|); a limit's bound where it is the final bound, the step is at it (within
 // kBoundTolerance max(1, |bound|)), and the multiplier pushes against it (< −tol below, > tol
 // above).
-void mark_binding(const Plan& plan, const double* record, unsigned char* bound) {
+void mark_binding(const Plan& plan, const double* record, double* linear, unsigned char* bound) {
   const Layout& l = plan.layout();
   const int nv = l.nv;
   const double* jacobian = record + l.jacobian;
   const double* target = record + l.target;
-  double largest = 0.0;
-  for (int j = 0; j < nv; ++j) {
-    double linear = 0.0;  // c_j = −Σ_r b_r A_rj
-    for (int r = 0; r < l.rows; ++r) linear += target[r] * jacobian[r * nv + j];
-    largest = std::fmax(largest, std::fabs(linear));
+  std::fill(linear, linear + nv, 0.0);  // −c = Aᵀb, row by row
+  for (int r = 0; r < l.rows; ++r) {
+    const double* row = jacobian + r * nv;
+    for (int j = 0; j < nv; ++j) linear[j] += target[r] * row[j];
   }
+  double largest = 0.0;
+  for (int j = 0; j < nv; ++j) largest = std::fmax(largest, std::fabs(linear[j]));
   const double tolerance = kBoundTolerance * std::fmax(1.0, largest);
   const double* multipliers = record + l.multipliers;
   const double* equality = multipliers + nv;

@@ -1,6 +1,7 @@
 // track(): a trajectory of frames, each a set of task targets and a few steps toward them.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -27,8 +28,9 @@ struct Track {
 };
 
 // bound[i] ← bound[i] or limit i has a bound or row that binds in a step's record: qpik.step's
-// binding() on the compiled record (its multipliers and the limits' own bounds).
-void mark_binding(const Plan& plan, const double* record, unsigned char* bound);
+// binding() on the compiled record (its multipliers and the limits' own bounds); linear is
+// scratch of nv values.
+void mark_binding(const Plan& plan, const double* record, double* linear, unsigned char* bound);
 
 // ‖e‖ of each task at the plan's state into errors (task_count values); scratch as large as the
 // largest task's error.
@@ -48,7 +50,7 @@ Track track(Plan& plan, const std::vector<TaskTargets>& targets, int frames,
   const int limits = plan.limit_count();
   int largest = 1;
   for (int t = 0; t < tasks; ++t) largest = std::max(largest, plan.task(t).size());
-  std::vector<double> record(plan.layout().size), scratch(largest);
+  std::vector<double> record(plan.layout().size), scratch(std::max(largest, nv));
   Track out;
   out.q.resize(static_cast<std::size_t>(frames) * nq);
   out.dq.resize(static_cast<std::size_t>(frames) * nv);
@@ -65,7 +67,7 @@ Track track(Plan& plan, const std::vector<TaskTargets>& targets, int frames,
         retry(f, bound);
         continue;
       }
-      mark_binding(plan, record.data(), bound);
+      mark_binding(plan, record.data(), scratch.data(), bound);
       integrate(model, data, record.data() + plan.layout().dq, plan.previous());
     }
     mju_copy(out.q.data() + static_cast<std::size_t>(f) * nq, data->qpos, nq);
