@@ -101,7 +101,7 @@ def track(
         InvalidParameter: for a bad ``config``, task, limit, option, ``steps_per_frame``, or a
             ``targets`` key that is not one of ``tasks`` or takes no target.
         InvalidShape, NonFiniteValue, InvalidTarget: for targets of different lengths, or a
-            row its task's ``set_target`` rejects; the message names the task and the frame.
+            row its task's ``set_target`` rejects; the message names the task and the row.
         NoSolutionFound: if a step has no solution; its status names the frame.
     """
     check_configuration(config)
