@@ -4,6 +4,8 @@ from ._util import environment as _environment  # noqa: F401  (first: imports Mu
 
 # isort: split
 from . import compiled as compiled
+from .batch import BatchSolution as BatchSolution
+from .batch import solve_many as solve_many
 from .configuration import Configuration as Configuration
 from .exceptions import CompiledCoreUnavailable as CompiledCoreUnavailable
 from .exceptions import IgnoredEnvironment as IgnoredEnvironment

@@ -132,27 +132,13 @@ def solve(
     only the components a built-in task weighs (cost > 0); tasks without a goal (posture,
     damping) shape the path but are not goals.
     """
-    options = step_options(dt, damping, method, solver, gamma)
-    check_configuration(config)
-    check_items(tasks, Task, "tasks")
-    check_items(limits, Limit, "limits")
-    config.warn_outside_ranges(stacklevel=2)
-    check_same_model(config.model, tasks, limits)
-    goals = [task for task in tasks if task.goal_error(config) is not None]
-    if not goals:
-        raise InvalidParameter(
-            "solve needs a task with a goal to judge convergence (a task whose goal_error is "
-            "not None, such as a PoseTask)"
-        )
-    tolerance = (
-        positive(tol if position_tol is None else position_tol, "position_tol"),
-        positive(tol if orientation_tol is None else orientation_tol, "orientation_tol"),
-    )
-    max_iters, restarts = _budget(max_time, max_iters, restarts)
+    setup = solve_setup(
+        config, tasks, limits, dt, damping, method, solver, gamma,
+        (tol, position_tol, orientation_tol), (max_iters, max_time, restarts, max_step),
+    )  # fmt: skip
+    options, goals, tolerance, max_iters, restarts, limits = setup[:6]
     seed = random_seed(seed)
-    if max_step is not None:  # one limit object per (model, speed): a compiled plan is kept
-        limits = [*limits, trust_region(config.model, positive(max_step, "max_step") / dt)]
-    deadline = np.inf if max_time is None else time.perf_counter() + positive(max_time, "max_time")
+    deadline = np.inf if max_time is None else time.perf_counter() + setup.max_time
     if progress is None:
         found = compiled_solve(
             config, tasks, limits, dt, damping, tolerance, max_iters, deadline, restarts, seed,
@@ -176,6 +162,69 @@ def solve(
             )
     attempts = _Attempts(config, tasks, limits, options, goals, tolerance, deadline, progress)
     return attempts.run(max_iters, restarts, np.random.default_rng(seed))
+
+
+class SolveSetup(NamedTuple):
+    """:func:`solve`'s arguments checked, with their defaults: what every solve of a batch
+    shares (:func:`qpik.solve_many`).
+
+    Attributes:
+        options: The step's options.
+        goals: The tasks with a goal, which judge convergence.
+        tolerance: (position [m], orientation [rad]).
+        max_iters: Most steps in all attempts together.
+        restarts: Most restarts.
+        limits: The limits, the trust region last.
+        max_time: The wall-time budget [s] of one solve, ``inf`` for none.
+    """
+
+    options: StepOptions
+    goals: list[Task]
+    tolerance: tuple[float, float]
+    max_iters: int
+    restarts: int
+    limits: Sequence[Limit]
+    max_time: float
+
+
+def solve_setup(
+    config: Configuration,
+    tasks: Sequence[Task],
+    limits: Sequence[Limit],
+    dt: float,
+    damping: float | Literal["adaptive"] | AdaptiveDamping,
+    method: Method,
+    solver: str,
+    gamma: float | None,
+    tolerances: tuple[float, float | None, float | None],
+    budget: tuple[int | None, float | None, int | None, float | None],
+) -> SolveSetup:
+    """Check :func:`solve`'s arguments (``tolerances``: tol, position_tol, orientation_tol;
+    ``budget``: max_iters, max_time, restarts, max_step) as it does, and warn where ``config``
+    is outside its ranges."""
+    options = step_options(dt, damping, method, solver, gamma)
+    check_configuration(config)
+    check_items(tasks, Task, "tasks")
+    check_items(limits, Limit, "limits")
+    config.warn_outside_ranges(stacklevel=3)
+    check_same_model(config.model, tasks, limits)
+    goals = [task for task in tasks if task.goal_error(config) is not None]
+    if not goals:
+        raise InvalidParameter(
+            "solve needs a task with a goal to judge convergence (a task whose goal_error is "
+            "not None, such as a PoseTask)"
+        )
+    tol, position_tol, orientation_tol = tolerances
+    tolerance = (
+        positive(tol if position_tol is None else position_tol, "position_tol"),
+        positive(tol if orientation_tol is None else orientation_tol, "orientation_tol"),
+    )
+    max_iters, max_time, restarts, max_step = budget
+    max_iters, restarts = _budget(max_time, max_iters, restarts)
+    if max_step is not None:  # one limit object per (model, speed): a compiled plan is kept
+        limits = [*limits, trust_region(config.model, positive(max_step, "max_step") / dt)]
+    time_budget = np.inf if max_time is None else positive(max_time, "max_time")
+    return SolveSetup(options, goals, tolerance, max_iters, restarts, limits, time_budget)
 
 
 def _budget(max_time: float | None, max_iters: int | None, restarts: int | None) -> tuple[int, int]:
