@@ -127,7 +127,8 @@ nanobind_add_module(_core NB_STATIC
 target_include_directories(_core PRIVATE src)
 target_include_directories(_core SYSTEM PRIVATE "${QPIK_EIGEN_DIR}")
 target_compile_options(_core PRIVATE -Wall -Wextra)
-target_link_libraries(_core PRIVATE mujoco_wheel daqp_static)
+find_package(Threads REQUIRED)  # solve_many's threads
+target_link_libraries(_core PRIVATE mujoco_wheel daqp_static Threads::Threads)
 # The extension sits in site-packages/qpik/, beside site-packages/mujoco/.
 set_target_properties(_core PROPERTIES
   BUILD_RPATH "${QPIK_MUJOCO_DIR}"

@@ -2,7 +2,7 @@
 qpik's compiled core: the step's kernels, its QP (DAQP) and the solve loop.
 """
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Annotated
 
 import numpy
@@ -165,3 +165,8 @@ class Plan:
         """
         Allocations DAQP took from the heap because the arena was too small (then grown).
         """
+
+def solve_many(plans: Sequence[Plan], retries: Sequence[Callable], targets: Sequence[tuple[int, Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)]]], starts: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], position_tol: float, orientation_tol: float, restart_qpos: Annotated[NDArray[numpy.int32], dict(shape=(None,), order='C', device='cpu', writable=False)], restart_low: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], restart_high: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], restarts: int, dt: float, damping: float, adaptive: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)] | None, max_iters: int, max_time: float, draws: Sequence[Callable]) -> dict:
+    """
+    N solves of Plan.solve, one thread per plan, the GIL released: solve i with each (task, targets) pair's row i as that task's target, from starts[i], drawing with draws[i]; a dict of q (N x nq), errors (N x 2), time, iterations and converged (N each).
+    """

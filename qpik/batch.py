@@ -2,25 +2,27 @@
 
 from __future__ import annotations
 
-import contextlib
 import copy
 import inspect
 import os
 import time
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 import numpy.typing as npt
 
 from ._util.validate import count, finite_array, random_seed
+from .compiled import compiled_solve_many
 from .configuration import Configuration
 from .exceptions import InvalidParameter, InvalidShape, QpikError
 from .limits.limit import Limit
 from .solve import SolveSetup, solve, solve_setup
 from .step import check_configuration, check_items
 from .tasks.task import Task
+
+T = TypeVar("T")
 
 
 @dataclass(frozen=True)
@@ -99,7 +101,19 @@ def solve_many(
     batch = _check(config, tasks, targets, limits, starts, seeds, threads, solve_options)
     if batch is None:
         return _empty(config.model.nq)
-    return _loop(batch)
+    setup = batch.setup
+    found = compiled_solve_many(
+        batch.config, batch.tasks, setup.limits, setup.options, setup.tolerance,
+        (setup.max_iters, setup.restarts, setup.max_time), batch.kernel_targets, batch.starts,
+        batch.seeds, batch.threads,
+    )  # fmt: skip
+    if found is None:
+        return _loop(batch)
+    errors = found["errors"]
+    return BatchSolution(
+        found["q"], found["converged"].astype(bool), found["iterations"].astype(int),
+        errors[:, 0], errors[:, 1], found["time"],
+    )  # fmt: skip
 
 
 @dataclass
@@ -187,26 +201,28 @@ def _check(
     kernel_targets = []
     for index, values in given:
         copied: Any = work_tasks[index]
-        flat = []
-        for i, value in enumerate(values):
-            with _naming(f"target {i} of tasks[{index}] ({type(copied).__name__})"):
-                copied.set_target(value)
-            flat.append(np.ravel(copied.kernel_target()))
-        kernel_targets.append((index, np.array(flat, dtype=float).reshape(size, -1)))
+
+        def kernel_target(value: object, task: Any = copied) -> np.ndarray:
+            task.set_target(value)
+            return np.ravel(task.kernel_target())
+
+        what = f"target {{}} of tasks[{index}] ({type(copied).__name__})"
+        flat = np.array(_each(values, kernel_target, what), dtype=float)
+        kernel_targets.append((index, flat.reshape(size, -1)))
     work = copy.copy(config)
     if starts is None:
         start_rows = np.tile(config.q, (size, 1))
     else:
         start_rows = finite_array(starts, "starts", (size, config.model.nq))
-        for i in range(size):
-            with _naming(f"starts[{i}]"):
-                work.update(start_rows[i])
-            start_rows[i] = work.data.qpos
+
+        def normalised(q: np.ndarray) -> np.ndarray:
+            work.update(q)
+            return work.data.qpos.copy()
+
+        start_rows = np.array(_each(start_rows, normalised, "starts[{}]"))
     seed_list: list[int | None] = [None] * size
     if seeds is not None:
-        for i, seed in enumerate(np.asarray(seeds, dtype=object)):
-            with _naming(f"seeds[{i}]"):
-                seed_list[i] = random_seed(seed)
+        seed_list = _each(np.asarray(seeds, dtype=object), random_seed, "seeds[{}]")
     batch = Batch(
         work, work_tasks, limits, options, None, given, kernel_targets, start_rows, seed_list,  # type: ignore[arg-type]
         threads,
@@ -267,17 +283,20 @@ def _size(
     return size
 
 
-@contextlib.contextmanager
-def _naming(what: str) -> Iterator[None]:
-    """Re-raise a :class:`QpikError` as its own class, its message saying which entry."""
+def _each(values: Iterable[Any], check: Callable[[Any], T], what: str) -> list[T]:
+    """``check`` of each value; a :class:`QpikError` raised again as its own class, its message
+    naming the entry (``what.format(index)``)."""
+    checked: list[T] = []
     try:
-        yield
+        for value in values:
+            checked.append(check(value))
     except QpikError as error:
         try:
-            renamed = type(error)(f"{what}: {error}")
+            renamed = type(error)(f"{what.format(len(checked))}: {error}")
         except TypeError:  # a class with another constructor: raised as it is
             raise error from None
         raise renamed from error
+    return checked
 
 
 def _loop(batch: Batch) -> BatchSolution:

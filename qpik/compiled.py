@@ -20,6 +20,7 @@ first such step warns once, and :func:`require` raises :class:`CompiledCoreUnava
 
 from __future__ import annotations
 
+import copy
 import operator
 import warnings
 import weakref
@@ -550,6 +551,62 @@ def compiled_solve(
         _Retry(plan, dt),
     )
     return CompiledSolve(plan, found, config.q, dt)
+
+
+def compiled_solve_many(
+    config: Configuration,
+    tasks: Sequence[Task],
+    limits: Sequence[Limit],
+    options: StepOptions,
+    tolerance: tuple[float, float],
+    budget: tuple[int, int, float],
+    targets: Sequence[tuple[int, np.ndarray]],
+    starts: np.ndarray,
+    seeds: Sequence[int | None],
+    threads: int,
+) -> dict[str, np.ndarray] | None:
+    """:func:`compiled_solve` for each row of ``starts``, on ``threads`` threads, or None if
+    the core cannot take them: the checked inputs of :func:`qpik.solve_many`.
+
+    ``budget`` is (max_iters, restarts, max_time [s] of each solve, ``inf`` for none);
+    ``targets`` (index in ``tasks``, ``(N, k)`` kernel targets); ``starts`` normalised. Each
+    thread steps a plan of its own on a copy of ``config``; solve ``i`` draws from
+    ``np.random.default_rng(seeds[i])`` through a :class:`_Draw` and retries as
+    :func:`compiled_solve` does, the GIL taken back for those calls alone. Returns q
+    ``(N, nq)``, errors ``(N, 2)``, time, iterations and converged ``(N,)``.
+    """
+    if options.method != "qp" or options.solver != "daqp" or type(config) is not Configuration:
+        return None
+    if not eligible(tasks, limits) or not AVAILABLE:
+        return None
+    plans = []
+    for _ in range(min(threads, len(starts))):
+        plan = _build(copy.copy(config), tasks, limits)
+        if plan is None or not plan.sync():
+            return None
+        plans.append(plan)
+    max_iters, restarts, max_time = budget
+    restart = limited_joints(config.model)
+    damping = options.damping
+    found: dict[str, np.ndarray] = _core.solve_many(
+        [plan.core for plan in plans],
+        [_Retry(plan, options.dt) for plan in plans],
+        [(index, np.ascontiguousarray(values)) for index, values in targets],
+        np.ascontiguousarray(starts),
+        tolerance[0],
+        tolerance[1],
+        restart.qpos,
+        restart.low,
+        restart.high,
+        restarts,
+        options.dt,
+        0.0 if type(damping) is AdaptiveDamping else damping,
+        _adaptive(damping),
+        max_iters,
+        max_time,
+        [_Draw(seed) for seed in seeds],
+    )
+    return found
 
 
 class _Retry:

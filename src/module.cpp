@@ -6,13 +6,16 @@
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/vector.h>
 
+#include <atomic>
 #include <cmath>
 #include <cstdint>
+#include <exception>
 #include <limits>
 #include <optional>
 #include <set>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <utility>
 
 #include "core.h"
@@ -239,10 +242,99 @@ class PyPlan {
     return result;
   }
 
+  qpik::Plan& plan() { return plan_; }
+
  private:
   qpik::Plan plan_;
   std::vector<std::string> task_names_;
 };
+
+// N solves of qpik.solve on threads, a plan each (its own mjData, buffers and retry), the GIL
+// released: solve i sets each task targets[j] (N x its kernel target) to row i, starts from
+// starts[i] and draws its restarts with draws[i]. Each solve's answer depends on its own inputs
+// alone, so it is the same on any thread, at any thread count.
+nb::dict solve_many(std::vector<PyPlan*> plans, std::vector<nb::callable> retries,
+                    std::vector<std::pair<int, Matrix>> targets, const Matrix& starts,
+                    double position_tol, double orientation_tol, const Ints& restart_qpos,
+                    const Doubles& restart_low, const Doubles& restart_high, int restarts,
+                    double dt, double damping, std::optional<Doubles> adaptive, int max_iters,
+                    double max_time, std::vector<nb::callable> draws) {
+  const std::size_t count = starts.shape(0);
+  const int nq = static_cast<int>(starts.shape(1));
+  if (plans.empty() || plans.size() != retries.size() || draws.size() != count) {
+    throw std::invalid_argument("solve_many: a retry per plan and a draw per solve");
+  }
+  for (PyPlan* plan : plans) {
+    if (plan->plan().model()->nq != nq) throw std::invalid_argument("solve_many: starts of nq");
+  }
+  for (const auto& [task, values] : targets) {
+    if (values.shape(0) != count) throw std::invalid_argument("solve_many: a target per solve");
+  }
+  const qpik::Goals goals{position_tol, orientation_tol};
+  const qpik::Restarts from{ints(restart_qpos), doubles(restart_low), doubles(restart_high),
+                            restarts};
+  const double* lambdas = adaptive ? adaptive->data() : nullptr;
+  std::vector<double> q(count * nq), errors(2 * count), times(count), iterations(count),
+      converged(count);
+  std::atomic<std::size_t> next{0};
+  std::vector<std::exception_ptr> failures(plans.size());
+  auto work = [&](std::size_t thread) {
+    qpik::Plan& plan = plans[thread]->plan();
+    const mjModel* model = plan.model();
+    mjData* data = plan.data();
+    const std::size_t size = plan.layout().size;
+    auto retry = [&retries, thread, size](double* record) {
+      nb::gil_scoped_acquire held;
+      return nb::cast<bool>(retries[thread](Array(record, {size}, nb::handle())));
+    };
+    try {
+      for (std::size_t i = next++; i < count; i = next++) {
+        for (const auto& [task, values] : targets) {
+          const std::size_t columns = values.shape(1);
+          plan.task(task).set_target(values.data() + i * columns, static_cast<int>(columns));
+        }
+        mju_copy(data->qpos, starts.data() + i * nq, nq);  // Configuration.update
+        qpik::forget_previous(model->nv, plan.previous());
+        mj_kinematics(model, data);
+        mj_comPos(model, data);
+        auto draw = [&draws, i](std::size_t k) {
+          nb::gil_scoped_acquire held;
+          Doubles drawn = nb::cast<Doubles>(draws[i](k));
+          return std::vector<double>(drawn.data(), drawn.data() + drawn.shape(0));
+        };
+        const double start = qpik::now();
+        const qpik::Solution found = qpik::solve(plan, goals, from, dt, damping, lambdas,
+                                                 max_iters, start + max_time, draw, retry);
+        times[i] = qpik::now() - start;
+        const qpik::Attempt& best = found.best;
+        mju_copy(q.data() + i * nq, data->qpos, nq);
+        converged[i] = best.score <= 1.0;
+        iterations[i] = best.steps();
+        std::copy(best.history.end() - 2, best.history.end(), errors.begin() + 2 * i);
+      }
+    } catch (...) {
+      failures[thread] = std::current_exception();
+      next = count;  // the other threads stop after their solve
+    }
+  };
+  {
+    nb::gil_scoped_release released;
+    std::vector<std::thread> others;
+    for (std::size_t t = 1; t < plans.size(); ++t) others.emplace_back(work, t);
+    work(0);
+    for (std::thread& other : others) other.join();
+  }
+  for (const std::exception_ptr& failure : failures) {
+    if (failure) std::rethrow_exception(failure);
+  }
+  nb::dict result;
+  result["q"] = fresh(q.data(), count, nq);
+  result["errors"] = fresh(errors.data(), count, 2);
+  result["time"] = fresh(times.data(), count);
+  result["iterations"] = fresh(iterations.data(), count);
+  result["converged"] = fresh(converged.data(), count);
+  return result;
+}
 
 }  // namespace
 
@@ -349,4 +441,14 @@ NB_MODULE(_core, module) {
            nb::arg("max_iters"), nb::arg("deadline"), nb::arg("draw"), nb::arg("retry"))
       .def("daqp_heap_allocations", &PyPlan::daqp_heap_allocations,
            "Allocations DAQP took from the heap because the arena was too small (then grown).");
+  module.def("solve_many", &solve_many, nb::arg("plans"), nb::arg("retries"),
+             nb::arg("targets"), nb::arg("starts"), nb::arg("position_tol"),
+             nb::arg("orientation_tol"), nb::arg("restart_qpos"), nb::arg("restart_low"),
+             nb::arg("restart_high"), nb::arg("restarts"), nb::arg("dt"), nb::arg("damping"),
+             nb::arg("adaptive").none(), nb::arg("max_iters"), nb::arg("max_time"),
+             nb::arg("draws"),
+             "N solves of Plan.solve, one thread per plan, the GIL released: solve i with each "
+             "(task, targets) pair's row i as that task's target, from starts[i], drawing with "
+             "draws[i]; a dict of q (N x nq), errors (N x 2), time, iterations and converged "
+             "(N each).");
 }

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import copy
+import threading
+import time
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -62,8 +65,17 @@ def panda_batch(
     return config, task, reachable(panda, count), [qpik.JointPositionLimit(panda)], starts
 
 
+def compiled_only(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Make the Python loop of solve_many fail: the batch must run in the core."""
+    if qpik.compiled.AVAILABLE:
+        monkeypatch.setattr(qpik.batch, "_loop", None)
+
+
 @pytest.mark.parametrize("threads", [1, 2, 3])
-def test_identical_to_the_loop_of_solve(panda: mujoco.MjModel, threads: int) -> None:
+def test_identical_to_the_loop_of_solve(
+    panda: mujoco.MjModel, threads: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    compiled_only(monkeypatch)
     config, task, poses, limits, starts = panda_batch(panda)
     seeds = np.arange(len(poses)) + 7
     batch = qpik.solve_many(
@@ -88,6 +100,66 @@ def test_identical_to_the_loop_of_solve(panda: mujoco.MjModel, threads: int) -> 
     attempts = [r.attempts for r in expected]
     assert min(attempts) == 1 and max(attempts) > 1
     assert batch.converged.any() and not batch.converged.all()
+
+
+@pytest.mark.parametrize("threads", [1, 2, 3])
+def test_identical_where_steps_fail_and_are_retried(
+    threads: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Starts inside a box the collision rows push out of and the ranges bar: the core's step
+    fails, its retry in Python (GIL taken back) finds no solution either, the attempt fails and
+    restarts draw (GIL taken back) from each solve's own generator."""
+    compiled_only(monkeypatch)
+    panda_xml = (qpik.robots.ROBOTS_DIR / "panda.xml").read_text()
+    box = '<geom name="box" type="box" size="0.1 0.1 0.1" pos="0.5 0 0.3"/>'
+    model = mujoco.MjModel.from_xml_string(panda_xml.replace("<worldbody>", f"<worldbody>{box}", 1))
+    limits: list[qpik.Limit] = [
+        qpik.JointPositionLimit(model),
+        qpik.CollisionAvoidanceLimit(model, [(["link5", "link6", "link7", "hand"], ["box"])]),
+    ]
+    inside = np.array([1.764, -1.76, -1.556, -2.272, -0.374, 2.031, -2.897])
+    config = qpik.Configuration(model)
+    task = qpik.PoseTask("ee")
+    poses = np.repeat([config.frame_pose("ee")], 6, axis=0)
+    starts = np.array([inside, config.q] * 3)
+    seeds = np.array([0, 1, 2, 0, 5, 6])
+    options = {"restarts": 5, "max_iters": 200}
+    batch = qpik.solve_many(
+        config, [task], {task: poses}, limits, starts=starts, seeds=seeds, threads=threads,
+        **options,
+    )  # fmt: skip
+    expected = loop(config, [task], {task: poses}, limits, starts, seeds, **options)
+    assert min(r.failed_attempts for r in expected[::2]) >= 1
+    assert np.array_equal(batch.q, [r.q for r in expected])
+    assert batch.iterations.tolist() == [r.iterations for r in expected]
+    assert batch.converged.tolist() == [r.converged for r in expected]
+
+
+def test_the_batch_releases_the_gil(panda: mujoco.MjModel) -> None:
+    """While a batch runs in the core, another Python thread runs: the longest it waits is a
+    small part of the batch's time (held, it would wait for the whole batch)."""
+    if not qpik.compiled.AVAILABLE:
+        pytest.skip("the compiled core is unavailable")
+    config, task, poses, limits, starts = panda_batch(panda, 60)
+    found: list[qpik.BatchSolution] = []
+    long: dict[str, Any] = {"threads": 1, "tol": 1e-9, "max_iters": 300, "restarts": 0}
+
+    def run() -> None:
+        found.append(
+            qpik.solve_many(
+                config, [task], {task: poses}, limits, starts=starts, seeds=range(60), **long
+            )
+        )
+
+    worker = threading.Thread(target=run)
+    ticks = [time.perf_counter()]
+    worker.start()
+    while worker.is_alive():
+        ticks.append(time.perf_counter())
+    worker.join()
+    in_core = float(found[0].time.sum())
+    assert in_core > 0.05, "a batch long enough to tell (no restarts: no callback to Python)"
+    assert np.diff(ticks).max() < 0.5 * in_core
 
 
 def test_the_python_path_too(panda: mujoco.MjModel) -> None:
