@@ -98,10 +98,10 @@ def solve_many(
         QpikError: a target or start that :func:`qpik.solve` would refuse (NaN, not a pose, a
             zero quaternion), raised as the same class with the index of the bad one.
     """
-    batch = _check(config, tasks, targets, limits, starts, seeds, threads, solve_options)
-    if batch is None:
+    checked = _check(config, tasks, targets, limits, starts, seeds, threads, solve_options)
+    if checked is None:
         return _empty(config.model.nq)
-    setup = batch.setup
+    batch, setup = checked
     found = compiled_solve_many(
         batch.config, batch.tasks, setup.limits, setup.options, setup.tolerance,
         (setup.max_iters, setup.restarts, setup.max_time), batch.kernel_targets, batch.starts,
@@ -124,8 +124,6 @@ class Batch:
     Attributes:
         options: Every keyword option of :func:`qpik.solve` but ``seed`` and ``progress``, the
             defaults filled in.
-        setup: The options checked (:func:`qpik.solve.solve_setup`); its limits end with the
-            trust region.
         targets: (index in ``tasks``, ``(N, ...)`` values for its ``set_target``) per task.
         kernel_targets: (index in ``tasks``, ``(N, k)``): each target as the task's
             ``kernel_target()`` holds it, flattened.
@@ -137,7 +135,6 @@ class Batch:
     tasks: list[Task]
     limits: Sequence[Limit]
     options: dict[str, Any]
-    setup: SolveSetup
     targets: list[tuple[int, np.ndarray]]
     kernel_targets: list[tuple[int, np.ndarray]]
     starts: np.ndarray
@@ -166,8 +163,9 @@ def _check(
     seeds: npt.ArrayLike | None,
     threads: int | None,
     given_options: dict[str, Any],
-) -> Batch | None:
-    """Every input of :func:`solve_many` checked, before any solve; None for N = 0."""
+) -> tuple[Batch, SolveSetup] | None:
+    """Every input of :func:`solve_many` checked, before any solve, and the options as
+    :func:`qpik.solve` checks them (its limits end with the trust region); None for N = 0."""
     check_configuration(config)
     check_items(tasks, Task, "tasks")
     check_items(limits, Limit, "limits")
@@ -224,17 +222,16 @@ def _check(
     if seeds is not None:
         seed_list = _each(np.asarray(seeds, dtype=object), random_seed, "seeds[{}]")
     batch = Batch(
-        work, work_tasks, limits, options, None, given, kernel_targets, start_rows, seed_list,  # type: ignore[arg-type]
-        threads,
-    )  # fmt: skip
+        work, work_tasks, limits, options, given, kernel_targets, start_rows, seed_list, threads
+    )
     batch.use(0)  # the options checked once, as the first solve would check them
-    batch.setup = solve_setup(
+    setup = solve_setup(
         work, work_tasks, limits, options["dt"], options["damping"], options["method"],
         options["solver"], options["gamma"],
         (options["tol"], options["position_tol"], options["orientation_tol"]),
         (options["max_iters"], options["max_time"], options["restarts"], options["max_step"]),
     )  # fmt: skip
-    return batch
+    return batch, setup
 
 
 def _options(given: dict[str, Any]) -> dict[str, Any]:

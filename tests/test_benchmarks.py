@@ -17,6 +17,7 @@ BENCHMARKS = ROOT / "benchmarks"
 GENERATED = ROOT / "docs" / "_generated"
 QUICK = {
     "acceleration": ["--quick"],
+    "batch_speed": ["--quick"],
     "collision_margin": ["--quick"],
     "hard_steps": ["--quick"],
     "reliability": ["--quick"],
