@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import copy
 import operator
+import secrets
 import warnings
 import weakref
 from collections.abc import Callable, Iterator, Sequence
@@ -570,10 +571,12 @@ def compiled_solve_many(
 
     ``budget`` is (max_iters, restarts, max_time [s] of each solve, ``inf`` for none);
     ``targets`` (index in ``tasks``, ``(N, k)`` kernel targets); ``starts`` normalised. Each
-    thread steps a plan of its own on a copy of ``config``; solve ``i`` draws from
-    ``np.random.default_rng(seeds[i])`` through a :class:`_Draw` and retries as
-    :func:`compiled_solve` does, the GIL taken back for those calls alone. Returns q
-    ``(N, nq)``, errors ``(N, 2)``, time, iterations and converged ``(N,)``.
+    thread steps a plan of its own on a copy of ``config``. Solve ``i`` draws from
+    ``np.random.default_rng(seeds[i])``, generated in the core (numpy's SeedSequence and PCG64,
+    the same stream) for a seed below 2**128, through a :class:`_Draw` for a larger one; a seed
+    None draws 128 bits of fresh entropy first, as numpy's ``SeedSequence()`` does. It retries
+    as :func:`compiled_solve` does; the GIL is taken back for a retry and a :class:`_Draw`
+    alone. Returns q ``(N, nq)``, errors ``(N, 2)``, time, iterations and converged ``(N,)``.
     """
     if options.method != "qp" or options.solver != "daqp" or type(config) is not Configuration:
         return None
@@ -604,9 +607,28 @@ def compiled_solve_many(
         _adaptive(damping),
         max_iters,
         max_time,
-        [_Draw(seed) for seed in seeds],
+        *_seeds(seeds),
     )
     return found
+
+
+def _seeds(seeds: Sequence[int | None]) -> tuple[np.ndarray, list[_Draw | None]]:
+    """Each seed as the core takes it: its (low, high) 64-bit halves, and no draw, if below
+    2**128 (None: fresh entropy of 128 bits); 0 and a :class:`_Draw` otherwise."""
+    halves = np.zeros((len(seeds), 2), dtype=np.uint64)
+    draws: list[_Draw | None] = [None] * len(seeds)
+    for index, seed in enumerate(seeds):
+        value = secrets.randbits(_ENTROPY_BITS) if seed is None else seed
+        if value >> _ENTROPY_BITS:
+            draws[index] = _Draw(seed)
+        else:
+            halves[index] = value & _LOW, value >> 64
+    return halves, draws
+
+
+_ENTROPY_BITS = 128
+"""numpy's SeedSequence() draws 4 words of 32 bits; the core takes seeds of up to 4 words."""
+_LOW = 2**64 - 1
 
 
 class _Retry:

@@ -19,6 +19,7 @@
 #include <utility>
 
 #include "core.h"
+#include "random.h"
 
 namespace nb = nanobind;
 
@@ -30,6 +31,7 @@ using Matrix = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::
 using Values = nb::ndarray<const double, nb::c_contig, nb::device::cpu>;  // any shape
 using Array = nb::ndarray<nb::numpy, double>;
 using Writable = nb::ndarray<double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using Seeds = nb::ndarray<const std::uint64_t, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
 
 std::vector<double> doubles(const Doubles& array) {
   return {array.data(), array.data() + array.shape(0)};
@@ -251,18 +253,21 @@ class PyPlan {
 
 // N solves of qpik.solve on threads, a plan each (its own mjData, buffers and retry), the GIL
 // released: solve i sets each task targets[j] (N x its kernel target) to row i, starts from
-// starts[i] and draws its restarts with draws[i]. Each solve's answer depends on its own inputs
-// alone, so it is the same on any thread, at any thread count.
+// starts[i] and draws its restarts from np.random.default_rng(seed i), seeds[i] its (low, high)
+// 64-bit halves, in the core (NumpyRandom), or with the callable draws[i] where it is not None
+// (a seed beyond 2¹²⁸). Each solve's answer depends on its own inputs alone, so it is the same
+// on any thread, at any thread count.
 nb::dict solve_many(std::vector<PyPlan*> plans, std::vector<nb::callable> retries,
                     std::vector<std::pair<int, Matrix>> targets, const Matrix& starts,
                     double position_tol, double orientation_tol, const Ints& restart_qpos,
                     const Doubles& restart_low, const Doubles& restart_high, int restarts,
                     double dt, double damping, std::optional<Doubles> adaptive, int max_iters,
-                    double max_time, std::vector<nb::callable> draws) {
+                    double max_time, const Seeds& seeds, std::vector<nb::object> draws) {
   const std::size_t count = starts.shape(0);
   const int nq = static_cast<int>(starts.shape(1));
-  if (plans.empty() || plans.size() != retries.size() || draws.size() != count) {
-    throw std::invalid_argument("solve_many: a retry per plan and a draw per solve");
+  if (plans.empty() || plans.size() != retries.size() || draws.size() != count ||
+      seeds.shape(0) != count) {
+    throw std::invalid_argument("solve_many: a retry per plan, a seed and a draw per solve");
   }
   for (PyPlan* plan : plans) {
     if (plan->plan().model()->nq != nq) throw std::invalid_argument("solve_many: starts of nq");
@@ -297,10 +302,17 @@ nb::dict solve_many(std::vector<PyPlan*> plans, std::vector<nb::callable> retrie
         qpik::forget_previous(model->nv, plan.previous());
         mj_kinematics(model, data);
         mj_comPos(model, data);
-        auto draw = [&draws, i](std::size_t k) {
+        qpik::NumpyRandom random(seeds(i, 0), seeds(i, 1));
+        auto draw = [&draws, &random, i](std::size_t k) {
+          std::vector<double> uniforms(k);
+          if (draws[i].is_none()) {
+            for (double& uniform : uniforms) uniform = random.next();
+            return uniforms;
+          }
           nb::gil_scoped_acquire held;
           Doubles drawn = nb::cast<Doubles>(draws[i](k));
-          return std::vector<double>(drawn.data(), drawn.data() + drawn.shape(0));
+          std::copy(drawn.data(), drawn.data() + k, uniforms.begin());
+          return uniforms;
         };
         const double start = qpik::now();
         const qpik::Solution found = qpik::solve(plan, goals, from, dt, damping, lambdas,
@@ -446,9 +458,10 @@ NB_MODULE(_core, module) {
              nb::arg("orientation_tol"), nb::arg("restart_qpos"), nb::arg("restart_low"),
              nb::arg("restart_high"), nb::arg("restarts"), nb::arg("dt"), nb::arg("damping"),
              nb::arg("adaptive").none(), nb::arg("max_iters"), nb::arg("max_time"),
-             nb::arg("draws"),
+             nb::arg("seeds"), nb::arg("draws"),
              "N solves of Plan.solve, one thread per plan, the GIL released: solve i with each "
-             "(task, targets) pair's row i as that task's target, from starts[i], drawing with "
-             "draws[i]; a dict of q (N x nq), errors (N x 2), time, iterations and converged "
-             "(N each).");
+             "(task, targets) pair's row i as that task's target, from starts[i], drawing from "
+             "np.random.default_rng(seed i) in the core (seeds[i]: its low and high 64 bits) or "
+             "with draws[i] where not None; a dict of q (N x nq), errors (N x 2), time, "
+             "iterations and converged (N each).");
 }

@@ -77,7 +77,8 @@ def test_identical_to_the_loop_of_solve(
 ) -> None:
     compiled_only(monkeypatch)
     config, task, poses, limits, starts = panda_batch(panda)
-    seeds = np.arange(len(poses)) + 7
+    # Seeds of 1 to 4 words of 32 bits, drawn in the core, and beyond 2**128, drawn by numpy.
+    seeds = np.array([i * 2 ** (32 * (i % 5)) + 7 for i in range(len(poses))], dtype=object)
     batch = qpik.solve_many(
         config,
         [task],
@@ -160,6 +161,19 @@ def test_the_batch_releases_the_gil(panda: mujoco.MjModel) -> None:
     in_core = float(found[0].time.sum())
     assert in_core > 0.05, "a batch long enough to tell (no restarts: no callback to Python)"
     assert np.diff(ticks).max() < 0.5 * in_core
+
+
+def test_without_seeds_each_solve_draws_fresh_entropy(panda: mujoco.MjModel) -> None:
+    """seeds=None is seed=None in each solve: restarts of the same problem go different ways."""
+    config, task, poses, limits, starts = panda_batch(panda)
+    seeds = np.arange(len(poses)) + 7
+    expected = loop(config, [task], {task: poses}, limits, starts, seeds, **OPTIONS)
+    restarted = next(i for i, r in enumerate(expected) if r.attempts > 1 and r.iterations)
+    same = {task: np.repeat(poses[[restarted]], 6, axis=0)}
+    batch = qpik.solve_many(
+        config, [task], same, limits, starts=np.repeat(starts[[restarted]], 6, axis=0), **OPTIONS
+    )
+    assert len(np.unique(batch.q, axis=0)) > 1
 
 
 def test_the_python_path_too(panda: mujoco.MjModel) -> None:
