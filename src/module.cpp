@@ -292,6 +292,8 @@ nb::dict solve_many(std::vector<PyPlan*> plans, std::vector<nb::callable> retrie
       nb::gil_scoped_acquire held;
       return nb::cast<bool>(retries[thread](Array(record, {size}, nb::handle())));
     };
+    qpik::Solution found;  // reused by each solve of this thread
+    qpik::Attempt run;
     try {
       for (std::size_t i = next++; i < count; i = next++) {
         for (const auto& [task, values] : targets) {
@@ -315,8 +317,8 @@ nb::dict solve_many(std::vector<PyPlan*> plans, std::vector<nb::callable> retrie
           return uniforms;
         };
         const double start = qpik::now();
-        const qpik::Solution found = qpik::solve(plan, goals, from, dt, damping, lambdas,
-                                                 max_iters, start + max_time, draw, retry);
+        qpik::solve_into(found, run, plan, goals, from, dt, damping, lambdas, max_iters,
+                         start + max_time, draw, retry);
         times[i] = qpik::now() - start;
         const qpik::Attempt& best = found.best;
         mju_copy(q.data() + i * nq, data->qpos, nq);

@@ -58,15 +58,17 @@ bool attempt(Plan& plan, const Goals& goals, double dt, double damping, const do
 
 }  // namespace detail
 
+// solve() into solution, with run the attempt in progress: both may come from an earlier
+// solve, whose buffers are reused (a batch allocates nothing per solve once they have grown).
 template <class Draw, class Retry>
-Solution solve(Plan& plan, const Goals& goals, const Restarts& restarts, double dt,
-               double damping, const double* adaptive, int max_iters, double deadline,
-               Draw&& draw, Retry&& retry) {
+void solve_into(Solution& solution, Attempt& run, Plan& plan, const Goals& goals,
+                const Restarts& restarts, double dt, double damping, const double* adaptive,
+                int max_iters, double deadline, Draw&& draw, Retry&& retry) {
   const mjModel* model = plan.model();
   mjData* data = plan.data();
   const int nq = model->nq;
-  Solution solution;
-  Attempt run;
+  solution.best.clear();
+  solution.attempts = solution.total_iterations = solution.failed_attempts = 0;
   int largest = 1;  // the largest task's error, for goal_errors
   for (int t = 0; t < plan.task_count(); ++t) largest = std::max(largest, plan.task(t).size());
   std::vector<double> scores, record(plan.layout().size), scratch(largest);
@@ -108,6 +110,16 @@ Solution solve(Plan& plan, const Goals& goals, const Restarts& restarts, double 
   forget_previous(model->nv, plan.previous());
   mj_kinematics(model, data);
   mj_comPos(model, data);
+}
+
+template <class Draw, class Retry>
+Solution solve(Plan& plan, const Goals& goals, const Restarts& restarts, double dt,
+               double damping, const double* adaptive, int max_iters, double deadline,
+               Draw&& draw, Retry&& retry) {
+  Solution solution;
+  Attempt run;
+  solve_into(solution, run, plan, goals, restarts, dt, damping, adaptive, max_iters, deadline,
+             draw, retry);
   return solution;
 }
 
