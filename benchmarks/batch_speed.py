@@ -2,7 +2,9 @@
 
 The TRAC-IK protocol of benchmarks/solve_rate.py (random configurations within the joint
 limits, their poses of site "ee" as targets, the mid-range configuration as start, tolerance
-1e-5, a 5 ms budget per target, seed i for target i), run three ways on the same targets:
+1e-5, a 5 ms budget per target, seed i for target i), and the same with a budget of 300 steps
+and 10 restarts instead (no deadline: every way gives the same answers, so the same share
+solved), run three ways on the same targets:
 
 * Python loop: ``set_target`` and ``qpik.solve`` per target, as solve_rate.py runs it;
 * ``qpik.solve_many(..., threads=1)`` and ``threads=2``: the whole batch in the core.
@@ -22,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+import itertools
 import statistics
 import threading
 import time
@@ -34,7 +37,11 @@ import qpik
 from qpik.solve import random_configuration
 
 TOL = 1e-5
-BUDGET = 5e-3
+BUDGETS: dict[str, dict[str, float]] = {
+    "5 ms": {"max_time": 5e-3},
+    "300 steps": {"max_iters": 300, "restarts": 10},
+}
+"""The protocol's wall-time budget, and a budget of steps, whose answers are repeatable."""
 ROBOTS = ("panda", "ur5e")
 CHUNK = bytes(range(256)) * 256  # 64 KiB
 """One buffer of the calibration load."""
@@ -67,7 +74,9 @@ def calibration(threads: int, hashes: int) -> float:
     return time.perf_counter() - start
 
 
-def runs(name: str, count: int) -> dict[str, Callable[[], tuple[float, int]]]:
+def runs(
+    name: str, count: int, budget: dict[str, float]
+) -> dict[str, Callable[[], tuple[float, int]]]:
     """Each way to solve the batch: a call giving (wall time [s], solves converged)."""
     model = qpik.load_robot(name)
     poses = targets(model, count)
@@ -83,7 +92,7 @@ def runs(name: str, count: int) -> dict[str, Callable[[], tuple[float, int]]]:
             config.update(start)
             task.set_target(pose)
             solved += qpik.solve(
-                config, [task], limits=limits, tol=TOL, max_time=BUDGET, seed=index
+                config, [task], limits=limits, tol=TOL, seed=index, **budget
             ).converged
         return time.perf_counter() - begin, solved
 
@@ -93,7 +102,7 @@ def runs(name: str, count: int) -> dict[str, Callable[[], tuple[float, int]]]:
             begin = time.perf_counter()
             found = qpik.solve_many(
                 config, [task], {task: poses}, limits, seeds=np.arange(count), threads=threads,
-                tol=TOL, max_time=BUDGET,
+                tol=TOL, **budget,
             )  # fmt: skip
             return time.perf_counter() - begin, int(found.converged.sum())
 
@@ -115,17 +124,17 @@ def main() -> None:
     hashes = 200 if args.quick else 1500
     with written(__file__, args.out, full=not args.quick) as say:
         say(
-            f"{count} random reachable targets per robot, tol {TOL:g}, budget "
-            f"{BUDGET * 1e3:g} ms, median of {rounds} round{'s' * (rounds > 1)}; {machine()}"
+            f"{count} random reachable targets per robot, tol {TOL:g}, median of {rounds} "
+            f"round{'s' * (rounds > 1)}; {machine()}"
         )
         say()
         say(
-            "| robot | run | solves/s | × Python loop | 2-thread speed-up | × calibration's "
-            "| solved |"
+            "| robot | budget | run | solves/s | × Python loop | 2-thread speed-up "
+            "| × calibration's | solved |"
         )
-        say("|---|---|---:|---:|---:|---:|---:|")
-        for name in ROBOTS:
-            ways = runs(name, count)
+        say("|---|---|---|---:|---:|---:|---:|---:|")
+        for name, (budget, options) in itertools.product(ROBOTS, BUDGETS.items()):
+            ways = runs(name, count, options)
             speeds: dict[str, list[float]] = {label: [] for label in ways}
             solved = dict.fromkeys(ways, 0)
             scaling, calibrated = [], []
@@ -137,7 +146,7 @@ def main() -> None:
                     solved[label] += converged
                 scaling.append(times["solve_many, threads=1"] / times["solve_many, threads=2"])
                 calibrated.append(2 * calibration(1, hashes) / calibration(2, hashes))
-                progress(name, done + 1, rounds)
+                progress(f"{name}, {budget}", done + 1, rounds)
             loop = statistics.median(speeds["Python loop of qpik.solve"])
             reference = statistics.median(calibrated)
             for label, values in speeds.items():
@@ -145,12 +154,15 @@ def main() -> None:
                 threads = label.endswith("threads=2")
                 speedup = statistics.median(scaling)
                 say(
-                    f"| {name} | {label} | {speed:.0f} | {speed / loop:.2f} | "
+                    f"| {name} | {budget} | {label} | {speed:.0f} | {speed / loop:.2f} | "
                     f"{f'{speedup:.2f}' if threads else ''} | "
                     f"{f'{speedup / reference:.2f}' if threads else ''} | "
                     f"{solved[label] / (count * rounds) * 100:.2f} % |"
                 )
-            say(f"| {name} | calibration: SHA-256 on 2 threads | | | {reference:.2f} | 1.00 | |")
+            say(
+                f"| {name} | {budget} | calibration: SHA-256 on 2 threads | | | {reference:.2f} "
+                "| 1.00 | |"
+            )
 
 
 if __name__ == "__main__":
