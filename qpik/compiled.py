@@ -535,18 +535,8 @@ def compiled_solve(
     plan = plan_for(config, tasks, limits)
     if plan is None:
         return None
-    restart = limited_joints(config.model)  # read now: ranges may be edited between solves
     found = plan.core.solve(
-        tolerance[0],
-        tolerance[1],
-        restart.qpos,
-        restart.low,
-        restart.high,
-        restarts,
-        dt,
-        0.0 if type(resolved) is AdaptiveDamping else resolved,
-        _adaptive(resolved),
-        max_iters,
+        *_loop_settings(config.model, tolerance, restarts, dt, resolved, max_iters),
         deadline,
         _Draw(seed),
         _Retry(plan, dt),
@@ -589,27 +579,35 @@ def compiled_solve_many(
             return None
         plans.append(plan)
     max_iters, restarts, max_time = budget
-    restart = limited_joints(config.model)
-    damping = options.damping
     found: dict[str, np.ndarray] = _core.solve_many(
         [plan.core for plan in plans],
         [_Retry(plan, options.dt) for plan in plans],
         [(index, np.ascontiguousarray(values)) for index, values in targets],
         np.ascontiguousarray(starts),
-        tolerance[0],
-        tolerance[1],
-        restart.qpos,
-        restart.low,
-        restart.high,
-        restarts,
-        options.dt,
-        0.0 if type(damping) is AdaptiveDamping else damping,
-        _adaptive(damping),
-        max_iters,
+        *_loop_settings(config.model, tolerance, restarts, options.dt, options.damping, max_iters),
         max_time,
         *_seeds(seeds),
     )
     return found
+
+
+def _loop_settings(
+    model: mujoco.MjModel,
+    tolerance: tuple[float, float],
+    restarts: int,
+    dt: float,
+    damping: float | AdaptiveDamping,
+    max_iters: int,
+) -> tuple[Any, ...]:
+    """The arguments of the core's solve loop that ``Plan.solve`` and ``solve_many`` share, in
+    their order: the tolerances, the restarts' joints and ranges (read now: ranges may be edited
+    between solves) and count, dt, λ (0 for adaptive) and the adaptive law, max_iters."""
+    restart = limited_joints(model)
+    adaptive = type(damping) is AdaptiveDamping
+    return (
+        tolerance[0], tolerance[1], restart.qpos, restart.low, restart.high, restarts, dt,
+        0.0 if adaptive else damping, _adaptive(damping), max_iters,
+    )  # fmt: skip
 
 
 def _seeds(seeds: Sequence[int | None]) -> tuple[np.ndarray, list[_Draw | None]]:
