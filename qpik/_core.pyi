@@ -172,3 +172,8 @@ class Plan:
         """
         qpik.track's frames, the GIL released: q, dq (of each frame's last step) and the tasks' error norms after each frame, and which limits bound in it.
         """
+
+def solve_many(plans: Sequence[Plan], retries: Sequence[Callable], targets: Sequence[tuple[int, Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)]]], starts: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], position_tol: float, orientation_tol: float, restart_qpos: Annotated[NDArray[numpy.int32], dict(shape=(None,), order='C', device='cpu', writable=False)], restart_low: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], restart_high: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], restarts: int, dt: float, damping: float, adaptive: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)] | None, max_iters: int, max_time: float, seeds: Annotated[NDArray[numpy.uint64], dict(shape=(None, None), order='C', device='cpu', writable=False)], draws: Sequence[object]) -> dict:
+    """
+    N solves of Plan.solve, one thread per plan, the GIL released: solve i with each (task, targets) pair's row i as that task's target, from starts[i], drawing from np.random.default_rng(seed i) in the core (seeds[i]: its low and high 64 bits) or with draws[i] where not None; a dict of q (N x nq), errors (N x 2), time, iterations and converged (N each).
+    """

@@ -20,7 +20,9 @@ first such step warns once, and :func:`require` raises :class:`CompiledCoreUnava
 
 from __future__ import annotations
 
+import copy
 import operator
+import secrets
 import warnings
 import weakref
 from collections.abc import Callable, Iterator, Sequence
@@ -533,23 +535,98 @@ def compiled_solve(
     plan = plan_for(config, tasks, limits)
     if plan is None:
         return None
-    restart = limited_joints(config.model)  # read now: ranges may be edited between solves
     found = plan.core.solve(
-        tolerance[0],
-        tolerance[1],
-        restart.qpos,
-        restart.low,
-        restart.high,
-        restarts,
-        dt,
-        0.0 if type(resolved) is AdaptiveDamping else resolved,
-        _adaptive(resolved),
-        max_iters,
+        *_loop_settings(config.model, tolerance, restarts, dt, resolved, max_iters),
         deadline,
         _Draw(seed),
         _Retry(plan, dt),
     )
     return CompiledSolve(plan, found, config.q, dt)
+
+
+def compiled_solve_many(
+    config: Configuration,
+    tasks: Sequence[Task],
+    limits: Sequence[Limit],
+    options: StepOptions,
+    tolerance: tuple[float, float],
+    budget: tuple[int, int, float],
+    targets: Sequence[tuple[int, np.ndarray]],
+    starts: np.ndarray,
+    seeds: Sequence[int | None],
+    threads: int,
+) -> dict[str, np.ndarray] | None:
+    """:func:`compiled_solve` for each row of ``starts``, on ``threads`` threads, or None if
+    the core cannot take them: the checked inputs of :func:`qpik.solve_many`.
+
+    ``budget`` is (max_iters, restarts, max_time [s] of each solve, ``inf`` for none);
+    ``targets`` (index in ``tasks``, ``(N, k)`` kernel targets); ``starts`` normalised. Each
+    thread steps a plan of its own on a copy of ``config``. Solve ``i`` draws from
+    ``np.random.default_rng(seeds[i])``, generated in the core (numpy's SeedSequence and PCG64,
+    the same stream) for a seed below 2**128, through a :class:`_Draw` for a larger one; a seed
+    None draws 128 bits of fresh entropy first, as numpy's ``SeedSequence()`` does. It retries
+    as :func:`compiled_solve` does; the GIL is taken back for a retry and a :class:`_Draw`
+    alone. Returns q ``(N, nq)``, errors ``(N, 2)``, time, iterations and converged ``(N,)``.
+    """
+    if options.method != "qp" or options.solver != "daqp" or type(config) is not Configuration:
+        return None
+    if not eligible(tasks, limits) or not AVAILABLE:
+        return None
+    plans = []
+    for _ in range(min(threads, len(starts))):
+        plan = _build(copy.copy(config), tasks, limits)
+        if plan is None or not plan.sync():
+            return None
+        plans.append(plan)
+    max_iters, restarts, max_time = budget
+    found: dict[str, np.ndarray] = _core.solve_many(
+        [plan.core for plan in plans],
+        [_Retry(plan, options.dt) for plan in plans],
+        [(index, np.ascontiguousarray(values)) for index, values in targets],
+        np.ascontiguousarray(starts),
+        *_loop_settings(config.model, tolerance, restarts, options.dt, options.damping, max_iters),
+        max_time,
+        *_seeds(seeds),
+    )
+    return found
+
+
+def _loop_settings(
+    model: mujoco.MjModel,
+    tolerance: tuple[float, float],
+    restarts: int,
+    dt: float,
+    damping: float | AdaptiveDamping,
+    max_iters: int,
+) -> tuple[Any, ...]:
+    """The arguments of the core's solve loop that ``Plan.solve`` and ``solve_many`` share, in
+    their order: the tolerances, the restarts' joints and ranges (read now: ranges may be edited
+    between solves) and count, dt, λ (0 for adaptive) and the adaptive law, max_iters."""
+    restart = limited_joints(model)
+    adaptive = type(damping) is AdaptiveDamping
+    return (
+        tolerance[0], tolerance[1], restart.qpos, restart.low, restart.high, restarts, dt,
+        0.0 if adaptive else damping, _adaptive(damping), max_iters,
+    )  # fmt: skip
+
+
+def _seeds(seeds: Sequence[int | None]) -> tuple[np.ndarray, list[_Draw | None]]:
+    """Each seed as the core takes it: its (low, high) 64-bit halves, and no draw, if below
+    2**128 (None: fresh entropy of 128 bits); 0 and a :class:`_Draw` otherwise."""
+    halves = np.zeros((len(seeds), 2), dtype=np.uint64)
+    draws: list[_Draw | None] = [None] * len(seeds)
+    for index, seed in enumerate(seeds):
+        value = secrets.randbits(_ENTROPY_BITS) if seed is None else seed
+        if value >> _ENTROPY_BITS:
+            draws[index] = _Draw(seed)
+        else:
+            halves[index] = value & _LOW, value >> 64
+    return halves, draws
+
+
+_ENTROPY_BITS = 128
+"""numpy's SeedSequence() draws 4 words of 32 bits; the core takes seeds of up to 4 words."""
+_LOW = 2**64 - 1
 
 
 class _Retry:
