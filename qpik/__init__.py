@@ -4,7 +4,9 @@ from ._util import environment as _environment  # noqa: F401  (first: imports Mu
 
 # isort: split
 from . import compiled as compiled
+from . import distributed as distributed
 from .configuration import Configuration as Configuration
+from .exceptions import ChunkFailed as ChunkFailed
 from .exceptions import CompiledCoreUnavailable as CompiledCoreUnavailable
 from .exceptions import IgnoredEnvironment as IgnoredEnvironment
 from .exceptions import InvalidConfiguration as InvalidConfiguration
@@ -28,6 +30,8 @@ from .exceptions import UnknownRobot as UnknownRobot
 from .experiments.compare import Comparison as Comparison
 from .experiments.compare import RunSummary as RunSummary
 from .experiments.compare import compare as compare
+from .experiments.reach import ReachMap as ReachMap
+from .experiments.reach import reachability_map as reachability_map
 from .limits.acceleration import AccelerationLimit as AccelerationLimit
 from .limits.collision_avoidance import CollisionAvoidanceLimit as CollisionAvoidanceLimit
 from .limits.com_polygon import ComPolygonLimit as ComPolygonLimit

@@ -87,6 +87,11 @@ class MissingDependency(QpikError):
     """An optional package that a feature needs is not installed; the message names the extra."""
 
 
+class ChunkFailed(QpikError):
+    """A chunk of distributed work failed (:mod:`qpik.distributed`); the message names each
+    failed chunk with its items and error."""
+
+
 class InvalidOutput(QpikError):
     """An output file whose format is not supported or whose folder is missing or read-only."""
 

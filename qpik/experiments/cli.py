@@ -1,9 +1,11 @@
-"""The ``qpik`` command: ``qpik run``, ``qpik compare``, ``qpik view`` and ``qpik list``.
+"""The ``qpik`` command: ``qpik run``, ``qpik compare``, ``qpik view``, ``qpik reach`` and
+``qpik list``.
 
 Exit codes: 0 the run converged (for ``compare``: the row of the scenario's own method, or the
-first row when that method is not among them); 1 it ran but did not converge, or a step failed;
-2 bad input (a scenario, an option, an output path, a missing package or display), reported
-before anything runs. ``view`` exits 0 when its window closes.
+first row when that method is not among them; for ``reach``: the map was written); 1 it ran but
+did not converge, or a step failed (for ``reach``: a chunk of solves failed on Ray); 2 bad input
+(a scenario, a robot or frame, an option, an output path, a missing package or display),
+reported before anything runs. ``view`` exits 0 when its window closes.
 """
 
 from __future__ import annotations
@@ -18,6 +20,8 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any, TextIO
 
+import numpy as np
+
 from .._util.output import check_output
 from ..exceptions import QpikError, QpikWarning
 from ..qp.methods import METHODS
@@ -27,6 +31,7 @@ from .artifacts import check_artifacts, write_comparison_videos, write_run_artif
 from .bundled import SCENARIOS_DIR, bundled_scenarios
 from .compare import DEFAULT_ROWS, Comparison, RunSummary, check_rows, compare, summarize
 from .progress import ProgressBar, wanted
+from .reach import ReachMap, plan_map, solve_map
 from .scenario import Scenario, load_scenario
 from .viewer import check_display, view
 
@@ -53,6 +58,8 @@ def command(argv: Sequence[str] | None) -> int:
     if args.command == "list":
         print(listing())
         return CONVERGED
+    if args.command == "reach":
+        return reach_command(args)
     with printed_warnings():
         try:
             scenario = load_scenario(args.scenario)
@@ -83,7 +90,7 @@ def command(argv: Sequence[str] | None) -> int:
 
 
 def parser() -> argparse.ArgumentParser:
-    """The command line: ``run``, ``compare``, ``list`` and ``--version``."""
+    """The command line: ``run``, ``compare``, ``view``, ``list``, ``reach`` and ``--version``."""
     parser = argparse.ArgumentParser(prog="qpik", description="Differential IK on MuJoCo.")
     parser.add_argument("--version", action="version", version=f"qpik {package_version()}")
     commands = parser.add_subparsers(dest="command", required=True)
@@ -120,7 +127,89 @@ def parser() -> argparse.ArgumentParser:
     )
     live.add_argument("scenario", help=SCENARIO_HELP)
     commands.add_parser("list", help="list the bundled robots and scenarios")
+    add_reach(commands)
     return parser
+
+
+def add_reach(commands: Any) -> None:
+    """The ``qpik reach`` subcommand's options."""
+    reach = commands.add_parser(
+        "reach", help="map where a robot's frame reaches, and in how many orientations"
+    )
+    reach.add_argument("robot", help="a bundled robot (see qpik list) or an MJCF/URDF file")
+    reach.add_argument("--frame", required=True, help="the frame to map: a site, body or geom")
+    reach.add_argument("--grid", type=float, default=0.05, help="voxel edge [m] (default 0.05)")
+    reach.add_argument(
+        "--orientations",
+        type=int,
+        default=50,
+        help="orientations tried per voxel, 0 for positions alone (default 50)",
+    )
+    reach.add_argument("--seed", type=int, default=0, help="seed of the sampling and restarts")
+    reach.add_argument("--threads", type=int, help="threads of the local batch")
+    reach.add_argument(
+        "--ray", action="store_true", help="solve over a Ray cluster (needs qpik[ray])"
+    )
+    reach.add_argument(
+        "--address", help="with --ray: the cluster, auto or ray://HOST:10001 (default: local)"
+    )
+    reach.add_argument("--out", type=Path, required=True, metavar="MAP.npz", help="the map")
+    reach.add_argument(
+        "--plot", type=Path, metavar="MAP.png", help="write slices of the map (needs qpik[plot])"
+    )
+    reach.add_argument(
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        help="draw a progress bar on stderr (default: only when stderr is a terminal)",
+    )
+
+
+def reach_command(args: argparse.Namespace) -> int:
+    """``qpik reach``: the map written to ``--out`` (and ``--plot``), its summary on stdout."""
+    with printed_warnings():
+        try:
+            check_output(args.out, (".npz",), "map")
+            if args.plot is not None:
+                from .plot import check_plotting
+
+                check_output(args.plot, (".png",), "plot")
+                check_plotting()
+            if args.ray:
+                from ..distributed import import_ray
+
+                import_ray()
+            plan = plan_map(
+                args.robot,
+                args.frame,
+                grid=args.grid,
+                orientations=args.orientations,
+                seed=args.seed,
+            )
+        except QpikError as error:
+            print(f"qpik: error: {error}", file=sys.stderr)
+            return BAD_INPUT
+        bar = None
+        if wanted(args.progress):
+            bar = ProgressBar(len(plan.targets), unit="solve").start(f"reach {args.robot}")
+        try:
+            reach_map = solve_map(
+                plan,
+                threads=args.threads,
+                ray=args.ray,
+                address=args.address,
+                progress=None if bar is None else lambda done, _total: bar(done),
+            )
+        except QpikError as error:
+            print(f"qpik: reach failed: {error}", file=sys.stderr)
+            return NOT_CONVERGED
+        finally:
+            if bar is not None:
+                bar.finish()
+        reach_map.save(args.out)
+        if args.plot is not None:
+            reach_map.plot(args.plot)
+        print(reach_report(reach_map, args.out))
+        return CONVERGED
 
 
 def check_before_running(scenario: Scenario, labels: list[str], args: argparse.Namespace) -> None:
@@ -224,6 +313,27 @@ def listing() -> str:
     lines += ["", f"scenarios ({SCENARIOS_DIR}), for qpik run NAME or qpik compare NAME:"]
     lines += [f"  {name:<{width}}  {text}".rstrip() for name, text in scenarios.items()]
     return "\n".join(lines)
+
+
+def reach_report(reach_map: ReachMap, out: Path) -> str:
+    """What ``qpik reach`` prints."""
+    within = int(reach_map.within.sum())
+    reached = int((reach_map.index > 0).sum())
+    orientations = len(reach_map.orientations)
+    rate = reach_map.solves / max(reach_map.seconds, 1e-9)
+    x, y, z = (len(axis) for axis in (reach_map.x, reach_map.y, reach_map.z))
+    return "\n".join(
+        [
+            f"robot:        {reach_map.robot} ({reach_map.kind} {reach_map.frame!r}, base "
+            f"{np.round(reach_map.base, 3).tolist()} m, reach {reach_map.reach:.3f} m)",
+            f"grid:         {reach_map.grid:g} m, {x} x {y} x {z} voxels, {within} within reach",
+            f"orientations: {orientations or 'none (positions alone)'} per voxel",
+            f"solves:       {reach_map.solves} in {reach_map.seconds:.1f} s ({rate:.0f} solves/s)",
+            f"reached:      {reached} voxels ({100 * reached / max(within, 1):.1f} % of those "
+            f"within reach), mean index {reach_map.index[reach_map.within].mean():.3f}",
+            f"map:          {out}",
+        ]
+    )
 
 
 def report(scenario: Scenario, summary: RunSummary) -> str:

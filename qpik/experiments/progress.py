@@ -1,4 +1,5 @@
-"""A one-line progress bar on stderr for long runs of ``qpik run`` and ``qpik compare``."""
+"""A one-line progress bar on stderr for long runs of ``qpik run``, ``qpik compare`` and
+``qpik reach``."""
 
 from __future__ import annotations
 
@@ -29,6 +30,7 @@ class ProgressBar:
         total: Most steps of a run (its ``max_iters``), the bar's full length.
         stream: Where to draw; stderr by default.
         clock: Seconds from an arbitrary origin; :func:`time.monotonic` by default.
+        unit: What the bar counts ("step"; "solve" for a batch).
     """
 
     def __init__(
@@ -36,8 +38,11 @@ class ProgressBar:
         total: int,
         stream: TextIO | None = None,
         clock: Callable[[], float] = time.monotonic,
+        *,
+        unit: str = "step",
     ) -> None:
         self.total = max(total, 1)
+        self.unit = unit
         self.stream = sys.stderr if stream is None else stream
         self.clock = clock
         self.label = ""
@@ -53,20 +58,18 @@ class ProgressBar:
         self._next = self._first
         return self
 
-    def __call__(self, iterations: int, errors: tuple[float, float]) -> None:
+    def __call__(self, iterations: int, errors: tuple[float, float] | None = None) -> None:
         """Redraw after a step, unless the bar was made less than :data:`FIRST_DRAW` or the
-        last redraw less than :data:`REDRAW_INTERVAL` ago: ``iterations`` steps taken so far,
-        ``errors`` the goal's position [m] and orientation [rad] errors."""
+        last redraw less than :data:`REDRAW_INTERVAL` ago: ``iterations`` steps (or units)
+        taken so far, ``errors`` the goal's position [m] and orientation [rad] errors, if any."""
         now = self.clock()
         if now < self._next:
             return
         self._next = now + REDRAW_INTERVAL
         filled = min(BAR_WIDTH, BAR_WIDTH * iterations // self.total)
         bar = "#" * filled + "." * (BAR_WIDTH - filled)
-        self._draw(
-            f"{self.label} [{bar}] step {iterations}/{self.total}, "
-            f"error {errors[0]:.2e} m {errors[1]:.2e} rad"
-        )
+        error = "" if errors is None else f", error {errors[0]:.2e} m {errors[1]:.2e} rad"
+        self._draw(f"{self.label} [{bar}] {self.unit} {iterations}/{self.total}{error}")
 
     def finish(self) -> None:
         """Wipe the line, if anything was drawn."""

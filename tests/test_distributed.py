@@ -1,0 +1,117 @@
+"""qpik.distributed on a local Ray cluster of 2 CPUs: the rows of the local batch, in input
+order, whatever the chunks; a failed chunk reported by number with its error, the others kept;
+Ray imported only when asked for."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from collections.abc import Iterator
+from typing import Any
+
+import numpy as np
+import pytest
+
+import qpik
+from qpik import distributed
+
+ray = pytest.importorskip("ray")
+
+SOLVE = {"max_iters": 100, "restarts": 2, "tol": 1e-4}
+"""Short solves: the check is identity with the local batch, not the solve rate."""
+
+
+@pytest.fixture(scope="module")
+def cluster() -> Iterator[None]:
+    """One local cluster of 2 CPUs for the module (its start takes ~10 s on this machine)."""
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    yield
+    ray.shutdown()
+
+
+def panda_problem(count: int) -> tuple[qpik.Configuration, qpik.PoseTask, list[Any], np.ndarray]:
+    """The Panda, a pose task, its joint limits, and ``count`` reachable targets (the poses of
+    random configurations)."""
+    model = qpik.load_robot("panda")
+    config = qpik.Configuration(model)
+    rng = np.random.default_rng(3)
+    probe = qpik.Configuration(model)
+    targets = []
+    for _ in range(count):
+        probe.update(rng.uniform(*model.jnt_range.T))
+        targets.append(probe.frame_pose("ee"))
+    return config, qpik.PoseTask("ee", "site"), [qpik.JointPositionLimit(model)], np.array(targets)
+
+
+def assert_same_rows(found: Any, expected: Any) -> None:
+    """Every field of two batch solutions equal, but the wall times."""
+    for field in expected._fields:
+        if field != "time":
+            np.testing.assert_array_equal(getattr(found, field), getattr(expected, field), field)
+
+
+@pytest.mark.usefixtures("cluster")
+@pytest.mark.parametrize("chunk_size", [None, 3, 7])
+def test_distributed_solve_many_gives_the_local_rows_in_input_order(chunk_size: int) -> None:
+    config, task, limits, targets = panda_problem(14)
+    seeds = np.arange(14) + 100
+    start = config.q
+    local = qpik.solve_many(config, [task], {task: targets}, limits, seeds=seeds, **SOLVE)
+    found = distributed.solve_many(
+        config, [task], {task: targets}, limits, seeds=seeds, chunk_size=chunk_size, **SOLVE
+    )
+    assert found.failures == ()
+    np.testing.assert_array_equal(found.indices, np.arange(14))
+    assert_same_rows(found.result(), local)
+    assert local.converged.sum() >= 10  # a check of identity among mostly converged solves
+    np.testing.assert_array_equal(config.q, start)
+
+
+@pytest.mark.usefixtures("cluster")
+def test_a_failed_chunk_is_reported_by_number_and_the_others_kept() -> None:
+    """A NaN target fails its chunk's batch (NonFiniteValue); the chunks around it are solved."""
+    config, task, limits, targets = panda_problem(9)
+    targets[4, 0, 3] = np.nan
+    found = distributed.solve_many(
+        config, [task], {task: targets}, limits, seeds=np.arange(9), chunk_size=3, **SOLVE
+    )
+    (failure,) = found.failures
+    assert failure.chunk == 1
+    np.testing.assert_array_equal(failure.indices, [3, 4, 5])
+    assert failure.error.startswith("NonFiniteValue:")
+    kept = [0, 1, 2, 6, 7, 8]
+    np.testing.assert_array_equal(found.indices, kept)
+    local = qpik.solve_many(
+        config, [task], {task: targets[kept]}, limits, seeds=np.arange(9)[kept], **SOLVE
+    )
+    assert_same_rows(found.solution, local)
+    with pytest.raises(qpik.ChunkFailed, match=r"chunk 1 \(items 3 to 5\): NonFiniteValue"):
+        found.result()
+
+
+@pytest.mark.usefixtures("cluster")
+def test_bad_arguments_are_refused_before_any_chunk_runs() -> None:
+    config, task, limits, targets = panda_problem(4)
+    other = qpik.PoseTask("ee", "site")
+    with pytest.raises(qpik.InvalidParameter, match="not one of the tasks"):
+        distributed.solve_many(config, [task], {other: targets}, limits)
+    with pytest.raises(qpik.InvalidParameter, match="seeds must hold one entry per target"):
+        distributed.solve_many(config, [task], {task: targets}, limits, seeds=[1, 2])
+    with pytest.raises(qpik.InvalidParameter, match="threads_per_worker"):
+        distributed.solve_many(config, [task], {task: targets}, limits, threads=2)
+    with pytest.raises(qpik.InvalidParameter, match="chunk_size must be >= 1"):
+        distributed.solve_many(config, [task], {task: targets}, limits, chunk_size=0)
+
+
+def test_missing_ray_names_the_extra(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setitem(sys.modules, "ray", None)  # import ray now raises ImportError
+    config, task, limits, targets = panda_problem(2)
+    with pytest.raises(qpik.MissingDependency, match=r"qpik\[ray\]"):
+        distributed.solve_many(config, [task], {task: targets}, limits)
+
+
+def test_import_qpik_does_not_import_ray() -> None:
+    script = "import sys, qpik, qpik.distributed; print('ray' in sys.modules)"
+    run = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.strip() == "False"
