@@ -5,6 +5,8 @@ from ._util import environment as _environment  # noqa: F401  (first: imports Mu
 # isort: split
 from . import compiled as compiled
 from . import distributed as distributed
+from .batch import BatchSolution as BatchSolution
+from .batch import solve_many as solve_many
 from .configuration import Configuration as Configuration
 from .exceptions import ChunkFailed as ChunkFailed
 from .exceptions import CompiledCoreUnavailable as CompiledCoreUnavailable
