@@ -7,6 +7,7 @@ Ray is optional (``pip install "qpik[ray]"``) and imported only when a call need
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -16,13 +17,16 @@ import numpy as np
 import numpy.typing as npt
 
 from ._util.validate import count
+from .batch import BatchSolution
+from .batch import _check as check_batch
+from .batch import _empty as empty_solution
+from .batch import solve_many as local_solve_many
 from .configuration import Configuration
 from .exceptions import ChunkFailed, InvalidParameter, MissingDependency
 from .limits.limit import Limit
 from .tasks.task import Task
 
 if TYPE_CHECKING:
-    from .batch import BatchSolution
     from .track import Trajectory
 
 RAY_EXTRA = 'pip install "qpik[ray]"'
@@ -134,48 +138,45 @@ def solve_many(
 
     The other arguments are :func:`qpik.solve_many`'s. ``config`` is not moved.
 
+    Every input is checked here first, by the checks of :func:`qpik.solve_many`, so a bad
+    one raises what the local call raises, before any chunk is sent.
+
     Raises:
         MissingDependency: if Ray is not installed.
-        InvalidParameter: if ``targets`` holds a task not in ``tasks``, or its arrays, ``starts``
-            and ``seeds`` differ in length.
+        QpikError: what :func:`qpik.solve_many` raises for the same inputs.
     """
     if "threads" in solve_options:
         raise InvalidParameter(
             "distributed.solve_many takes threads_per_worker (the threads of each chunk's "
             "batch), not threads"
         )
-    arrays, size = indexed_targets(tasks, targets)
-    starts_array = None if starts is None else np.asarray(starts)
-    seeds_array = None if seeds is None else np.asarray(seeds)
-    for name, array in (("starts", starts_array), ("seeds", seeds_array)):
-        if array is not None and (array.ndim == 0 or len(array) != size):
-            raise InvalidParameter(
-                f"{name} must hold one entry per target ({size}), got shape {array.shape}"
-            )
-    ray = import_ray()
     threads = worker_threads(threads_per_worker)
-    chunks = chunk_bounds(size, chunk_size, threads, ray, address)
+    batch = check_batch(config, tasks, targets, limits, starts, seeds, threads, solve_options)
+    if batch is None:
+        return DistributedSolution(empty_solution(config.model.nq), np.zeros(0, int), ())
+    ray = import_ray()
+    chunks = chunk_bounds(len(batch), chunk_size, threads, ray, address)
     problem = ray.put((config, tuple(tasks), tuple(limits), solve_options))
     remote = ray.remote(solve_chunk).options(num_cpus=threads)
     refs = [
         remote.remote(
             problem,
-            {i: array[start:stop] for i, array in arrays.items()},
-            None if starts_array is None else starts_array[start:stop],
-            None if seeds_array is None else seeds_array[start:stop],
+            {i: values[start:stop] for i, values in batch.targets},
+            batch.starts[start:stop],
+            np.array(batch.seeds[start:stop], dtype=object),
             threads,
         )
         for start, stop in chunks
     ]
-    outcomes, failures = gather(ray, refs, chunks, progress, size)
+    outcomes, failures = gather(ray, refs, chunks, progress, len(batch))
     kept = sorted(outcomes)
-    if kept:
-        solution = concatenate([outcomes[number] for number in kept])
-    else:  # no row: the local batch's answer for no targets, with its shapes
-        from .batch import solve_many as local_solve_many
-
-        empty = {tasks[i]: array[:0] for i, array in arrays.items()}
-        solution = local_solve_many(config, tasks, empty, limits, **solve_options)
+    parts = [outcomes[number] for number in kept] or [empty_solution(config.model.nq)]
+    solution = BatchSolution(
+        **{
+            field.name: np.concatenate([getattr(part, field.name) for part in parts])
+            for field in dataclasses.fields(BatchSolution)
+        }
+    )
     return DistributedSolution(solution, chunk_indices(chunks, kept), failures)
 
 
@@ -234,13 +235,11 @@ Problem = tuple[Configuration, tuple[Task, ...], tuple[Limit, ...], dict[str, An
 def solve_chunk(
     problem: Problem,
     targets: dict[int, np.ndarray],
-    starts: np.ndarray | None,
-    seeds: np.ndarray | None,
+    starts: np.ndarray,
+    seeds: np.ndarray,
     threads: int,
 ) -> BatchSolution | Failed:
     """A worker's chunk of :func:`solve_many`: the local batch on ``threads`` threads."""
-    from .batch import solve_many as local_solve_many
-
     config, tasks, limits, options = problem
     try:
         return local_solve_many(
@@ -381,13 +380,6 @@ def indexed_targets(
             f"targets must hold one array (N, ...) per task, all of one length N, got {shapes}"
         )
     return arrays, lengths.pop()
-
-
-def concatenate(parts: list[BatchSolution]) -> BatchSolution:
-    """The rows of ``parts`` (at least one) in order, as one :class:`qpik.BatchSolution`."""
-    from .batch import BatchSolution
-
-    return BatchSolution(*(np.concatenate(column) for column in zip(*parts, strict=True)))
 
 
 def check_failures(failures: tuple[ChunkFailure, ...]) -> None:

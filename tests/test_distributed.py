@@ -4,6 +4,7 @@ Ray imported only when asked for."""
 
 from __future__ import annotations
 
+import dataclasses
 import subprocess
 import sys
 from collections.abc import Iterator
@@ -25,6 +26,7 @@ SOLVE = {"max_iters": 100, "restarts": 2, "tol": 1e-4}
 def cluster() -> Iterator[None]:
     """One local cluster of 2 CPUs for the module (its start takes ~10 s on this machine)."""
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])  # for Exploding
     yield
     ray.shutdown()
 
@@ -45,9 +47,10 @@ def panda_problem(count: int) -> tuple[qpik.Configuration, qpik.PoseTask, list[A
 
 def assert_same_rows(found: Any, expected: Any) -> None:
     """Every field of two batch solutions equal, but the wall times."""
-    for field in expected._fields:
-        if field != "time":
-            np.testing.assert_array_equal(getattr(found, field), getattr(expected, field), field)
+    for field in dataclasses.fields(expected):
+        if field.name != "time":
+            name = field.name
+            np.testing.assert_array_equal(getattr(found, name), getattr(expected, name), name)
 
 
 @pytest.mark.usefixtures("cluster")
@@ -67,40 +70,56 @@ def test_distributed_solve_many_gives_the_local_rows_in_input_order(chunk_size: 
     np.testing.assert_array_equal(config.q, start)
 
 
+class Exploding(qpik.PoseTask):
+    """A pose task that raises once its target lies beyond x = 5 m: a failure that the checks
+    before the solves let through, met in a worker (this module travels to the workers by
+    value)."""
+
+    def goal_error(self, config: qpik.Configuration) -> tuple[float, float]:
+        target = self.transform_target_to_world
+        if target is not None and target[0, 3] > 5.0:
+            raise RuntimeError(f"target at x = {target[0, 3]} m")
+        return super().goal_error(config)
+
+
 @pytest.mark.usefixtures("cluster")
 def test_a_failed_chunk_is_reported_by_number_and_the_others_kept() -> None:
-    """A NaN target fails its chunk's batch (NonFiniteValue); the chunks around it are solved."""
-    config, task, limits, targets = panda_problem(9)
-    targets[4, 0, 3] = np.nan
+    config, _, limits, targets = panda_problem(9)
+    task = Exploding("ee", "site")
+    targets[4, 0, 3] = 6.0
     found = distributed.solve_many(
         config, [task], {task: targets}, limits, seeds=np.arange(9), chunk_size=3, **SOLVE
     )
     (failure,) = found.failures
     assert failure.chunk == 1
     np.testing.assert_array_equal(failure.indices, [3, 4, 5])
-    assert failure.error.startswith("NonFiniteValue:")
+    assert failure.error == "RuntimeError: target at x = 6.0 m"
     kept = [0, 1, 2, 6, 7, 8]
     np.testing.assert_array_equal(found.indices, kept)
     local = qpik.solve_many(
         config, [task], {task: targets[kept]}, limits, seeds=np.arange(9)[kept], **SOLVE
     )
     assert_same_rows(found.solution, local)
-    with pytest.raises(qpik.ChunkFailed, match=r"chunk 1 \(items 3 to 5\): NonFiniteValue"):
+    with pytest.raises(qpik.ChunkFailed, match=r"chunk 1 \(items 3 to 5\): RuntimeError"):
         found.result()
 
 
 @pytest.mark.usefixtures("cluster")
 def test_bad_arguments_are_refused_before_any_chunk_runs() -> None:
+    """By the local batch's checks, with its errors."""
     config, task, limits, targets = panda_problem(4)
     other = qpik.PoseTask("ee", "site")
-    with pytest.raises(qpik.InvalidParameter, match="not one of the tasks"):
+    with pytest.raises(qpik.InvalidParameter, match="not one of tasks"):
         distributed.solve_many(config, [task], {other: targets}, limits)
-    with pytest.raises(qpik.InvalidParameter, match="seeds must hold one entry per target"):
+    with pytest.raises(qpik.InvalidShape, match="seeds must hold 4 entries"):
         distributed.solve_many(config, [task], {task: targets}, limits, seeds=[1, 2])
     with pytest.raises(qpik.InvalidParameter, match="threads_per_worker"):
         distributed.solve_many(config, [task], {task: targets}, limits, threads=2)
     with pytest.raises(qpik.InvalidParameter, match="chunk_size must be >= 1"):
         distributed.solve_many(config, [task], {task: targets}, limits, chunk_size=0)
+    targets[2, 0, 3] = np.nan
+    with pytest.raises(qpik.NonFiniteValue, match="target 2 of tasks"):
+        distributed.solve_many(config, [task], {task: targets}, limits)
 
 
 def test_missing_ray_names_the_extra(monkeypatch: pytest.MonkeyPatch) -> None:

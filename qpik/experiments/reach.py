@@ -21,6 +21,7 @@ from ..exceptions import InvalidFrame, InvalidParameter
 from ..limits.joint_position import JointPositionLimit
 from ..robots import load_robot
 from ..tasks.pose import PoseTask
+from ..tasks.task import Task
 
 MAX_VOXELS = 100_000
 """Most voxels within reach a map solves; a finer grid is refused with a coarser one to use."""
@@ -143,10 +144,16 @@ class ReachMap:
         """Read a map that :meth:`save` wrote."""
         with np.load(path, allow_pickle=False) as stored:
             values = {name: stored[name] for name in FIELDS}
-        texts = {name: str(values[name]) for name in ("robot", "frame", "kind")}
-        numbers = {name: float(values[name]) for name in ("grid", "reach", "seconds")}
         arrays = {name: read_only(values[name]) for name in ARRAYS}
-        return cls(**texts, **numbers, **arrays)
+        return cls(
+            robot=str(values["robot"]),
+            frame=str(values["frame"]),
+            kind=str(values["kind"]),
+            grid=float(values["grid"]),
+            reach=float(values["reach"]),
+            seconds=float(values["seconds"]),
+            **arrays,
+        )
 
     def plot(self, path: str | os.PathLike[str]) -> None:
         """Write a PNG of slices of the index: vertical through the base (x–z, y–z) and
@@ -406,7 +413,7 @@ def local_solves(
     converged = np.zeros(len(targets), dtype=bool)
     for start in range(0, len(targets), CHUNK):
         stop = min(start + CHUNK, len(targets))
-        chunk = {task: targets[start:stop]}
+        chunk: dict[Task, np.ndarray] = {task: targets[start:stop]}
         solution = solve_many(
             config, [task], chunk, limits, seeds=seeds[start:stop], threads=threads, **options
         )
@@ -494,7 +501,8 @@ def sampled_box(
                 quaternions, axis=1, keepdims=True
             )
         elif joint != mujoco.mjtJoint.mjJNT_FREE and model.jnt_limited[j]:
-            samples[:, address] = rng.uniform(*model.jnt_range[j], size=FK_SAMPLES)
+            low, high = model.jnt_range[j]
+            samples[:, address] = rng.uniform(float(low), float(high), size=FK_SAMPLES)
         elif joint == mujoco.mjtJoint.mjJNT_HINGE:
             samples[:, address] = rng.uniform(-np.pi, np.pi, size=FK_SAMPLES)
     positions = np.empty((FK_SAMPLES, 3))
