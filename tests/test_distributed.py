@@ -4,6 +4,7 @@ Ray imported only when asked for."""
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import subprocess
 import sys
@@ -134,3 +135,52 @@ def test_import_qpik_does_not_import_ray() -> None:
     run = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
     assert run.stdout.strip() == "False"
+
+
+def clips(config: qpik.Configuration, count: int, frames: int) -> list[np.ndarray]:
+    """``count`` clips of ``frames`` poses each: the hand's home pose sliding to a point a few
+    centimetres away, in a different direction per clip."""
+    home = config.frame_pose("ee")
+    found = []
+    for clip in range(count):
+        direction = np.array([np.cos(clip), np.sin(clip), 0.5 * (-1) ** clip])
+        poses = np.tile(home, (frames, 1, 1))
+        poses[:, :3, 3] += 0.1 * np.linspace(0, 1, frames)[:, None] * direction
+        found.append(poses)
+    return found
+
+
+@pytest.mark.usefixtures("cluster")
+def test_distributed_track_many_gives_each_local_track_in_input_order() -> None:
+    config, task, limits, _ = panda_problem(0)
+    posture = qpik.PostureTask(config.model, cost=1e-2)
+    posture.set_target(config.q)
+    tasks = [task, posture]
+    poses = clips(config, 5, 12)
+    start = config.q
+    found = distributed.track_many(
+        config, tasks, [{task: clip} for clip in poses], limits, dt=0.01, chunk_size=2
+    )
+    assert found.failures == ()
+    np.testing.assert_array_equal(found.indices, np.arange(5))
+    np.testing.assert_array_equal(config.q, start)
+    for clip, trajectory in zip(poses, found.result(), strict=True):
+        local_config, (local_task, local_posture), local_limits = copy.deepcopy(
+            (config, tasks, limits)
+        )
+        local = qpik.track(
+            local_config, [local_task, local_posture], {local_task: clip}, local_limits, dt=0.01
+        )
+        np.testing.assert_array_equal(trajectory.q, local.q)
+        np.testing.assert_array_equal(trajectory.bound, local.bound)
+        for index, errors in local.errors.items():
+            np.testing.assert_array_equal(trajectory.errors[index], errors)
+    assert not np.allclose(found.trajectories[0].q, found.trajectories[1].q)  # clips differ
+
+
+@pytest.mark.usefixtures("cluster")
+def test_a_reachability_map_on_ray_is_the_local_map() -> None:
+    local = qpik.reachability_map("panda", "ee", grid=0.4, orientations=2)
+    on_ray = qpik.reachability_map("panda", "ee", grid=0.4, orientations=2, ray=True)
+    assert local.index.max() > 0
+    np.testing.assert_array_equal(on_ray.reached, local.reached)

@@ -16,6 +16,7 @@ import pytest
 
 import qpik
 from qpik.experiments.cli import check_before_running, parser
+from qpik.experiments.reach import plan_map
 from qpik.experiments.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -120,6 +121,9 @@ def check_qpik_command(arguments: list[str]) -> None:
         assert exit.code == 0, f"qpik {shlex.join(arguments)}: refused"
         return
     if args.command == "list":
+        return
+    if args.command == "reach":
+        plan_map(args.robot, args.frame, grid=args.grid, orientations=args.orientations)
         return
     scenario = load_scenario(args.scenario)
     if args.command == "view":
