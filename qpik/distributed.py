@@ -127,8 +127,9 @@ def solve_many(
 
     Args:
         address: The cluster: None for the one this process is connected to (``ray.init``
-            called before), else a new local one; ``"auto"`` for the cluster this machine is a
-            node of (``ray start``); ``"ray://HOST:10001"`` for a remote one through Ray Client.
+            called before), else what ``ray.init()`` finds (``RAY_ADDRESS``) or a new local
+            one; ``"auto"`` for the cluster this machine is a node of (``ray start``);
+            ``"ray://HOST:10001"`` for a remote one through Ray Client.
         chunk_size: Items per chunk (None: enough chunks for :data:`CHUNKS_PER_SLOT` per
             worker slot).
         threads_per_worker: Threads of each chunk's batch, and the CPUs Ray reserves for it

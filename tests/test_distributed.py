@@ -9,6 +9,7 @@ import dataclasses
 import subprocess
 import sys
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -16,6 +17,7 @@ import pytest
 
 import qpik
 from qpik import distributed
+from qpik.experiments.cli import main
 
 ray = pytest.importorskip("ray")
 
@@ -184,3 +186,12 @@ def test_a_reachability_map_on_ray_is_the_local_map() -> None:
     on_ray = qpik.reachability_map("panda", "ee", grid=0.4, orientations=2, ray=True)
     assert local.index.max() > 0
     np.testing.assert_array_equal(on_ray.reached, local.reached)
+
+
+@pytest.mark.usefixtures("cluster")
+def test_qpik_reach_on_ray(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "map.npz"
+    arguments = ["planar_2link", "--frame", "ee", "--grid", "1", "--orientations", "0", "--ray"]
+    assert main(["reach", *arguments, "--out", str(out)]) == 0, capsys.readouterr().err
+    local = qpik.reachability_map("planar_2link", "ee", grid=1.0, orientations=0)
+    np.testing.assert_array_equal(qpik.ReachMap.load(out).reached, local.reached)

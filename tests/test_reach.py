@@ -59,6 +59,11 @@ def test_each_voxel_holds_what_a_single_solve_of_its_pose_finds() -> None:
 
 def test_the_orientations_are_unit_spread_and_repeatable() -> None:
     quaternions = orientation_set(50)
+    s, psi = 7.5, 1.533751168755204288118041  # entry 7 by the docstring's formula
+    a, b, r = 2 * np.pi * s / np.sqrt(2), 2 * np.pi * s / psi, np.sqrt(s / 50)
+    other = np.sqrt(1 - s / 50)
+    formula = [r * np.sin(a), r * np.cos(a), other * np.sin(b), other * np.cos(b)]
+    np.testing.assert_allclose(np.abs(quaternions[7] @ formula), 1.0, atol=1e-12)
     np.testing.assert_allclose(np.linalg.norm(quaternions, axis=1), 1.0, atol=1e-12)
     np.testing.assert_array_equal(quaternions, orientation_set(50))
     cosine = np.abs(quaternions @ quaternions.T)

@@ -58,7 +58,8 @@ def orientation_set(count: int) -> np.ndarray:
         \\cos\\tfrac{2\\pi s}{\\sqrt 2},\\ \\sqrt{1 - s/n} \\sin\\tfrac{2\\pi s}{\\psi},\\
         \\sqrt{1 - s/n} \\cos\\tfrac{2\\pi s}{\\psi}\\right)
 
-    with ψ⁴ = ψ + 4: deterministic, the same for every voxel, and of low discrepancy.
+    with ψ⁴ = ψ + 4 (each flipped to ``w >= 0``, the same rotation): deterministic, the same
+    for every voxel, and of low discrepancy.
     """
     s = np.arange(count) + 0.5
     radius = np.sqrt(s / count)
