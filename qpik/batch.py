@@ -2,25 +2,27 @@
 
 from __future__ import annotations
 
-import contextlib
 import copy
 import inspect
 import os
 import time
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 import numpy.typing as npt
 
 from ._util.validate import count, finite_array, random_seed
+from .compiled import compiled_solve_many
 from .configuration import Configuration
 from .exceptions import InvalidParameter, InvalidShape, QpikError
 from .limits.limit import Limit
 from .solve import SolveSetup, solve, solve_setup
 from .step import check_configuration, check_items
 from .tasks.task import Task
+
+T = TypeVar("T")
 
 
 @dataclass(frozen=True)
@@ -96,10 +98,22 @@ def solve_many(
         QpikError: a target or start that :func:`qpik.solve` would refuse (NaN, not a pose, a
             zero quaternion), raised as the same class with the index of the bad one.
     """
-    batch = _check(config, tasks, targets, limits, starts, seeds, threads, solve_options)
-    if batch is None:
+    checked = _check(config, tasks, targets, limits, starts, seeds, threads, solve_options)
+    if checked is None:
         return _empty(config.model.nq)
-    return _loop(batch)
+    batch, setup = checked
+    found = compiled_solve_many(
+        batch.config, batch.tasks, setup.limits, setup.options, setup.tolerance,
+        (setup.max_iters, setup.restarts, setup.max_time), batch.kernel_targets, batch.starts,
+        batch.seeds, batch.threads,
+    )  # fmt: skip
+    if found is None:
+        return _loop(batch)
+    errors = found["errors"]
+    return BatchSolution(
+        found["q"], found["converged"].astype(bool), found["iterations"].astype(int),
+        errors[:, 0], errors[:, 1], found["time"],
+    )  # fmt: skip
 
 
 @dataclass
@@ -110,8 +124,6 @@ class Batch:
     Attributes:
         options: Every keyword option of :func:`qpik.solve` but ``seed`` and ``progress``, the
             defaults filled in.
-        setup: The options checked (:func:`qpik.solve.solve_setup`); its limits end with the
-            trust region.
         targets: (index in ``tasks``, ``(N, ...)`` values for its ``set_target``) per task.
         kernel_targets: (index in ``tasks``, ``(N, k)``): each target as the task's
             ``kernel_target()`` holds it, flattened.
@@ -123,7 +135,6 @@ class Batch:
     tasks: list[Task]
     limits: Sequence[Limit]
     options: dict[str, Any]
-    setup: SolveSetup
     targets: list[tuple[int, np.ndarray]]
     kernel_targets: list[tuple[int, np.ndarray]]
     starts: np.ndarray
@@ -152,8 +163,9 @@ def _check(
     seeds: npt.ArrayLike | None,
     threads: int | None,
     given_options: dict[str, Any],
-) -> Batch | None:
-    """Every input of :func:`solve_many` checked, before any solve; None for N = 0."""
+) -> tuple[Batch, SolveSetup] | None:
+    """Every input of :func:`solve_many` checked, before any solve, and the options as
+    :func:`qpik.solve` checks them (its limits end with the trust region); None for N = 0."""
     check_configuration(config)
     check_items(tasks, Task, "tasks")
     check_items(limits, Limit, "limits")
@@ -187,38 +199,39 @@ def _check(
     kernel_targets = []
     for index, values in given:
         copied: Any = work_tasks[index]
-        flat = []
-        for i, value in enumerate(values):
-            with _naming(f"target {i} of tasks[{index}] ({type(copied).__name__})"):
-                copied.set_target(value)
-            flat.append(np.ravel(copied.kernel_target()))
-        kernel_targets.append((index, np.array(flat, dtype=float).reshape(size, -1)))
+
+        def kernel_target(value: object, task: Any = copied) -> np.ndarray:
+            task.set_target(value)
+            return np.ravel(task.kernel_target())
+
+        what = f"target {{}} of tasks[{index}] ({type(copied).__name__})"
+        flat = np.array(_each(values, kernel_target, what), dtype=float)
+        kernel_targets.append((index, flat.reshape(size, -1)))
     work = copy.copy(config)
     if starts is None:
         start_rows = np.tile(config.q, (size, 1))
     else:
         start_rows = finite_array(starts, "starts", (size, config.model.nq))
-        for i in range(size):
-            with _naming(f"starts[{i}]"):
-                work.update(start_rows[i])
-            start_rows[i] = work.data.qpos
+
+        def normalised(q: np.ndarray) -> np.ndarray:
+            work.update(q)
+            return work.data.qpos.copy()
+
+        start_rows = np.array(_each(start_rows, normalised, "starts[{}]"))
     seed_list: list[int | None] = [None] * size
     if seeds is not None:
-        for i, seed in enumerate(np.asarray(seeds, dtype=object)):
-            with _naming(f"seeds[{i}]"):
-                seed_list[i] = random_seed(seed)
+        seed_list = _each(np.asarray(seeds, dtype=object), random_seed, "seeds[{}]")
     batch = Batch(
-        work, work_tasks, limits, options, None, given, kernel_targets, start_rows, seed_list,  # type: ignore[arg-type]
-        threads,
-    )  # fmt: skip
+        work, work_tasks, limits, options, given, kernel_targets, start_rows, seed_list, threads
+    )
     batch.use(0)  # the options checked once, as the first solve would check them
-    batch.setup = solve_setup(
+    setup = solve_setup(
         work, work_tasks, limits, options["dt"], options["damping"], options["method"],
         options["solver"], options["gamma"],
         (options["tol"], options["position_tol"], options["orientation_tol"]),
         (options["max_iters"], options["max_time"], options["restarts"], options["max_step"]),
     )  # fmt: skip
-    return batch
+    return batch, setup
 
 
 def _options(given: dict[str, Any]) -> dict[str, Any]:
@@ -267,17 +280,20 @@ def _size(
     return size
 
 
-@contextlib.contextmanager
-def _naming(what: str) -> Iterator[None]:
-    """Re-raise a :class:`QpikError` as its own class, its message saying which entry."""
+def _each(values: Iterable[Any], check: Callable[[Any], T], what: str) -> list[T]:
+    """``check`` of each value; a :class:`QpikError` raised again as its own class, its message
+    naming the entry (``what.format(index)``)."""
+    checked: list[T] = []
     try:
-        yield
+        for value in values:
+            checked.append(check(value))
     except QpikError as error:
         try:
-            renamed = type(error)(f"{what}: {error}")
+            renamed = type(error)(f"{what.format(len(checked))}: {error}")
         except TypeError:  # a class with another constructor: raised as it is
             raise error from None
         raise renamed from error
+    return checked
 
 
 def _loop(batch: Batch) -> BatchSolution:

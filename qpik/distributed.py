@@ -152,9 +152,10 @@ def solve_many(
             "batch), not threads"
         )
     threads = worker_threads(threads_per_worker)
-    batch = check_batch(config, tasks, targets, limits, starts, seeds, threads, solve_options)
-    if batch is None:
+    checked = check_batch(config, tasks, targets, limits, starts, seeds, threads, solve_options)
+    if checked is None:
         return DistributedSolution(empty_solution(config.model.nq), np.zeros(0, int), ())
+    batch = checked[0]
     ray = import_ray()
     chunks = chunk_bounds(len(batch), chunk_size, threads, ray, address)
     problem = ray.put((config, tuple(tasks), tuple(limits), solve_options))
