@@ -1,15 +1,16 @@
 """Solves/s of qpik.distributed.solve_many on a local Ray cluster against qpik.solve_many on this
 machine, and what Ray's start costs.
 
-The Panda's hand sent to the poses of N random configurations, each solved as a reachability
-map solves its poses (qpik.experiments.reach.SOLVE_OPTIONS: 1 mm / 1e-3 rad, 300 steps, 3
-restarts, seeded). Rows: the local batch on 1 thread and on every core; the Ray cluster (one
-worker per core, one thread each, its default chunks) after its start. Every row gives the same
-answers (tests/test_distributed.py holds them equal); the table reports the median of the
-repeats, and Ray's start (``ray.init``) and first call (its workers importing qpik) once.
+The poses of a reachability map of the Panda's hand (qpik.experiments.reach.plan_map: every
+voxel within reach in every orientation, reachable or not), solved as the map solves them
+(reach.SOLVE_OPTIONS: 1 mm / 1e-3 rad, 300 steps, 3 restarts, seeded). Rows: the local batch on
+1 thread and on every core; the Ray cluster (one worker per core, one thread each, its default
+chunks) after its start. Every row gives the same answers (tests/test_distributed.py holds them
+equal); the table reports the median of the repeats, and Ray's start (``ray.init``) and first
+call (its workers importing qpik) once.
 
-    python benchmarks/ray_speed.py            # 3 repeats of 2000 solves
-    python benchmarks/ray_speed.py --quick    # 1 repeat of 200 solves
+    python benchmarks/ray_speed.py            # 3 repeats, grid 0.2 m, 8 orientations
+    python benchmarks/ray_speed.py --quick    # 1 repeat, grid 0.3 m, 4 orientations
 """
 
 from __future__ import annotations
@@ -17,26 +18,22 @@ from __future__ import annotations
 import argparse
 import os
 import time
+from typing import Any
 
 import numpy as np
 import ray
 from _common import add_out_option, machine, median, written
 
 import qpik
-from qpik.experiments.reach import SOLVE_OPTIONS
+from qpik.experiments.reach import SOLVE_OPTIONS, plan_map
 
 
-def problem(count: int) -> tuple[qpik.Configuration, qpik.PoseTask, list, np.ndarray]:
-    """The Panda, its hand's pose task, its joint limits and ``count`` reachable targets."""
-    model = qpik.load_robot("panda")
-    rng = np.random.default_rng(0)
-    probe = qpik.Configuration(model)
-    targets = []
-    for _ in range(count):
-        probe.update(rng.uniform(*model.jnt_range.T))
-        targets.append(probe.frame_pose("ee"))
+def problem(grid: float, orientations: int) -> tuple[qpik.Configuration, Any, list, np.ndarray]:
+    """The Panda, its hand's pose task, its joint limits and the map's poses."""
+    plan = plan_map("panda", "ee", grid=grid, orientations=orientations)
     task = qpik.PoseTask("ee", "site")
-    return qpik.Configuration(model), task, [qpik.JointPositionLimit(model)], np.array(targets)
+    model = plan.model
+    return qpik.Configuration(model), task, [qpik.JointPositionLimit(model)], plan.targets
 
 
 def main() -> None:
@@ -44,9 +41,10 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="1 repeat of 200 solves")
     add_out_option(parser)
     args = parser.parse_args()
-    repeats, count = (1, 200) if args.quick else (3, 2000)
+    repeats, grid, orientations = (1, 0.3, 4) if args.quick else (3, 0.2, 8)
     cores = os.cpu_count() or 1
-    config, task, limits, targets = problem(count)
+    config, task, limits, targets = problem(grid, orientations)
+    count = len(targets)
     seeds = np.arange(count)
 
     def local(threads: int) -> float:
@@ -76,7 +74,10 @@ def main() -> None:
     ray.shutdown()
     one = median(times["local, 1 thread"])
     with written(__file__, args.out, full=not args.quick) as say:
-        say(f"Panda, {count} solves, medians of {repeats} runs; {machine()}")
+        say(
+            f"Panda map, grid {grid} m, {orientations} orientations: {count} solves, medians of "
+            f"{repeats} runs; {machine()}"
+        )
         say()
         say("| run | seconds | solves/s | speed-up over 1 thread |")
         say("|---|---:|---:|---:|")

@@ -20,6 +20,7 @@ QUICK = {
     "batch_speed": ["--quick"],
     "collision_margin": ["--quick"],
     "hard_steps": ["--quick"],
+    "ray_speed": ["--quick"],
     "reliability": ["--quick"],
     "soak": ["--quick"],
     "solve_rate": ["--quick", "--targets", "20"],
