@@ -8,6 +8,7 @@ from typing import Annotated
 import numpy
 from numpy.typing import NDArray
 
+
 TASK_KERNELS: list = ...
 
 LIMIT_KERNELS: list = ...
@@ -19,7 +20,7 @@ def mujoco_library_version() -> int:
 
 NON_FINITE: int = -1000
 
-LARGEST: float = 1e100
+LARGEST: float = 1e+100
 
 ORTHONORMAL_TOLERANCE: float = 1e-06
 
@@ -43,24 +44,12 @@ STALL_FACTOR: float = 2.0
 
 BOUND_TOLERANCE: float = 1e-09
 
-def pose_target(
-    value: Annotated[
-        NDArray[numpy.float64], dict(shape=(None, None), order="C", device="cpu", writable=False)
-    ],
-    quaternion: Annotated[NDArray[numpy.float64], dict(shape=(4), order="C")],
-) -> bool:
+def pose_target(value: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], quaternion: Annotated[NDArray[numpy.float64], dict(shape=(4), order='C')]) -> bool:
     """
     Whether a 4x4 pose passes se3.transform's checks; if so, its rotation's quaternion [w, x, y, z] is written to quaternion.
     """
 
-def integrate(
-    model: int,
-    data: int,
-    dq: Annotated[
-        NDArray[numpy.float64], dict(shape=(None,), order="C", device="cpu", writable=False)
-    ],
-    previous: Annotated[NDArray[numpy.float64], dict(shape=(None,), order="C", device="cpu")],
-) -> bool:
+def integrate(model: int, data: int, dq: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], previous: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu')]) -> bool:
     """
     q ← q ⊕ dq and kinematics, and previous ← dq, as Configuration.integrate; False (nothing done) for a dq or previous of the wrong size, or a dq non-finite or beyond 1e100.
     """
@@ -70,58 +59,76 @@ class Layout:
 
     @property
     def nv(self) -> int: ...
+
     @property
     def errors(self) -> int: ...
+
     @property
     def rows(self) -> int: ...
+
     @property
     def equalities(self) -> int: ...
+
     @property
     def inequalities(self) -> int: ...
+
     @property
     def bounded(self) -> int: ...
+
     @property
     def dq(self) -> int: ...
+
     @property
     def error(self) -> int: ...
+
     @property
     def damping(self) -> int: ...
+
     @property
     def exitflag(self) -> int: ...
+
     @property
     def lower(self) -> int: ...
+
     @property
     def upper(self) -> int: ...
+
     @property
     def jacobian(self) -> int: ...
+
     @property
     def target(self) -> int: ...
+
     @property
     def eq_matrix(self) -> int: ...
+
     @property
     def eq_vector(self) -> int: ...
+
     @property
     def in_matrix(self) -> int: ...
+
     @property
     def in_vector(self) -> int: ...
+
     @property
     def multipliers(self) -> int: ...
+
     @property
     def own_bounds(self) -> int: ...
+
     @property
     def in_count(self) -> int: ...
+
     @property
     def in_labels(self) -> int: ...
+
     @property
     def size(self) -> int: ...
 
 class Plan:
-    def __init__(
-        self,
-        model: int,
-        data: int,
-        previous: Annotated[NDArray[numpy.float64], dict(shape=(None,), order="C", device="cpu")],
-    ) -> None: ...
+    def __init__(self, model: int, data: int, previous: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu')]) -> None: ...
+
     def add_task(self, name: str, parameters: dict) -> None:
         """
         Adds the task kernel `name`, made from its class's kernel_parameters(model).
@@ -138,138 +145,35 @@ class Plan:
     def limit_labels(self, index: int) -> tuple[int, int]:
         """How many labels a limit's equality and inequality rows draw from."""
 
-    def set_levels(
-        self,
-        levels: Annotated[
-            NDArray[numpy.int32], dict(shape=(None,), order="C", device="cpu", writable=False)
-        ],
-    ) -> None: ...
+    def set_levels(self, levels: Annotated[NDArray[numpy.int32], dict(shape=(None,), order='C', device='cpu', writable=False)]) -> None: ...
+
     def task_rows(self) -> list[int]: ...
+
     def finish(self) -> Layout: ...
-    def set_target(
-        self,
-        index: int,
-        values: Annotated[NDArray[numpy.float64], dict(order="C", device="cpu", writable=False)],
-    ) -> None:
+
+    def set_target(self, index: int, values: Annotated[NDArray[numpy.float64], dict(order='C', device='cpu', writable=False)]) -> None:
         """Copies a task's target (its class's kernel_target()) into its kernel."""
 
-    def tune(
-        self,
-        index: int,
-        cost: Annotated[
-            NDArray[numpy.float64], dict(shape=(None,), order="C", device="cpu", writable=False)
-        ],
-        gain: float,
-        lm_damping: float,
-    ) -> bool:
+    def tune(self, index: int, cost: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], gain: float, lm_damping: float) -> bool:
         """
         A task's new cost, gain and lm_damping (its class's kernel_tuning()); False where its rows of nonzero cost would change, and then the plan must be rebuilt.
         """
 
-    def step(
-        self,
-        dt: float,
-        damping: float,
-        adaptive: Annotated[
-            NDArray[numpy.float64], dict(shape=(None,), order="C", device="cpu", writable=False)
-        ]
-        | None,
-    ) -> NDArray[numpy.float64]: ...
-    def solve(
-        self,
-        position_tol: float,
-        orientation_tol: float,
-        restart_qpos: Annotated[
-            NDArray[numpy.int32], dict(shape=(None,), order="C", device="cpu", writable=False)
-        ],
-        restart_low: Annotated[
-            NDArray[numpy.float64], dict(shape=(None,), order="C", device="cpu", writable=False)
-        ],
-        restart_high: Annotated[
-            NDArray[numpy.float64], dict(shape=(None,), order="C", device="cpu", writable=False)
-        ],
-        restarts: int,
-        dt: float,
-        damping: float,
-        adaptive: Annotated[
-            NDArray[numpy.float64], dict(shape=(None,), order="C", device="cpu", writable=False)
-        ]
-        | None,
-        max_iters: int,
-        deadline: float,
-        draw: Callable,
-        retry: Callable,
-    ) -> dict: ...
+    def step(self, dt: float, damping: float, adaptive: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)] | None) -> NDArray[numpy.float64]: ...
+
+    def solve(self, position_tol: float, orientation_tol: float, restart_qpos: Annotated[NDArray[numpy.int32], dict(shape=(None,), order='C', device='cpu', writable=False)], restart_low: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], restart_high: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], restarts: int, dt: float, damping: float, adaptive: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)] | None, max_iters: int, deadline: float, draw: Callable, retry: Callable) -> dict: ...
+
     def daqp_heap_allocations(self) -> int:
         """
         Allocations DAQP took from the heap because the arena was too small (then grown).
         """
 
-    def track(
-        self,
-        targets: Sequence[
-            tuple[
-                int,
-                Annotated[
-                    NDArray[numpy.float64],
-                    dict(shape=(None, None), order="C", device="cpu", writable=False),
-                ],
-            ]
-        ],
-        frames: int,
-        steps_per_frame: int,
-        dt: float,
-        damping: float,
-        adaptive: Annotated[
-            NDArray[numpy.float64], dict(shape=(None,), order="C", device="cpu", writable=False)
-        ]
-        | None,
-        retry: Callable,
-    ) -> dict:
+    def track(self, targets: Sequence[tuple[int, Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)]]], frames: int, steps_per_frame: int, dt: float, damping: float, adaptive: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)] | None, retry: Callable) -> dict:
         """
         qpik.track's frames, the GIL released: q, dq (of each frame's last step) and the tasks' error norms after each frame, and which limits bound in it.
         """
 
-def solve_many(
-    plans: Sequence[Plan],
-    retries: Sequence[Callable],
-    targets: Sequence[
-        tuple[
-            int,
-            Annotated[
-                NDArray[numpy.float64],
-                dict(shape=(None, None), order="C", device="cpu", writable=False),
-            ],
-        ]
-    ],
-    starts: Annotated[
-        NDArray[numpy.float64], dict(shape=(None, None), order="C", device="cpu", writable=False)
-    ],
-    position_tol: float,
-    orientation_tol: float,
-    restart_qpos: Annotated[
-        NDArray[numpy.int32], dict(shape=(None,), order="C", device="cpu", writable=False)
-    ],
-    restart_low: Annotated[
-        NDArray[numpy.float64], dict(shape=(None,), order="C", device="cpu", writable=False)
-    ],
-    restart_high: Annotated[
-        NDArray[numpy.float64], dict(shape=(None,), order="C", device="cpu", writable=False)
-    ],
-    restarts: int,
-    dt: float,
-    damping: float,
-    adaptive: Annotated[
-        NDArray[numpy.float64], dict(shape=(None,), order="C", device="cpu", writable=False)
-    ]
-    | None,
-    max_iters: int,
-    max_time: float,
-    seeds: Annotated[
-        NDArray[numpy.uint64], dict(shape=(None, None), order="C", device="cpu", writable=False)
-    ],
-    draws: Sequence[object],
-) -> dict:
+def solve_many(plans: Sequence[Plan], retries: Sequence[Callable], targets: Sequence[tuple[int, Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)]]], starts: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], position_tol: float, orientation_tol: float, restart_qpos: Annotated[NDArray[numpy.int32], dict(shape=(None,), order='C', device='cpu', writable=False)], restart_low: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], restart_high: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], restarts: int, dt: float, damping: float, adaptive: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)] | None, max_iters: int, max_time: float, seeds: Annotated[NDArray[numpy.uint64], dict(shape=(None, None), order='C', device='cpu', writable=False)], draws: Sequence[object]) -> dict:
     """
     N solves of Plan.solve, one thread per plan, the GIL released: solve i with each (task, targets) pair's row i as that task's target, from starts[i], drawing from np.random.default_rng(seed i) in the core (seeds[i]: its low and high 64 bits) or with draws[i] where not None; a dict of q (N x nq), errors (N x 2), time, iterations and converged (N each).
     """
