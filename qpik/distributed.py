@@ -8,10 +8,11 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import inspect
 import math
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -24,10 +25,9 @@ from .batch import solve_many as local_solve_many
 from .configuration import Configuration
 from .exceptions import ChunkFailed, InvalidParameter, MissingDependency
 from .limits.limit import Limit
+from .step import step_options
 from .tasks.task import Task
-
-if TYPE_CHECKING:
-    from .track import Trajectory
+from .track import Trajectory, track
 
 RAY_EXTRA = 'pip install "qpik[ray]"'
 
@@ -207,15 +207,21 @@ def track_many(
     (counted in tracks); the others :func:`qpik.track`'s. A chunk that fails is reported in
     :attr:`DistributedTracks.failures`; the other chunks' trajectories are kept.
 
+    The step's options are checked here first as :func:`qpik.track` checks them; each clip's
+    rows and ``steps_per_frame`` are checked by its worker (a bad one fails its chunk, the
+    message naming what was wrong).
+
     Raises:
         MissingDependency: if Ray is not installed.
-        InvalidParameter: if a mapping holds a task not in ``tasks``.
+        InvalidParameter: if a mapping holds a task not in ``tasks``, or for a bad option.
+        TypeError: for an option :func:`qpik.track` does not take.
     """
     clips = [indexed_targets(tasks, mapping)[0] for mapping in targets]
+    options = {"dt": dt, "steps_per_frame": steps_per_frame, **step_options}
+    check_track_options(options)
     ray = import_ray()
     threads = worker_threads(threads_per_worker)
     chunks = chunk_bounds(len(clips), chunk_size, threads, ray, address)
-    options = {"dt": dt, "steps_per_frame": steps_per_frame, **step_options}
     problem = ray.put((config, tuple(tasks), tuple(limits), options))
     remote = ray.remote(track_chunk).options(num_cpus=threads)
     refs = [remote.remote(problem, clips[start:stop], threads) for start, stop in chunks]
@@ -263,7 +269,6 @@ def track_chunk(
 ) -> list[Trajectory] | Failed:
     """A worker's chunk of :func:`track_many`: each clip tracked from its own copy of the
     problem, ``threads`` clips at a time."""
-    from .track import track
 
     def one(clip: dict[int, np.ndarray]) -> Trajectory:
         config, tasks, limits, options = copy.deepcopy(problem)
@@ -276,6 +281,15 @@ def track_chunk(
             return list(pool.map(one, clips))
     except Exception as error:  # reported with its chunk, whatever it is
         return Failed(f"{type(error).__name__}: {error}")
+
+
+def check_track_options(options: dict[str, Any]) -> None:
+    """``options`` of :func:`qpik.track` checked as it checks them: no unknown name
+    (``TypeError``), and the step's (:func:`qpik.step.step_options`)."""
+    parameters = inspect.signature(track).parameters
+    arguments = inspect.signature(track).bind(None, (), {}, **options).arguments
+    value = {name: arguments.get(name, parameters[name].default) for name in parameters}
+    step_options(value["dt"], value["damping"], value["method"], value["solver"], value["gamma"])
 
 
 def import_ray() -> Any:

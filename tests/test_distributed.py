@@ -180,6 +180,17 @@ def test_distributed_track_many_gives_each_local_track_in_input_order() -> None:
     assert not np.allclose(found.trajectories[0].q, found.trajectories[1].q)  # clips differ
 
 
+def test_track_many_checks_the_step_options_before_any_chunk_runs() -> None:
+    config, task, limits, _ = panda_problem(0)
+    clip = [{task: clips(config, 1, 3)[0]}]
+    with pytest.raises(qpik.InvalidParameter, match="dt must be > 0"):
+        distributed.track_many(config, [task], clip, limits, dt=-0.01)
+    with pytest.raises(qpik.InvalidParameter, match="method must be one of"):
+        distributed.track_many(config, [task], clip, limits, dt=0.01, method="newton")
+    with pytest.raises(TypeError, match="'tol'"):
+        distributed.track_many(config, [task], clip, limits, dt=0.01, tol=1e-3)
+
+
 @pytest.mark.usefixtures("cluster")
 def test_a_reachability_map_on_ray_is_the_local_map() -> None:
     local = qpik.reachability_map("panda", "ee", grid=0.4, orientations=2)
