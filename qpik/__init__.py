@@ -36,6 +36,7 @@ from .limits.diff_drive import BaseVelocity as BaseVelocity
 from .limits.diff_drive import DiffDriveBase as DiffDriveBase
 from .limits.diff_drive import WheelSpeeds as WheelSpeeds
 from .limits.equality_constraint import EqualityConstraintLimit as EqualityConstraintLimit
+from .limits.floor import FloorLimit as FloorLimit
 from .limits.joint_position import JointPositionLimit as JointPositionLimit
 from .limits.joint_velocity import JointVelocityLimit as JointVelocityLimit
 from .limits.limit import Bounds as Bounds
