@@ -9,5 +9,6 @@ from .metrics import contacts as contacts
 from .metrics import metrics as metrics
 from .motion import Motion as Motion
 from .quality import Metrics as Metrics
+from .retargeter import Retargeter as Retargeter
 from .robot_motion import RobotMotion as RobotMotion
 from .sources import load_motion as load_motion

@@ -1,0 +1,281 @@
+"""Retargeter: a human motion onto a robot, frame by frame in the compiled core."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Sequence
+
+import mujoco
+import numpy as np
+
+from .._util.validate import count, positive
+from ..configuration import Configuration
+from ..exceptions import InvalidParameter
+from ..limits.collision_avoidance import CollisionAvoidanceLimit
+from ..limits.floor import FloorLimit
+from ..limits.joint_position import JointPositionLimit
+from ..limits.joint_velocity import JointVelocityLimit
+from ..limits.limit import Limit
+from ..solve import solve
+from ..tasks.low_acceleration import LowAccelerationTask
+from ..tasks.pose import PoseTask
+from ..tasks.task import Task
+from ..track import track
+from . import quaternion
+from .mapping import Mapping
+from .metrics import contacts, foot_entries, metrics, self_collision_rules
+from .motion import Motion
+from .quality import CONTACT_HEIGHT, CONTACT_SPEED
+from .robot_motion import RobotMotion
+
+FIRST_FRAME_ITERS = 30
+"""Steps of the first frame's solve per attempt (the first from the root's mapped pose, then
+each restart)."""
+"""A human body whose name holds one of these is a foot's: its contacts hold the robot body."""
+
+
+class Retargeter:
+    r"""Retarget human motions onto a robot: per frame one compiled step of pose tasks under
+    hard limits.
+
+    Each entry of the mapping's last table (its stage 2, GMR's final stage) is a
+    :class:`qpik.PoseTask` on the robot body, with the entry's position and rotation weights as
+    costs and as target the human body's pose after :meth:`Mapping.scaled`, offset as GMR does:
+    :math:`R = R_h R_o`, :math:`p = p_h + R\, o` for the entry's rotation offset :math:`R_o` and
+    position offset :math:`o`. Every frame is :math:`n = \lceil 1 / (f\, t_s) \rceil` steps of
+    :math:`1 / (n f)` at the motion's rate :math:`f` and ``step_time`` :math:`t_s` (two steps a
+    frame at 30 frames/s, one at 60), from the last frame's configuration, through
+    :func:`qpik.track`: shorter steps lose less to the second order of the limits' first-order
+    rows (:class:`qpik.FloorLimit`), under
+
+    * the joint ranges (:class:`qpik.JointPositionLimit`) and the model's speed limits
+      (:class:`qpik.JointVelocityLimit`), hard: no frame leaves a range or exceeds a speed;
+    * ``floor``: :class:`qpik.FloorLimit` at ``z = 0`` (the mapping puts the human's ground
+      there), every geom above it;
+    * ``self_collision``: :class:`qpik.CollisionAvoidanceLimit` between the arms and the torso
+      and legs (:func:`qpik.retarget.metrics.self_collision_rules`), ``collision_margin`` apart;
+    * ``contacts``: while a human foot (the mapping's feet,
+      :func:`qpik.retarget.metrics.foot_entries`) is in contact (:func:`qpik.retarget.contacts`:
+      below ``contact_height`` [m] above the ground and slower than ``contact_speed`` [m/s]), its
+      robot body is held where it touched down by a position task at a strict priority above
+      every other task. A strict level, not a hard equality: the level is the least-squares best the
+      limits allow, so a stance the floor or a joint range cannot keep exactly is kept as
+      nearly as they let it, where an equality would make the step infeasible;
+    * ``smoothness``: a :class:`qpik.LowAccelerationTask` of that cost (0 for none).
+
+    The first frame is solved globally: the robot's root is placed at its mapped pose, then
+    :func:`qpik.solve` with ``restarts`` random restarts, so that a clip that starts facing any
+    way, or far from the robot's home, starts right. Every task and limit is a built-in, so every
+    frame runs in the compiled core (:func:`qpik.compiled.eligible`).
+
+    A retargeter holds its tasks: run one motion at a time on it (one retargeter per thread).
+
+    Args:
+        model: The robot's MuJoCo model, with a free joint at its root.
+        mapping: A :class:`qpik.retarget.Mapping` from the motion's bodies to the robot's.
+        fps: Resample each motion to this rate [1/s] first; None keeps the motion's.
+        floor, self_collision, contacts: Whether to add each (above).
+        floor_margin: The floor's margin [m] (:class:`qpik.FloorLimit`).
+        smoothness: The low-acceleration cost [1/rad], >= 0.
+        restarts: Restarts of the first frame's solve, >= 0.
+        step_time: The longest step [s]: a frame takes as many steps as its length needs.
+        damping: The steps' damping :math:`\lambda`.
+        collision_margin: The arms' margin to the body [m].
+        contact_height, contact_speed: The contact detector's thresholds [m], [m/s].
+        seed: The first frame's restarts' seed.
+
+    Raises:
+        InvalidParameter: for a bad option, a model without a free root joint, or a mapping
+            entry that names a body the robot lacks (the message lists those it has).
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        mapping: Mapping,
+        *,
+        fps: float | None = None,
+        floor: bool = True,
+        floor_margin: float = 0.003,
+        self_collision: bool = True,
+        contacts: bool = True,
+        smoothness: float = 1e-2,
+        restarts: int = 2,
+        step_time: float = 1.0 / 60.0,
+        damping: float = 1e-3,
+        collision_margin: float = 0.01,
+        contact_height: float = CONTACT_HEIGHT,
+        contact_speed: float = CONTACT_SPEED,
+        seed: int = 0,
+    ) -> None:
+        mapping.check_model(model)
+        if model.njnt == 0 or model.jnt_type[0] != mujoco.mjtJoint.mjJNT_FREE:
+            raise InvalidParameter("Retargeter needs a model whose first joint is a free root")
+        self.model = model
+        self.mapping = mapping
+        self.fps = None if fps is None else positive(fps, "fps")
+        self.restarts = count(restarts, "restarts")
+        self.step_time = positive(step_time, "step_time")
+        self.damping = positive(damping, "damping")
+        self.contact_height = positive(contact_height, "contact_height")
+        self.contact_speed = positive(contact_speed, "contact_speed")
+        self.contacts = bool(contacts)
+        self.seed = int(seed)
+        self.entries = tuple(mapping.tables[-1])
+        self.tasks = tuple(
+            PoseTask(
+                entry.robot_body,
+                "body",
+                position_cost=float(entry.position_weight),
+                orientation_cost=float(entry.rotation_weight),
+                priority=1,
+            )
+            for entry in self.entries
+        )
+        self.smoothness = (
+            LowAccelerationTask(model, cost=float(smoothness), priority=1) if smoothness else None
+        )
+        self.foot_entries = tuple(foot_entries(mapping))
+        self.feet = tuple(robot for _, robot in self.foot_entries)
+        self.stance = {
+            foot: PoseTask(foot, "body", position_cost=1.0, orientation_cost=0.0, priority=0)
+            for foot in self.feet
+        }
+        limits: list[Limit] = [JointPositionLimit(model), JointVelocityLimit(model)]
+        if floor:
+            limits.append(FloorLimit(model, margin=floor_margin))
+        if self_collision:
+            limits.append(
+                CollisionAvoidanceLimit(
+                    model,
+                    self_collision_rules(model),
+                    minimum_distance=collision_margin,
+                    detection_distance=collision_margin + 0.05,
+                    max_step=0.02,
+                )
+            )
+        self.limits = tuple(limits)
+        self.frames_per_second = math.nan
+        self.first_frame_time = math.nan
+
+    def targets(self, motion: Motion) -> dict[PoseTask, np.ndarray]:
+        """Each mapped task's targets ``(T, 4, 4)`` over a motion already scaled by the mapping
+        (:meth:`Mapping.targets` of its last stage)."""
+        positions, orientations = self.mapping.targets(motion, stage=len(self.mapping.tables) - 1)
+        poses = np.zeros((*positions.shape[:2], 4, 4))
+        poses[..., :3, :3] = quaternion.to_matrix(orientations)
+        poses[..., :3, 3] = positions
+        poses[..., 3, 3] = 1.0
+        return {task: poses[:, k] for k, task in enumerate(self.tasks)}
+
+    def in_contact(self, motion: Motion) -> dict[str, np.ndarray]:
+        """Per robot foot, whether its human foot is in contact in each frame ``(T,)``, in a
+        motion already scaled (:func:`qpik.retarget.contacts` at ``contact_height`` and
+        ``contact_speed``)."""
+        found = contacts(
+            motion,
+            [human for human, _ in self.foot_entries],
+            height=self.contact_height,
+            speed=self.contact_speed,
+        )
+        return {foot: found[:, k] for k, foot in enumerate(self.feet)}
+
+    def run(self, motion: Motion) -> RobotMotion:
+        """Retarget one motion: its :class:`qpik.retarget.RobotMotion`. Then
+        :attr:`frames_per_second` is the frame loop's rate [frames/s] after the first frame, and
+        :attr:`first_frame_time` the first frame's solve [s]; its ``metrics`` are
+        :func:`qpik.retarget.metrics` of it against the motion, with the contacts held.
+
+        Raises:
+            InvalidParameter: if the motion lacks a body the mapping names.
+            NoSolutionFound: if a frame's step has no solution (the message names the frame).
+        """
+        if self.fps is not None:
+            motion = motion.resample(self.fps)
+        scaled = self.mapping.scaled(motion)
+        targets = self.targets(scaled)
+        stance = self.in_contact(scaled) if self.contacts else {}
+        start = time.perf_counter()
+        config = Configuration(self.model)
+        self._first_frame(config, targets)
+        self.first_frame_time = time.perf_counter() - start
+        start = time.perf_counter()
+        qpos = np.empty((scaled.frames, self.model.nq))
+        qpos[0] = config.q
+        steps = math.ceil(1.0 / (scaled.fps * self.step_time) - 1e-9)
+        dt = 1.0 / (scaled.fps * steps)
+        anchors: dict[str, np.ndarray] = {}
+        for first, stop, feet in _segments(stance, scaled.frames):
+            anchors = {
+                foot: anchors[foot] if foot in anchors else config.frame_pose(foot, "body")
+                for foot in feet
+            }
+            frames: dict[Task, np.ndarray] = {
+                task: rows[first:stop] for task, rows in targets.items()
+            }
+            for foot, anchor in anchors.items():
+                frames[self.stance[foot]] = np.broadcast_to(anchor, (stop - first, 4, 4))
+            tasks: Sequence[Task] = [
+                *(self.stance[foot] for foot in feet),
+                *self.tasks,
+                *([self.smoothness] if self.smoothness else []),
+            ]
+            trajectory = track(
+                config,
+                tasks,
+                frames,
+                self.limits,
+                dt=dt,
+                steps_per_frame=steps,
+                damping=self.damping,
+            )
+            qpos[first:stop] = trajectory.q
+        elapsed = time.perf_counter() - start
+        self.frames_per_second = (scaled.frames - 1) / elapsed if scaled.frames > 1 else math.inf
+        robot = RobotMotion.from_qpos(self.model, qpos, scaled.fps)
+        quality = metrics(
+            robot,
+            self.model,
+            scaled,
+            self.mapping,
+            scaled=True,
+            feet=self.foot_entries,
+            contact=np.stack([stance[foot] for foot in self.feet], axis=1) if stance else None,
+            frames_per_second=self.frames_per_second,
+        )
+        return dataclasses.replace(robot, metrics=quality)
+
+    def _first_frame(self, config: Configuration, targets: dict[PoseTask, np.ndarray]) -> None:
+        """The root at its mapped pose, then the frame solved with restarts."""
+        root = self.mapping.robot_root
+        for task, rows in targets.items():
+            task.set_target(rows[0])
+            if task.frame == root:
+                q = config.q
+                q[:3] = rows[0][:3, 3]
+                q[3:7] = quaternion.from_matrix(rows[0][:3, :3])
+                config.update(q)
+        solve(
+            config,
+            list(self.tasks),
+            [limit for limit in self.limits if not isinstance(limit, JointVelocityLimit)],
+            tol=1e-3,
+            max_iters=FIRST_FRAME_ITERS * (self.restarts + 1),
+            restarts=self.restarts,
+            seed=self.seed,
+            damping=self.damping,
+        )
+
+
+def _segments(stance: dict[str, np.ndarray], frames: int) -> list[tuple[int, int, tuple[str, ...]]]:
+    """Frames 1 to T-1 as runs ``(first, stop, feet in contact)`` of one contact state."""
+    runs: list[tuple[int, int, tuple[str, ...]]] = []
+    for frame in range(1, frames):
+        feet = tuple(foot for foot, contact in stance.items() if contact[frame])
+        if runs and runs[-1][2] == feet:
+            runs[-1] = (runs[-1][0], frame + 1, feet)
+        else:
+            runs.append((frame, frame + 1, feet))
+    return runs

@@ -1,0 +1,140 @@
+"""Retargeter: human clips onto the humanoid under hard limits, in the compiled core."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import qpik
+from qpik.retarget import quaternion
+from qpik.retarget.mapping import Entry, Mapping, load_mapping
+from qpik.retarget.motion import Motion
+from qpik.retarget import Retargeter
+
+pytest.importorskip("pybullet_data", reason="the DeepMimic clips come with pybullet")
+
+
+@pytest.fixture(scope="module")
+def humanoid():
+    return qpik.load_robot("humanoid")
+
+
+@pytest.fixture(scope="module")
+def walk() -> Motion:
+    clip = next(c for c in qpik.retarget.deepmimic_clips() if c.stem == "humanoid3d_walk")
+    return qpik.retarget.load_motion(clip)
+
+
+@pytest.fixture(scope="module")
+def mapping() -> Mapping:
+    return load_mapping("deepmimic_to_humanoid")
+
+
+def _yawed(motion: Motion, angle: float) -> Motion:
+    """The motion turned by ``angle`` [rad] about the world's z axis."""
+    turn = quaternion.about_axis(np.array([0.0, 0.0, 1.0]), np.array(angle))
+    rotation = quaternion.to_matrix(turn)
+    orientations = quaternion.multiply(
+        np.broadcast_to(turn, motion.orientations.shape), motion.orientations
+    )
+    return Motion(motion.names, motion.positions @ rotation.T, orientations, motion.fps, "turned")
+
+
+def _keypoint_errors(model, robot_motion, retargeter: Retargeter, motion: Motion) -> np.ndarray:
+    """Each frame's mean position error [m] of the mapped bodies against their targets."""
+    targets = retargeter.targets(retargeter.mapping.scaled(motion))
+    config = qpik.Configuration(model)
+    errors = []
+    for frame, q in enumerate(robot_motion.qpos):
+        config.update(q)
+        errors.append(
+            np.mean(
+                [
+                    np.linalg.norm(
+                        config.frame_pose(task.frame, "body")[:3, 3] - rows[frame][:3, 3]
+                    )
+                    for task, rows in targets.items()
+                ]
+            )
+        )
+    return np.array(errors)
+
+
+def test_every_task_and_limit_takes_the_compiled_path(humanoid, mapping) -> None:
+    retargeter = Retargeter(humanoid, mapping)
+    tasks = [*retargeter.stance.values(), *retargeter.tasks, retargeter.smoothness]
+    names = {type(limit).__name__ for limit in retargeter.limits}
+    assert names == {
+        "JointPositionLimit",
+        "JointVelocityLimit",
+        "FloorLimit",
+        "CollisionAvoidanceLimit",
+    }
+    assert qpik.compiled.eligible(tasks, retargeter.limits)
+
+
+def test_a_clip_keeps_the_ranges_the_speeds_the_floor_and_the_stance(
+    humanoid, mapping, walk
+) -> None:
+    retargeter = Retargeter(humanoid, mapping)
+    robot = retargeter.run(walk)
+    assert robot.qpos.shape == (walk.frames, humanoid.nq)
+    hinges = humanoid.jnt_range[1:]
+    assert (robot.dof_pos >= hinges[:, 0] - 1e-9).all() and (
+        robot.dof_pos <= hinges[:, 1] + 1e-9
+    ).all()
+    speeds = np.abs(np.diff(robot.dof_pos, axis=0)) * walk.fps
+    limit = qpik.JointVelocityLimit(humanoid)
+    dofs = np.arange(6, humanoid.nv)
+    assert (speeds <= limit.max_velocity[dofs] * (1 + 1e-9)).all()
+    floor = qpik.FloorLimit(humanoid)
+    config = qpik.Configuration(humanoid)
+    feet, lowest = [], []
+    for q in robot.qpos:
+        config.update(q)
+        lowest.append(floor.clearances(config).min())
+        feet.append([config.frame_pose(foot, "body")[:3, 3] for foot in retargeter.feet])
+    assert min(lowest) > -0.01
+    contact = retargeter.in_contact(mapping.scaled(walk))
+    stance = np.stack([contact[foot][1:] for foot in retargeter.feet], axis=1)
+    sliding = np.linalg.norm(np.diff(np.array(feet), axis=0), axis=2) * walk.fps
+    assert stance.sum() > 10 and (sliding[stance] > 0.3).mean() <= 0.02
+
+
+def test_a_clip_starting_half_a_turn_off_is_retargeted_as_well(humanoid, mapping, walk) -> None:
+    retargeter = Retargeter(humanoid, mapping)
+    straight = _keypoint_errors(humanoid, retargeter.run(walk), retargeter, walk)
+    turned_walk = _yawed(walk, np.pi)
+    turned = _keypoint_errors(humanoid, retargeter.run(turned_walk), retargeter, turned_walk)
+    assert turned.mean() < straight.mean() + 0.005
+    assert turned.max() < 0.15
+
+
+def test_a_robot_motion_as_the_source_is_followed_to_a_millimetre(humanoid) -> None:
+    # Keypoints from a known trajectory of the robot's own bodies: exact targets.
+    bodies = ("pelvis", "torso", "head", "left_foot", "right_foot", "left_hand", "right_hand",
+              "left_shin", "right_shin", "left_forearm", "right_forearm")  # fmt: skip
+    config = qpik.Configuration(humanoid)
+    home = config.q
+    positions, orientations = [], []
+    for frame in range(40):
+        q = home.copy()
+        q[0] += 0.01 * frame
+        q[7 + 3] += 0.3 * (1 - np.cos(frame / 10))  # the left knee bends (lifting the foot)
+        q[7 + 15] += 0.4 * np.sin(frame / 8)  # a shoulder swings
+        config.update(q)
+        poses = [config.frame_pose(body, "body") for body in bodies]
+        positions.append([pose[:3, 3] for pose in poses])
+        orientations.append([quaternion.from_matrix(pose[:3, :3]) for pose in poses])
+    motion = Motion(bodies, np.array(positions), np.array(orientations), 30.0, "robot")
+    entries = tuple(Entry(b, b, 10.0, 1.0, np.zeros(3), np.array([1.0, 0, 0, 0])) for b in bodies)
+    mapping = Mapping("pelvis", "pelvis", 0.0, None, {}, (entries,))
+    retargeter = Retargeter(humanoid, mapping, floor_margin=0.0, contacts=False, smoothness=0.0)
+    errors = _keypoint_errors(humanoid, retargeter.run(motion), retargeter, motion)
+    assert errors.max() < 1e-3
+
+
+def test_a_mapping_naming_a_missing_body_is_refused(humanoid) -> None:
+    entries = (Entry("nowhere", "root", 1.0, 1.0, np.zeros(3), np.array([1.0, 0, 0, 0])),)
+    with pytest.raises(qpik.QpikError, match="nowhere"):
+        Retargeter(humanoid, Mapping("pelvis", "root", 0.0, None, {}, (entries,)))
