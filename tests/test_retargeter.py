@@ -6,10 +6,9 @@ import numpy as np
 import pytest
 
 import qpik
-from qpik.retarget import quaternion
+from qpik.retarget import Retargeter, quaternion
 from qpik.retarget.mapping import Entry, Mapping, load_mapping
 from qpik.retarget.motion import Motion
-from qpik.retarget import Retargeter
 
 pytest.importorskip("pybullet_data", reason="the DeepMimic clips come with pybullet")
 
