@@ -78,26 +78,31 @@ def test_a_clip_keeps_the_ranges_the_speeds_the_floor_and_the_stance(
     retargeter = Retargeter(humanoid, mapping)
     robot = retargeter.run(walk)
     assert robot.qpos.shape == (walk.frames, humanoid.nq)
-    hinges = humanoid.jnt_range[1:]
-    assert (robot.dof_pos >= hinges[:, 0] - 1e-9).all() and (
-        robot.dof_pos <= hinges[:, 1] + 1e-9
-    ).all()
-    speeds = np.abs(np.diff(robot.dof_pos, axis=0)) * walk.fps
-    limit = qpik.JointVelocityLimit(humanoid)
-    dofs = np.arange(6, humanoid.nv)
-    assert (speeds <= limit.max_velocity[dofs] * (1 + 1e-9)).all()
-    floor = qpik.FloorLimit(humanoid)
-    config = qpik.Configuration(humanoid)
-    feet, lowest = [], []
-    for q in robot.qpos:
-        config.update(q)
-        lowest.append(floor.clearances(config).min())
-        feet.append([config.frame_pose(foot, "body")[:3, 3] for foot in retargeter.feet])
-    assert min(lowest) > -0.01
+    quality = robot.metrics
+    assert quality is not None and quality.frames_per_second == retargeter.frames_per_second
+    assert quality.range_excess == 0.0
+    assert quality.speed_excess is not None and quality.speed_excess <= 1e-9
+    assert quality.floor_penetration < 0.01
+    assert quality.self_penetration < 0.005
     contact = retargeter.in_contact(mapping.scaled(walk))
-    stance = np.stack([contact[foot][1:] for foot in retargeter.feet], axis=1)
-    sliding = np.linalg.norm(np.diff(np.array(feet), axis=0), axis=2) * walk.fps
-    assert stance.sum() > 10 and (sliding[stance] > 0.3).mean() <= 0.02
+    assert sum(int(c.sum()) for c in contact.values()) > 10
+    assert quality.skating_frames <= 0.02
+
+
+def test_without_contacts_the_stance_feet_slide(humanoid, mapping, walk) -> None:
+    loose = Retargeter(humanoid, mapping, contacts=False).run(walk).metrics
+    held = Retargeter(humanoid, mapping).run(walk).metrics
+    assert loose is not None and held is not None
+    assert loose.skating_frames > 0.02 >= held.skating_frames
+
+
+def test_substeps_keep_the_root_s_turning_speed_per_frame(humanoid, mapping) -> None:
+    # Two steps a frame compose the root's rotations: the per-step limit is shrunk to keep the
+    # frame's (kick turns the root at its 4 rad/s limit).
+    clip = next(c for c in qpik.retarget.deepmimic_clips() if c.stem == "humanoid3d_kick")
+    quality = Retargeter(humanoid, mapping).run(qpik.retarget.load_motion(clip)).metrics
+    assert quality is not None and quality.speed_excess is not None
+    assert quality.speed_excess <= 1e-9
 
 
 def test_a_clip_starting_half_a_turn_off_is_retargeted_as_well(humanoid, mapping, walk) -> None:

@@ -1,9 +1,12 @@
-"""The ``qpik`` command: ``qpik run``, ``qpik compare``, ``qpik view`` and ``qpik list``.
+"""The ``qpik`` command: ``qpik run``, ``qpik compare``, ``qpik view``, ``qpik list`` and
+``qpik retarget``.
 
 Exit codes: 0 the run converged (for ``compare``: the row of the scenario's own method, or the
 first row when that method is not among them); 1 it ran but did not converge, or a step failed;
 2 bad input (a scenario, an option, an output path, a missing package or display), reported
-before anything runs. ``view`` exits 0 when its window closes.
+before anything runs. ``view`` exits 0 when its window closes. ``retarget`` exits 0 when every
+clip was retargeted, 1 when any failed (each named on stderr; the others finish), 2 for bad
+input.
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ from ..exceptions import QpikError, QpikWarning
 from ..qp.methods import METHODS
 from ..robots import ROBOTS_DIR, bundled_robots
 from ..solve import Progress
+from . import retargeting
 from .artifacts import check_artifacts, write_comparison_videos, write_run_artifacts
 from .bundled import SCENARIOS_DIR, bundled_scenarios
 from .compare import DEFAULT_ROWS, Comparison, RunSummary, check_rows, compare, summarize
@@ -53,6 +57,10 @@ def command(argv: Sequence[str] | None) -> int:
     if args.command == "list":
         print(listing())
         return CONVERGED
+    if args.command == "retarget":
+        with printed_warnings():
+            bar = ProgressBar(len(args.clips)) if wanted(args.progress) else None
+            return retargeting.run(args, bar)
     with printed_warnings():
         try:
             scenario = load_scenario(args.scenario)
@@ -120,6 +128,7 @@ def parser() -> argparse.ArgumentParser:
     )
     live.add_argument("scenario", help=SCENARIO_HELP)
     commands.add_parser("list", help="list the bundled robots and scenarios")
+    retargeting.add_parser(commands)
     return parser
 
 

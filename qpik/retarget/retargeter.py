@@ -16,7 +16,7 @@ from ..exceptions import InvalidParameter
 from ..limits.collision_avoidance import CollisionAvoidanceLimit
 from ..limits.floor import FloorLimit
 from ..limits.joint_position import JointPositionLimit
-from ..limits.joint_velocity import JointVelocityLimit
+from ..limits.joint_velocity import JointVelocityLimit, Speed
 from ..limits.limit import Limit
 from ..solve import solve
 from ..tasks.low_acceleration import LowAccelerationTask
@@ -59,10 +59,12 @@ class Retargeter:
     * ``contacts``: while a human foot (the mapping's feet,
       :func:`qpik.retarget.metrics.foot_entries`) is in contact (:func:`qpik.retarget.contacts`:
       below ``contact_height`` [m] above the ground and slower than ``contact_speed`` [m/s]), its
-      robot body is held where it touched down by a position task at a strict priority above
-      every other task. A strict level, not a hard equality: the level is the least-squares best the
-      limits allow, so a stance the floor or a joint range cannot keep exactly is kept as
-      nearly as they let it, where an equality would make the step infeasible;
+      robot body is held where it touched down, through the frame after the contact ends (so
+      that the sole is still on both sides of every contact frame, where a central difference
+      measures its speed), by a position task at a strict priority above every other task. A
+      strict level, not a hard equality: the level is the least-squares best the limits allow,
+      so a stance the floor or a joint range cannot keep exactly is kept as nearly as they let
+      it, where an equality would make the step infeasible;
     * ``smoothness``: a :class:`qpik.LowAccelerationTask` of that cost (0 for none).
 
     The first frame is solved globally: the robot's root is placed at its mapped pose, then
@@ -143,7 +145,8 @@ class Retargeter:
             foot: PoseTask(foot, "body", position_cost=1.0, orientation_cost=0.0, priority=0)
             for foot in self.feet
         }
-        limits: list[Limit] = [JointPositionLimit(model), JointVelocityLimit(model)]
+        self.speeds = JointVelocityLimit(model)
+        limits: list[Limit] = [JointPositionLimit(model), self.speeds]
         if floor:
             limits.append(FloorLimit(model, margin=floor_margin))
         if self_collision:
@@ -206,8 +209,16 @@ class Retargeter:
         qpos[0] = config.q
         steps = math.ceil(1.0 / (scaled.fps * self.step_time) - 1e-9)
         dt = 1.0 / (scaled.fps * steps)
+        limits = [
+            frame_speed_limit(self.model, self.speeds, steps, dt) if limit is self.speeds else limit
+            for limit in self.limits
+        ]
         anchors: dict[str, np.ndarray] = {}
-        for first, stop, feet in _segments(stance, scaled.frames):
+        held = {
+            foot: contact | np.roll(contact, 1) * (np.arange(len(contact)) > 0)
+            for foot, contact in stance.items()
+        }
+        for first, stop, feet in _segments(held, scaled.frames):
             anchors = {
                 foot: anchors[foot] if foot in anchors else config.frame_pose(foot, "body")
                 for foot in feet
@@ -226,7 +237,7 @@ class Retargeter:
                 config,
                 tasks,
                 frames,
-                self.limits,
+                limits,
                 dt=dt,
                 steps_per_frame=steps,
                 damping=self.damping,
@@ -267,6 +278,40 @@ class Retargeter:
             seed=self.seed,
             damping=self.damping,
         )
+
+
+def frame_speed_limit(
+    model: mujoco.MjModel, speeds: JointVelocityLimit, steps: int, dt: float
+) -> JointVelocityLimit:
+    r"""The speed limit of each of a frame's ``steps`` steps of ``dt`` [s] such that the frame
+    keeps ``speeds``: the same for hinges and slides and a free joint's position, whose steps
+    add; a free or ball joint's angular speed :math:`\omega` shrunk to
+    :math:`\omega / (1 + \tfrac34 (n - 1)\, \omega\, dt)`, as its steps' rotations compose:
+    :math:`\log \prod_k e^{a_k} = \sum_k a_k + \tfrac12 \sum_{i<j} a_i \times a_j + \dots`,
+    whose cross terms add at most :math:`\tfrac34 n (n - 1) c^2` per axis to the
+    :math:`n c` of steps bounded by :math:`c` per axis."""
+    if steps == 1:
+        return speeds
+    rotating = np.zeros(model.nv, dtype=bool)
+    for joint in range(model.njnt):
+        kind, first = model.jnt_type[joint], model.jnt_dofadr[joint]
+        if kind == mujoco.mjtJoint.mjJNT_FREE:
+            rotating[first + 3 : first + 6] = True
+        elif kind == mujoco.mjtJoint.mjJNT_BALL:
+            rotating[first : first + 3] = True
+    limit = speeds.max_velocity.copy()
+    turns = rotating[speeds.dofs]
+    limit[turns] /= 1.0 + 0.75 * (steps - 1) * limit[turns] * dt
+    speed_of = dict(zip(speeds.dofs.tolist(), limit.tolist(), strict=True))
+    table: dict[str, Speed] = {}
+    for joint in speeds.joints:
+        first, name = model.jnt_dofadr[joint], model.joint(joint).name
+        kind = model.jnt_type[joint]
+        if kind == mujoco.mjtJoint.mjJNT_FREE:
+            table[name] = (speed_of[first], speed_of[first + 3])
+        else:
+            table[name] = speed_of[first]
+    return JointVelocityLimit(model, table)
 
 
 def _segments(stance: dict[str, np.ndarray], frames: int) -> list[tuple[int, int, tuple[str, ...]]]:
