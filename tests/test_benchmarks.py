@@ -20,6 +20,7 @@ QUICK = {
     "collision_margin": ["--quick"],
     "hard_steps": ["--quick"],
     "reliability": ["--quick"],
+    "retarget": ["--quick"],
     "soak": ["--quick"],
     "solve_rate": ["--quick", "--targets", "20"],
     "step_floor": ["--quick"],

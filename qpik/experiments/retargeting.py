@@ -15,7 +15,7 @@ import mujoco
 import numpy as np
 
 from ..exceptions import InvalidOutput, QpikError
-from ..render import check_video_path, render, save_video
+from ..render import check_rendering, check_video_path, render, save_video
 from ..retarget.mapping import load_mapping
 from ..retarget.motion import Motion
 from ..retarget.retargeter import Retargeter
@@ -90,8 +90,9 @@ def add_parser(commands: Any) -> None:
 
 
 def check(args: argparse.Namespace) -> list[Job]:
-    """The jobs of a ``retarget`` command line, after checking the robot, the mapping and the
-    output folder (a :class:`QpikError` for bad input, before anything runs)."""
+    """The jobs of a ``retarget`` command line, after checking the robot, the mapping, the
+    output folder and, for ``--render``, that rendering works (a :class:`QpikError` for bad
+    input, before anything runs)."""
     model = load_robot(args.robot)
     mapping = load_mapping(args.map)
     mapping.check_model(model)
@@ -100,6 +101,7 @@ def check(args: argparse.Namespace) -> list[Job]:
         raise InvalidOutput(f"--out {str(out)!r} is not a folder; create it first")
     if args.render:
         check_video_path(out / "clip.gif")
+        check_rendering(model)
     if args.fps is not None and not (math.isfinite(args.fps) and args.fps > 0):
         raise InvalidOutput(f"--fps must be a positive number, got {args.fps}")
     return [
