@@ -98,6 +98,21 @@ def rows_of(clips, quick: bool):
     return model, mapping, retargeter, rows
 
 
+def variant_error(model, mapping, clips, quick: bool, **options) -> float:
+    """The frame-weighted mean keypoint error [mm] of the Retargeter with other options."""
+    retargeter = Retargeter(model, mapping, **options)
+    frames = errors = 0.0
+    for clip in clips:
+        motion = load_motion(clip)
+        if quick:
+            motion = motion.slice(0, 40)
+        quality = retargeter.run(motion).metrics
+        assert quality is not None
+        frames += motion.frames
+        errors += motion.frames * quality.position_error_mean
+    return errors / frames * 1e3
+
+
 def later_start(model, retargeter, motion, full) -> float | None:
     """The largest distance [m] of a mapped body between the run from frame fps/2 and the full
     run, 1 s after that frame; None for a clip shorter than 2 s."""
@@ -149,6 +164,11 @@ def main() -> None:
         clips = [c for c in clips if c.stem in QUICK_CLIPS]
     model, mapping, retargeter, rows = rows_of(clips, args.quick)
     starts = [later_start(model, retargeter, row[1], row[7]) for row in rows]
+    hinges = {model.joint(j).name: 30.0 for j in range(1, model.njnt)}
+    fast = variant_error(
+        model, mapping, clips, args.quick, max_velocity={**hinges, "root": (6.0, 12.0)}
+    )
+    unfloored = variant_error(model, mapping, clips, args.quick, floor=False)
     without, with_floor = floor_cost(
         model, mapping, 3 if args.quick else 15, 100 if args.quick else 500
     )
@@ -188,6 +208,12 @@ def main() -> None:
             f"{max(r[2].speed_excess or 0.0 for r in rows):.0e}; frame loop "
             f"{frames / sum(r[1].frames / r[4] for r in rows):,.0f} frames/s (mink "
             f"{frames / sum(r[1].frames / r[6] for r in rows):,.0f})."
+        )
+        say()
+        say(
+            f"The same mean keypoint error with the humanoid's speed limits raised (hinges 30 "
+            f"rad/s, root 6 m/s and 12 rad/s): {fast:.1f} mm; with its own limits and no "
+            f"floor: {unfloored:.1f} mm."
         )
         measured = [(row[0], gap) for row, gap in zip(rows, starts, strict=True) if gap is not None]
         say()

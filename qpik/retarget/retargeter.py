@@ -50,8 +50,9 @@ class Retargeter:
     :func:`qpik.track`: shorter steps lose less to the second order of the limits' first-order
     rows (:class:`qpik.FloorLimit`), under
 
-    * the joint ranges (:class:`qpik.JointPositionLimit`) and the model's speed limits
-      (:class:`qpik.JointVelocityLimit`), hard: no frame leaves a range or exceeds a speed;
+    * the joint ranges (:class:`qpik.JointPositionLimit`) and the speed limits
+      (:class:`qpik.JointVelocityLimit`: the model's, or ``max_velocity``), hard: no frame
+      leaves a range or exceeds a speed (a clip faster than the robot may go lags behind it);
     * ``floor``: :class:`qpik.FloorLimit` at ``z = 0`` (the mapping puts the human's ground
       there), every geom above it;
     * ``self_collision``: :class:`qpik.CollisionAvoidanceLimit` between the arms and the torso
@@ -59,10 +60,9 @@ class Retargeter:
     * ``contacts``: while a human foot (the mapping's feet,
       :func:`qpik.retarget.metrics.foot_entries`) is in contact (:func:`qpik.retarget.contacts`:
       below ``contact_height`` [m] above the ground and slower than ``contact_speed`` [m/s]), its
-      robot body is held at the mean of its targets over the contact (:meth:`anchors`), from
-      the frame before the contact to the frame after it (so that the sole is still on both
-      sides of every contact frame, where a central difference measures its speed), by a
-      position task at a strict priority above every other task. A
+      robot body is held where it touched down, through the frame after the contact ends (so
+      that the sole is still on both sides of every contact frame, where a central difference
+      measures its speed), by a position task at a strict priority above every other task. A
       strict level, not a hard equality: the level is the least-squares best the limits allow,
       so a stance the floor or a joint range cannot keep exactly is kept as nearly as they let
       it, where an equality would make the step infeasible;
@@ -79,6 +79,8 @@ class Retargeter:
         model: The robot's MuJoCo model, with a free joint at its root.
         mapping: A :class:`qpik.retarget.Mapping` from the motion's bodies to the robot's.
         fps: Resample each motion to this rate [1/s] first; None keeps the motion's.
+        max_velocity: The speed limits, as :class:`qpik.JointVelocityLimit` takes them; None for
+            the model's own (``max_velocity:JOINT`` numerics).
         floor, self_collision, contacts: Whether to add each (above).
         floor_margin: The floor's margin [m] (:class:`qpik.FloorLimit`).
         smoothness: The low-acceleration cost [1/rad], >= 0.
@@ -100,6 +102,7 @@ class Retargeter:
         mapping: Mapping,
         *,
         fps: float | None = None,
+        max_velocity: float | dict[str, Speed] | None = None,
         floor: bool = True,
         floor_margin: float = 0.003,
         self_collision: bool = True,
@@ -146,7 +149,7 @@ class Retargeter:
             foot: PoseTask(foot, "body", position_cost=1.0, orientation_cost=0.0, priority=0)
             for foot in self.feet
         }
-        self.speeds = JointVelocityLimit(model)
+        self.speeds = JointVelocityLimit(model, max_velocity)
         limits: list[Limit] = [JointPositionLimit(model), self.speeds]
         if floor:
             limits.append(FloorLimit(model, margin=floor_margin))
@@ -186,30 +189,6 @@ class Retargeter:
         )
         return {foot: found[:, k] for k, foot in enumerate(self.feet)}
 
-    def anchors(
-        self, stance: dict[str, np.ndarray], targets: dict[PoseTask, np.ndarray]
-    ) -> dict[str, np.ndarray]:
-        """Per foot, its stance target in each frame ``(T, 4, 4)``, NaN where it is free: over
-        each run of contact frames widened by one frame on each side, the mean of its mapped
-        targets over the run's contact frames (the place the source foot stands, whatever came
-        before: a run from a later frame holds the same place)."""
-        found = {}
-        for foot, contact in stance.items():
-            task = next(task for task in self.tasks if task.frame == foot)
-            widened = contact.copy()
-            widened[1:] |= contact[:-1]
-            widened[:-1] |= contact[1:]
-            rows = np.full((len(contact), 4, 4), np.nan)
-            edges = np.flatnonzero(np.diff(np.concatenate([[0], widened.astype(int), [0]])))
-            for start, stop in zip(edges[::2], edges[1::2], strict=True):
-                chosen = np.arange(start, stop)
-                standing = chosen[contact[chosen]]
-                anchor = np.eye(4)
-                anchor[:3, 3] = targets[task][standing, :3, 3].mean(axis=0)
-                rows[start:stop] = anchor
-            found[foot] = rows
-        return found
-
     def run(self, motion: Motion) -> RobotMotion:
         """Retarget one motion: its :class:`qpik.retarget.RobotMotion`. Then
         :attr:`frames_per_second` is the frame loop's rate [frames/s] after the first frame, and
@@ -225,13 +204,9 @@ class Retargeter:
         scaled = self.mapping.scaled(motion)
         targets = self.targets(scaled)
         stance = self.in_contact(scaled) if self.contacts else {}
-        anchors = self.anchors(stance, targets)
         start = time.perf_counter()
         config = Configuration(self.model)
-        standing = [foot for foot, rows in anchors.items() if not np.isnan(rows[0, 0, 0])]
-        for foot in standing:
-            self.stance[foot].set_target(anchors[foot][0])
-        self._first_frame(config, targets, [self.stance[foot] for foot in standing])
+        self._first_frame(config, targets)
         self.first_frame_time = time.perf_counter() - start
         start = time.perf_counter()
         qpos = np.empty((scaled.frames, self.model.nq))
@@ -242,13 +217,21 @@ class Retargeter:
             frame_speed_limit(self.model, self.speeds, steps, dt) if limit is self.speeds else limit
             for limit in self.limits
         ]
-        held = {foot: ~np.isnan(rows[:, 0, 0]) for foot, rows in anchors.items()}
+        anchors: dict[str, np.ndarray] = {}
+        held = {}  # a contact's frames and the one after
+        for foot, contact in stance.items():
+            held[foot] = contact.copy()
+            held[foot][1:] |= contact[:-1]
         for first, stop, feet in _segments(held, scaled.frames):
+            anchors = {
+                foot: anchors[foot] if foot in anchors else config.frame_pose(foot, "body")
+                for foot in feet
+            }
             frames: dict[Task, np.ndarray] = {
                 task: rows[first:stop] for task, rows in targets.items()
             }
-            for foot in feet:
-                frames[self.stance[foot]] = anchors[foot][first:stop]
+            for foot, anchor in anchors.items():
+                frames[self.stance[foot]] = np.broadcast_to(anchor, (stop - first, 4, 4))
             tasks: Sequence[Task] = [
                 *(self.stance[foot] for foot in feet),
                 *self.tasks,
@@ -279,11 +262,8 @@ class Retargeter:
         )
         return dataclasses.replace(robot, metrics=quality)
 
-    def _first_frame(
-        self, config: Configuration, targets: dict[PoseTask, np.ndarray], stance: list[PoseTask]
-    ) -> None:
-        """The root at its mapped pose, then the frame solved with restarts, the ``stance``
-        tasks (their targets set) above the rest."""
+    def _first_frame(self, config: Configuration, targets: dict[PoseTask, np.ndarray]) -> None:
+        """The root at its mapped pose, then the frame solved with restarts."""
         root = self.mapping.robot_root
         for task, rows in targets.items():
             task.set_target(rows[0])
@@ -294,7 +274,7 @@ class Retargeter:
                 config.update(q)
         solve(
             config,
-            [*stance, *self.tasks],
+            list(self.tasks),
             [limit for limit in self.limits if not isinstance(limit, JointVelocityLimit)],
             tol=1e-3,
             max_iters=FIRST_FRAME_ITERS * (self.restarts + 1),
