@@ -33,12 +33,11 @@ from .robot_motion import RobotMotion
 FIRST_FRAME_ITERS = 30
 """Steps of the first frame's solve per attempt (the first from the root's mapped pose, then
 each restart)."""
-"""A human body whose name holds one of these is a foot's: its contacts hold the robot body."""
 
 
 class Retargeter:
-    r"""Retarget human motions onto a robot: per frame one compiled step of pose tasks under
-    hard limits.
+    r"""Retarget human motions onto a robot: per frame compiled steps of pose tasks under hard
+    limits.
 
     Each entry of the mapping's last table (its stage 2, GMR's final stage) is a
     :class:`qpik.PoseTask` on the robot body, with the entry's position and rotation weights as
@@ -92,8 +91,9 @@ class Retargeter:
         seed: The first frame's restarts' seed.
 
     Raises:
-        InvalidParameter: for a bad option, a model without a free root joint, or a mapping
-            entry that names a body the robot lacks (the message lists those it has).
+        InvalidMapping: if the mapping names a body the robot lacks (the message lists those it
+            has).
+        InvalidParameter: for a bad option or a model without a free root joint.
     """
 
     def __init__(
