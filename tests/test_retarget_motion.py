@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 
 import qpik
-from qpik.retarget import Motion, deepmimic_clips, load_motion
-from qpik.retarget.deepmimic import humanoid_skeleton
+from qpik.retarget import Motion, deepmimic_clips, load_motion, quaternion
+from qpik.retarget.deepmimic import JOINT_ORDER, humanoid_skeleton
+from qpik.retarget.skeleton import Y_UP_TO_Z_UP
 
 pytest.importorskip("pybullet_data")
 
@@ -34,6 +35,14 @@ def test_every_deepmimic_clip_loads_on_a_rigid_skeleton(path: Path) -> None:
     lengths = bone_lengths(motion)
     np.testing.assert_allclose(lengths, np.broadcast_to(lengths[0], lengths.shape), atol=1e-9)
     np.testing.assert_allclose(np.linalg.norm(motion.orientations, axis=-1), 1.0, atol=1e-12)
+    # the orientations carry the positions: p_child = p_parent + R_parent C offset_child
+    skeleton = humanoid_skeleton().skeleton
+    parents = list(skeleton.parents[1:])
+    rotations = quaternion.to_matrix(motion.orientations[:, parents])
+    bones = np.einsum("tkij,kj->tki", rotations, skeleton.offsets[1:] @ Y_UP_TO_Z_UP.T)
+    np.testing.assert_allclose(
+        motion.positions[:, 1:], motion.positions[:, parents] + bones, atol=1e-12
+    )
 
 
 def test_the_bundled_clips_are_the_twenty_humanoid_ones() -> None:
@@ -264,3 +273,97 @@ def test_load_motion_needs_a_known_format_and_an_existing_file(tmp_path: Path) -
         load_motion(tmp_path / "missing.bvh")
     with pytest.raises(qpik.InvalidParameter, match="BVH files only"):
         load_motion(walk_path(), scale=0.01)
+
+
+def test_a_lafan1_style_file_translates_each_joint_by_its_position_channels(
+    tmp_path: Path,
+) -> None:
+    """LAFAN1 gives every joint position channels (equal to its offset); a joint translated by
+    them moves its subtree."""
+    six = "CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation"
+    text = LEG_BVH.replace("    CHANNELS 3 Zrotation Xrotation Yrotation", f"    {six}")
+    text = text.replace("0 90 0 0 0 0 0 0 0\n", "0 90 0 0 0 0 0 -40 0 0 0 0\n")
+    text = text.replace("10 90 0 0 0 90 90 90 0\n", "10 90 0 0 0 0 0 -30 0 0 0 0\n")
+    path = tmp_path / "lafan.bvh"
+    path.write_text(text)
+    motion = load_motion(path)
+    np.testing.assert_allclose(motion.positions[0], [[0, 0, 0.9], [0, 0, 0.5], [0, 0, 0.1]])
+    np.testing.assert_allclose(
+        motion.positions[1], [[0.1, 0, 0.9], [0.1, 0, 0.6], [0.1, 0, 0.2]], atol=1e-12
+    )
+
+
+def test_quaternions_match_their_matrices_and_slerp_turns_evenly() -> None:
+    rng = np.random.default_rng(7)
+    q = rng.normal(size=(200, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    p = rng.normal(size=(200, 4))
+    p /= np.linalg.norm(p, axis=1, keepdims=True)
+    back = quaternion.from_matrix(quaternion.to_matrix(q))
+    np.testing.assert_allclose(back, q * np.sign(q[:, :1]), atol=1e-12)
+    np.testing.assert_allclose(
+        quaternion.to_matrix(quaternion.multiply(q, p)),
+        quaternion.to_matrix(q) @ quaternion.to_matrix(p),
+        atol=1e-12,
+    )
+    for t in (0.0, 0.25, 1.0):
+        between = quaternion.slerp(q, p, np.full(200, t))
+        # the angle from q grows linearly in t (on the shorter arc)
+        whole = 2 * np.arccos(np.clip(np.abs(np.sum(q * p, axis=1)), 0, 1))
+        part = 2 * np.arccos(np.clip(np.abs(np.sum(q * between, axis=1)), 0, 1))
+        np.testing.assert_allclose(part, t * whole, atol=1e-6)
+
+
+def test_deepmimic_forward_kinematics_agrees_with_pybullet_s_own() -> None:
+    """pybullet poses the URDF at 1/4 scale from a clip's frame: the same link frames, Y-up
+    (to its single precision)."""
+    pybullet = pytest.importorskip("pybullet")
+    import pybullet_data
+
+    path = next(path for path in deepmimic_clips() if path.name == "humanoid3d_spinkick.txt")
+    frames = json.loads(path.read_text())["Frames"]
+    motion = load_motion(path)
+    kinds = humanoid_skeleton().kinds
+    client = pybullet.connect(pybullet.DIRECT)
+    try:
+        urdf = str(Path(pybullet_data.getDataPath()) / "humanoid" / "humanoid.urdf")
+        body = pybullet.loadURDF(urdf, globalScaling=0.25, physicsClientId=client)
+        joints = {
+            pybullet.getJointInfo(body, j, physicsClientId=client)[1].decode(): j
+            for j in range(pybullet.getNumJoints(body, physicsClientId=client))
+        }
+        for t in (0, 20, 50):
+            frame = frames[t]
+            xyzw = [frame[5], frame[6], frame[7], frame[4]]
+            pybullet.resetBasePositionAndOrientation(body, frame[1:4], xyzw, physicsClientId=client)
+            column = 8
+            for name in JOINT_ORDER:
+                if kinds[name] == "spherical":
+                    w, x, y, z = np.array(frame[column : column + 4]) / np.linalg.norm(
+                        frame[column : column + 4]
+                    )
+                    pybullet.resetJointStateMultiDof(
+                        body, joints[name], [x, y, z, w], physicsClientId=client
+                    )
+                    column += 4
+                else:
+                    pybullet.resetJointState(
+                        body, joints[name], frame[column], physicsClientId=client
+                    )
+                    column += 1
+            for k, name in enumerate(motion.names[1:], start=1):
+                state = pybullet.getLinkState(
+                    body, joints[name], computeForwardKinematics=True, physicsClientId=client
+                )
+                position, (x, y, z, w) = np.array(state[4]), state[5]
+                rotation = quaternion.to_matrix(np.array([w, x, y, z]))
+                np.testing.assert_allclose(
+                    motion.positions[t, k], Y_UP_TO_Z_UP @ position, atol=1e-5
+                )
+                np.testing.assert_allclose(
+                    quaternion.to_matrix(motion.orientations[t, k]),
+                    Y_UP_TO_Z_UP @ rotation @ Y_UP_TO_Z_UP.T,
+                    atol=1e-5,
+                )
+    finally:
+        pybullet.disconnect(client)
