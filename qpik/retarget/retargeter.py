@@ -165,6 +165,11 @@ class Retargeter:
             )
         self.limits = tuple(limits)
         self.frames_per_second = math.nan
+        # One configuration per set of feet held, so that each keeps its compiled plan (a plan
+        # is a configuration's, rebuilt when the list of tasks changes: 7 ms, some 10 frames);
+        # a switch starts the smoothness term afresh. One limit list per step length.
+        self._configurations: dict[tuple[str, ...], Configuration] = {}
+        self._limits: dict[tuple[int, float], list[Limit]] = {}
         self.first_frame_time = math.nan
 
     def targets(self, motion: Motion) -> dict[PoseTask, np.ndarray]:
@@ -213,10 +218,12 @@ class Retargeter:
         qpos[0] = config.q
         steps = math.ceil(1.0 / (scaled.fps * self.step_time) - 1e-9)
         dt = 1.0 / (scaled.fps * steps)
-        limits = [
-            frame_speed_limit(self.model, self.speeds, steps, dt) if limit is self.speeds else limit
-            for limit in self.limits
-        ]
+        if (steps, dt) not in self._limits:
+            speeds = frame_speed_limit(self.model, self.speeds, steps, dt)
+            self._limits[steps, dt] = [
+                speeds if limit is self.speeds else limit for limit in self.limits
+            ]
+        limits = self._limits[steps, dt]
         anchors: dict[str, np.ndarray] = {}
         held = {}  # a contact's frames and the one after
         for foot, contact in stance.items():
@@ -232,6 +239,12 @@ class Retargeter:
             }
             for foot, anchor in anchors.items():
                 frames[self.stance[foot]] = np.broadcast_to(anchor, (stop - first, 4, 4))
+            moving = self._configurations.get(feet)
+            if moving is None:
+                moving = self._configurations[feet] = Configuration(self.model, config.q)
+            elif moving is not config:
+                moving.update(config.q)
+            config = moving
             tasks: Sequence[Task] = [
                 *(self.stance[foot] for foot in feet),
                 *self.tasks,
