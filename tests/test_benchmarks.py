@@ -22,6 +22,7 @@ QUICK = {
     "hard_steps": ["--quick"],
     "ray_speed": ["--quick"],
     "reliability": ["--quick"],
+    "retarget": ["--quick"],
     "soak": ["--quick"],
     "solve_rate": ["--quick", "--targets", "20"],
     "step_floor": ["--quick"],

@@ -1,11 +1,13 @@
-"""The ``qpik`` command: ``qpik run``, ``qpik compare``, ``qpik view``, ``qpik reach`` and
-``qpik list``.
+"""The ``qpik`` command: ``qpik run``, ``qpik compare``, ``qpik view``, ``qpik reach``,
+``qpik retarget`` and ``qpik list``.
 
 Exit codes: 0 the run converged (for ``compare``: the row of the scenario's own method, or the
-first row when that method is not among them; for ``reach``: the map was written); 1 it ran but
-did not converge, or a step failed (for ``reach``: a chunk of solves failed on Ray); 2 bad input
-(a scenario, a robot or frame, an option, an output path, a missing package or display),
-reported before anything runs. ``view`` exits 0 when its window closes.
+first row when that method is not among them; for ``reach``: the map was written; for
+``retarget``: every clip was retargeted); 1 it ran but did not converge, or a step failed (for
+``reach``: a chunk of solves failed on Ray; for ``retarget``: a clip failed, each named on
+stderr while the others finish); 2 bad input (a scenario, a robot or frame, an option, an output
+path, a missing package or display), reported before anything runs. ``view`` exits 0 when its
+window closes.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from ..exceptions import QpikError, QpikWarning
 from ..qp.methods import METHODS
 from ..robots import ROBOTS_DIR, bundled_robots
 from ..solve import Progress
+from . import retargeting
 from .artifacts import check_artifacts, write_comparison_videos, write_run_artifacts
 from .bundled import SCENARIOS_DIR, bundled_scenarios
 from .compare import DEFAULT_ROWS, Comparison, RunSummary, check_rows, compare, summarize
@@ -60,6 +63,10 @@ def command(argv: Sequence[str] | None) -> int:
         return CONVERGED
     if args.command == "reach":
         return reach_command(args)
+    if args.command == "retarget":
+        with printed_warnings():
+            bar = ProgressBar(len(args.clips)) if wanted(args.progress) else None
+            return retargeting.run(args, bar)
     with printed_warnings():
         try:
             scenario = load_scenario(args.scenario)
@@ -90,7 +97,7 @@ def command(argv: Sequence[str] | None) -> int:
 
 
 def parser() -> argparse.ArgumentParser:
-    """The command line: ``run``, ``compare``, ``view``, ``list``, ``reach`` and ``--version``."""
+    """The command line: ``run``, ``compare``, ``view``, ``list``, ``reach``, ``retarget`` and ``--version``."""
     parser = argparse.ArgumentParser(prog="qpik", description="Differential IK on MuJoCo.")
     parser.add_argument("--version", action="version", version=f"qpik {package_version()}")
     commands = parser.add_subparsers(dest="command", required=True)
@@ -128,6 +135,7 @@ def parser() -> argparse.ArgumentParser:
     live.add_argument("scenario", help=SCENARIO_HELP)
     commands.add_parser("list", help="list the bundled robots and scenarios")
     add_reach(commands)
+    retargeting.add_parser(commands)
     return parser
 
 

@@ -1,0 +1,144 @@
+"""Retargeter: human clips onto the humanoid under hard limits, in the compiled core."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import qpik
+from qpik.retarget import Retargeter, quaternion
+from qpik.retarget.mapping import Entry, Mapping, load_mapping
+from qpik.retarget.motion import Motion
+
+pytest.importorskip("pybullet_data", reason="the DeepMimic clips come with pybullet")
+
+
+@pytest.fixture(scope="module")
+def humanoid():
+    return qpik.load_robot("humanoid")
+
+
+@pytest.fixture(scope="module")
+def walk() -> Motion:
+    clip = next(c for c in qpik.retarget.deepmimic_clips() if c.stem == "humanoid3d_walk")
+    return qpik.retarget.load_motion(clip)
+
+
+@pytest.fixture(scope="module")
+def mapping() -> Mapping:
+    return load_mapping("deepmimic_to_humanoid")
+
+
+def _yawed(motion: Motion, angle: float) -> Motion:
+    """The motion turned by ``angle`` [rad] about the world's z axis."""
+    turn = quaternion.about_axis(np.array([0.0, 0.0, 1.0]), np.array(angle))
+    rotation = quaternion.to_matrix(turn)
+    orientations = quaternion.multiply(
+        np.broadcast_to(turn, motion.orientations.shape), motion.orientations
+    )
+    return Motion(motion.names, motion.positions @ rotation.T, orientations, motion.fps, "turned")
+
+
+def _keypoint_errors(model, robot_motion, retargeter: Retargeter, motion: Motion) -> np.ndarray:
+    """Each frame's mean position error [m] of the mapped bodies against their targets."""
+    targets = retargeter.targets(retargeter.mapping.scaled(motion))
+    config = qpik.Configuration(model)
+    errors = []
+    for frame, q in enumerate(robot_motion.qpos):
+        config.update(q)
+        errors.append(
+            np.mean(
+                [
+                    np.linalg.norm(
+                        config.frame_pose(task.frame, "body")[:3, 3] - rows[frame][:3, 3]
+                    )
+                    for task, rows in targets.items()
+                ]
+            )
+        )
+    return np.array(errors)
+
+
+def test_every_task_and_limit_takes_the_compiled_path(humanoid, mapping) -> None:
+    retargeter = Retargeter(humanoid, mapping)
+    tasks = [*retargeter.stance.values(), *retargeter.tasks, retargeter.smoothness]
+    names = {type(limit).__name__ for limit in retargeter.limits}
+    assert names == {
+        "JointPositionLimit",
+        "JointVelocityLimit",
+        "FloorLimit",
+        "CollisionAvoidanceLimit",
+    }
+    assert qpik.compiled.eligible(tasks, retargeter.limits)
+
+
+def test_a_clip_keeps_the_ranges_the_speeds_the_floor_and_the_stance(
+    humanoid, mapping, walk
+) -> None:
+    retargeter = Retargeter(humanoid, mapping)
+    robot = retargeter.run(walk)
+    assert robot.qpos.shape == (walk.frames, humanoid.nq)
+    quality = robot.metrics
+    assert quality is not None and quality.frames_per_second == retargeter.frames_per_second
+    assert quality.range_excess == 0.0
+    assert quality.speed_excess is not None and quality.speed_excess <= 1e-9
+    assert quality.floor_penetration < 0.01
+    assert quality.self_penetration < 0.005
+    contact = retargeter.in_contact(mapping.scaled(walk))
+    assert sum(int(c.sum()) for c in contact.values()) > 10
+    assert quality.skating_frames <= 0.02
+
+
+def test_without_contacts_the_stance_feet_slide(humanoid, mapping, walk) -> None:
+    loose = Retargeter(humanoid, mapping, contacts=False).run(walk).metrics
+    held = Retargeter(humanoid, mapping).run(walk).metrics
+    assert loose is not None and held is not None
+    assert loose.skating_frames > 0.02 >= held.skating_frames
+
+
+def test_substeps_keep_the_root_s_turning_speed_per_frame(humanoid, mapping) -> None:
+    # Two steps a frame compose the root's rotations: the per-step limit is shrunk to keep the
+    # frame's (kick turns the root at its 4 rad/s limit).
+    clip = next(c for c in qpik.retarget.deepmimic_clips() if c.stem == "humanoid3d_kick")
+    quality = Retargeter(humanoid, mapping).run(qpik.retarget.load_motion(clip)).metrics
+    assert quality is not None and quality.speed_excess is not None
+    assert quality.speed_excess <= 1e-9
+
+
+def test_a_clip_starting_half_a_turn_off_is_retargeted_as_well(humanoid, mapping, walk) -> None:
+    retargeter = Retargeter(humanoid, mapping)
+    straight = _keypoint_errors(humanoid, retargeter.run(walk), retargeter, walk)
+    turned_walk = _yawed(walk, np.pi)
+    turned = _keypoint_errors(humanoid, retargeter.run(turned_walk), retargeter, turned_walk)
+    assert turned.mean() < straight.mean() + 0.005
+    assert turned.max() < 0.15
+
+
+def test_a_robot_motion_as_the_source_is_followed_to_a_millimetre(humanoid) -> None:
+    # Keypoints from a known trajectory of the robot's own bodies: exact targets.
+    bodies = ("pelvis", "torso", "head", "left_foot", "right_foot", "left_hand", "right_hand",
+              "left_shin", "right_shin", "left_forearm", "right_forearm")  # fmt: skip
+    config = qpik.Configuration(humanoid)
+    home = config.q
+    positions, orientations = [], []
+    for frame in range(40):
+        q = home.copy()
+        q[0] += 0.01 * frame
+        q[7 + 3] += 0.3 * (1 - np.cos(frame / 10))  # the left knee bends (lifting the foot)
+        q[7 + 15] += 0.4 * np.sin(frame / 8)  # a shoulder swings
+        config.update(q)
+        poses = [config.frame_pose(body, "body") for body in bodies]
+        positions.append([pose[:3, 3] for pose in poses])
+        orientations.append([quaternion.from_matrix(pose[:3, :3]) for pose in poses])
+    motion = Motion(bodies, np.array(positions), np.array(orientations), 30.0, "robot")
+    entries = tuple(Entry(b, b, 10.0, 1.0, np.zeros(3), np.array([1.0, 0, 0, 0])) for b in bodies)
+    mapping = Mapping("pelvis", "pelvis", 0.0, None, {}, (entries,))
+    retargeter = Retargeter(humanoid, mapping, floor_margin=0.0, contacts=False, smoothness=0.0)
+    errors = _keypoint_errors(humanoid, retargeter.run(motion), retargeter, motion)
+    assert errors.max() < 1e-3
+
+
+def test_a_mapping_naming_a_missing_body_is_refused(humanoid) -> None:
+    entries = (Entry("nowhere", "root", 1.0, 1.0, np.zeros(3), np.array([1.0, 0, 0, 0])),)
+    with pytest.raises(qpik.QpikError, match="nowhere"):
+        Retargeter(humanoid, Mapping("pelvis", "root", 0.0, None, {}, (entries,)))
