@@ -97,7 +97,8 @@ def command(argv: Sequence[str] | None) -> int:
 
 
 def parser() -> argparse.ArgumentParser:
-    """The command line: ``run``, ``compare``, ``view``, ``list``, ``reach``, ``retarget`` and ``--version``."""
+    """The command line: ``run``, ``compare``, ``view``, ``list``, ``reach``, ``retarget``
+    and ``--version``."""
     parser = argparse.ArgumentParser(prog="qpik", description="Differential IK on MuJoCo.")
     parser.add_argument("--version", action="version", version=f"qpik {package_version()}")
     commands = parser.add_subparsers(dest="command", required=True)

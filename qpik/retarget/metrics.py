@@ -216,13 +216,14 @@ def geom_lowest_points(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray
     centre = data.geom_xpos[:, 2]
     kind = model.geom_type
     up = np.abs(axes[:, 2])
+    across = np.sqrt(np.maximum(1 - up**2, 0.0))  # the axis's horizontal share, rounding clipped
     box_centre = centre + np.einsum("gi,gi->g", axes, model.geom_aabb[:, :3])
     lowest = box_centre - np.einsum("gi,gi->g", np.abs(axes), model.geom_aabb[:, 3:])
     geom = mujoco.mjtGeom
     shapes = {
         geom.mjGEOM_SPHERE: centre - size[:, 0],
         geom.mjGEOM_CAPSULE: centre - up * size[:, 1] - size[:, 0],
-        geom.mjGEOM_CYLINDER: centre - up * size[:, 1] - size[:, 0] * np.sqrt(1 - up**2),
+        geom.mjGEOM_CYLINDER: centre - up * size[:, 1] - size[:, 0] * across,
         geom.mjGEOM_ELLIPSOID: centre - np.sqrt(np.sum((axes * size) ** 2, axis=1)),
         geom.mjGEOM_BOX: centre - np.einsum("gi,gi->g", np.abs(axes), size),
         geom.mjGEOM_PLANE: np.full(len(kind), -np.inf),
