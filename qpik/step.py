@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass, field
 from typing import Literal, NamedTuple, Protocol
 
@@ -40,6 +40,9 @@ class ActiveLimit(NamedTuple):
         bound: The bound on the joint's step [rad or m], or the row's right-hand side.
         multiplier: The QP's multiplier (> 0 pushes toward more, or up against an upper bound or
             an inequality row; < 0 against a lower bound).
+        relaxed: Whether the row is a restoring row relaxed to "no further out" because the QP
+            had no solution with it (:attr:`StepResult.relaxed`): its ``bound`` is then 0, not
+            what the limit asked; ``str()`` says "relaxed".
     """
 
     label: str
@@ -47,9 +50,10 @@ class ActiveLimit(NamedTuple):
     limit: str
     bound: float
     multiplier: float
+    relaxed: bool = False
 
     def __str__(self) -> str:
-        return f"{self.label} {self.side} ({self.limit})"
+        return f"{self.label} {self.side} ({self.limit}{', relaxed' if self.relaxed else ''})"
 
 
 class Computed(Protocol):
@@ -119,7 +123,9 @@ class StepResult:
         first access."""
         if self._active is None:
             self._active = (
-                () if self.limits_ignored else binding(self.model, self.problem, self.solution)
+                ()
+                if self.limits_ignored
+                else binding(self.model, self.problem, self.solution, self.relaxed)
             )
         return self._active
 
@@ -270,8 +276,14 @@ def check_items(items: Sequence[object], kind: type, name: str) -> None:
             raise InvalidParameter(f"{name} must hold {kind.__name__}s, got {item!r}")
 
 
-def binding(model: mujoco.MjModel, problem: Problem, solution: Solution) -> tuple[ActiveLimit, ...]:
-    r"""The bounds and rows with non-zero multipliers at the QP's solution.
+def binding(
+    model: mujoco.MjModel,
+    problem: Problem,
+    solution: Solution,
+    relaxed: Collection[tuple[str, str]] = (),
+) -> tuple[ActiveLimit, ...]:
+    r"""The bounds and rows with non-zero multipliers at the QP's solution; a row whose (limit
+    name, label) is in ``relaxed`` (:attr:`StepResult.relaxed`) is marked relaxed.
 
     The rows' multipliers are the backend's; the bounds' are the solution's own
     (:attr:`Solution.bound_multipliers`, from the last level of a hierarchy) or else follow
@@ -296,8 +308,9 @@ def binding(model: mujoco.MjModel, problem: Problem, solution: Solution) -> tupl
             continue
         for k in np.flatnonzero(np.abs(values) > tolerance):
             name, label = sources[k]
-            row = float(block.vector[k])
-            active.append(ActiveLimit(label, side, name, row, float(values[k])))  # type: ignore[arg-type]
+            row, multiplier = float(block.vector[k]), float(values[k])
+            eased = side == "inequality" and sources[k] in relaxed
+            active.append(ActiveLimit(label, side, name, row, multiplier, eased))  # type: ignore[arg-type]
     multipliers = solution.bound_multipliers
     if multipliers is None:
         multipliers = problem.bound_multipliers(

@@ -82,7 +82,12 @@ def test_an_infeasible_restoring_row_relaxes_to_no_further_out_and_says_so() -> 
     assert result.problem.inequality.vector[0] == 0.0
     row = barrier.inequality(config, 0.01).matrix
     assert float((row @ result.dq)[0]) <= 1e-12  # no further out
+    (entry,) = [entry for entry in result.active if entry.limit == "AbovePlane"]
+    assert entry.relaxed and entry.bound == 0.0  # the binding report says so too
+    assert str(entry) == "plane inequality (AbovePlane, relaxed)"
+    assert not any(entry.relaxed for entry in result.active if entry.limit != "AbovePlane")
     config.integrate(result.dq)
     assert config.frame_pose("ee")[2, 3] >= z - 1e-9
     fine = qpik.step(config, tasks, 0.01, [qpik.JointVelocityLimit(config.model), barrier])
     assert fine.relaxed == ()
+    assert not any(entry.relaxed for entry in fine.active)
