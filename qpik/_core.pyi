@@ -154,7 +154,7 @@ class Plan:
     def set_target(self, index: int, values: Annotated[NDArray[numpy.float64], dict(order='C', device='cpu', writable=False)]) -> None:
         """Copies a task's target (its class's kernel_target()) into its kernel."""
 
-    def tune(self, index: int, cost: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], gain: float, lm_damping: float) -> bool:
+    def tune(self, index: int, cost: list, gain: float, lm_damping: float) -> bool:
         """
         A task's new cost, gain and lm_damping (its class's kernel_tuning()); False where its rows of nonzero cost would change, and then the plan must be rebuilt.
         """

@@ -46,6 +46,7 @@ from .qp.damping import AdaptiveDamping, resolve_damping
 from .qp.methods import METHODS
 from .qp.problem import Problem, priority_levels
 from .qp.types import Solution, StepOptions, StepRecord
+from .tasks import task as task_module
 from .tasks.task import Task
 
 _warned = False
@@ -155,6 +156,10 @@ class _Plan:
         # The core holds pointers to these three: the previous displacement is written in place.
         self.model, self.data, self.previous = model, config.data, config._previous
         core = self.core = _core.Plan(model._address, config.data._address, config._previous)
+        # Read before the kernels are made, the counter first, as sync() reads them: a setter in
+        # another thread meanwhile is then seen by the next sync().
+        self.tunings = task_module.tunings
+        self.tuning = [task.kernel_tuning() for task in tasks]  # as the kernels hold them
         for task in tasks:
             core.add_task(KERNELS[type(task)].name, task.kernel_parameters(model))
         self.equality_sources: tuple[tuple[str, str], ...] = ()
@@ -166,7 +171,6 @@ class _Plan:
         # What sync() copies and watches: the tasks that take a target, the replaceable settings.
         self.targets = [(i, t) for i, t in enumerate(tasks) if t.kernel_target() is not NO_TARGET]
         self.seen: list[object] = [_UNSET] * len(tasks)
-        self.tuning = [task.kernel_tuning() for task in tasks]  # as the kernels hold them
         for index, (cost, gain, lm_damping, _) in enumerate(self.tuning):
             if lm_damping:
                 core.tune(index, cost, gain, lm_damping)
@@ -215,15 +219,25 @@ class _Plan:
     def sync(self) -> bool:
         """Copy replaced targets and tasks' new costs, gains and ``lm_damping`` into the core;
         False if the plan no longer fits (a setting or a priority changed, or the rows of
-        nonzero cost) or a target is missing (the Python path then raises its error)."""
+        nonzero cost) or a target is missing (the Python path then raises its error).
+
+        The tasks are looked at only when a setter ran since (:data:`qpik.tasks.task.tunings`),
+        and each tuned task is told to its kernel alone: a loop that sets a cost every step
+        pays for one task's copy."""
         for item, settings in self.settings:
             if item.kernel_settings() != settings:
                 return False
-        for task, tuned in zip(self.tasks, self.tuning, strict=True):
-            if task.kernel_tuning() is not tuned:
-                if not self._retune():
-                    return False
-                break
+        tunings = task_module.tunings  # read first: a setter writes it after its tuning
+        if tunings != self.tunings:
+            tuning, core = self.tuning, self.core
+            for index, task in enumerate(self.tasks):
+                tuned = task._tuning  # kernel_tuning() without a call
+                if tuned is not tuning[index]:
+                    cost, gain, lm_damping, priority = tuned
+                    if priority != tuning[index][3] or not core.tune(index, cost, gain, lm_damping):
+                        return False
+                    tuning[index] = tuned
+            self.tunings = tunings
         seen, core = self.seen, self.core
         for index, task in self.targets:
             target = task.kernel_target()
@@ -232,21 +246,6 @@ class _Plan:
                     return False
                 core.set_target(index, target)
                 seen[index] = target
-        return True
-
-    def _retune(self) -> bool:
-        """Copy the tasks' new costs, gains and ``lm_damping`` into their kernels; False if a
-        priority or a task's rows of nonzero cost changed (the plan must be rebuilt)."""
-        tuning = self.tuning
-        for index, task in enumerate(self.tasks):
-            tuned = task.kernel_tuning()
-            if tuned is not tuning[index]:
-                cost, gain, lm_damping, priority = tuned
-                if priority != tuning[index][3]:
-                    return False
-                if not self.core.tune(index, cost, gain, lm_damping):
-                    return False
-                tuning[index] = tuned
         return True
 
     def problem(self, record: np.ndarray) -> Problem:

@@ -174,12 +174,14 @@ class PyPlan {
     }
   }
 
-  // A task's new cost, gain and lm_damping (its class's kernel_tuning()); false where its rows
-  // of nonzero cost would change (the plan must be rebuilt).
-  bool tune(int index, const Doubles& cost, double gain, double lm_damping) {
+  // A task's new cost (a list of floats), gain and lm_damping (its class's kernel_tuning());
+  // false where its rows of nonzero cost would change (the plan must be rebuilt).
+  bool tune(int index, const nb::list& cost, double gain, double lm_damping) {
     qpik::TaskKernel& task = plan_.task(index);
+    tuned_.resize(cost.size());  // grows to the largest task once
+    for (std::size_t i = 0; i < tuned_.size(); ++i) tuned_[i] = nb::cast<double>(cost[i]);
     try {
-      return task.tune(cost.data(), static_cast<int>(cost.shape(0)), gain, lm_damping);
+      return task.tune(tuned_.data(), static_cast<int>(tuned_.size()), gain, lm_damping);
     } catch (const std::invalid_argument& error) {
       throw std::invalid_argument("task " + std::to_string(index) + " (kernel '" +
                                   task_names_[index] + "'): " + error.what());
@@ -291,6 +293,7 @@ class PyPlan {
  private:
   qpik::Plan plan_;
   std::vector<std::string> task_names_;
+  std::vector<double> tuned_;  // the cost tune() copies in
 };
 
 // N solves of qpik.solve on threads, a plan each (its own mjData, buffers and retry), the GIL

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import abc
 import copy
+import itertools
 import math
 from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar, NamedTuple, cast
@@ -20,6 +21,14 @@ from .._util.validate import priority as validate_priority
 from ..configuration import Configuration
 from ..exceptions import InvalidParameter, InvalidShape, InvalidTarget, NonFiniteValue
 from ..kernels import NO_TARGET, KernelValue
+
+_TUNING = itertools.count(1)
+tunings = 0
+"""Changes whenever a task's cost, gain, priority or ``lm_damping`` is set, after its new
+:meth:`~Task.kernel_tuning`: a compiled plan looks for a changed task only when this differs
+from what it saw. Each setter writes a number never written before (so a setter in another
+thread is never lost: any write makes it differ); a module's number, since setting a class's
+attribute would cost every task class its attribute caches."""
 
 
 class Residual(NamedTuple):
@@ -74,6 +83,7 @@ class Task(ReadOnlyState, ScenarioSchema, abc.ABC):
     registry: ClassVar[dict[str, type]] = {}
     _scalar_cost: ClassVar[str | None] = None
     """Why a class's cost must be one number (errors say so), or None: a scalar or ``(k,)``."""
+    _cost: np.ndarray | None  # the cost's array, made from _cost_values when read
     _row_list: list[int] | None = None  # the rows of nonzero cost, set with the cost
 
     @classmethod
@@ -117,17 +127,20 @@ class Task(ReadOnlyState, ScenarioSchema, abc.ABC):
         return cost_values(value, name, self._size)
 
     def _set_cost(self, values: list[float]) -> None:
-        """Store a checked cost; what the Python path weighs with is derived when it is next
-        needed (:meth:`_reweigh`), so that a compiled loop setting a cost each step does not
-        pay for it."""
-        self._cost = read_only_floats(values)
-        self._cost_values = values
-        rows = [row for row, value in enumerate(values) if value > 0.0]
-        if rows != self._row_list:
-            self._row_list, self._rows = rows, np.array(rows, dtype=int)
-            self._rows_changed()
+        """Store a checked cost; its array (:attr:`cost`) and what the Python path weighs with
+        are derived when next needed (:meth:`_reweigh`), so that a compiled loop setting a cost
+        each step does not pay for them."""
+        self._cost_values, self._cost = values, None
+        kept = self._row_list
+        if kept is None or len(kept) < self._size or 0.0 in values:  # else every row, as before
+            rows = [row for row, value in enumerate(values) if value > 0.0]
+            if rows != kept:
+                self._row_list, self._rows = rows, np.array(rows, dtype=int)
+                self._rows_changed()
         self._weighing = False
-        self._retune()
+        self._tuning = (values, self._gain, self._lm_damping, self._priority)  # _retune(), inline
+        global tunings
+        tunings = next(_TUNING)
 
     def _fresh_weights(self) -> None:
         """Derive the weights if the cost or the gain changed since they were."""
@@ -137,7 +150,8 @@ class Task(ReadOnlyState, ScenarioSchema, abc.ABC):
     def _reweigh(self) -> None:
         """The weights the Python path applies (:meth:`_weigh`), from the cost and the gain."""
         self._all_rows = len(self._rows) == self._size
-        self._weights = self._cost if self._all_rows else self._cost[self._rows]
+        cost = self.cost
+        self._weights = cost if self._all_rows else cost[self._rows]
         self._gained = self._gain * self._weights
         self._unweighted = (
             self._all_rows and self._gain == 1.0 and all(v == 1.0 for v in self._cost_values)
@@ -146,7 +160,10 @@ class Task(ReadOnlyState, ScenarioSchema, abc.ABC):
         self._weighing = True
 
     def _retune(self) -> None:
-        self._tuning = (self._cost, self._gain, self._lm_damping, self._priority)
+        """A new :meth:`kernel_tuning` tuple, counted in :data:`tunings`."""
+        self._tuning = (self._cost_values, self._gain, self._lm_damping, self._priority)
+        global tunings
+        tunings = next(_TUNING)
 
     def _rows_changed(self) -> None:
         """Refresh what a subclass derives from the rows of nonzero cost (:attr:`_rows`)."""
@@ -160,7 +177,10 @@ class Task(ReadOnlyState, ScenarioSchema, abc.ABC):
         """Weights of the error's rows ``(k,)``, read-only; settable as a whole (a scalar or
         ``(k,)``, each >= 0), checked as in the constructor (a task whose cost is one number
         also takes the ``(k,)`` this reads)."""
-        return self._cost
+        cost = self._cost
+        if cost is None:
+            cost = self._cost = read_only_floats(self._cost_values)
+        return cost
 
     @cost.setter
     def cost(self, value: npt.ArrayLike) -> None:
@@ -201,9 +221,10 @@ class Task(ReadOnlyState, ScenarioSchema, abc.ABC):
         self._lm_damping = positive(value, "lm_damping", allow_zero=True)
         self._retune()
 
-    def kernel_tuning(self) -> tuple[np.ndarray, float, float, int]:
-        """``(cost, gain, lm_damping, priority)`` as stored: a new tuple whenever a setter
-        runs, so a compiled plan sees a change by the tuple's identity."""
+    def kernel_tuning(self) -> tuple[list[float], float, float, int]:
+        """``(cost, gain, lm_damping, priority)`` as stored, the cost a list of floats: a new
+        tuple whenever a setter runs, so a compiled plan sees a change by the tuple's identity
+        (and looks only when :data:`tunings` moved)."""
         return self._tuning
 
     def at_priority(self, priority: int) -> Task:
