@@ -10,7 +10,8 @@ mink's damping λ² (mink adds its damping to H linearly). PlaCo (pinocchio, its
 robots/NAME.urdf, the same kinematics, with the same targets, posture weight, joint and speed
 limits; it runs where a URDF exists (not quad_panda). "core" is qpik's compiled core alone on
 the same steps, without the Python API around it (what a step costs before StepResult,
-Problem, argument checks and set_target's checks). They run alternately in one process,
+Problem, argument checks and set_target's checks); "Stepper" is :class:`qpik.Stepper` on the
+same tasks and limits, targets set by ``set_target``. They run alternately in one process,
 several repeats, and the table reports medians and the ratios.
 
     python benchmarks/step_speed.py            # full run
@@ -148,6 +149,25 @@ def qpik_loop(case: Case, poses: list) -> Callable[[int], None]:
     return run
 
 
+def stepper_loop(case: Case, poses: list) -> Callable[[int], None]:
+    """qpik's Stepper: the same tasks and limits bound once, targets set by set_target."""
+    model = qpik.load_robot(case.robot)
+    config = qpik.Configuration(model)
+    tasks = qpik_tasks(case, config)
+    limits = [qpik.JointPositionLimit(model), qpik.JointVelocityLimit(model)]
+    stepper = qpik.Stepper(config, tasks, limits, dt=DT, damping=DAMPING)
+    state = {"k": 0}
+
+    def run(calls: int) -> None:
+        for _ in range(calls):
+            for task, pose in zip(tasks, poses[state["k"] % len(poses)], strict=False):
+                task.set_target(pose)  # type: ignore[attr-defined]
+            stepper.step()
+            state["k"] += 1
+
+    return run
+
+
 def core_loop(case: Case, poses: list) -> Callable[[int], None] | None:
     """qpik's compiled core alone: the same step and integration without the Python API around
     them (no StepResult or Problem, no argument checks; targets set without se3's checks)."""
@@ -265,10 +285,11 @@ def placo_loop(case: Case, poses: list) -> Callable[[int], None] | None:
 
 
 def measure(case: Case, repeats: int, calls: int) -> list[float | None]:
-    """Medians [us] of qpik, mink, PlaCo and qpik's core alone (None where one cannot run)."""
+    """Medians [us] of qpik.step, qpik.Stepper, mink, PlaCo and qpik's core alone (None where
+    one cannot run)."""
     config = qpik.Configuration(qpik.load_robot(case.robot))
     poses = targets(config, case.frames, 400)
-    loops = [qpik_loop(case, poses), mink_loop(case, poses)]
+    loops = [qpik_loop(case, poses), stepper_loop(case, poses), mink_loop(case, poses)]
     loops += [placo_loop(case, poses), core_loop(case, poses)]
     for loop in loops:
         if loop is not None:
@@ -303,13 +324,19 @@ def main() -> None:
         core = "compiled core" if qpik.compiled.AVAILABLE else f"Python ({qpik.compiled.REASON})"
         say(f"{versions}, daqp {version('daqp')} in both; placo {_placo_version()}; qpik: {core}")
         say()
-        say("| problem | qpik [us] | mink [us] | placo [us] | qpik/mink | qpik/placo | core [us] |")
-        say("|---|---:|---:|---:|---:|---:|---:|")
+        say(
+            "| problem | qpik [us] | Stepper [us] | mink [us] | placo [us] | qpik/mink "
+            "| Stepper/mink | qpik/placo | Stepper/placo | core [us] |"
+        )
+        say("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
         for case in CASES:
-            ours, theirs, placo, core = measure(case, repeats, calls)
-            assert ours is not None and theirs is not None
-            cells = [f"{ours:.1f}", f"{theirs:.1f}", "-" if placo is None else f"{placo:.1f}"]
-            cells += [f"{ours / theirs:.2f}", "-" if placo is None else f"{ours / placo:.2f}"]
+            ours, stepper, theirs, placo, core = measure(case, repeats, calls)
+            assert ours is not None and stepper is not None and theirs is not None
+            cells = [f"{ours:.1f}", f"{stepper:.1f}", f"{theirs:.1f}"]
+            cells.append("-" if placo is None else f"{placo:.1f}")
+            cells += [f"{ours / theirs:.2f}", f"{stepper / theirs:.3f}"]
+            for time in (ours, stepper):
+                cells.append("-" if placo is None else f"{time / placo:.2f}")
             cells.append("-" if core is None else f"{core:.1f}")
             say(f"| {case.name} | {' | '.join(cells)} |")
 

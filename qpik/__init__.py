@@ -58,6 +58,7 @@ from .solve import solve as solve
 from .step import ActiveLimit as ActiveLimit
 from .step import StepResult as StepResult
 from .step import step as step
+from .stepper import Stepper as Stepper
 from .tasks.axis_align import AxisAlignTask as AxisAlignTask
 from .tasks.base_heading import BaseHeadingTask as BaseHeadingTask
 from .tasks.com import ComTask as ComTask

@@ -331,8 +331,8 @@ def plan_for(config: Configuration, tasks: Sequence[Task], limits: Sequence[Limi
         Exception: anything else that fails while building a plan (a kernel's parameters that
             its factory does not read as given): a glue bug, never a slower step in Python.
     """
-    global _warned
-    last, plan = _last
+    global _warned, _last
+    last, plan = _last  # one read of one tuple: another thread may replace it, never half
     if last is None or last() is not config:
         plan = _PLANS.get(config)
     if plan is None or not plan.matches(tasks, limits):
@@ -351,11 +351,11 @@ def plan_for(config: Configuration, tasks: Sequence[Task], limits: Sequence[Limi
         plan = _build(config, tasks, limits)
         if plan is None or not plan.sync():
             _PLANS.pop(config, None)
-            _last[:] = [None, None]
+            _last = (None, None)
             return None
         _PLANS[config] = plan
     if plan is not _last[1]:
-        _last[:] = [weakref.ref(config), plan]
+        _last = (weakref.ref(config), plan)
     return plan
 
 
@@ -367,9 +367,10 @@ def _build(config: Configuration, tasks: Sequence[Task], limits: Sequence[Limit]
         return None
 
 
-_last: list[Any] = [None, None]
+_last: tuple[Any, Any] = (None, None)
 """A weak reference to the configuration stepped last, and its plan: the common loop's plan is
-found without hashing the configuration."""
+found without hashing the configuration. Replaced whole, never edited: threads stepping their
+own configurations each read a matching pair."""
 
 
 def compiled_step(
@@ -392,15 +393,9 @@ def compiled_step(
         return None
     if not isinstance(dt, float) or not SMALLEST_DT <= dt <= LARGEST:  # False for NaN
         return None
-    if isinstance(damping, float):
-        if not 0.0 <= damping <= LARGEST:
-            return None
-        adaptive = None
-    else:
-        adaptive = _adaptive(damping)
-        if adaptive is None:
-            return None
-        damping = 0.0
+    damped = core_damping(damping)
+    if damped is None:
+        return None
     if (
         type(config) is not Configuration
         or type(tasks) not in (list, tuple)
@@ -411,10 +406,20 @@ def compiled_step(
     if plan is None:
         return None
     dt = float(dt)
-    record = plan.core.step(dt, damping, adaptive)
+    record = plan.core.step(dt, *damped)
     if record[plan.exitflag] < 1.0:
         return None  # Python retries the problem, and raises if it still fails
     return CompiledStep(plan, record, dt)
+
+
+def core_damping(damping: object) -> tuple[float, np.ndarray | None] | None:
+    """``damping`` as the core takes it, (λ, None) or (0, adaptive's parameters); None where
+    the core does not take it (the Python path then checks it): a float in ``[0, LARGEST]``,
+    "adaptive" or an :class:`AdaptiveDamping`."""
+    if isinstance(damping, float):
+        return (damping, None) if 0.0 <= damping <= LARGEST else None
+    adaptive = _adaptive(damping)
+    return None if adaptive is None else (0.0, adaptive)
 
 
 _DEFAULT_ADAPTIVE = AdaptiveDamping()

@@ -196,13 +196,39 @@ class PyPlan {
     return plan_.layout();
   }
 
-  // One step; the record (see Layout) is a fresh array.
+  // One step, the GIL released; the record (see Layout) is a fresh array.
   Array step(double dt, double damping, std::optional<Doubles> adaptive) {
     const int size = plan_.layout().size;
     double* record = new double[size];
     nb::capsule owner(record, [](void* p) noexcept { delete[] static_cast<double*>(p); });
-    plan_.step(dt, damping, adaptive ? adaptive->data() : nullptr, record);
+    {
+      nb::gil_scoped_release released;
+      plan_.step(dt, damping, adaptive ? adaptive->data() : nullptr, record);
+    }
     return Array(record, {static_cast<std::size_t>(size)}, owner);
+  }
+
+  // One step into record (layout().size doubles, the caller's), the GIL released; where DAQP
+  // solved it and integrate is set, q ← q ⊕ dq as Configuration.integrate. False where DAQP
+  // did not solve it, or its dq is non-finite or beyond 1e100 (then nothing is integrated).
+  bool step_integrate(double dt, double damping, std::optional<Doubles> adaptive,
+                      Writable record, bool integrate) {
+    const qpik::Layout& layout = plan_.layout();
+    if (static_cast<int>(record.shape(0)) != layout.size) {
+      throw std::invalid_argument("record must hold " + std::to_string(layout.size) +
+                                  " values, got " + std::to_string(record.shape(0)));
+    }
+    nb::gil_scoped_release released;
+    if (plan_.step(dt, damping, adaptive ? adaptive->data() : nullptr, record.data()) < 1) {
+      return false;
+    }
+    if (!integrate) return true;
+    const double* dq = record.data() + layout.dq;
+    for (int i = 0; i < layout.nv; ++i) {
+      if (!(std::fabs(dq[i]) <= qpik::kLargest)) return false;  // also NaN
+    }
+    qpik::integrate(plan_.model(), plan_.data(), dq, plan_.previous());
+    return true;
   }
 
   nb::dict solve(double position_tol, double orientation_tol, const Ints& restart_qpos,
@@ -212,17 +238,25 @@ class PyPlan {
     const qpik::Goals goals{position_tol, orientation_tol};
     qpik::Restarts starts{ints(restart_qpos), doubles(restart_low), doubles(restart_high),
                           restarts};
+    // The loop runs with the GIL released; its two callbacks take it back.
     auto uniforms = [&draw](std::size_t count) {
+      nb::gil_scoped_acquire acquired;
       Doubles drawn = nb::cast<Doubles>(draw(count));
       return std::vector<double>(drawn.data(), drawn.data() + drawn.shape(0));
     };
     const std::size_t size = plan_.layout().size;
     auto solved = [&retry, size](double* record) {  // retry gets the record itself, writable
+      nb::gil_scoped_acquire acquired;
       return nb::cast<bool>(retry(nb::ndarray<nb::numpy, double>(record, {size}, nb::handle())));
     };
-    qpik::Solution s = qpik::solve(plan_, goals, starts, dt, damping,
-                                   adaptive ? adaptive->data() : nullptr, max_iters, deadline,
-                                   uniforms, solved);
+    std::optional<qpik::Solution> found;
+    {
+      nb::gil_scoped_release released;
+      found.emplace(qpik::solve(plan_, goals, starts, dt, damping,
+                                adaptive ? adaptive->data() : nullptr, max_iters, deadline,
+                                uniforms, solved));
+    }
+    const qpik::Solution& s = *found;
     const mjModel* m = plan_.model();
     const qpik::Attempt& best = s.best;
     const std::size_t steps = best.steps();
@@ -348,5 +382,10 @@ NB_MODULE(_core, module) {
            nb::arg("restarts"), nb::arg("dt"), nb::arg("damping"), nb::arg("adaptive").none(),
            nb::arg("max_iters"), nb::arg("deadline"), nb::arg("draw"), nb::arg("retry"))
       .def("daqp_heap_allocations", &PyPlan::daqp_heap_allocations,
-           "Allocations DAQP took from the heap because the arena was too small (then grown).");
+           "Allocations DAQP took from the heap because the arena was too small (then grown).")
+      .def("step_integrate", &PyPlan::step_integrate, nb::arg("dt"), nb::arg("damping"),
+           nb::arg("adaptive").none(), nb::arg("record"), nb::arg("integrate"),
+           "One step into record (layout.size values) and, where DAQP solved it and integrate "
+           "is set, q <- q + dq as Configuration.integrate; False (nothing integrated) where "
+           "DAQP did not solve it or its dq is not finite.");
 }

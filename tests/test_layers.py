@@ -10,7 +10,7 @@ from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parents[1] / "qpik"
 
-TOP_LEVEL = 13
+TOP_LEVEL = 14
 """At most this many modules side by side in qpik/ (``__init__`` and the compiled extension
 ``_core`` included); the rest live in subpackages by layer."""
 
