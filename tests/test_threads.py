@@ -1,0 +1,185 @@
+"""Threads stepping and solving their own configurations: the same answers as one thread, and
+the compiled core runs them in parallel (it releases the GIL)."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterator
+from typing import Any
+
+import mujoco
+import numpy as np
+import pytest
+
+import qpik
+from qpik.solve import random_configuration
+
+pytestmark = [
+    pytest.mark.filterwarnings("ignore::qpik.OutsideJointRange"),
+    pytest.mark.skipif(not qpik.compiled.AVAILABLE, reason="the compiled core is not built"),
+]
+
+THREADS = 4
+DT = 0.01
+STEPS = 6000  # of a long solve, about 0.1 s
+
+
+@pytest.fixture
+def switching() -> Iterator[None]:
+    """Threads switched every 10 us, so that they interleave inside the Python glue."""
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(1e-5)
+    yield
+    sys.setswitchinterval(interval)
+
+
+def in_threads(jobs: list[Callable[[], Any]]) -> list[Any]:
+    """Each job in its own thread, started together; their results in order (a job's exception
+    is raised here)."""
+    results: list[Any] = [None] * len(jobs)
+    start = threading.Barrier(len(jobs))
+
+    def run(index: int) -> None:
+        start.wait()
+        try:
+            results[index] = jobs[index]()
+        except BaseException as error:  # re-raised in the caller
+            results[index] = error
+
+    threads = [threading.Thread(target=run, args=(i,)) for i in range(len(jobs))]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    for result in results:
+        if isinstance(result, BaseException):
+            raise result
+    return results
+
+
+def starts(model: mujoco.MjModel, count: int) -> list[np.ndarray]:
+    rng = np.random.default_rng(7)
+    return [random_configuration(model, rng) for _ in range(count)]
+
+
+def shared_problem(robot: str) -> tuple[mujoco.MjModel, list[qpik.Task], list[qpik.Limit]]:
+    """One set of tasks and limits that every thread steps (a step only reads them)."""
+    model = qpik.load_robot(robot)
+    frame = "right_hand" if robot == "humanoid" else "ee"
+    task = qpik.PoseTask(frame, "site", orientation_cost=0.5)
+    home = qpik.Configuration(model).frame_pose(frame, "site")
+    home[:3, 3] += [0.1, -0.05, 0.05]
+    task.set_target(home)
+    posture = qpik.PostureTask(model, cost=1e-2)
+    limits: list[qpik.Limit] = [qpik.JointPositionLimit(model), qpik.JointVelocityLimit(model)]
+    return model, [task, posture], limits
+
+
+def stepped(model: mujoco.MjModel, tasks: list[Any], limits: list[Any], q: np.ndarray) -> Any:
+    """60 steps by qpik.step (through the plan cache), then 60 by a Stepper: every dq."""
+    config = qpik.Configuration(model, q)
+    taken = []
+    for _ in range(60):
+        result = qpik.step(config, tasks, DT, limits)
+        config.integrate(result.dq)
+        taken.append(result.dq)
+    stepper = qpik.Stepper(config, tasks, limits, dt=DT)
+    taken += [stepper.step() for _ in range(60)]
+    return np.array(taken), config.q
+
+
+def solved(model: mujoco.MjModel, tasks: list[Any], limits: list[Any], q: np.ndarray) -> Any:
+    """A solve with restarts (the core draws them through Python): its path and answer."""
+    config = qpik.Configuration(model, q)
+    found = qpik.solve(config, tasks[:1], limits, tol=1e-9, max_iters=300, restarts=5, seed=3)
+    return found.trajectory, found.q, found.error_history
+
+
+@pytest.mark.parametrize("robot", ["panda", "humanoid"])
+@pytest.mark.parametrize("work", [stepped, solved])
+@pytest.mark.usefixtures("switching")
+def test_threads_give_the_answers_of_one_thread(robot: str, work: Callable[..., Any]) -> None:
+    model, tasks, limits = shared_problem(robot)
+    qs = starts(model, THREADS)
+    if robot == "humanoid":
+        for q in qs:
+            q[3:7] = [1.0, 0.0, 0.0, 0.0]
+    alone = [work(model, tasks, limits, q) for q in qs]
+    together = in_threads([lambda q=q: work(model, tasks, limits, q) for q in qs])
+    for ours, theirs in zip(together, alone, strict=True):
+        for a, b in zip(ours, theirs, strict=True):
+            np.testing.assert_array_equal(a, b)  # bit for bit
+
+
+def long_solve(model: mujoco.MjModel) -> Callable[[], float]:
+    """A solve of a fixed number of steps in the core (an unreachable target, no restarts, so
+    no call back into Python): a job that only the GIL could keep from running beside another;
+    returns its wall time [s]."""
+    config = qpik.Configuration(model)
+    task = qpik.PoseTask("ee", "site")
+    far = config.frame_pose("ee", "site")
+    far[:3, 3] += [3.0, 0.0, 0.0]
+    task.set_target(far)
+    limits = [qpik.JointPositionLimit(model)]
+
+    def run() -> float:
+        begun = time.perf_counter()
+        found = qpik.solve(config, [task], limits, tol=1e-12, max_iters=STEPS)
+        assert found.iterations == STEPS
+        return time.perf_counter() - begun
+
+    return run
+
+
+def test_python_runs_while_the_core_solves(panda: mujoco.MjModel) -> None:
+    # A thread holding the GIL through its solve would stop this one for the whole solve.
+    solve = long_solve(panda)
+    solve()  # the plan built
+    worker = threading.Thread(target=solve)
+    gaps, last = [], time.perf_counter()
+    worker.start()
+    begun = last
+    while worker.is_alive():
+        time.sleep(0.001)
+        now = time.perf_counter()
+        gaps.append(now - last)
+        last = now
+    took = last - begun
+    assert max(gaps) < 0.25 * took, f"the longest pause {max(gaps):.3f} s of a {took:.3f} s solve"
+
+
+def ratio_of_two_threads(job: Callable[[], object]) -> float:
+    """The wall time of 2 threads each running ``job`` over that of running it twice in one,
+    the best of 5 of each, interleaved (the least disturbed by other work on the machine)."""
+    serial, parallel = [], []
+    for _ in range(5):
+        begun = time.perf_counter()
+        job()
+        job()
+        serial.append(time.perf_counter() - begun)
+        begun = time.perf_counter()
+        in_threads([job, job])
+        parallel.append(time.perf_counter() - begun)
+    return min(parallel) / min(serial)
+
+
+@pytest.mark.skipif((os.cpu_count() or 1) < 2, reason="thread scaling needs 2 cores")
+def test_two_threads_solve_two_problems_in_less_time_than_one_after_the_other(
+    panda: mujoco.MjModel,
+) -> None:
+    # With the GIL held, 2 threads take as long as one after the other (a ratio >= 1); released,
+    # the ratio comes near that of work without the GIL (hashing 32 MiB), about 0.5 on 2 cores
+    # free, but for the Python glue around each solve.
+    solve = long_solve(panda)
+    solve()  # the plan built
+    data = bytes(32 << 20)
+    calibration = ratio_of_two_threads(lambda: hashlib.sha256(data).digest())
+    if calibration > 0.75:
+        pytest.skip(f"no second core free now: work without the GIL scales to {calibration:.2f}")
+    ratio = ratio_of_two_threads(solve)
+    bound = 0.5 * (1.0 + calibration)
+    assert ratio < bound, f"2 threads took {ratio:.2f} of one after the other (bound {bound:.2f})"
