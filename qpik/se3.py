@@ -9,6 +9,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ._native import core
+from ._util.readonly import read_only
 from ._util.validate import finite_array
 from .exceptions import InvalidParameter, InvalidTarget
 
@@ -84,9 +85,10 @@ def pose(
 def transform_and_quaternion(
     value: npt.ArrayLike, name: str = "transform"
 ) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`transform` and the quaternion ``[w, x, y, z]`` of its rotation, checked in the
-    compiled core for a float 4x4 array (the same checks); anything else, and any pose the core
-    rejects, goes to :func:`transform`, which raises."""
+    """:func:`transform`, as a :func:`~qpik._util.readonly.read_only` copy, and the quaternion
+    ``[w, x, y, z]`` of its rotation, checked in the compiled core for a float 4x4 array (the
+    same checks); anything else, and any pose the core rejects, goes to :func:`transform`, which
+    raises."""
     quaternion = np.empty(4)
     if (
         core is not None
@@ -96,10 +98,10 @@ def transform_and_quaternion(
         and value.flags.c_contiguous
         and core.pose_target(value, quaternion)
     ):
-        return value.copy(), quaternion
+        return read_only(value), quaternion
     matrix = transform(value, name)
     mujoco.mju_mat2Quat(quaternion, matrix[:3, :3].flatten())
-    return matrix, quaternion
+    return read_only(matrix), quaternion
 
 
 def quaternion_to_rotation(quat: npt.ArrayLike, name: str = "quaternion") -> np.ndarray:

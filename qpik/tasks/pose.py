@@ -10,7 +10,6 @@ import numpy as np
 import numpy.typing as npt
 
 from .. import se3
-from .._util.readonly import read_only
 from .._util.validate import check_frame, cost_values, finite_array
 from ..configuration import OBJECT_TYPES, Configuration, Frame, FrameKind, frame_id
 from ..exceptions import InvalidParameter, InvalidTarget
@@ -177,7 +176,6 @@ class PoseTask(PoseErrorTask):
         z]``, MuJoCo's order) or ``qpik.pose(position, rotation=R)`` with a 3x3 rotation ``R``.
         """
         target, quaternion = se3.transform_and_quaternion(transform_target_to_world, "target")
-        target = read_only(target)
         self._transform_target_to_world = target
         self._target_position = target[:3, 3]
         self._target_quaternion = quaternion
