@@ -168,6 +168,11 @@ class Plan:
         Allocations DAQP took from the heap because the arena was too small (then grown).
         """
 
+    def step_integrate(self, dt: float, damping: float, adaptive: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)] | None, record: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu')], integrate: bool) -> bool:
+        """
+        One step into record (layout.size values) and, where DAQP solved it and integrate is set, q <- q + dq as Configuration.integrate; False (nothing integrated) where DAQP did not solve it or its dq is not finite.
+        """
+
     def track(self, targets: Sequence[tuple[int, Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)]]], frames: int, steps_per_frame: int, dt: float, damping: float, adaptive: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)] | None, retry: Callable) -> dict:
         """
         qpik.track's frames, the GIL released: q, dq (of each frame's last step) and the tasks' error norms after each frame, and which limits bound in it.
