@@ -161,7 +161,10 @@ class Plan:
 
     def step(self, dt: float, damping: float, adaptive: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)] | None) -> NDArray[numpy.float64]: ...
 
-    def solve(self, position_tol: float, orientation_tol: float, restart_qpos: Annotated[NDArray[numpy.int32], dict(shape=(None,), order='C', device='cpu', writable=False)], restart_low: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], restart_high: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], restarts: int, dt: float, damping: float, adaptive: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)] | None, max_iters: int, deadline: float, draw: Callable, retry: Callable) -> dict: ...
+    def solve(self, position_tol: float, orientation_tol: float, restart_qpos: Annotated[NDArray[numpy.int32], dict(shape=(None,), order='C', device='cpu', writable=False)], restart_low: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], restart_high: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], restarts: int, dt: float, damping: float, adaptive: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)] | None, max_iters: int, deadline: float, seed: object | None, retry: Callable) -> dict:
+        """
+        qpik.solve's loop, its restarts drawn from np.random.default_rng(seed).
+        """
 
     def daqp_heap_allocations(self) -> int:
         """
@@ -173,7 +176,12 @@ class Plan:
         qpik.track's frames, the GIL released: q, dq (of each frame's last step) and the tasks' error norms after each frame, and which limits bound in it.
         """
 
-def solve_many(plans: Sequence[Plan], retries: Sequence[Callable], targets: Sequence[tuple[int, Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)]]], starts: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], position_tol: float, orientation_tol: float, restart_qpos: Annotated[NDArray[numpy.int32], dict(shape=(None,), order='C', device='cpu', writable=False)], restart_low: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], restart_high: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], restarts: int, dt: float, damping: float, adaptive: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)] | None, max_iters: int, max_time: float, seeds: Annotated[NDArray[numpy.uint64], dict(shape=(None, None), order='C', device='cpu', writable=False)], draws: Sequence[object]) -> dict:
+def solve_many(plans: Sequence[Plan], retries: Sequence[Callable], targets: Sequence[tuple[int, Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)]]], starts: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], position_tol: float, orientation_tol: float, restart_qpos: Annotated[NDArray[numpy.int32], dict(shape=(None,), order='C', device='cpu', writable=False)], restart_low: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], restart_high: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], restarts: int, dt: float, damping: float, adaptive: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)] | None, max_iters: int, max_time: float, seeds: Sequence[object]) -> dict:
     """
-    N solves of Plan.solve, one thread per plan, the GIL released: solve i with each (task, targets) pair's row i as that task's target, from starts[i], drawing from np.random.default_rng(seed i) in the core (seeds[i]: its low and high 64 bits) or with draws[i] where not None; a dict of q (N x nq), errors (N x 2), time, iterations and converged (N each).
+    N solves of Plan.solve, one thread per plan, the GIL released: solve i with each (task, targets) pair's row i as that task's target, from starts[i], drawing from np.random.default_rng(seeds[i]) (an int or None); a dict of q (N x nq), errors (N x 2), time, iterations and converged (N each).
+    """
+
+def uniforms(seed: object | None, count: int) -> NDArray[numpy.float64]:
+    """
+    The first count uniforms a solve's restarts draw for seed (an int, None or a np.random.SeedSequence): np.random.default_rng(seed).random(count).
     """

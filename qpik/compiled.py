@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import copy
 import operator
-import secrets
 import warnings
 import weakref
 from collections.abc import Callable, Iterator, Sequence
@@ -516,8 +515,10 @@ def compiled_solve(
 
     ``tolerance``, ``max_iters`` and ``restarts`` are validated already, ``limits`` include the
     trust region, ``deadline`` is on :func:`time.perf_counter`'s clock (``inf`` for none).
-    Restarts draw from ``np.random.default_rng(seed)`` (made at the first restart) exactly as
-    :func:`qpik.step.random_configuration` does. ``config`` ends at the returned configuration.
+    Restarts draw from ``np.random.default_rng(seed)`` exactly as
+    :func:`qpik.step.random_configuration` does: the core makes its ``np.random.PCG64(seed)`` at
+    the first restart and draws from it through numpy's C interface. ``config`` ends at the
+    returned configuration.
 
     A step the core cannot solve, or whose answer breaks a row, is solved as the Python path
     solves it (:class:`_Retry`); one that has no solution there either ends its attempt as
@@ -538,7 +539,7 @@ def compiled_solve(
     found = plan.core.solve(
         *_loop_settings(config.model, tolerance, restarts, dt, resolved, max_iters),
         deadline,
-        _Draw(seed),
+        seed,
         _Retry(plan, dt),
     )
     return CompiledSolve(plan, found, config.q, dt)
@@ -562,10 +563,9 @@ def compiled_solve_many(
     ``budget`` is (max_iters, restarts, max_time [s] of each solve, ``inf`` for none);
     ``targets`` (index in ``tasks``, ``(N, k)`` kernel targets); ``starts`` normalised. Each
     thread steps a plan of its own on a copy of ``config``. Solve ``i`` draws from
-    ``np.random.default_rng(seeds[i])``, generated in the core (numpy's SeedSequence and PCG64,
-    the same stream) for a seed below 2**128, through a :class:`_Draw` for a larger one; a seed
-    None draws 128 bits of fresh entropy first, as numpy's ``SeedSequence()`` does. It retries
-    as :func:`compiled_solve` does; the GIL is taken back for a retry and a :class:`_Draw`
+    ``np.random.default_rng(seeds[i])``: the core makes its ``np.random.PCG64(seeds[i])`` at its
+    first restart and draws from it through numpy's C interface. It retries as
+    :func:`compiled_solve` does; the GIL is taken back for a retry and to make a generator
     alone. Returns q ``(N, nq)``, errors ``(N, 2)``, time, iterations and converged ``(N,)``.
     """
     if options.method != "qp" or options.solver != "daqp" or type(config) is not Configuration:
@@ -586,7 +586,7 @@ def compiled_solve_many(
         np.ascontiguousarray(starts),
         *_loop_settings(config.model, tolerance, restarts, options.dt, options.damping, max_iters),
         max_time,
-        *_seeds(seeds),
+        list(seeds),
     )
     return found
 
@@ -608,25 +608,6 @@ def _loop_settings(
         tolerance[0], tolerance[1], restart.qpos, restart.low, restart.high, restarts, dt,
         0.0 if adaptive else damping, _adaptive(damping), max_iters,
     )  # fmt: skip
-
-
-def _seeds(seeds: Sequence[int | None]) -> tuple[np.ndarray, list[_Draw | None]]:
-    """Each seed as the core takes it: its (low, high) 64-bit halves, and no draw, if below
-    2**128 (None: fresh entropy of 128 bits); 0 and a :class:`_Draw` otherwise."""
-    halves = np.zeros((len(seeds), 2), dtype=np.uint64)
-    draws: list[_Draw | None] = [None] * len(seeds)
-    for index, seed in enumerate(seeds):
-        value = secrets.randbits(_ENTROPY_BITS) if seed is None else seed
-        if value >> _ENTROPY_BITS:
-            draws[index] = _Draw(seed)
-        else:
-            halves[index] = value & _LOW, value >> 64
-    return halves, draws
-
-
-_ENTROPY_BITS = 128
-"""numpy's SeedSequence() draws 4 words of 32 bits; the core takes seeds of up to 4 words."""
-_LOW = 2**64 - 1
 
 
 class _Retry:
@@ -659,21 +640,6 @@ class _Retry:
                 start += len(values)
         record[layout.exitflag] = 1.0
         return True
-
-
-class _Draw:
-    """Uniforms in [0, 1) from ``np.random.default_rng(seed)``, made when first needed."""
-
-    __slots__ = ("rng", "seed")
-
-    def __init__(self, seed: int | None) -> None:
-        self.seed = seed
-        self.rng: np.random.Generator | None = None
-
-    def __call__(self, count: int) -> np.ndarray:
-        if self.rng is None:
-            self.rng = np.random.default_rng(self.seed)
-        return self.rng.random(count)
 
 
 _TRUST: weakref.WeakKeyDictionary[mujoco.MjModel, dict[float, JointVelocityLimit]]

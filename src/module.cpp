@@ -19,8 +19,9 @@
 #include <utility>
 
 #include "core.h"
-#include "random.h"
 #include "track.h"
+
+#include <numpy/random/bitgen.h>
 
 namespace nb = nanobind;
 
@@ -32,7 +33,6 @@ using Matrix = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::
 using Values = nb::ndarray<const double, nb::c_contig, nb::device::cpu>;  // any shape
 using Array = nb::ndarray<nb::numpy, double>;
 using Writable = nb::ndarray<double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
-using Seeds = nb::ndarray<const std::uint64_t, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
 
 std::vector<double> doubles(const Doubles& array) {
   return {array.data(), array.data() + array.shape(0)};
@@ -49,6 +49,47 @@ Array fresh(const double* values, std::size_t rows, long columns = -1) {
   if (columns < 0) return Array(data, {rows}, owner);
   return Array(data, {rows, static_cast<std::size_t>(columns)}, owner);
 }
+
+// Uniforms in [0, 1) from np.random.default_rng(seed), drawn without the GIL: its bit
+// generator np.random.PCG64(seed), made at the first draw (the GIL taken for that alone), drawn
+// through numpy's C interface as Generator.random() draws, next_double(state) each. A generator
+// is never shared between threads, so numpy's lock is not needed; reseed() starts the next
+// solve's, and the GIL is taken to drop the last.
+class Uniforms {
+ public:
+  explicit Uniforms(nb::handle seed) : seed_(seed) {}
+  Uniforms(const Uniforms&) = delete;
+  Uniforms& operator=(const Uniforms&) = delete;
+  ~Uniforms() {
+    if (generator_.is_valid()) {
+      nb::gil_scoped_acquire held;
+      generator_.reset();
+    }
+  }
+
+  void reseed(nb::handle seed) {
+    seed_ = seed;
+    bitgen_ = nullptr;
+  }
+
+  std::vector<double> operator()(std::size_t count) {
+    if (bitgen_ == nullptr) {
+      nb::gil_scoped_acquire held;
+      generator_ = nb::module_::import_("numpy.random").attr("PCG64")(seed_);
+      nb::object capsule = generator_.attr("capsule");
+      bitgen_ = static_cast<bitgen_t*>(PyCapsule_GetPointer(capsule.ptr(), "BitGenerator"));
+      if (bitgen_ == nullptr) throw nb::python_error();
+    }
+    std::vector<double> uniforms(count);
+    for (double& uniform : uniforms) uniform = bitgen_->next_double(bitgen_->state);
+    return uniforms;
+  }
+
+ private:
+  nb::handle seed_;        // an int or None, held by the caller
+  nb::object generator_;   // keeps bitgen_ alive
+  bitgen_t* bitgen_ = nullptr;
+};
 
 // A kernel's parameters: the dict its Python class's kernel_parameters(model) gave.
 class DictParameters final : public qpik::Parameters {
@@ -214,14 +255,11 @@ class PyPlan {
   nb::dict solve(double position_tol, double orientation_tol, const Ints& restart_qpos,
                  const Doubles& restart_low, const Doubles& restart_high, int restarts,
                  double dt, double damping, std::optional<Doubles> adaptive, int max_iters,
-                 double deadline, nb::callable draw, nb::callable retry) {
+                 double deadline, nb::handle seed, nb::callable retry) {
     const qpik::Goals goals{position_tol, orientation_tol};
     qpik::Restarts starts{ints(restart_qpos), doubles(restart_low), doubles(restart_high),
                           restarts};
-    auto uniforms = [&draw](std::size_t count) {
-      Doubles drawn = nb::cast<Doubles>(draw(count));
-      return std::vector<double>(drawn.data(), drawn.data() + drawn.shape(0));
-    };
+    Uniforms uniforms(seed);
     const std::size_t size = plan_.layout().size;
     auto solved = [&retry, size](double* record) {  // retry gets the record itself, writable
       return nb::cast<bool>(retry(nb::ndarray<nb::numpy, double>(record, {size}, nb::handle())));
@@ -295,21 +333,18 @@ class PyPlan {
 
 // N solves of qpik.solve on threads, a plan each (its own mjData, buffers and retry), the GIL
 // released: solve i sets each task targets[j] (N x its kernel target) to row i, starts from
-// starts[i] and draws its restarts from np.random.default_rng(seed i), seeds[i] its (low, high)
-// 64-bit halves, in the core (NumpyRandom), or with the callable draws[i] where it is not None
-// (a seed beyond 2¹²⁸). Each solve's answer depends on its own inputs alone, so it is the same
-// on any thread, at any thread count.
+// starts[i] and draws its restarts from np.random.default_rng(seeds[i]) (Uniforms). Each solve's
+// answer depends on its own inputs alone, so it is the same on any thread, at any thread count.
 nb::dict solve_many(std::vector<PyPlan*> plans, std::vector<nb::callable> retries,
                     std::vector<std::pair<int, Matrix>> targets, const Matrix& starts,
                     double position_tol, double orientation_tol, const Ints& restart_qpos,
                     const Doubles& restart_low, const Doubles& restart_high, int restarts,
                     double dt, double damping, std::optional<Doubles> adaptive, int max_iters,
-                    double max_time, const Seeds& seeds, std::vector<nb::object> draws) {
+                    double max_time, const std::vector<nb::object>& seeds) {
   const std::size_t count = starts.shape(0);
   const int nq = static_cast<int>(starts.shape(1));
-  if (plans.empty() || plans.size() != retries.size() || draws.size() != count ||
-      seeds.shape(0) != count) {
-    throw std::invalid_argument("solve_many: a retry per plan, a seed and a draw per solve");
+  if (plans.empty() || plans.size() != retries.size() || seeds.size() != count) {
+    throw std::invalid_argument("solve_many: a retry per plan, a seed per solve");
   }
   for (PyPlan* plan : plans) {
     if (plan->plan().model()->nq != nq) throw std::invalid_argument("solve_many: starts of nq");
@@ -336,6 +371,7 @@ nb::dict solve_many(std::vector<PyPlan*> plans, std::vector<nb::callable> retrie
     };
     qpik::Solution found;  // reused by each solve of this thread
     qpik::Attempt run;
+    Uniforms uniforms{nb::handle()};
     try {
       for (std::size_t i = next++; i < count; i = next++) {
         for (const auto& [task, values] : targets) {
@@ -346,21 +382,10 @@ nb::dict solve_many(std::vector<PyPlan*> plans, std::vector<nb::callable> retrie
         qpik::forget_previous(model->nv, plan.previous());
         mj_kinematics(model, data);
         mj_comPos(model, data);
-        qpik::NumpyRandom random(seeds(i, 0), seeds(i, 1));
-        auto draw = [&draws, &random, i](std::size_t k) {
-          std::vector<double> uniforms(k);
-          if (draws[i].is_none()) {
-            for (double& uniform : uniforms) uniform = random.next();
-            return uniforms;
-          }
-          nb::gil_scoped_acquire held;
-          Doubles drawn = nb::cast<Doubles>(draws[i](k));
-          std::copy(drawn.data(), drawn.data() + k, uniforms.begin());
-          return uniforms;
-        };
+        uniforms.reseed(seeds[i]);
         const double start = qpik::now();
         qpik::solve_into(found, run, plan, goals, from, dt, damping, lambdas, max_iters,
-                         start + max_time, draw, retry);
+                         start + max_time, uniforms, retry);
         times[i] = qpik::now() - start;
         const qpik::Attempt& best = found.best;
         mju_copy(q.data() + i * nq, data->qpos, nq);
@@ -495,7 +520,8 @@ NB_MODULE(_core, module) {
       .def("solve", &PyPlan::solve, nb::arg("position_tol"), nb::arg("orientation_tol"),
            nb::arg("restart_qpos"), nb::arg("restart_low"), nb::arg("restart_high"),
            nb::arg("restarts"), nb::arg("dt"), nb::arg("damping"), nb::arg("adaptive").none(),
-           nb::arg("max_iters"), nb::arg("deadline"), nb::arg("draw"), nb::arg("retry"))
+           nb::arg("max_iters"), nb::arg("deadline"), nb::arg("seed").none(), nb::arg("retry"),
+           "qpik.solve's loop, its restarts drawn from np.random.default_rng(seed).")
       .def("daqp_heap_allocations", &PyPlan::daqp_heap_allocations,
            "Allocations DAQP took from the heap because the arena was too small (then grown).")
       .def("track", &PyPlan::track, nb::arg("targets"), nb::arg("frames"),
@@ -508,10 +534,19 @@ NB_MODULE(_core, module) {
              nb::arg("orientation_tol"), nb::arg("restart_qpos"), nb::arg("restart_low"),
              nb::arg("restart_high"), nb::arg("restarts"), nb::arg("dt"), nb::arg("damping"),
              nb::arg("adaptive").none(), nb::arg("max_iters"), nb::arg("max_time"),
-             nb::arg("seeds"), nb::arg("draws"),
+             nb::arg("seeds"),
              "N solves of Plan.solve, one thread per plan, the GIL released: solve i with each "
              "(task, targets) pair's row i as that task's target, from starts[i], drawing from "
-             "np.random.default_rng(seed i) in the core (seeds[i]: its low and high 64 bits) or "
-             "with draws[i] where not None; a dict of q (N x nq), errors (N x 2), time, "
-             "iterations and converged (N each).");
+             "np.random.default_rng(seeds[i]) (an int or None); a dict of q (N x nq), errors "
+             "(N x 2), time, iterations and converged (N each).");
+  module.def(
+      "uniforms",
+      [](nb::handle seed, std::size_t count) {
+        Uniforms uniforms(seed);
+        const std::vector<double> drawn = uniforms(count);
+        return fresh(drawn.data(), count);
+      },
+      nb::arg("seed").none(), nb::arg("count"),
+      "The first count uniforms a solve's restarts draw for seed (an int, None or a "
+      "np.random.SeedSequence): np.random.default_rng(seed).random(count).");
 }

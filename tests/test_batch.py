@@ -77,7 +77,7 @@ def test_identical_to_the_loop_of_solve(
 ) -> None:
     compiled_only(monkeypatch)
     config, task, poses, limits, starts = panda_batch(panda)
-    # Seeds of 1 to 4 words of 32 bits, drawn in the core, and beyond 2**128, drawn by numpy.
+    # Seeds of 1 to 4 words of 32 bits and beyond 2**128.
     seeds = np.array([i * 2 ** (32 * (i % 5)) + 7 for i in range(len(poses))], dtype=object)
     batch = qpik.solve_many(
         config,

@@ -617,6 +617,20 @@ def test_restarts_draw_what_random_configuration_draws(panda: mujoco.MjModel) ->
     np.testing.assert_allclose(ours.trajectory, theirs.trajectory, rtol=0, atol=1e-9)
 
 
+@pytest.mark.skipif(not compiled.AVAILABLE, reason="the compiled core is not available")
+def test_the_core_draws_numpys_own_stream_for_every_seed() -> None:
+    """The core's restarts draw from numpy's PCG64 through its C interface (next_double, as
+    Generator.random() does): np.random.default_rng(seed).random() bit for bit, for seeds of one
+    to four 32-bit words and beyond 2**128, and for fresh entropy once captured (SeedSequence(),
+    what seed None makes)."""
+    fresh = np.random.SeedSequence()
+    seeds = [0, 1, 7, 2**32 + 7, 2**64 + 3, 2**127 + 5, 2**128 + 1, 2**300 + 9]
+    for seed, same in [*zip(seeds, seeds, strict=True), (fresh, fresh.entropy)]:
+        expected = np.random.default_rng(same).random(257)
+        assert np.array_equal(compiled._core.uniforms(seed, 257), expected), seed
+    assert not np.array_equal(compiled._core.uniforms(None, 8), compiled._core.uniforms(None, 8))
+
+
 def test_restarts_draw_inside_joint_ranges_edited_in_place(panda: mujoco.MjModel) -> None:
     """Before: the core drew restarts from the ranges it cached at the model's first solve,
     2.2 rad outside the edited ones, and returned such a q; Python drew inside."""
