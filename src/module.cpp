@@ -5,6 +5,7 @@
 #include <nanobind/stl/pair.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/vector.h>
+#include <numpy/random/bitgen.h>  // bitgen_t: numpy's bit generators in C
 
 #include <atomic>
 #include <cmath>
@@ -20,8 +21,6 @@
 
 #include "core.h"
 #include "track.h"
-
-#include <numpy/random/bitgen.h>
 
 namespace nb = nanobind;
 
