@@ -10,7 +10,7 @@ import mujoco
 import numpy as np
 import pytest
 from helpers import finite_difference, solver_params
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
@@ -633,6 +633,9 @@ def test_base_parks_whatever_limit_binds(limit: str, rates: tuple[float, float, 
     goal=arrays(float, 3, elements=st.floats(-3.0, 3.0)),
     turn=st.floats(-3.0, 3.0),
 )
+# at the goal, with zeros whose signs the turn changes (-0.0 + 0.0 is 0.0): atan2(±0, -0) is ±pi
+@example(pose=np.array([-0.0, -0.0, -0.0]), goal=np.array([-0.0, -0.0, -0.0]), turn=2.0)
+@example(pose=np.array([-0.0, -0.0, -0.0]), goal=np.array([-0.0, -0.0, -0.0]), turn=0.0)
 def test_polar_approach_does_not_change_as_the_base_turns(
     pose: np.ndarray, goal: np.ndarray, turn: float
 ) -> None:

@@ -62,7 +62,7 @@ def polar_coordinates(pose: npt.ArrayLike, goal: npt.ArrayLike) -> PolarCoordina
     """
     x, y, theta = finite_array(pose, "pose", (3,))
     x_goal, y_goal, theta_goal = finite_array(goal, "goal", (3,))
-    dx, dy = x_goal - x, y_goal - y
+    dx, dy = x_goal - x + 0.0, y_goal - y + 0.0  # -0.0 + 0.0 is 0.0: atan2(0, 0) = 0, never ±pi
     toward = float(np.arctan2(dy, dx))  # the goal's direction in the world
     bearing = wrap_angle(toward - theta)
     direction = 1

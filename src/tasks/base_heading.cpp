@@ -31,7 +31,8 @@ struct Polar {
 // η = θ_g − θ, β = η − α = θ_g − atan2(y_g − y, x_g − x) + |k|π (both wrapped into (−π, π]):
 // β from the position alone, so that rounding in a turn cannot carry it across ±π.
 Polar polar_coordinates(const double* pose, const double* goal) {
-  const double dx = goal[0] - pose[0], dy = goal[1] - pose[1];
+  // + 0.0 makes a -0.0 difference 0.0: at ρ = 0, atan2(0, 0) = 0, never ±π by the zeros' signs.
+  const double dx = goal[0] - pose[0] + 0.0, dy = goal[1] - pose[1] + 0.0;
   const double toward = std::atan2(dy, dx);
   double bearing = wrap_angle(toward - pose[2]);
   double backing = 0.0;
