@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -96,13 +97,40 @@ def test_without_contacts_the_stance_feet_slide(humanoid, mapping, walk) -> None
     assert loose.skating_frames > 0.02 >= held.skating_frames
 
 
+def _clip(stem: str) -> Motion:
+    return qpik.retarget.load_motion(
+        next(c for c in qpik.retarget.deepmimic_clips() if c.stem == stem)
+    )
+
+
 def test_substeps_keep_the_root_s_turning_speed_per_frame(humanoid, mapping) -> None:
     # Two steps a frame compose the root's rotations: the per-step limit is shrunk to keep the
-    # frame's (kick turns the root at its 4 rad/s limit).
-    clip = next(c for c in qpik.retarget.deepmimic_clips() if c.stem == "humanoid3d_kick")
-    quality = Retargeter(humanoid, mapping).run(qpik.retarget.load_motion(clip)).metrics
+    # frame's (kick turns the root at a 4 rad/s limit given to it).
+    limit = qpik.JointVelocityLimit(humanoid)
+    speeds = {humanoid.joint(j).name: 12.0 for j in range(1, humanoid.njnt)}
+    robot = Retargeter(humanoid, mapping, max_velocity={**speeds, "root": (1.5, 4.0)}).run(
+        _clip("humanoid3d_kick")
+    )
+    assert robot.metrics is not None and robot.metrics.speed_excess is not None
+    assert robot.metrics.speed_excess <= 1e-9
+    assert limit.max_velocity[3:6].tolist() == [4.0] * 3  # the model's own root limit
+    velocity = np.empty(humanoid.nv)
+    turning = []
+    for before, after in zip(robot.qpos[:-1], robot.qpos[1:], strict=True):
+        mujoco.mj_differentiatePos(humanoid, velocity, 1.0 / robot.fps, before, after)
+        turning.append(np.abs(velocity[3:6]).max())
+    assert 3.9 < max(turning) <= 4.0 + 1e-9
+
+
+def test_the_free_root_moves_as_fast_as_the_motion_asks(humanoid, mapping) -> None:
+    # The humanoid declares 1.5 m/s and 4 rad/s for its root; the run's pelvis goes faster. No
+    # motor drives the floating base: by default only the joints' speeds are bounded, and the
+    # run is followed (bounded at 1.5 m/s its keypoints trailed 0.3 m on average).
+    run = _clip("humanoid3d_run")
+    quality = Retargeter(humanoid, mapping).run(run).metrics
     assert quality is not None and quality.speed_excess is not None
     assert quality.speed_excess <= 1e-9
+    assert quality.position_error_mean < 0.05
 
 
 def test_a_clip_starting_half_a_turn_off_is_retargeted_as_well(humanoid, mapping, walk) -> None:

@@ -244,11 +244,32 @@ def range_excess(model: mujoco.MjModel, qpos: np.ndarray) -> float:
     return float(np.max(np.maximum(values - high, low - values), initial=0.0).clip(min=0.0))
 
 
+def joint_speed_limit(model: mujoco.MjModel) -> JointVelocityLimit:
+    """The model's ``max_velocity`` limits on its joints, free joints left out: a free joint is
+    the floating base, which no motor drives, so its speed is the motion's, not the robot's.
+
+    Raises:
+        MissingLimits: if the model carries no velocity limits.
+    """
+    limit = JointVelocityLimit(model)
+    speed = dict(zip(limit.dofs.tolist(), limit.max_velocity.tolist(), strict=True))
+    free = int(mujoco.mjtJoint.mjJNT_FREE)
+    return JointVelocityLimit(
+        model,
+        {
+            model.joint(joint).name: speed[int(model.jnt_dofadr[joint])]
+            for joint in limit.joints
+            if model.jnt_type[joint] != free
+        },
+    )
+
+
 def speed_excess(model: mujoco.MjModel, qpos: np.ndarray, fps: float) -> float | None:
-    """The most a degree of freedom's speed between frames (``mj_differentiatePos``) passes the
-    model's ``max_velocity`` limit [rad/s or m/s], or 0; None if the model carries none."""
+    """The most a joint's degree of freedom's speed between frames (``mj_differentiatePos``)
+    passes the model's ``max_velocity`` limit [rad/s or m/s], or 0; None if the model carries
+    none. Free joints are not measured (:func:`joint_speed_limit`)."""
     try:
-        limit = JointVelocityLimit(model)
+        limit = joint_speed_limit(model)
     except MissingLimits:
         return None
     worst = 0.0

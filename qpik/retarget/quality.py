@@ -35,7 +35,8 @@ class Metrics:
             than :data:`SKATING_SPEED` (0 without contact).
         range_excess: The farthest a hinge or slide goes outside its range [rad or m].
         speed_excess: The most a degree of freedom's speed passes its limit [rad/s or m/s]
-            (the model's ``max_velocity`` numerics; None where it has none).
+            (the model's ``max_velocity`` numerics of its joints, a free root left out; None
+            where it has none).
         self_penetration: The deepest an arm goes into the torso or legs [m].
         self_frames: The fraction of frames deeper than :data:`SELF_TOLERANCE`.
         frames_per_second: The retargeter's speed, where it measured it.

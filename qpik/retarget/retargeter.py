@@ -25,7 +25,7 @@ from ..tasks.task import Task
 from ..track import track
 from . import quaternion
 from .mapping import Mapping
-from .metrics import contacts, foot_entries, metrics, self_collision_rules
+from .metrics import contacts, foot_entries, joint_speed_limit, metrics, self_collision_rules
 from .motion import Motion
 from .quality import CONTACT_HEIGHT, CONTACT_SPEED
 from .robot_motion import RobotMotion
@@ -50,8 +50,11 @@ class Retargeter:
     rows (:class:`qpik.FloorLimit`), under
 
     * the joint ranges (:class:`qpik.JointPositionLimit`) and the speed limits
-      (:class:`qpik.JointVelocityLimit`: the model's, or ``max_velocity``), hard: no frame
-      leaves a range or exceeds a speed (a clip faster than the robot may go lags behind it);
+      (:class:`qpik.JointVelocityLimit`: the model's on its joints, or ``max_velocity``), hard:
+      no frame leaves a range or exceeds a speed (a clip faster than the robot's joints may go
+      lags behind it). The free root is left unbounded by default
+      (:func:`qpik.retarget.metrics.joint_speed_limit`): no motor drives the floating base, so
+      its speed is what the motion asks (a run, a backflip), not a limit of the robot;
     * ``floor``: :class:`qpik.FloorLimit` at ``z = 0`` (the mapping puts the human's ground
       there), every geom above it;
     * ``self_collision``: :class:`qpik.CollisionAvoidanceLimit` between the arms and the torso
@@ -78,8 +81,9 @@ class Retargeter:
         model: The robot's MuJoCo model, with a free joint at its root.
         mapping: A :class:`qpik.retarget.Mapping` from the motion's bodies to the robot's.
         fps: Resample each motion to this rate [1/s] first; None keeps the motion's.
-        max_velocity: The speed limits, as :class:`qpik.JointVelocityLimit` takes them; None for
-            the model's own (``max_velocity:JOINT`` numerics).
+        max_velocity: The speed limits, as :class:`qpik.JointVelocityLimit` takes them (a pair
+            for the root bounds it too); None for the model's own on its joints
+            (``max_velocity:JOINT`` numerics, the free root's left out).
         floor, self_collision, contacts: Whether to add each (above).
         floor_margin: The floor's margin [m] (:class:`qpik.FloorLimit`).
         smoothness: The low-acceleration cost [1/rad], >= 0.
@@ -149,7 +153,11 @@ class Retargeter:
             foot: PoseTask(foot, "body", position_cost=1.0, orientation_cost=0.0, priority=0)
             for foot in self.feet
         }
-        self.speeds = JointVelocityLimit(model, max_velocity)
+        self.speeds = (
+            joint_speed_limit(model)
+            if max_velocity is None
+            else JointVelocityLimit(model, max_velocity)
+        )
         limits: list[Limit] = [JointPositionLimit(model), self.speeds]
         if floor:
             limits.append(FloorLimit(model, margin=floor_margin))
