@@ -3,13 +3,15 @@
 mapping, clip by clip.
 
 Per clip, from :func:`qpik.retarget.metrics` on both outputs: the mean and worst keypoint error
-(mapped bodies against their scaled targets), the worst floor penetration (any geom), the share
-of source-contact foot-frames whose sole moves faster than 0.3 m/s, the deepest arm into the
-torso or legs, the joint range and speed excess, and frames/s of the frame loop (qpik: after the
-first frame, whose global solve is reported apart; mink: every frame). The GMR-style loop is
-GMR's: per frame, stage 1's tasks then stage 2's, each ``mink.solve_ik`` (daqp, damping 0.5,
-``ConfigurationLimit``, dt the model's timestep) and an integration, repeated while the task
-error falls by more than 0.001, at most 10 more times; no floor, contacts or self-collision.
+(mapped bodies against their scaled targets; also the mean over the frames where neither robot
+puts a geom more than 10 mm below the floor, where both poses are feasible), the worst floor
+penetration (any geom), the share of source-contact foot-frames whose sole moves faster than
+0.3 m/s, the deepest arm into the torso or legs, the joint range and speed excess, and frames/s
+of the frame loop (qpik: after the first frame, whose global solve is reported apart; mink:
+every frame). The GMR-style loop is GMR's: per frame, stage 1's tasks then stage 2's, each
+``mink.solve_ik`` (daqp, damping 0.5, ``ConfigurationLimit``, dt the model's timestep) and an
+integration, repeated while the task error falls by more than 0.001, at most 10 more times; no
+floor, contacts or self-collision.
 
 Then "start from frame k": each clip of at least 2 s run from frame ``k = fps / 2`` against the
 full run, the largest distance of a mapped body between the two after 1 s; and one step of the
@@ -25,12 +27,15 @@ import argparse
 import time
 
 import mink
+import mujoco
 import numpy as np
 from _common import add_out_option, interleaved, machine, median, progress, written
 
 import qpik
 from qpik.retarget import Retargeter, RobotMotion, deepmimic_clips, load_mapping, load_motion
 from qpik.retarget import metrics as measure
+from qpik.retarget.metrics import geom_lowest_points
+from qpik.retarget.quality import FLOOR_TOLERANCE
 
 QUICK_CLIPS = ("humanoid3d_walk", "humanoid3d_kick")
 MINK_DAMPING = 0.5
@@ -93,9 +98,32 @@ def rows_of(clips, quick: bool):
         fps, first = retargeter.frames_per_second, retargeter.first_frame_time
         qpos, mink_fps = mink_retarget(model, mapping, motion)
         theirs = measure(RobotMotion.from_qpos(model, qpos, motion.fps), model, motion, mapping)
-        rows.append((clip.stem, motion, ours.metrics, theirs, fps, first, mink_fps, ours))
+        errors, depths = frame_errors(model, mapping, motion, ours.qpos)
+        mink_errors, mink_depths = frame_errors(model, mapping, motion, qpos)
+        fair = (depths <= FLOOR_TOLERANCE) & (mink_depths <= FLOOR_TOLERANCE)
+        feasible = (errors[fair], mink_errors[fair])
+        rows.append((clip.stem, motion, ours.metrics, theirs, fps, first, mink_fps, ours, feasible))
         progress("clips", done, len(clips))
     return model, mapping, retargeter, rows
+
+
+def frame_errors(model, mapping, motion, qpos) -> tuple[np.ndarray, np.ndarray]:
+    """Per frame the mean keypoint error [m] (the mapped bodies with a position weight against
+    their scaled targets, as :func:`qpik.retarget.metrics`) and the depth [m] of the lowest
+    geom below the floor."""
+    stage = len(mapping.tables) - 1
+    targets, _ = mapping.targets(mapping.scaled(motion), stage)
+    columns = [i for i, e in enumerate(mapping.tables[-1]) if e.position_weight > 0]
+    bodies = [model.body(mapping.tables[-1][i].robot_body).id for i in columns]
+    robot = (model.geom_bodyid != 0) & (model.geom_type != int(mujoco.mjtGeom.mjGEOM_PLANE))
+    config = qpik.Configuration(model)
+    errors, depths = np.empty(len(qpos)), np.empty(len(qpos))
+    for frame, q in enumerate(qpos):
+        config.update(q)
+        gaps = config.data.xpos[bodies] - targets[frame, columns]
+        errors[frame] = np.linalg.norm(gaps, axis=1).mean()
+        depths[frame] = max(-geom_lowest_points(model, config.data)[robot].min(), 0.0)
+    return errors, depths
 
 
 def variant_error(model, mapping, clips, quick: bool, **options) -> float:
@@ -165,9 +193,7 @@ def main() -> None:
     model, mapping, retargeter, rows = rows_of(clips, args.quick)
     starts = [later_start(model, retargeter, row[1], row[7]) for row in rows]
     hinges = {model.joint(j).name: 30.0 for j in range(1, model.njnt)}
-    fast = variant_error(
-        model, mapping, clips, args.quick, max_velocity={**hinges, "root": (6.0, 12.0)}
-    )
+    fast = variant_error(model, mapping, clips, args.quick, max_velocity=hinges)
     unfloored = variant_error(model, mapping, clips, args.quick, floor=False)
     without, with_floor = floor_cost(
         model, mapping, 3 if args.quick else 15, 100 if args.quick else 500
@@ -179,16 +205,18 @@ def main() -> None:
         )
         say()
         say(
-            "| clip | frames | error mean / max [mm] (mink) | floor [mm] (mink) | "
+            "| clip | frames | error mean / max [mm] (mink) | error, frames neither breaks "
+            "the floor [mm] (mink) | floor [mm] (mink) | "
             "skating [%] (mink) | arm in body [mm] | range, speed excess | frames/s (mink) | "
             "first frame [ms] |"
         )
-        say("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
-        for name, motion, ours, theirs, fps, first, mink_fps, _ in rows:
+        say("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+        for name, motion, ours, theirs, fps, first, mink_fps, _, feasible in rows:
             say(
                 f"| {name} | {motion.frames} | {ours.position_error_mean * 1e3:.1f} / "
                 f"{ours.position_error_max * 1e3:.0f} ({theirs.position_error_mean * 1e3:.1f} / "
-                f"{theirs.position_error_max * 1e3:.0f}) | {ours.floor_penetration * 1e3:.2f} "
+                f"{theirs.position_error_max * 1e3:.0f}) | {mean_mm(feasible[0])} "
+                f"({mean_mm(feasible[1])}) | {ours.floor_penetration * 1e3:.2f} "
                 f"({theirs.floor_penetration * 1e3:.1f}) | {ours.skating_frames * 100:.1f} "
                 f"({theirs.skating_frames * 100:.1f}) | {ours.self_penetration * 1e3:.2f} | "
                 f"{ours.range_excess:.0e}, {ours.speed_excess or 0.0:.0e} | {fps:,.0f} "
@@ -196,10 +224,13 @@ def main() -> None:
             )
         frames = sum(row[1].frames for row in rows)
         contact = [row[2].skating_frames for row in rows]
+        fair = [np.concatenate([row[8][side] for row in rows]) for side in (0, 1)]
         say()
         say(
             f"All clips ({frames} frames): mean keypoint error {weighted(rows, 2):.1f} mm "
-            f"(mink {weighted(rows, 3):.1f} mm); worst floor penetration "
+            f"(mink {weighted(rows, 3):.1f} mm), on the {len(fair[0])} frames where neither "
+            f"puts a geom more than {FLOOR_TOLERANCE * 1e3:.0f} mm below the floor "
+            f"{mean_mm(fair[0])} mm (mink {mean_mm(fair[1])} mm); worst floor penetration "
             f"{max(r[2].floor_penetration for r in rows) * 1e3:.2f} mm (mink "
             f"{max(r[3].floor_penetration for r in rows) * 1e3:.1f} mm); skating frames up to "
             f"{max(contact) * 100:.1f} % a clip; arm into body "
@@ -211,9 +242,8 @@ def main() -> None:
         )
         say()
         say(
-            f"The same mean keypoint error with the humanoid's speed limits raised (hinges 30 "
-            f"rad/s, root 6 m/s and 12 rad/s): {fast:.1f} mm; with its own limits and no "
-            f"floor: {unfloored:.1f} mm."
+            f"The same mean keypoint error with the humanoid's joint speed limits raised to 30 "
+            f"rad/s: {fast:.1f} mm; with its own limits and no floor: {unfloored:.1f} mm."
         )
         measured = [(row[0], gap) for row, gap in zip(rows, starts, strict=True) if gap is not None]
         say()
@@ -230,6 +260,11 @@ def main() -> None:
             f"{without:.0f} µs without the FloorLimit, {with_floor:.0f} µs with it "
             f"({with_floor / without:.2f}x)."
         )
+
+
+def mean_mm(errors: np.ndarray) -> str:
+    """The mean of errors [m] in mm, or a dash for none."""
+    return f"{errors.mean() * 1e3:.1f}" if errors.size else "-"
 
 
 def weighted(rows, column: int) -> float:
