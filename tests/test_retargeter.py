@@ -63,6 +63,7 @@ def _keypoint_errors(model, robot_motion, retargeter: Retargeter, motion: Motion
 def test_every_task_and_limit_takes_the_compiled_path(humanoid, mapping) -> None:
     retargeter = Retargeter(humanoid, mapping)
     tasks = [*retargeter.stance.values(), *retargeter.tasks, retargeter.smoothness]
+    tasks.append(retargeter.posture)
     names = {type(limit).__name__ for limit in retargeter.limits}
     assert names == {
         "JointPositionLimit",
@@ -170,3 +171,34 @@ def test_a_mapping_naming_a_missing_body_is_refused(humanoid) -> None:
     entries = (Entry("nowhere", "root", 1.0, 1.0, np.zeros(3), np.array([1.0, 0, 0, 0])),)
     with pytest.raises(qpik.QpikError, match="nowhere"):
         Retargeter(humanoid, Mapping("pelvis", "root", 0.0, None, {}, (entries,)))
+
+
+def _mapped_positions(model, retargeter: Retargeter, qpos: np.ndarray) -> np.ndarray:
+    """The world positions ``(T, B, 3)`` of the mapped bodies over ``qpos`` ``(T, nq)``."""
+    bodies = [model.body(task.frame).id for task in retargeter.tasks]
+    config = qpik.Configuration(model)
+    positions = []
+    for q in qpos:
+        config.update(q)
+        positions.append(config.data.xpos[bodies].copy())
+    return np.array(positions)
+
+
+@pytest.mark.parametrize(
+    "stem",
+    ["humanoid3d_cartwheel", "humanoid3d_punch", "humanoid3d_dance_b", "humanoid3d_roll"],
+)
+def test_a_run_started_half_a_second_later_agrees_with_the_full_run_a_second_on(
+    humanoid, mapping, stem
+) -> None:
+    # The issue's goal on the clips where the two runs settled apart (48 to 280 mm): every
+    # mapped body within 10 mm of the full run from 1 s after the later start.
+    clip = _clip(stem)
+    motion = clip.slice(0, round(2 * clip.fps))
+    later = round(motion.fps / 2)
+    retargeter = Retargeter(humanoid, mapping)
+    full = _mapped_positions(humanoid, retargeter, retargeter.run(motion).qpos)
+    late = _mapped_positions(humanoid, retargeter, retargeter.run(motion.slice(later)).qpos)
+    settled = round(motion.fps)
+    gaps = np.linalg.norm(full[later + settled :] - late[settled:], axis=-1)
+    assert gaps.size and gaps.max() < 0.01

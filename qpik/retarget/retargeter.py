@@ -21,6 +21,7 @@ from ..limits.limit import Limit
 from ..solve import solve
 from ..tasks.low_acceleration import LowAccelerationTask
 from ..tasks.pose import PoseTask
+from ..tasks.posture import PostureTask
 from ..tasks.task import Task
 from ..track import track
 from . import quaternion
@@ -68,12 +69,22 @@ class Retargeter:
       strict level, not a hard equality: the level is the least-squares best the limits allow,
       so a stance the floor or a joint range cannot keep exactly is kept as nearly as they let
       it, where an equality would make the step infeasible;
-    * ``smoothness``: a :class:`qpik.LowAccelerationTask` of that cost (0 for none).
+    * ``smoothness``: a :class:`qpik.LowAccelerationTask` of that cost (0 for none);
+    * ``posture``: a :class:`qpik.PostureTask` of that cost towards the model's home keyframe
+      (the free root left out), with the mapped tasks (0 for none). The mapped tasks leave
+      solutions of equal cost (a shoulder of three hinges reaches one rotation as
+      :math:`(p, r, y)` and :math:`(p \pm \pi, \pi - r, y \pm \pi)`) and local minima pinned at
+      joint limits; without a pull the run keeps whichever it came by, so a run started at
+      another frame settles elsewhere. The weak pull makes the solution forget its history.
 
-    The first frame is solved globally: the robot's root is placed at its mapped pose, then
-    :func:`qpik.solve` with ``restarts`` random restarts, so that a clip that starts facing any
-    way, or far from the robot's home, starts right. Every task and limit is a built-in, so every
-    frame runs in the compiled core (:func:`qpik.compiled.eligible`).
+    The first frame is solved globally: the robot's root is placed at its mapped pose (so that
+    a clip that starts facing any way, or far from the robot's home, starts right), then
+    :func:`qpik.solve` of the mapped and posture tasks from the home pose, with ``restarts``
+    random restarts. None by default: a restart's random configuration may win by a hair with
+    a branch pinned at joint limits that the run then cannot leave (``punch``'s right shoulder
+    at both its pitch and yaw limits, 62 mm mean keypoint error against 42 from home). Every
+    task and limit is a built-in, so every frame runs in the compiled core
+    (:func:`qpik.compiled.eligible`).
 
     A retargeter holds its tasks: run one motion at a time on it (one retargeter per thread).
 
@@ -87,6 +98,7 @@ class Retargeter:
         floor, self_collision, contacts: Whether to add each (above).
         floor_margin: The floor's margin [m] (:class:`qpik.FloorLimit`).
         smoothness: The low-acceleration cost [1/rad], >= 0.
+        posture: The posture cost [1/rad], >= 0.
         restarts: Restarts of the first frame's solve, >= 0.
         step_time: The longest step [s]: a frame takes as many steps as its length needs.
         damping: The steps' damping :math:`\lambda`.
@@ -112,7 +124,8 @@ class Retargeter:
         self_collision: bool = True,
         contacts: bool = True,
         smoothness: float = 1e-2,
-        restarts: int = 2,
+        posture: float = 0.3,
+        restarts: int = 0,
         step_time: float = 1.0 / 60.0,
         damping: float = 1e-3,
         collision_margin: float = 0.01,
@@ -147,6 +160,8 @@ class Retargeter:
         self.smoothness = (
             LowAccelerationTask(model, cost=float(smoothness), priority=1) if smoothness else None
         )
+        posture = positive(posture, "posture", allow_zero=True)
+        self.posture = PostureTask(model, cost=posture, priority=1) if posture else None
         self.foot_entries = tuple(foot_entries(mapping))
         self.feet = tuple(robot for _, robot in self.foot_entries)
         self.stance = {
@@ -257,6 +272,7 @@ class Retargeter:
                 *(self.stance[foot] for foot in feet),
                 *self.tasks,
                 *([self.smoothness] if self.smoothness else []),
+                *([self.posture] if self.posture else []),
             ]
             trajectory = track(
                 config,
@@ -295,7 +311,7 @@ class Retargeter:
                 config.update(q)
         solve(
             config,
-            list(self.tasks),
+            [*self.tasks, *([self.posture] if self.posture else [])],
             [limit for limit in self.limits if not isinstance(limit, JointVelocityLimit)],
             tol=1e-3,
             max_iters=FIRST_FRAME_ITERS * (self.restarts + 1),
