@@ -195,6 +195,16 @@ def main() -> None:
     hinges = {model.joint(j).name: 30.0 for j in range(1, model.njnt)}
     fast = variant_error(model, mapping, clips, args.quick, max_velocity=hinges)
     unfloored = variant_error(model, mapping, clips, args.quick, floor=False)
+    bare = variant_error(
+        model,
+        mapping,
+        clips,
+        args.quick,
+        floor=False,
+        contacts=False,
+        self_collision=False,
+        smoothness=0.0,
+    )
     without, with_floor = floor_cost(
         model, mapping, 3 if args.quick else 15, 100 if args.quick else 500
     )
@@ -243,7 +253,9 @@ def main() -> None:
         say()
         say(
             f"The same mean keypoint error with the humanoid's joint speed limits raised to 30 "
-            f"rad/s: {fast:.1f} mm; with its own limits and no floor: {unfloored:.1f} mm."
+            f"rad/s: {fast:.1f} mm; with its own limits and no floor: {unfloored:.1f} mm; "
+            f"without floor, contacts, self-collision and smoothness, as the mink loop runs: "
+            f"{bare:.1f} mm."
         )
         measured = [(row[0], gap) for row, gap in zip(rows, starts, strict=True) if gap is not None]
         say()
