@@ -91,6 +91,26 @@ def test_a_clip_keeps_the_ranges_the_speeds_the_floor_and_the_stance(
     assert quality.skating_frames <= 0.02
 
 
+def test_a_stance_foot_keeps_its_place_but_not_its_height(humanoid, mapping, walk) -> None:
+    # The stance holds the foot horizontally (skating is horizontal); its height follows its
+    # target (held in all three axes, the walk's stance feet were up to 34 mm off it).
+    retargeter = Retargeter(humanoid, mapping)
+    robot = retargeter.run(walk)
+    scaled = mapping.scaled(walk)
+    targets = retargeter.targets(scaled)
+    held = retargeter.in_contact(scaled)
+    config = qpik.Configuration(humanoid)
+    heights = []
+    for frame, q in enumerate(robot.qpos):
+        config.update(q)
+        for task, rows in targets.items():
+            if task.frame in held and held[task.frame][frame]:
+                position = config.frame_pose(task.frame, "body")[:3, 3]
+                heights.append(abs(position[2] - rows[frame][2, 3]))
+    assert len(heights) > 10 and max(heights) < 0.02
+    assert robot.metrics is not None and robot.metrics.skating_frames <= 0.02
+
+
 def test_without_contacts_the_stance_feet_slide(humanoid, mapping, walk) -> None:
     loose = Retargeter(humanoid, mapping, contacts=False).run(walk).metrics
     held = Retargeter(humanoid, mapping).run(walk).metrics

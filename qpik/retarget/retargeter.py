@@ -65,7 +65,9 @@ class Retargeter:
       below ``contact_height`` [m] above the ground and slower than ``contact_speed`` [m/s]), its
       robot body is held where it touched down, through the frame after the contact ends (so
       that the sole is still on both sides of every contact frame, where a central difference
-      measures its speed), by a position task at a strict priority above every other task. A
+      measures its speed), by a horizontal position task (costs ``(1, 1, 0)`` in the world:
+      sliding is horizontal; the height is left to the foot's mapped task and the floor, so a
+      heel lifts as the source's does) at a strict priority above every other task. A
       strict level, not a hard equality: the level is the least-squares best the limits allow,
       so a stance the floor or a joint range cannot keep exactly is kept as nearly as they let
       it, where an equality would make the step infeasible;
@@ -165,7 +167,9 @@ class Retargeter:
         self.foot_entries = tuple(foot_entries(mapping))
         self.feet = tuple(robot for _, robot in self.foot_entries)
         self.stance = {
-            foot: PoseTask(foot, "body", position_cost=1.0, orientation_cost=0.0, priority=0)
+            foot: PoseTask(
+                foot, "body", position_cost=(1.0, 1.0, 0.0), orientation_cost=0.0, priority=0
+            )
             for foot in self.feet
         }
         self.speeds = (
