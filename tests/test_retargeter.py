@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -62,6 +63,7 @@ def _keypoint_errors(model, robot_motion, retargeter: Retargeter, motion: Motion
 def test_every_task_and_limit_takes_the_compiled_path(humanoid, mapping) -> None:
     retargeter = Retargeter(humanoid, mapping)
     tasks = [*retargeter.stance.values(), *retargeter.tasks, retargeter.smoothness]
+    tasks.append(retargeter.posture)
     names = {type(limit).__name__ for limit in retargeter.limits}
     assert names == {
         "JointPositionLimit",
@@ -89,6 +91,26 @@ def test_a_clip_keeps_the_ranges_the_speeds_the_floor_and_the_stance(
     assert quality.skating_frames <= 0.02
 
 
+def test_a_stance_foot_keeps_its_place_but_not_its_height(humanoid, mapping, walk) -> None:
+    # The stance holds the foot horizontally (skating is horizontal); its height follows its
+    # target (held in all three axes, the walk's stance feet were up to 34 mm off it).
+    retargeter = Retargeter(humanoid, mapping)
+    robot = retargeter.run(walk)
+    scaled = mapping.scaled(walk)
+    targets = retargeter.targets(scaled)
+    held = retargeter.in_contact(scaled)
+    config = qpik.Configuration(humanoid)
+    heights = []
+    for frame, q in enumerate(robot.qpos):
+        config.update(q)
+        for task, rows in targets.items():
+            if task.frame in held and held[task.frame][frame]:
+                position = config.frame_pose(task.frame, "body")[:3, 3]
+                heights.append(abs(position[2] - rows[frame][2, 3]))
+    assert len(heights) > 10 and max(heights) < 0.02
+    assert robot.metrics is not None and robot.metrics.skating_frames <= 0.02
+
+
 def test_without_contacts_the_stance_feet_slide(humanoid, mapping, walk) -> None:
     loose = Retargeter(humanoid, mapping, contacts=False).run(walk).metrics
     held = Retargeter(humanoid, mapping).run(walk).metrics
@@ -96,13 +118,40 @@ def test_without_contacts_the_stance_feet_slide(humanoid, mapping, walk) -> None
     assert loose.skating_frames > 0.02 >= held.skating_frames
 
 
+def _clip(stem: str) -> Motion:
+    return qpik.retarget.load_motion(
+        next(c for c in qpik.retarget.deepmimic_clips() if c.stem == stem)
+    )
+
+
 def test_substeps_keep_the_root_s_turning_speed_per_frame(humanoid, mapping) -> None:
     # Two steps a frame compose the root's rotations: the per-step limit is shrunk to keep the
-    # frame's (kick turns the root at its 4 rad/s limit).
-    clip = next(c for c in qpik.retarget.deepmimic_clips() if c.stem == "humanoid3d_kick")
-    quality = Retargeter(humanoid, mapping).run(qpik.retarget.load_motion(clip)).metrics
+    # frame's (kick turns the root at a 4 rad/s limit given to it).
+    limit = qpik.JointVelocityLimit(humanoid)
+    speeds = {humanoid.joint(j).name: 12.0 for j in range(1, humanoid.njnt)}
+    robot = Retargeter(humanoid, mapping, max_velocity={**speeds, "root": (1.5, 4.0)}).run(
+        _clip("humanoid3d_kick")
+    )
+    assert robot.metrics is not None and robot.metrics.speed_excess is not None
+    assert robot.metrics.speed_excess <= 1e-9
+    assert limit.max_velocity[3:6].tolist() == [4.0] * 3  # the model's own root limit
+    velocity = np.empty(humanoid.nv)
+    turning = []
+    for before, after in zip(robot.qpos[:-1], robot.qpos[1:], strict=True):
+        mujoco.mj_differentiatePos(humanoid, velocity, 1.0 / robot.fps, before, after)
+        turning.append(np.abs(velocity[3:6]).max())
+    assert 3.9 < max(turning) <= 4.0 + 1e-9
+
+
+def test_the_free_root_moves_as_fast_as_the_motion_asks(humanoid, mapping) -> None:
+    # The humanoid declares 1.5 m/s and 4 rad/s for its root; the run's pelvis goes faster. No
+    # motor drives the floating base: by default only the joints' speeds are bounded, and the
+    # run is followed (bounded at 1.5 m/s its keypoints trailed 0.3 m on average).
+    run = _clip("humanoid3d_run")
+    quality = Retargeter(humanoid, mapping).run(run).metrics
     assert quality is not None and quality.speed_excess is not None
     assert quality.speed_excess <= 1e-9
+    assert quality.position_error_mean < 0.05
 
 
 def test_a_clip_starting_half_a_turn_off_is_retargeted_as_well(humanoid, mapping, walk) -> None:
@@ -142,3 +191,34 @@ def test_a_mapping_naming_a_missing_body_is_refused(humanoid) -> None:
     entries = (Entry("nowhere", "root", 1.0, 1.0, np.zeros(3), np.array([1.0, 0, 0, 0])),)
     with pytest.raises(qpik.QpikError, match="nowhere"):
         Retargeter(humanoid, Mapping("pelvis", "root", 0.0, None, {}, (entries,)))
+
+
+def _mapped_positions(model, retargeter: Retargeter, qpos: np.ndarray) -> np.ndarray:
+    """The world positions ``(T, B, 3)`` of the mapped bodies over ``qpos`` ``(T, nq)``."""
+    bodies = [model.body(task.frame).id for task in retargeter.tasks]
+    config = qpik.Configuration(model)
+    positions = []
+    for q in qpos:
+        config.update(q)
+        positions.append(config.data.xpos[bodies].copy())
+    return np.array(positions)
+
+
+@pytest.mark.parametrize(
+    "stem",
+    ["humanoid3d_cartwheel", "humanoid3d_punch", "humanoid3d_dance_b", "humanoid3d_roll"],
+)
+def test_a_run_started_half_a_second_later_agrees_with_the_full_run_a_second_on(
+    humanoid, mapping, stem
+) -> None:
+    # The issue's goal on the clips where the two runs settled apart (48 to 280 mm): every
+    # mapped body within 10 mm of the full run from 1 s after the later start.
+    clip = _clip(stem)
+    motion = clip.slice(0, round(2 * clip.fps))
+    later = round(motion.fps / 2)
+    retargeter = Retargeter(humanoid, mapping)
+    full = _mapped_positions(humanoid, retargeter, retargeter.run(motion).qpos)
+    late = _mapped_positions(humanoid, retargeter, retargeter.run(motion.slice(later)).qpos)
+    settled = round(motion.fps)
+    gaps = np.linalg.norm(full[later + settled :] - late[settled:], axis=-1)
+    assert gaps.size and gaps.max() < 0.01

@@ -21,11 +21,12 @@ from ..limits.limit import Limit
 from ..solve import solve
 from ..tasks.low_acceleration import LowAccelerationTask
 from ..tasks.pose import PoseTask
+from ..tasks.posture import PostureTask
 from ..tasks.task import Task
 from ..track import track
 from . import quaternion
 from .mapping import Mapping
-from .metrics import contacts, foot_entries, metrics, self_collision_rules
+from .metrics import contacts, foot_entries, joint_speed_limit, metrics, self_collision_rules
 from .motion import Motion
 from .quality import CONTACT_HEIGHT, CONTACT_SPEED
 from .robot_motion import RobotMotion
@@ -50,8 +51,11 @@ class Retargeter:
     rows (:class:`qpik.FloorLimit`), under
 
     * the joint ranges (:class:`qpik.JointPositionLimit`) and the speed limits
-      (:class:`qpik.JointVelocityLimit`: the model's, or ``max_velocity``), hard: no frame
-      leaves a range or exceeds a speed (a clip faster than the robot may go lags behind it);
+      (:class:`qpik.JointVelocityLimit`: the model's on its joints, or ``max_velocity``), hard:
+      no frame leaves a range or exceeds a speed (a clip faster than the robot's joints may go
+      lags behind it). The free root is left unbounded by default
+      (:func:`qpik.retarget.metrics.joint_speed_limit`): no motor drives the floating base, so
+      its speed is what the motion asks (a run, a backflip), not a limit of the robot;
     * ``floor``: :class:`qpik.FloorLimit` at ``z = 0`` (the mapping puts the human's ground
       there), every geom above it;
     * ``self_collision``: :class:`qpik.CollisionAvoidanceLimit` between the arms and the torso
@@ -61,16 +65,28 @@ class Retargeter:
       below ``contact_height`` [m] above the ground and slower than ``contact_speed`` [m/s]), its
       robot body is held where it touched down, through the frame after the contact ends (so
       that the sole is still on both sides of every contact frame, where a central difference
-      measures its speed), by a position task at a strict priority above every other task. A
+      measures its speed), by a horizontal position task (costs ``(1, 1, 0)`` in the world:
+      sliding is horizontal; the height is left to the foot's mapped task and the floor, so a
+      heel lifts as the source's does) at a strict priority above every other task. A
       strict level, not a hard equality: the level is the least-squares best the limits allow,
       so a stance the floor or a joint range cannot keep exactly is kept as nearly as they let
       it, where an equality would make the step infeasible;
-    * ``smoothness``: a :class:`qpik.LowAccelerationTask` of that cost (0 for none).
+    * ``smoothness``: a :class:`qpik.LowAccelerationTask` of that cost (0 for none);
+    * ``posture``: a :class:`qpik.PostureTask` of that cost towards the model's home keyframe
+      (the free root left out), with the mapped tasks (0 for none). The mapped tasks leave
+      solutions of equal cost (a shoulder of three hinges reaches one rotation as
+      :math:`(p, r, y)` and :math:`(p \pm \pi, \pi - r, y \pm \pi)`) and local minima pinned at
+      joint limits; without a pull the run keeps whichever it came by, so a run started at
+      another frame settles elsewhere. The weak pull makes the solution forget its history.
 
-    The first frame is solved globally: the robot's root is placed at its mapped pose, then
-    :func:`qpik.solve` with ``restarts`` random restarts, so that a clip that starts facing any
-    way, or far from the robot's home, starts right. Every task and limit is a built-in, so every
-    frame runs in the compiled core (:func:`qpik.compiled.eligible`).
+    The first frame is solved globally: the robot's root is placed at its mapped pose (so that
+    a clip that starts facing any way, or far from the robot's home, starts right), then
+    :func:`qpik.solve` of the mapped and posture tasks from the home pose, with ``restarts``
+    random restarts. None by default: a restart's random configuration may win by a hair with
+    a branch pinned at joint limits that the run then cannot leave (``punch``'s right shoulder
+    at both its pitch and yaw limits, 62 mm mean keypoint error against 42 from home). Every
+    task and limit is a built-in, so every frame runs in the compiled core
+    (:func:`qpik.compiled.eligible`).
 
     A retargeter holds its tasks: run one motion at a time on it (one retargeter per thread).
 
@@ -78,11 +94,13 @@ class Retargeter:
         model: The robot's MuJoCo model, with a free joint at its root.
         mapping: A :class:`qpik.retarget.Mapping` from the motion's bodies to the robot's.
         fps: Resample each motion to this rate [1/s] first; None keeps the motion's.
-        max_velocity: The speed limits, as :class:`qpik.JointVelocityLimit` takes them; None for
-            the model's own (``max_velocity:JOINT`` numerics).
+        max_velocity: The speed limits, as :class:`qpik.JointVelocityLimit` takes them (a pair
+            for the root bounds it too); None for the model's own on its joints
+            (``max_velocity:JOINT`` numerics, the free root's left out).
         floor, self_collision, contacts: Whether to add each (above).
         floor_margin: The floor's margin [m] (:class:`qpik.FloorLimit`).
         smoothness: The low-acceleration cost [1/rad], >= 0.
+        posture: The posture cost [1/rad], >= 0.
         restarts: Restarts of the first frame's solve, >= 0.
         step_time: The longest step [s]: a frame takes as many steps as its length needs.
         damping: The steps' damping :math:`\lambda`.
@@ -108,7 +126,8 @@ class Retargeter:
         self_collision: bool = True,
         contacts: bool = True,
         smoothness: float = 1e-2,
-        restarts: int = 2,
+        posture: float = 0.3,
+        restarts: int = 0,
         step_time: float = 1.0 / 60.0,
         damping: float = 1e-3,
         collision_margin: float = 0.01,
@@ -143,13 +162,21 @@ class Retargeter:
         self.smoothness = (
             LowAccelerationTask(model, cost=float(smoothness), priority=1) if smoothness else None
         )
+        posture = positive(posture, "posture", allow_zero=True)
+        self.posture = PostureTask(model, cost=posture, priority=1) if posture else None
         self.foot_entries = tuple(foot_entries(mapping))
         self.feet = tuple(robot for _, robot in self.foot_entries)
         self.stance = {
-            foot: PoseTask(foot, "body", position_cost=1.0, orientation_cost=0.0, priority=0)
+            foot: PoseTask(
+                foot, "body", position_cost=(1.0, 1.0, 0.0), orientation_cost=0.0, priority=0
+            )
             for foot in self.feet
         }
-        self.speeds = JointVelocityLimit(model, max_velocity)
+        self.speeds = (
+            joint_speed_limit(model)
+            if max_velocity is None
+            else JointVelocityLimit(model, max_velocity)
+        )
         limits: list[Limit] = [JointPositionLimit(model), self.speeds]
         if floor:
             limits.append(FloorLimit(model, margin=floor_margin))
@@ -249,6 +276,7 @@ class Retargeter:
                 *(self.stance[foot] for foot in feet),
                 *self.tasks,
                 *([self.smoothness] if self.smoothness else []),
+                *([self.posture] if self.posture else []),
             ]
             trajectory = track(
                 config,
@@ -287,7 +315,7 @@ class Retargeter:
                 config.update(q)
         solve(
             config,
-            list(self.tasks),
+            [*self.tasks, *([self.posture] if self.posture else [])],
             [limit for limit in self.limits if not isinstance(limit, JointVelocityLimit)],
             tol=1e-3,
             max_iters=FIRST_FRAME_ITERS * (self.restarts + 1),
