@@ -4,6 +4,9 @@ scenario runs."""
 from __future__ import annotations
 
 import dataclasses
+import threading
+import time
+from collections.abc import Callable
 from pathlib import Path
 
 import mujoco
@@ -82,3 +85,25 @@ def arm_in_a_box() -> tuple[mujoco.MjModel, list[qpik.Limit], np.ndarray]:
     ]
     inside = np.array([1.764, -1.76, -1.556, -2.272, -0.374, 2.031, -2.897])
     return model, limits, inside
+
+
+def longest_pause(job: Callable[[], object]) -> tuple[float, float]:
+    """Runs ``job`` in a thread while this one reads the clock as fast as it can: the longest
+    wait between two readings, and the job's wall time [s]. A job that held the GIL through a
+    core call would pause this thread for that whole call; give it a job of 0.3 s or more, so
+    that the operating system's own pauses on a busy machine stay far below half of it."""
+    took: list[float] = []
+
+    def run() -> None:
+        begun = time.perf_counter()
+        job()
+        took.append(time.perf_counter() - begun)
+
+    worker = threading.Thread(target=run)
+    stamps = [time.perf_counter()]
+    worker.start()
+    while worker.is_alive():
+        stamps.append(time.perf_counter())
+    worker.join()
+    assert took, "the job failed in its thread"
+    return float(np.diff(stamps).max()), took[0]

@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import copy
-import threading
-import time
 from typing import Any
 
 import mujoco
 import numpy as np
 import pytest
+from helpers import longest_pause
 
 import qpik
 from qpik.solve import random_configuration
@@ -141,26 +140,18 @@ def test_the_batch_releases_the_gil(panda: mujoco.MjModel) -> None:
     small part of the batch's time (held, it would wait for the whole batch)."""
     if not qpik.compiled.AVAILABLE:
         pytest.skip("the compiled core is unavailable")
-    config, task, poses, limits, starts = panda_batch(panda, 60)
+    config, task, poses, limits, starts = panda_batch(panda, 480)
     found: list[qpik.BatchSolution] = []
     long: dict[str, Any] = {"threads": 1, "tol": 1e-9, "max_iters": 300, "restarts": 0}
-
-    def run() -> None:
-        found.append(
-            qpik.solve_many(
-                config, [task], {task: poses}, limits, starts=starts, seeds=range(60), **long
-            )
+    batch = {task: poses}
+    pause, _ = longest_pause(
+        lambda: found.append(
+            qpik.solve_many(config, [task], batch, limits, starts=starts, seeds=range(480), **long)
         )
-
-    worker = threading.Thread(target=run)
-    ticks = [time.perf_counter()]
-    worker.start()
-    while worker.is_alive():
-        ticks.append(time.perf_counter())
-    worker.join()
+    )
     in_core = float(found[0].time.sum())
-    assert in_core > 0.05, "a batch long enough to tell (no restarts: no callback to Python)"
-    assert np.diff(ticks).max() < 0.5 * in_core
+    assert in_core > 0.3, "a batch long enough to tell (no restarts: no callback to Python)"
+    assert pause < 0.5 * in_core, f"the longest pause {pause:.3f} s of {in_core:.3f} s in the core"
 
 
 def test_without_seeds_each_solve_draws_fresh_entropy(panda: mujoco.MjModel) -> None:

@@ -14,6 +14,7 @@ from typing import Any
 import mujoco
 import numpy as np
 import pytest
+from helpers import longest_pause
 
 import qpik
 from qpik.solve import random_configuration
@@ -115,7 +116,7 @@ def test_threads_give_the_answers_of_one_thread(robot: str, work: Callable[..., 
             np.testing.assert_array_equal(a, b)  # bit for bit
 
 
-def long_solve(model: mujoco.MjModel) -> Callable[[], float]:
+def long_solve(model: mujoco.MjModel, steps: int = STEPS) -> Callable[[], float]:
     """A solve of a fixed number of steps in the core (an unreachable target, no restarts, so
     no call back into Python): a job that only the GIL could keep from running beside another;
     returns its wall time [s]."""
@@ -128,8 +129,8 @@ def long_solve(model: mujoco.MjModel) -> Callable[[], float]:
 
     def run() -> float:
         begun = time.perf_counter()
-        found = qpik.solve(config, [task], limits, tol=1e-12, max_iters=STEPS)
-        assert found.iterations == STEPS
+        found = qpik.solve(config, [task], limits, tol=1e-12, max_iters=steps)
+        assert found.iterations == steps
         return time.perf_counter() - begun
 
     return run
@@ -137,19 +138,11 @@ def long_solve(model: mujoco.MjModel) -> Callable[[], float]:
 
 def test_python_runs_while_the_core_solves(panda: mujoco.MjModel) -> None:
     # A thread holding the GIL through its solve would stop this one for the whole solve.
-    solve = long_solve(panda)
+    solve = long_solve(panda, 5 * STEPS)
     solve()  # the plan built
-    worker = threading.Thread(target=solve)
-    gaps, last = [], time.perf_counter()
-    worker.start()
-    begun = last
-    while worker.is_alive():
-        time.sleep(0.001)
-        now = time.perf_counter()
-        gaps.append(now - last)
-        last = now
-    took = last - begun
-    assert max(gaps) < 0.5 * took, f"the longest pause {max(gaps):.3f} s of a {took:.3f} s solve"
+    pause, took = longest_pause(solve)
+    assert took > 0.3, "a solve long enough to tell"
+    assert pause < 0.5 * took, f"the longest pause {pause:.3f} s of a {took:.3f} s solve"
 
 
 def ratio_of_two_threads(jobs: list[Callable[[], object]]) -> float:

@@ -5,14 +5,12 @@ from __future__ import annotations
 
 import copy
 import pickle
-import threading
-import time
 from collections.abc import Callable
 
 import mujoco
 import numpy as np
 import pytest
-from helpers import arm_in_a_box
+from helpers import arm_in_a_box, longest_pause
 
 import qpik
 from qpik import compiled
@@ -272,23 +270,11 @@ def test_the_frames_run_without_the_gil() -> None:
     """While a long track runs in a thread, this thread keeps running Python: the longest pause
     it sees is a small part of the track's time (holding the GIL, it would be nearly all)."""
     config, tasks, targets, limits = panda_case()
-    frames = 20_000
+    frames = 60_000
     targets = {tasks[0]: np.resize(targets[tasks[0]], (frames, 4, 4))}
-    took: list[float] = []
-
-    def run() -> None:
-        start = time.perf_counter()
-        qpik.track(config, tasks, targets, limits, dt=DT)
-        took.append(time.perf_counter() - start)
-
-    thread = threading.Thread(target=run)
-    stamps = [time.perf_counter()]
-    thread.start()
-    while thread.is_alive():
-        stamps.append(time.perf_counter())
-    thread.join()
-    assert took and took[0] > 0.05
-    assert np.diff(stamps).max() < 0.5 * took[0]
+    pause, took = longest_pause(lambda: qpik.track(config, tasks, targets, limits, dt=DT))
+    assert took > 0.3, "a track long enough to tell"
+    assert pause < 0.5 * took, f"the longest pause {pause:.3f} s of a {took:.3f} s track"
 
 
 def random_poses(rng: np.random.Generator, count: int, scale: float = 1.0) -> np.ndarray:
