@@ -19,12 +19,23 @@ from collections.abc import Callable
 
 import numpy as np
 from _common import add_out_option, interleaved, machine, median, written
-from step_speed import CASES, DAMPING, DT, Case, core_loop, qpik_loop, qpik_tasks, targets
+from step_speed import (
+    CASES,
+    DAMPING,
+    DT,
+    Case,
+    core_loop,
+    qpik_loop,
+    qpik_tasks,
+    stepper_loop,
+    targets,
+)
 
 import qpik
 
 LOOPS: dict[str, Callable[[Case, list], Callable[[int], None] | None]] = {
     "step + integrate": qpik_loop,
+    "Stepper": stepper_loop,
     "core loop": core_loop,
 }
 """The Python loops track is measured against, each made from a case and its targets."""
