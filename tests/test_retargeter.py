@@ -222,3 +222,16 @@ def test_a_run_started_half_a_second_later_agrees_with_the_full_run_a_second_on(
     settled = round(motion.fps)
     gaps = np.linalg.norm(full[later + settled :] - late[settled:], axis=-1)
     assert gaps.size and gaps.max() < 0.01
+
+
+def test_a_soft_stance_follows_the_targets_closer_and_still_holds(humanoid, mapping) -> None:
+    # The stance beside the mapped tasks trades a little sliding for the targets; at the
+    # default cost the contact frames still keep to the skating goal (at most 2 % too fast).
+    clip = _clip("humanoid3d_walk")
+    soft = Retargeter(humanoid, mapping).run(clip).metrics
+    strict = Retargeter(humanoid, mapping, stance_cost=None).run(clip).metrics
+    assert soft is not None and strict is not None
+    assert soft.position_error_mean < strict.position_error_mean
+    assert soft.skating_frames <= 0.02
+    with pytest.raises(qpik.InvalidParameter, match="stance_cost"):
+        Retargeter(humanoid, mapping, stance_cost=-1.0)

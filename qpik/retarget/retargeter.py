@@ -36,6 +36,10 @@ FIRST_FRAME_ITERS = 30
 each restart)."""
 
 
+STANCE_COST = 70.0
+"""The stance task's default cost per horizontal axis [1/m] (:class:`Retargeter`)."""
+
+
 class Retargeter:
     r"""Retarget human motions onto a robot: per frame compiled steps of pose tasks under hard
     limits.
@@ -67,10 +71,15 @@ class Retargeter:
       that the sole is still on both sides of every contact frame, where a central difference
       measures its speed), by a horizontal position task (costs ``(1, 1, 0)`` in the world:
       sliding is horizontal; the height is left to the foot's mapped task and the floor, so a
-      heel lifts as the source's does) at a strict priority above every other task. A
-      strict level, not a hard equality: the level is the least-squares best the limits allow,
-      so a stance the floor or a joint range cannot keep exactly is kept as nearly as they let
-      it, where an equality would make the step infeasible;
+      heel lifts as the source's does) of cost ``stance_cost`` per axis beside the mapped
+      tasks (the feet's own cost 50 in the bundled mapping): a soft hold trades a little
+      sliding against the mapped targets (over the 20 bundled clips, a mean keypoint error of
+      40.7 mm at 70 against 41.5 mm strict, 40.4 mm at 50 and 40.0 mm at 30, with up to
+      0.7 %, 2.0 % and 3.9 % of a clip's contact frames skating). ``stance_cost=None`` puts
+      it at a strict priority above every other task instead: the least-squares best the
+      limits allow, so a stance the floor or a joint range cannot keep exactly is kept as
+      nearly as they let it (where an equality would make the step infeasible), at a second
+      QP per step;
     * ``smoothness``: a :class:`qpik.LowAccelerationTask` of that cost (0 for none);
     * ``posture``: a :class:`qpik.PostureTask` of that cost towards the model's home keyframe
       (the free root left out), with the mapped tasks (0 for none). The mapped tasks leave
@@ -105,6 +114,7 @@ class Retargeter:
         step_time: The longest step [s]: a frame takes as many steps as its length needs.
         damping: The steps' damping :math:`\lambda`.
         collision_margin: The arms' margin to the body [m].
+        stance_cost: The stance task's cost [1/m], > 0, or None for a strict priority.
         contact_height, contact_speed: The contact detector's thresholds [m], [m/s].
         seed: The first frame's restarts' seed.
 
@@ -131,6 +141,7 @@ class Retargeter:
         step_time: float = 1.0 / 60.0,
         damping: float = 1e-3,
         collision_margin: float = 0.01,
+        stance_cost: float | None = STANCE_COST,
         contact_height: float = CONTACT_HEIGHT,
         contact_speed: float = CONTACT_SPEED,
         seed: int = 0,
@@ -166,9 +177,10 @@ class Retargeter:
         self.posture = PostureTask(model, cost=posture, priority=1) if posture else None
         self.foot_entries = tuple(foot_entries(mapping))
         self.feet = tuple(robot for _, robot in self.foot_entries)
+        hold, level = (1.0, 0) if stance_cost is None else (positive(stance_cost, "stance_cost"), 1)
         self.stance = {
             foot: PoseTask(
-                foot, "body", position_cost=(1.0, 1.0, 0.0), orientation_cost=0.0, priority=0
+                foot, "body", position_cost=(hold, hold, 0.0), orientation_cost=0.0, priority=level
             )
             for foot in self.feet
         }
