@@ -145,20 +145,22 @@ def test_python_runs_while_the_core_solves(panda: mujoco.MjModel) -> None:
     assert pause < 0.5 * took, f"the longest pause {pause:.3f} s of a {took:.3f} s solve"
 
 
-def ratio_of_two_threads(jobs: list[Callable[[], object]]) -> float:
-    """The wall time of 2 threads each running one of 2 ``jobs`` over that of running them one
-    after the other, the best of 5 of each, interleaved (the least disturbed by other work on
-    the machine)."""
-    serial, parallel = [], []
+def ratios_of_two_threads(*pairs: list[Callable[[], object]]) -> list[float]:
+    """For each pair of jobs, the wall time of 2 threads each running one of them over that of
+    running them one after the other, the best of 5 of each; the pairs' rounds interleaved, so
+    that a change in the machine's load falls on all of them alike."""
+    serial: list[list[float]] = [[] for _ in pairs]
+    parallel: list[list[float]] = [[] for _ in pairs]
     for _ in range(5):
-        begun = time.perf_counter()
-        for job in jobs:
-            job()
-        serial.append(time.perf_counter() - begun)
-        begun = time.perf_counter()
-        in_threads(jobs)
-        parallel.append(time.perf_counter() - begun)
-    return min(parallel) / min(serial)
+        for jobs, alone, together in zip(pairs, serial, parallel, strict=True):
+            begun = time.perf_counter()
+            for job in jobs:
+                job()
+            alone.append(time.perf_counter() - begun)
+            begun = time.perf_counter()
+            in_threads(jobs)
+            together.append(time.perf_counter() - begun)
+    return [min(t) / min(a) for a, t in zip(serial, parallel, strict=True)]
 
 
 @pytest.mark.skipif((os.cpu_count() or 1) < 2, reason="thread scaling needs 2 cores")
@@ -167,13 +169,15 @@ def test_two_threads_solve_two_problems_in_less_time_than_one_after_the_other(
 ) -> None:
     # With the GIL held, 2 threads take as long as one after the other (a ratio >= 1); released,
     # the ratio comes near that of work without the GIL (hashing 32 MiB), about 0.5 on 2 free
-    # cores; the test runs only where that calibration shows a second core free.
+    # cores; the test runs only where that calibration shows a second core free, and asks the
+    # solves to scale within 0.2 of it.
     solves = [long_solve(panda), long_solve(panda)]  # each its own configuration
     for solve in solves:
         solve()  # the plans built
     data = bytes(32 << 20)
-    calibration = ratio_of_two_threads([lambda: hashlib.sha256(data).digest()] * 2)
+    calibration, ratio = ratios_of_two_threads([lambda: hashlib.sha256(data).digest()] * 2, solves)
     if calibration > 0.75:
         pytest.skip(f"no second core free now: work without the GIL scales to {calibration:.2f}")
-    ratio = ratio_of_two_threads(solves)
-    assert ratio < 0.9, f"2 threads took {ratio:.2f} of one after the other ({calibration:.2f})"
+    # held, the ratio would be 1 or more whatever the calibration
+    bound = min(calibration + 0.2, 0.95)
+    assert ratio < bound, f"2 threads took {ratio:.2f} of one after the other ({calibration:.2f})"
