@@ -11,6 +11,7 @@ from .batch import solve_many as solve_many
 from .configuration import Configuration as Configuration
 from .exceptions import ChunkFailed as ChunkFailed
 from .exceptions import CompiledCoreUnavailable as CompiledCoreUnavailable
+from .exceptions import ConcurrentUse as ConcurrentUse
 from .exceptions import IgnoredEnvironment as IgnoredEnvironment
 from .exceptions import InvalidConfiguration as InvalidConfiguration
 from .exceptions import InvalidFrame as InvalidFrame

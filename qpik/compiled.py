@@ -37,7 +37,7 @@ from ._native import unusable as unusable
 from ._util.compatibility import check_same_model
 from ._util.validate import LARGEST, SMALLEST_DT, positive
 from .configuration import Configuration, limited_joints
-from .exceptions import CompiledCoreUnavailable, NoSolutionFound, QpikError
+from .exceptions import CompiledCoreUnavailable, ConcurrentUse, NoSolutionFound, QpikError
 from .kernels import KERNELS, NO_TARGET
 from .limits.joint_velocity import JointVelocityLimit
 from .limits.limit import Bounds, Equality, Inequality, Limit
@@ -360,9 +360,12 @@ def plan_for(config: Configuration, tasks: Sequence[Task], limits: Sequence[Limi
 
 
 def _build(config: Configuration, tasks: Sequence[Task], limits: Sequence[Limit]) -> _Plan | None:
-    """A new plan, or None where the user's input is wrong (the Python path raises it)."""
+    """A new plan, or None where the user's input is wrong (the Python path raises it); a
+    :class:`ConcurrentUse` is raised (stepping in Python instead would race just the same)."""
     try:
         return _Plan(config, tasks, limits)
+    except ConcurrentUse:
+        raise
     except QpikError:
         return None
 

@@ -111,6 +111,12 @@ class RenderingUnavailable(QpikError):
     """No OpenGL backend for offscreen rendering, or no display for the interactive viewer."""
 
 
+class ConcurrentUse(QpikError):
+    """A compiled step, solve or track of a configuration entered while another call on the
+    same configuration runs in another thread: one configuration belongs to one thread at a
+    time (each thread steps its own)."""
+
+
 class QpikWarning(UserWarning):
     """Root of the warnings qpik gives: something looks wrong, but the call can go on."""
 

@@ -7,11 +7,14 @@
 #include <nanobind/stl/vector.h>
 #include <numpy/random/bitgen.h>  // bitgen_t: numpy's bit generators in C
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdint>
 #include <exception>
 #include <limits>
+#include <memory>
+#include <mutex>
 #include <optional>
 #include <set>
 #include <stdexcept>
@@ -171,7 +174,48 @@ Factory find_kernel(const qpik::Registry<Factory>& registry, const std::string& 
                               "'; the core has " + names);
 }
 
-// The plan of one (configuration, tasks, limits): its kernels and buffers.
+// A call on a plan while another runs on it (threads stepping one configuration at once): they
+// would share its mjData and buffers; raised as qpik.exceptions.ConcurrentUse.
+struct ConcurrentUse : std::runtime_error {
+  ConcurrentUse()
+      : std::runtime_error(
+            "a Configuration must not be stepped, solved or tracked from two threads at once "
+            "(another call on it is running): give each thread its own Configuration") {}
+};
+
+// Marks a configuration's mjData in use for its scope, ConcurrentUse where it is in use already:
+// every plan of one configuration shares its mjData, so the mark is the data's, not the plan's.
+class Entered {
+ public:
+  explicit Entered(const mjData* data) : data_(data) {
+    const std::lock_guard<std::mutex> lock(mutex());
+    std::vector<const mjData*>& used = in_use();
+    if (std::find(used.begin(), used.end(), data) != used.end()) throw ConcurrentUse();
+    used.push_back(data);
+  }
+  ~Entered() {
+    const std::lock_guard<std::mutex> lock(mutex());
+    std::vector<const mjData*>& used = in_use();
+    used.erase(std::find(used.begin(), used.end(), data_));
+  }
+  Entered(const Entered&) = delete;
+  Entered& operator=(const Entered&) = delete;
+
+ private:
+  static std::mutex& mutex() {
+    static std::mutex shared;
+    return shared;
+  }
+  static std::vector<const mjData*>& in_use() {  // the data of the calls running now
+    static std::vector<const mjData*> shared;
+    return shared;
+  }
+  const mjData* data_;
+};
+
+// The plan of one (configuration, tasks, limits): its kernels and buffers. The calls that
+// change or read them or the configuration (targets, tuning, steps, solves, tracks) refuse to
+// overlap another such call on the same configuration (Entered).
 class PyPlan {
  public:
   // previous: the configuration's _previous array (nv), which outlives the plan.
@@ -205,6 +249,7 @@ class PyPlan {
   }
   // A task's target, as its class's kernel_target() holds it.
   void set_target(int index, const Values& values) {
+    const Entered entered(plan_.data());
     qpik::TaskKernel& task = plan_.task(index);
     try {
       task.set_target(values.data(), static_cast<int>(values.size()));
@@ -217,6 +262,7 @@ class PyPlan {
   // A task's new cost (a list of floats), gain and lm_damping (its class's kernel_tuning());
   // false where its rows of nonzero cost would change (the plan must be rebuilt).
   bool tune(int index, const nb::list& cost, double gain, double lm_damping) {
+    const Entered entered(plan_.data());
     qpik::TaskKernel& task = plan_.task(index);
     tuned_.resize(cost.size());  // grows to the largest task once
     for (std::size_t i = 0; i < tuned_.size(); ++i) tuned_[i] = nb::cast<double>(cost[i]);
@@ -250,6 +296,7 @@ class PyPlan {
     double* record = new double[size];
     nb::capsule owner(record, [](void* p) noexcept { delete[] static_cast<double*>(p); });
     {
+      const Entered entered(plan_.data());
       nb::gil_scoped_release released;
       plan_.step(dt, damping, adaptive ? adaptive->data() : nullptr, record);
     }
@@ -266,6 +313,7 @@ class PyPlan {
       throw std::invalid_argument("record must hold " + std::to_string(layout.size) +
                                   " values, got " + std::to_string(record.shape(0)));
     }
+    const Entered entered(plan_.data());
     nb::gil_scoped_release released;
     if (plan_.step(dt, damping, adaptive ? adaptive->data() : nullptr, record.data()) < 1) {
       return false;
@@ -294,6 +342,7 @@ class PyPlan {
     };
     std::optional<qpik::Solution> found;
     {
+      const Entered entered(plan_.data());
       nb::gil_scoped_release released;
       found.emplace(qpik::solve(plan_, goals, starts, dt, damping,
                                 adaptive ? adaptive->data() : nullptr, max_iters, deadline,
@@ -340,6 +389,7 @@ class PyPlan {
     };
     qpik::Track out;
     {
+      const Entered entered(plan_.data());
       nb::gil_scoped_release release;
       out = qpik::track(plan_, rows, frames, steps_per_frame, dt, damping,
                         adaptive ? adaptive->data() : nullptr, retried);
@@ -392,6 +442,8 @@ nb::dict solve_many(std::vector<PyPlan*> plans, std::vector<nb::callable> retrie
   const double* lambdas = adaptive ? adaptive->data() : nullptr;
   std::vector<double> q(count * nq), errors(2 * count), times(count), iterations(count),
       converged(count);
+  std::vector<std::unique_ptr<Entered>> entered;  // each plan in use until the solves end
+  for (PyPlan* plan : plans) entered.push_back(std::make_unique<Entered>(plan->plan().data()));
   std::atomic<std::size_t> next{0};
   std::vector<std::exception_ptr> failures(plans.size());
   auto work = [&](std::size_t thread) {
@@ -454,6 +506,14 @@ nb::dict solve_many(std::vector<PyPlan*> plans, std::vector<nb::callable> retrie
 }  // namespace
 
 NB_MODULE(_core, module) {
+  nb::register_exception_translator([](const std::exception_ptr& failure, void*) {
+    try {
+      std::rethrow_exception(failure);
+    } catch (const ConcurrentUse& error) {
+      const nb::object type = nb::module_::import_("qpik.exceptions").attr("ConcurrentUse");
+      PyErr_SetString(type.ptr(), error.what());
+    }
+  });
   module.doc() = "qpik's compiled core: the step's kernels, its QP (DAQP) and the solve loop.";
   for (const auto* clashes : {&qpik::task_kernels().clashes, &qpik::limit_kernels().clashes}) {
     if (!clashes->empty()) {

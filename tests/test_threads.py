@@ -184,3 +184,44 @@ def test_two_threads_solve_two_problems_in_less_time_than_one_after_the_other(
         pytest.skip(f"no second core free now: work without the GIL scales to {calibration:.2f}")
     ratio = ratio_of_two_threads(solves)
     assert ratio < 0.9, f"2 threads took {ratio:.2f} of one after the other ({calibration:.2f})"
+
+
+def test_one_configuration_stepped_from_two_threads_at_once_raises(
+    panda: mujoco.MjModel,
+) -> None:
+    # The core works on the configuration's mjData with the GIL released: a second thread
+    # stepping it meanwhile would race (it gave NaN); it is refused instead, and the call
+    # running is untouched.
+    config = qpik.Configuration(panda)
+    task = qpik.PoseTask("ee", "site")
+    far = config.frame_pose("ee", "site")
+    far[:3, 3] += [3.0, 0.0, 0.0]
+    task.set_target(far)
+    limits = [qpik.JointPositionLimit(panda)]
+    found: list[Any] = []
+
+    def solve() -> None:  # refused too while a step below is in the core: then tried again
+        while not found:
+            try:
+                found.append(qpik.solve(config, [task], limits, tol=1e-12, max_iters=STEPS))
+            except qpik.ConcurrentUse:
+                pass
+
+    worker = threading.Thread(target=solve)
+    stepper = qpik.Stepper(config, [task], limits, dt=DT)
+    refused: dict[str, str] = {}
+    worker.start()
+    while worker.is_alive() and len(refused) < 2:
+        for name, step in (
+            ("step", lambda: qpik.step(config, [task], DT, limits)),
+            ("Stepper", stepper.step),
+        ):
+            try:
+                step()
+            except qpik.ConcurrentUse as error:
+                refused[name] = str(error)
+    worker.join()
+    assert set(refused) == {"step", "Stepper"}, "a step beside the running solve was taken"
+    assert all("two threads at once" in message for message in refused.values())
+    assert found[0].iterations == STEPS and np.all(np.isfinite(found[0].q))
+    assert np.all(np.isfinite(qpik.step(config, [task], DT, limits).dq))  # free again
