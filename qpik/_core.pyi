@@ -44,9 +44,9 @@ STALL_FACTOR: float = 2.0
 
 BOUND_TOLERANCE: float = 1e-09
 
-def pose_target(value: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C', device='cpu', writable=False)], quaternion: Annotated[NDArray[numpy.float64], dict(shape=(4), order='C')]) -> bool:
+def pose_target(value: object | None) -> object:
     """
-    Whether a 4x4 pose passes se3.transform's checks; if so, its rotation's quaternion [w, x, y, z] is written to quaternion.
+    A read-only copy of value where it is a float64 C-ordered 4x4 array that passes se3.transform's checks; None otherwise.
     """
 
 def integrate(model: int, data: int, dq: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], previous: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu')]) -> bool:

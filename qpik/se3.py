@@ -106,26 +106,15 @@ def are_transforms(values: np.ndarray) -> bool:
     return bool((determinant > 0.0).all() and np.abs(gram).max() <= ORTHONORMAL_TOLERANCE)
 
 
-def transform_and_quaternion(
-    value: npt.ArrayLike, name: str = "transform"
-) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`transform`, as a :func:`~qpik._util.readonly.read_only` copy, and the quaternion
-    ``[w, x, y, z]`` of its rotation, checked in the compiled core for a float 4x4 array (the
-    same checks); anything else, and any pose the core rejects, goes to :func:`transform`, which
-    raises."""
-    quaternion = np.empty(4)
-    if (
-        core is not None
-        and type(value) is np.ndarray
-        and value.dtype == np.float64
-        and value.shape == (4, 4)
-        and value.flags.c_contiguous
-        and core.pose_target(value, quaternion)
-    ):
-        return read_only(value), quaternion
-    matrix = transform(value, name)
-    mujoco.mju_mat2Quat(quaternion, matrix[:3, :3].flatten())
-    return read_only(matrix), quaternion
+def read_only_transform(value: npt.ArrayLike, name: str = "transform") -> np.ndarray:
+    """:func:`transform`, as a :func:`~qpik._util.readonly.read_only` copy, checked and copied
+    in the compiled core for a float 4x4 C-ordered array (the same checks); anything else, and
+    any pose the core rejects, goes to :func:`transform`, which raises."""
+    if core is not None:
+        checked: np.ndarray | None = core.pose_target(value)
+        if checked is not None:
+            return checked
+    return read_only(transform(value, name))
 
 
 def quaternion_to_rotation(quat: npt.ArrayLike, name: str = "quaternion") -> np.ndarray:

@@ -544,13 +544,16 @@ NB_MODULE(_core, module) {
   module.attr("BOUND_TOLERANCE") = qpik::kBoundTolerance;
   module.def(
       "pose_target",
-      [](const Matrix& value, nb::ndarray<double, nb::shape<4>, nb::c_contig> quaternion) {
-        if (value.shape(0) != 4 || value.shape(1) != 4) return false;
-        const double* t = value.data();
-        for (int k = 0; k < 16; ++k) {
-          if (!(std::fabs(t[k]) <= qpik::kLargest)) return false;  // also NaN
+      [](nb::handle value) -> nb::object {
+        Matrix matrix;
+        if (!nb::try_cast(value, matrix, false) || matrix.shape(0) != 4 || matrix.shape(1) != 4) {
+          return nb::none();
         }
-        if (t[12] != 0.0 || t[13] != 0.0 || t[14] != 0.0 || t[15] != 1.0) return false;
+        const double* t = matrix.data();
+        for (int k = 0; k < 16; ++k) {
+          if (!(std::fabs(t[k]) <= qpik::kLargest)) return nb::none();  // also NaN
+        }
+        if (t[12] != 0.0 || t[13] != 0.0 || t[14] != 0.0 || t[15] != 1.0) return nb::none();
         // se3.transform's test, in its order of operations: det > 0, columns orthonormal.
         const double a = t[0], b = t[1], c = t[2], d = t[4], e = t[5], f = t[6], g = t[8],
                      h = t[9], i = t[10];
@@ -560,14 +563,15 @@ NB_MODULE(_core, module) {
                                 a * c + d * f + g * i,       b * c + e * f + h * i};
         double largest = 0.0;
         for (double x : gram) largest = std::fmax(largest, std::fabs(x));
-        if (determinant <= 0.0 || largest > qpik::kOrthonormalTolerance) return false;
-        const double rotation[9] = {a, b, c, d, e, f, g, h, i};
-        mju_mat2Quat(quaternion.data(), rotation);
-        return true;
+        if (determinant <= 0.0 || largest > qpik::kOrthonormalTolerance) return nb::none();
+        double* copy = new double[16];
+        std::copy(t, t + 16, copy);
+        nb::capsule owner(copy, [](void* p) noexcept { delete[] static_cast<double*>(p); });
+        return nb::cast(nb::ndarray<nb::numpy, const double, nb::shape<4, 4>>(copy, {4, 4}, owner));
       },
-      nb::arg("value"), nb::arg("quaternion"),
-      "Whether a 4x4 pose passes se3.transform's checks; if so, its rotation's quaternion "
-      "[w, x, y, z] is written to quaternion.");
+      nb::arg("value").none(),
+      "A read-only copy of value where it is a float64 C-ordered 4x4 array that passes "
+      "se3.transform's checks; None otherwise.");
   module.def(
       "integrate",
       [](std::uintptr_t model, std::uintptr_t data, const Doubles& dq, Writable previous) {

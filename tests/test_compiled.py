@@ -701,12 +701,11 @@ def test_the_cores_pose_checks_are_se3_transforms(panda: mujoco.MjModel) -> None
     rng = np.random.default_rng(17)
     config = qpik.Configuration(panda, random_configuration(panda, rng))
     pose = config.frame_pose("ee", "site")
-    matrix, quaternion = qpik.se3.transform_and_quaternion(pose)
+    matrix = qpik.se3.read_only_transform(pose)
     np.testing.assert_array_equal(matrix, qpik.se3.transform(pose))
-    expected = np.empty(4)
-    mujoco.mju_mat2Quat(expected, pose[:3, :3].flatten())
-    np.testing.assert_array_equal(quaternion, expected)
-    assert matrix is not pose
+    assert matrix is not pose and not matrix.flags.writeable
+    with pytest.raises(ValueError):
+        matrix.flags.writeable = True  # read-only for good, as read_only() makes it
     skewed = pose.copy()
     skewed[0, 1] += 1e-3
     last_row = pose.copy()
@@ -719,12 +718,25 @@ def test_the_cores_pose_checks_are_se3_transforms(panda: mujoco.MjModel) -> None
         except qpik.QpikError as error:
             expected_error = error
         with pytest.raises(type(expected_error)) as raised:
-            qpik.se3.transform_and_quaternion(bad, "target")
+            qpik.se3.read_only_transform(bad, "target")
         assert str(raised.value) == str(expected_error)
-    matrix, _ = qpik.se3.transform_and_quaternion(
-        pose.tolist()
-    )  # not an array: se3.transform's way
-    np.testing.assert_array_equal(matrix, pose)
+    for other in (pose.tolist(), np.asfortranarray(pose), pose.astype(np.float32)):
+        matrix = qpik.se3.read_only_transform(other)  # not for the core: se3.transform's way
+        np.testing.assert_array_equal(matrix, qpik.se3.transform(other))
+        assert not matrix.flags.writeable
+
+
+def test_a_pose_tasks_error_follows_each_new_target(panda: mujoco.MjModel) -> None:
+    # The target's quaternion is derived when the Python path first needs it, once per target.
+    config = qpik.Configuration(panda)
+    task = qpik.PoseTask("ee", "site")
+    for angle in (0.0, 0.3, -0.7):
+        pose = config.frame_pose("ee", "site")
+        pose[:3, :3] = pose[:3, :3] @ qpik.se3.quaternion_to_rotation(
+            [np.cos(angle / 2), 0.0, 0.0, np.sin(angle / 2)]
+        )
+        task.set_target(pose)
+        assert np.isclose(np.linalg.norm(task.error(config)[3:]), abs(angle), atol=1e-12)
 
 
 def test_plans_go_with_their_configurations(panda: mujoco.MjModel) -> None:

@@ -162,6 +162,7 @@ class PoseTask(PoseErrorTask):
         self.kind: FrameKind = kind
         super().__init__(position_cost, orientation_cost, gain, priority, lm_damping)
         self._transform_target_to_world: np.ndarray | None = None
+        self._target_quaternion: tuple[np.ndarray | None, np.ndarray] = (None, np.empty(4))
 
     @property
     def transform_target_to_world(self) -> np.ndarray | None:
@@ -175,10 +176,9 @@ class PoseTask(PoseErrorTask):
         ``task.set_target(qpik.pose([0.3, 0.2, 0.4], quaternion=[0, 1, 0, 0]))`` (``[w, x, y,
         z]``, MuJoCo's order) or ``qpik.pose(position, rotation=R)`` with a 3x3 rotation ``R``.
         """
-        target, quaternion = se3.transform_and_quaternion(transform_target_to_world, "target")
-        self._transform_target_to_world = target
-        self._target_position = target[:3, 3]
-        self._target_quaternion = quaternion
+        self._transform_target_to_world = se3.read_only_transform(
+            transform_target_to_world, "target"
+        )
 
     def set_target_from_configuration(self, config: Configuration) -> None:
         """Set the target to the frame's current pose in ``config``."""
@@ -218,18 +218,30 @@ class PoseTask(PoseErrorTask):
         return self._weigh(self._jacobian(config, frame, error), error)
 
     def _error(self, config: Configuration, frame: Frame) -> np.ndarray:
-        if self.transform_target_to_world is None:
+        target = self._transform_target_to_world
+        if target is None:
             raise InvalidTarget(
                 f"PoseTask on {self.kind} {self.frame!r} has no target: call set_target"
             )
         error = np.empty(6)
-        np.subtract(self._target_position, frame.position, out=error[:3])
+        np.subtract(target[:3, 3], frame.position, out=error[:3])
         quaternion = np.empty(4)  # per call, not a shared buffer: a task may serve many threads
         mujoco.mju_mat2Quat(quaternion, frame.rotation)
         mujoco.mju_negQuat(quaternion, quaternion)
-        mujoco.mju_mulQuat(quaternion, self._target_quaternion, quaternion)
+        mujoco.mju_mulQuat(quaternion, self._quaternion_of(target), quaternion)
         mujoco.mju_quat2Vel(error[3:], quaternion, 1.0)
         return error
+
+    def _quaternion_of(self, target: np.ndarray) -> np.ndarray:
+        """The target's rotation as a quaternion, derived once per target (set_target, which
+        a compiled loop calls each step, leaves it to the Python path); kept with its target,
+        so a target set meanwhile by another thread is never paired with another's rotation."""
+        held, quaternion = self._target_quaternion
+        if held is not target:
+            quaternion = np.empty(4)
+            mujoco.mju_mat2Quat(quaternion, target[:3, :3].flatten())
+            self._target_quaternion = (target, quaternion)
+        return quaternion
 
     def _jacobian(self, config: Configuration, frame: Frame, error: np.ndarray) -> np.ndarray:
         nv = config.model.nv
