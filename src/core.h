@@ -271,7 +271,7 @@ class Plan {
   std::vector<double> scratch_, hessian_, linear_, matrix_, qp_upper_, qp_lower_, lam_,
       free_jacobian_, free_target_, free_lower_, free_upper_, free_rows_, free_vectors_, x_,
       goal_rows_, gram_, residual_, columns_, row_scales_;
-  std::vector<int> sense_, free_, labels_, nonzero_;
+  std::vector<int> sense_, free_, labels_;
   // Strict priorities: each task's level, each level's rows of the stacked A and b, and the
   // buffers of one level's QP in z.
   std::vector<int> task_levels_, upper_dofs_, lower_dofs_;

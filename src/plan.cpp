@@ -18,21 +18,17 @@ constexpr double kInfinity = std::numeric_limits<double>::infinity();
 constexpr int kDaqpEqual = 5;  // DAQP's sense of an equality row
 constexpr Tolerances kStepTolerances{kPrimalTolerance, DAQP_DEFAULT_ETA};
 
-// H = AᵀA (n × n) from each row's nonzero entries, the upper triangle mirrored: a step's rows
-// are sparse (a posture row has one nonzero, a frame's only its chain's DOFs), and each H_jk
-// sums the same products in the same row order as the dense product. nonzero: n ints.
-void gram_of_rows(double* hessian, const double* matrix, int rows, int n, int* nonzero) {
+// H = AᵀA (n × n), as mju_mulMatTMat sums it (row by row, skipping A's zeros), on the upper
+// triangle only, then mirrored: half its work.
+void gram_of_rows(double* __restrict hessian, const double* __restrict matrix, int rows, int n) {
   std::fill(hessian, hessian + n * n, 0.0);
   for (int r = 0; r < rows; ++r) {
     const double* line = matrix + r * n;
-    int count = 0;
     for (int j = 0; j < n; ++j) {
-      if (line[j] != 0.0) nonzero[count++] = j;
-    }
-    for (int a = 0; a < count; ++a) {
-      const double value = line[nonzero[a]];
-      double* out = hessian + nonzero[a] * n;
-      for (int b = a; b < count; ++b) out[nonzero[b]] += value * line[nonzero[b]];
+      const double value = line[j];
+      if (value == 0.0) continue;
+      double* out = hessian + j * n;
+      for (int k = j; k < n; ++k) out[k] += value * line[k];
     }
   }
   for (int j = 0; j < n; ++j) {
@@ -197,7 +193,6 @@ void Plan::finish() {
   free_vectors_.assign(std::max(1, constraints), 0.0);
   x_.assign(nv, 0.0);
   free_.assign(nv, 0);
-  nonzero_.assign(nv, 0);
   goal_rows_.assign(std::max(1, l.rows * nv), 0.0);
   gram_.assign(std::max(1, std::max(l.rows, nv) * std::max(l.rows, nv)), 0.0);
   residual_.assign(std::max(1, l.rows), 0.0);
@@ -416,7 +411,7 @@ int Plan::solve_reduced(const double* jacobian, const double* target, int rows,
                         const Tolerances& tolerances, double* x, double* multipliers) {
   double* hessian = hessian_.data();
   double* linear = linear_.data();
-  gram_of_rows(hessian, jacobian, rows, n, nonzero_.data());
+  gram_of_rows(hessian, jacobian, rows, n);
   for (int j = 0; j < n; ++j) hessian[j * n + j] += damping * damping;
   mju_mulMatTVec(linear, jacobian, target, rows, n);
   for (int j = 0; j < n; ++j) linear[j] = -linear[j];
