@@ -113,7 +113,7 @@ class TaskKernel {
   double lm_term(const double* target) const;
 
   // A (rows x nv) and b (rows) from e and J (scratch of size x nv).
-  void residual(const State& state, double* error, double* scratch, double* jacobian,
+  virtual void residual(const State& state, double* error, double* scratch, double* jacobian,
                 double* target);
   // √(Σ e_r²) over the rows r in [first, last) of nonzero cost: what solve() judges.
   double weighed_norm(const double* error, int first, int last) const;

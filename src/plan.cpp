@@ -18,24 +18,6 @@ constexpr double kInfinity = std::numeric_limits<double>::infinity();
 constexpr int kDaqpEqual = 5;  // DAQP's sense of an equality row
 constexpr Tolerances kStepTolerances{kPrimalTolerance, DAQP_DEFAULT_ETA};
 
-// H = AᵀA (n × n), as mju_mulMatTMat sums it (row by row, skipping A's zeros), on the upper
-// triangle only, then mirrored: half its work.
-void gram_of_rows(double* __restrict hessian, const double* __restrict matrix, int rows, int n) {
-  std::fill(hessian, hessian + n * n, 0.0);
-  for (int r = 0; r < rows; ++r) {
-    const double* line = matrix + r * n;
-    for (int j = 0; j < n; ++j) {
-      const double value = line[j];
-      if (value == 0.0) continue;
-      double* out = hessian + j * n;
-      for (int k = j; k < n; ++k) out[k] += value * line[k];
-    }
-  }
-  for (int j = 0; j < n; ++j) {
-    for (int k = j + 1; k < n; ++k) hessian[k * n + j] = hessian[j * n + k];
-  }
-}
-
 // qpik.qp.conditioning.condition on DAQP's arrays, with the same operations in the same order:
 // D_jj = 1/√H_jj clipped into kColumnScales (the largest where H_jj = 0), H ← DHD/σ with
 // σ = max diag(DHD), f ← Df/σ, the bounds over D, and each of the rows (m_i, its bounds) times
@@ -411,7 +393,7 @@ int Plan::solve_reduced(const double* jacobian, const double* target, int rows,
                         const Tolerances& tolerances, double* x, double* multipliers) {
   double* hessian = hessian_.data();
   double* linear = linear_.data();
-  gram_of_rows(hessian, jacobian, rows, n);
+  mju_mulMatTMat(hessian, jacobian, jacobian, rows, n, n);
   for (int j = 0; j < n; ++j) hessian[j * n + j] += damping * damping;
   mju_mulMatTVec(linear, jacobian, target, rows, n);
   for (int j = 0; j < n; ++j) linear[j] = -linear[j];

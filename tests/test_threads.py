@@ -115,16 +115,22 @@ def test_threads_give_the_answers_of_one_thread(robot: str, work: Callable[..., 
             np.testing.assert_array_equal(a, b)  # bit for bit
 
 
-def long_solve(model: mujoco.MjModel) -> Callable[[], float]:
-    """A solve of a fixed number of steps in the core (an unreachable target, no restarts, so
-    no call back into Python): a job that only the GIL could keep from running beside another;
-    returns its wall time [s]."""
+def unreachable(model: mujoco.MjModel) -> tuple[qpik.Configuration, qpik.PoseTask, list[Any]]:
+    """The Panda's end effector sent 3 m away: a solve of it runs all its max_iters."""
     config = qpik.Configuration(model)
     task = qpik.PoseTask("ee", "site")
     far = config.frame_pose("ee", "site")
     far[:3, 3] += [3.0, 0.0, 0.0]
     task.set_target(far)
     limits = [qpik.JointPositionLimit(model)]
+    return config, task, limits
+
+
+def long_solve(model: mujoco.MjModel) -> Callable[[], float]:
+    """A solve of a fixed number of steps in the core (an unreachable target, no restarts, so
+    no call back into Python): a job that only the GIL could keep from running beside another;
+    returns its wall time [s]."""
+    config, task, limits = unreachable(model)
 
     def run() -> float:
         begun = time.perf_counter()
@@ -192,12 +198,7 @@ def test_one_configuration_stepped_from_two_threads_at_once_raises(
     # The core works on the configuration's mjData with the GIL released: a second thread
     # stepping it meanwhile would race (it gave NaN); it is refused instead, and the call
     # running is untouched.
-    config = qpik.Configuration(panda)
-    task = qpik.PoseTask("ee", "site")
-    far = config.frame_pose("ee", "site")
-    far[:3, 3] += [3.0, 0.0, 0.0]
-    task.set_target(far)
-    limits = [qpik.JointPositionLimit(panda)]
+    config, task, limits = unreachable(panda)
     found: list[Any] = []
 
     def solve() -> None:  # refused too while a step below is in the core: then tried again

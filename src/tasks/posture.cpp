@@ -19,6 +19,31 @@ class PostureTask final : public TaskKernel {
     mj_differentiatePos(state.model, error, 1.0, state.data->qpos, target_.data());
   }
 
+  // TaskKernel::residual without J's zeros: A's row r is w_i times J's row i = kept_[r], the
+  // unit row e_i or a row of a rotation's block (the same products).
+  void residual(const State& state, double* error, double*, double* jacobian,
+                double* target) override {
+    const int nv = state.model->nv;
+    this->error(state, error);
+    mju_zero(jacobian, rows() * nv);
+    for (int r = 0; r < rows(); ++r) {
+      const int row = kept_[r];
+      jacobian[r * nv + row] = cost_[row];
+      target[r] = gain_ * cost_[row] * error[row];
+    }
+    for (int dof : rotations_) {
+      double inverse[9];
+      right_jacobian_inverse(error + dof, inverse);
+      for (int r = 0; r < rows(); ++r) {
+        const int row = kept_[r] - dof;
+        if (row < 0 || row > 2) continue;
+        for (int c = 0; c < 3; ++c) {
+          jacobian[r * nv + dof + c] = inverse[c * 3 + row] * cost_[kept_[r]];
+        }
+      }
+    }
+  }
+
   void jacobian(const State& state, const double* error, double* jacobian) override {
     const int nv = state.model->nv;
     mju_zero(jacobian, nv * nv);
