@@ -196,19 +196,20 @@ def test_one_configuration_stepped_from_two_threads_at_once_raises(
     # stepping it meanwhile would race (it gave NaN); it is refused instead, and the call
     # running is untouched.
     config, task, limits = unreachable(panda)
+    qpik.solve(config, [task], limits, tol=1e-12, max_iters=2)  # the solve's plan built
     found: list[Any] = []
+    began = threading.Event()
 
-    def solve() -> None:  # refused too while a step below is in the core: then tried again
-        while not found:
-            try:
-                found.append(qpik.solve(config, [task], limits, tol=1e-12, max_iters=STEPS))
-            except qpik.ConcurrentUse:
-                pass
+    def solve() -> None:
+        began.set()
+        found.append(qpik.solve(config, [task], limits, tol=1e-12, max_iters=5 * STEPS))
 
     worker = threading.Thread(target=solve)
     stepper = qpik.Stepper(config, [task], limits, dt=DT)
     refused: dict[str, str] = {}
     worker.start()
+    began.wait()
+    time.sleep(0.02)  # into the core (this thread stepping meanwhile could refuse the solve)
     while worker.is_alive() and len(refused) < 2:
         for name, step in (
             ("step", lambda: qpik.step(config, [task], DT, limits)),
@@ -219,7 +220,8 @@ def test_one_configuration_stepped_from_two_threads_at_once_raises(
             except qpik.ConcurrentUse as error:
                 refused[name] = str(error)
     worker.join()
+    assert found, "the solve was refused or failed in its thread"
     assert set(refused) == {"step", "Stepper"}, "a step beside the running solve was taken"
     assert all("two threads at once" in message for message in refused.values())
-    assert found[0].iterations == STEPS and np.all(np.isfinite(found[0].q))
+    assert found[0].iterations == 5 * STEPS and np.all(np.isfinite(found[0].q))
     assert np.all(np.isfinite(qpik.step(config, [task], DT, limits).dq))  # free again
