@@ -104,14 +104,17 @@ def test_render_writes_the_source_beside_the_robot(walk: Path, tmp_path: Path) -
 
 
 def test_ray_gives_the_serial_outputs(walk: Path, tmp_path: Path) -> None:
-    pytest.importorskip("ray", reason="--ray needs the ray extra")
+    ray = pytest.importorskip("ray", reason="--ray needs the ray extra")
     pytest.importorskip("qpik.distributed", reason="--ray runs on qpik.distributed")
     serial, parallel = tmp_path / "serial", tmp_path / "ray"
     serial.mkdir()
     parallel.mkdir()
     common = ["--robot", "humanoid", "--map", "deepmimic_to_humanoid", "--fps", 15]
     assert _retarget(walk, *common, "--out", serial) == 0
-    assert _retarget(walk, *common, "--out", parallel, "--ray") == 0
+    try:  # the local cluster --ray started, shut down so later tests have the cores
+        assert _retarget(walk, *common, "--out", parallel, "--ray") == 0
+    finally:
+        ray.shutdown()
     ours = qpik.retarget.RobotMotion.load(serial / "humanoid3d_walk.npz")
     theirs = qpik.retarget.RobotMotion.load(parallel / "humanoid3d_walk.npz")
     np.testing.assert_array_equal(ours.qpos, theirs.qpos)
