@@ -144,7 +144,7 @@ def long_solve(model: mujoco.MjModel, steps: int = STEPS) -> Callable[[], float]
 
 def test_python_runs_while_the_core_solves(panda: mujoco.MjModel) -> None:
     # A thread holding the GIL through its solve would stop this one for the whole solve.
-    solve = long_solve(panda, 5 * STEPS)
+    solve = long_solve(panda, 10 * STEPS)
     solve()  # the plan built
     pause, took = longest_pause(solve)
     assert took > 0.3, "a solve long enough to tell"
