@@ -71,7 +71,8 @@ def solve_many(
     Where :func:`qpik.solve` takes the compiled path (built-in tasks and limits, "qp" and
     "daqp"), the whole batch runs in the core without the GIL, on ``threads`` threads, each with
     its own copy of the configuration and its own plan; otherwise it is the loop of
-    :func:`qpik.solve` calls in Python.
+    :func:`qpik.solve` calls in Python. Ctrl-C stops either within a solve or two (the core
+    looks for it every 20 ms) and raises KeyboardInterrupt.
 
     Args:
         config: The robot; its ``q`` is every solve's start unless ``starts`` is given.

@@ -83,7 +83,9 @@ def track(
     and where the compiled core takes the tasks and limits (:func:`qpik.compiled.eligible`)
     the whole loop runs in it, the GIL released, to the same numbers (1e-12). Every row is
     checked before anything moves. Tasks not in ``targets`` keep theirs. ``config`` ends at the
-    last frame, and the mapped tasks hold the last frame's targets.
+    last frame, and the mapped tasks hold the last frame's targets. Ctrl-C stops the loop within
+    a frame or two (the core looks for it every 20 ms): KeyboardInterrupt, ``config`` left where
+    the last frame run ended.
 
     Args:
         config: The configuration to move (changed in place).

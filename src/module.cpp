@@ -93,6 +93,25 @@ class Uniforms {
   bitgen_t* bitgen_ = nullptr;
 };
 
+// Ctrl-C in a long compiled loop run without the GIL: poll() runs Python's signal handlers (the
+// GIL taken for that alone) at most every kInterval seconds and throws what a handler raised
+// (KeyboardInterrupt). Python runs its handlers in the main thread only: from any other thread
+// poll() finds nothing.
+class Interrupts {
+ public:
+  void poll() {
+    const double time = qpik::now();
+    if (time < next_) return;
+    next_ = time + kInterval;
+    nb::gil_scoped_acquire held;
+    if (PyErr_CheckSignals() != 0) throw nb::python_error();
+  }
+
+ private:
+  static constexpr double kInterval = 0.02;
+  double next_ = qpik::now() + kInterval;
+};
+
 // A kernel's parameters: the dict its Python class's kernel_parameters(model) gave.
 class DictParameters final : public qpik::Parameters {
  public:
@@ -391,8 +410,10 @@ class PyPlan {
     {
       const Entered entered(plan_.data());
       nb::gil_scoped_release release;
+      Interrupts interrupts;
       out = qpik::track(plan_, rows, frames, steps_per_frame, dt, damping,
-                        adaptive ? adaptive->data() : nullptr, retried);
+                        adaptive ? adaptive->data() : nullptr, retried,
+                        [&interrupts] { interrupts.poll(); });
     }
     const mjModel* m = plan_.model();
     const std::size_t count = out.bound.size();
@@ -458,6 +479,8 @@ nb::dict solve_many(std::vector<PyPlan*> plans, std::vector<nb::callable> retrie
     qpik::Solution found;  // reused by each solve of this thread
     qpik::Attempt run;
     Uniforms uniforms{nb::handle()};
+    std::optional<Interrupts> interrupts;  // the calling thread's: Ctrl-C stops every thread
+    if (thread == 0) interrupts.emplace();
     try {
       for (std::size_t i = next++; i < count; i = next++) {
         for (const auto& [task, values] : targets) {
@@ -478,6 +501,7 @@ nb::dict solve_many(std::vector<PyPlan*> plans, std::vector<nb::callable> retrie
         converged[i] = best.score <= 1.0;
         iterations[i] = best.steps();
         std::copy(best.history.end() - 2, best.history.end(), errors.begin() + 2 * i);
+        if (interrupts) interrupts->poll();
       }
     } catch (...) {
       failures[thread] = std::current_exception();

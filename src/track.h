@@ -39,11 +39,11 @@ void error_norms(Plan& plan, double dt, double* errors, double* scratch);
 // Frames [0, frames): each task's target from its row, then steps_per_frame steps, each
 // integrated. retry(frame, bound) takes a step DAQP did not solve (or whose answer breaks a row)
 // as the Python path takes it, integrates it and marks the limits that bound; it throws where
-// that has no solution either.
-template <class Retry>
+// that has no solution either. poll() after each frame may throw to stop the loop (Ctrl-C).
+template <class Retry, class Poll>
 Track track(Plan& plan, const std::vector<TaskTargets>& targets, int frames,
             int steps_per_frame, double dt, double damping, const double* adaptive,
-            Retry&& retry) {
+            Retry&& retry, Poll&& poll) {
   const mjModel* model = plan.model();
   mjData* data = plan.data();
   const int nq = model->nq, nv = model->nv, tasks = plan.task_count();
@@ -74,6 +74,7 @@ Track track(Plan& plan, const std::vector<TaskTargets>& targets, int frames,
     mju_copy(out.dq.data() + static_cast<std::size_t>(f) * nv, plan.previous(), nv);
     error_norms(plan, dt, out.errors.data() + static_cast<std::size_t>(f) * tasks,
                 scratch.data());
+    poll();
   }
   return out;
 }

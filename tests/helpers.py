@@ -3,7 +3,9 @@ scenario runs."""
 
 from __future__ import annotations
 
+import _thread
 import dataclasses
+import signal
 import threading
 import time
 from collections.abc import Callable
@@ -85,6 +87,36 @@ def arm_in_a_box() -> tuple[mujoco.MjModel, list[qpik.Limit], np.ndarray]:
     ]
     inside = np.array([1.764, -1.76, -1.556, -2.272, -0.374, 2.031, -2.897])
     return model, limits, inside
+
+
+class _Interrupted(Exception):
+    """Raised by :func:`seconds_to_interrupt`'s SIGINT handler."""
+
+
+def seconds_to_interrupt(job: Callable[[], object], delay: float = 0.2) -> float:
+    """Ctrl-C (SIGINT, as a terminal sends it) ``delay`` s into ``job``: the seconds from the
+    start until the job gave way to it. Python runs the handler when control comes back to it, so
+    a job that never looks for signals gives way only when it ends; give it one that would run
+    for seconds. The handler raises an exception of its own, not KeyboardInterrupt, so that a late
+    signal cannot stop pytest itself."""
+
+    def handler(signum: int, frame: object) -> None:
+        raise _Interrupted
+
+    previous = signal.signal(signal.SIGINT, handler)
+    timer = threading.Timer(delay, _thread.interrupt_main, (signal.SIGINT,))
+    begun = time.perf_counter()
+    try:
+        timer.start()
+        try:
+            job()
+        except _Interrupted:
+            return time.perf_counter() - begun
+        raise AssertionError(f"the job ended in {time.perf_counter() - begun:.2f} s, before Ctrl-C")
+    finally:
+        timer.cancel()
+        timer.join()
+        signal.signal(signal.SIGINT, previous)
 
 
 def longest_pause(job: Callable[[], object]) -> tuple[float, float]:

@@ -8,7 +8,7 @@ from typing import Any
 import mujoco
 import numpy as np
 import pytest
-from helpers import longest_pause
+from helpers import longest_pause, seconds_to_interrupt
 
 import qpik
 from qpik.solve import random_configuration
@@ -152,6 +152,21 @@ def test_the_batch_releases_the_gil(panda: mujoco.MjModel) -> None:
     in_core = float(found[0].time.sum())
     assert in_core > 0.3, "a batch long enough to tell (no restarts: no callback to Python)"
     assert pause < 0.5 * in_core, f"the longest pause {pause:.3f} s of {in_core:.3f} s in the core"
+
+
+def test_ctrl_c_stops_every_thread_of_a_batch(panda: mujoco.MjModel) -> None:
+    """Ctrl-C 0.2 s into a batch of seconds (8000 unreachable targets, 300 steps each, on two
+    threads) stops it within a few polls."""
+    if not qpik.compiled.AVAILABLE:
+        pytest.skip("the compiled core is unavailable")
+    config, task, _, limits, _ = panda_batch(panda, 1)
+    far = np.repeat(np.eye(4)[None], 8000, axis=0)
+    far[:, :3, 3] = [5.0, 0.0, 0.0]
+    options: dict[str, Any] = {"threads": 2, "max_iters": 300, "restarts": 0}
+    took = seconds_to_interrupt(
+        lambda: qpik.solve_many(config, [task], {task: far}, limits, **options)
+    )
+    assert took < 1.5, f"gave way {took:.2f} s after its start"
 
 
 def test_without_seeds_each_solve_draws_fresh_entropy(panda: mujoco.MjModel) -> None:

@@ -10,7 +10,7 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 import pytest
-from helpers import arm_in_a_box, longest_pause
+from helpers import arm_in_a_box, longest_pause, seconds_to_interrupt
 
 import qpik
 from qpik import compiled
@@ -275,6 +275,23 @@ def test_the_frames_run_without_the_gil() -> None:
     pause, took = longest_pause(lambda: qpik.track(config, tasks, targets, limits, dt=DT))
     assert took > 0.3, "a track long enough to tell"
     assert pause < 0.5 * took, f"the longest pause {pause:.3f} s of a {took:.3f} s track"
+
+
+def test_ctrl_c_stops_a_track_in_the_core() -> None:
+    """Ctrl-C 0.2 s into a track of a million steps (seconds of work) stops it within a few
+    polls, and leaves the configuration free to track again."""
+    if not compiled.AVAILABLE:
+        pytest.skip("the compiled core is unavailable")
+    config, tasks, targets, limits = panda_case()
+    frames = 20_000
+    targets = {tasks[0]: np.resize(targets[tasks[0]], (frames, 4, 4))}
+    took = seconds_to_interrupt(
+        lambda: qpik.track(config, tasks, targets, limits, dt=DT, steps_per_frame=50)
+    )
+    assert took < 1.5, f"gave way {took:.2f} s after its start"
+    assert np.isfinite(config.q).all()
+    short = {task: values[:3] for task, values in targets.items()}
+    assert len(qpik.track(config, tasks, short, limits, dt=DT)) == 3
 
 
 def random_poses(rng: np.random.Generator, count: int, scale: float = 1.0) -> np.ndarray:
