@@ -99,9 +99,9 @@ def solve_many(
         QpikError: a target or start that :func:`qpik.solve` would refuse (NaN, not a pose, a
             zero quaternion), raised as the same class with the index of the bad one.
     """
-    checked = _check(config, tasks, targets, limits, starts, seeds, threads, solve_options)
+    checked = check_batch(config, tasks, targets, limits, starts, seeds, threads, solve_options)
     if checked is None:
-        return _empty(config.model.nq)
+        return empty_solution(config.model.nq)
     batch, setup = checked
     found = compiled_solve_many(
         batch.config, batch.tasks, setup.limits, setup.options, setup.tolerance,
@@ -155,7 +155,7 @@ class Batch:
 _SOLVE = inspect.signature(solve)
 
 
-def _check(
+def check_batch(
     config: Configuration,
     tasks: Sequence[Task],
     targets: Mapping[Task, npt.ArrayLike],
@@ -315,7 +315,7 @@ def _loop(batch: Batch) -> BatchSolution:
     return BatchSolution(q, converged, iterations, errors[:, 0], errors[:, 1], times)
 
 
-def _empty(nq: int) -> BatchSolution:
+def empty_solution(nq: int) -> BatchSolution:
     """The answer to no solves."""
     return BatchSolution(
         np.empty((0, nq)), np.empty(0, dtype=bool), np.empty(0, dtype=int), np.empty(0),

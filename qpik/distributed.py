@@ -18,9 +18,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ._util.validate import count
-from .batch import BatchSolution
-from .batch import _check as check_batch
-from .batch import _empty as empty_solution
+from .batch import BatchSolution, check_batch, empty_solution
 from .batch import solve_many as local_solve_many
 from .configuration import Configuration
 from .exceptions import ChunkFailed, InvalidParameter, MissingDependency
