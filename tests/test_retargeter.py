@@ -235,3 +235,27 @@ def test_a_soft_stance_follows_the_targets_closer_and_still_holds(humanoid, mapp
     assert soft.skating_frames <= 0.02
     with pytest.raises(qpik.InvalidParameter, match="stance_cost"):
         Retargeter(humanoid, mapping, stance_cost=-1.0)
+
+
+def test_a_hand_coming_down_fast_is_caught_by_the_floor(humanoid, tmp_path) -> None:
+    # With the feet's rest-pose offset (a_r - s a_h = -12.7 mm along z) in the mapping, roll's
+    # left hand comes down at some 9 m/s: from 103 mm above the floor, farther than the
+    # FloorLimit's default detection distance of 0.1 m, it went 42 mm below in one step.
+    text = (qpik.retarget.mapping.BUNDLED / "deepmimic_to_humanoid.toml").read_text()
+    for foot in ("left_foot", "right_foot"):
+        text = text.replace(
+            f'{foot} = ["{foot.split("_")[0]}_ankle", 50, 5, [0.0, 0.0, 0.0]',
+            f'{foot} = ["{foot.split("_")[0]}_ankle", 50, 5, [0.0, 0.0, -0.0127]',
+        )
+    path = tmp_path / "offset.toml"
+    path.write_text(text)
+    mapping = load_mapping(path)
+    assert all(
+        entry.position_offset[2] == -0.0127
+        for entry in mapping.tables[-1]
+        if entry.robot_body.endswith("_foot")
+    )
+    robot = Retargeter(humanoid, mapping).run(_clip("humanoid3d_roll").slice(50, 80))
+    assert robot.metrics is not None and robot.metrics.floor_penetration <= 0.01
+    with pytest.raises(qpik.InvalidParameter, match="floor_speed"):
+        Retargeter(humanoid, mapping, floor_speed=0.0)

@@ -36,6 +36,14 @@ FIRST_FRAME_ITERS = 30
 each restart)."""
 
 
+FLOOR_SPEED = 10.0
+"""The fastest [m/s] a robot point is taken to come down towards the floor (:class:`Retargeter`):
+the floor's rows start ``floor_margin + FLOOR_SPEED * step_time`` above it. Over the 20 bundled
+clips the fastest a geom came down in a step that ended within 20 mm of the floor was 5.5 m/s,
+5.8 m/s with the feet's rest-pose offset in the mapping (``roll``'s left hand, 97 mm in a step
+of 1/60 s)."""
+
+
 STANCE_COST = 70.0
 """The stance task's default cost per horizontal axis [1/m] (:class:`Retargeter`)."""
 
@@ -61,7 +69,11 @@ class Retargeter:
       (:func:`qpik.retarget.metrics.joint_speed_limit`): no motor drives the floating base, so
       its speed is what the motion asks (a run, a backflip), not a limit of the robot;
     * ``floor``: :class:`qpik.FloorLimit` at ``z = 0`` (the mapping puts the human's ground
-      there), every geom above it;
+      there), every geom above it. Its rows act on the points within
+      ``floor_margin + floor_speed * step_time`` of it: a point farther away gets no row, and
+      one that comes down faster than ``floor_speed`` would pass the margin in one step
+      unchecked (at the FloorLimit's default of 0.1 m, ``roll``'s left hand, coming down at
+      some 9 m/s from 103 mm, went 42 mm into the floor);
     * ``self_collision``: :class:`qpik.CollisionAvoidanceLimit` between the arms and the torso
       and legs (:func:`qpik.retarget.metrics.self_collision_rules`), ``collision_margin`` apart;
     * ``contacts``: while a human foot (the mapping's feet,
@@ -108,6 +120,7 @@ class Retargeter:
             (``max_velocity:JOINT`` numerics, the free root's left out).
         floor, self_collision, contacts: Whether to add each (above).
         floor_margin: The floor's margin [m] (:class:`qpik.FloorLimit`).
+        floor_speed: The fastest a robot point may come down towards the floor [m/s], > 0.
         smoothness: The low-acceleration cost [1/rad], >= 0.
         posture: The posture cost [1/rad], >= 0.
         restarts: Restarts of the first frame's solve, >= 0.
@@ -133,6 +146,7 @@ class Retargeter:
         max_velocity: float | dict[str, Speed] | None = None,
         floor: bool = True,
         floor_margin: float = 0.003,
+        floor_speed: float = FLOOR_SPEED,
         self_collision: bool = True,
         contacts: bool = True,
         smoothness: float = 1e-2,
@@ -191,7 +205,10 @@ class Retargeter:
         )
         limits: list[Limit] = [JointPositionLimit(model), self.speeds]
         if floor:
-            limits.append(FloorLimit(model, margin=floor_margin))
+            reach = positive(floor_speed, "floor_speed") * self.step_time
+            limits.append(
+                FloorLimit(model, margin=floor_margin, detection_distance=floor_margin + reach)
+            )
         if self_collision:
             limits.append(
                 CollisionAvoidanceLimit(
