@@ -1,6 +1,7 @@
 """Motion retargeting: human motions (DeepMimic clips, BVH, keypoint arrays) onto robots."""
 
 from .deepmimic import deepmimic_clips as deepmimic_clips
+from .ground import contact_ground as contact_ground
 from .mapping import Entry as Entry
 from .mapping import Mapping as Mapping
 from .mapping import bundled_mappings as bundled_mappings
