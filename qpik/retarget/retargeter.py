@@ -86,8 +86,8 @@ class Retargeter:
       heel lifts as the source's does) of cost ``stance_cost`` per axis beside the mapped
       tasks (the feet's own cost 50 in the bundled mapping): a soft hold trades a little
       sliding against the mapped targets (over the 20 bundled clips, a mean keypoint error of
-      40.7 mm at 70 against 41.5 mm strict, 40.4 mm at 50 and 40.0 mm at 30, with up to
-      0.7 %, 2.0 % and 3.9 % of a clip's contact frames skating). ``stance_cost=None`` puts
+      40.4 mm at 70 against 41.2 mm strict, 40.1 mm at 50 and 39.7 mm at 30, with up to
+      0.7 %, 2.0 % and 4.1 % of a clip's contact frames skating). ``stance_cost=None`` puts
       it at a strict priority above every other task instead: the least-squares best the
       limits allow, so a stance the floor or a joint range cannot keep exactly is kept as
       nearly as they let it (where an equality would make the step infeasible), at a second
@@ -99,6 +99,12 @@ class Retargeter:
       :math:`(p, r, y)` and :math:`(p \pm \pi, \pi - r, y \pm \pi)`) and local minima pinned at
       joint limits; without a pull the run keeps whichever it came by, so a run started at
       another frame settles elsewhere. The weak pull makes the solution forget its history.
+      A stronger pull frees more pinned branches but moves every pose off exact targets: with
+      the bundled mapping the mean keypoint error over the 20 clips is 42.1, 40.4, 39.3, 39.1,
+      39.5 and 39.7 mm at 0.1, 0.3, 0.45, 0.6, 0.75 and 1 (at 0.3 ``spin``'s left shoulder
+      stays pinned at its pitch and roll limits for most of the clip, the hand 169 mm from its
+      targets on average against 67 mm at 0.45), while a robot's own trajectory as the source
+      is followed to 0.8, 1.6 and 2.7 mm at 0.3, 0.45 and 0.6 (the issue asks < 1 mm): 0.3.
 
     The first frame is solved globally: the robot's root is placed at its mapped pose (so that
     a clip that starts facing any way, or far from the robot's home, starts right), then
