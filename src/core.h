@@ -56,7 +56,15 @@ struct Frame {
   void pose(const mjData* data, const double** position, const double** rotation) const;
   // Its world Jacobian rows, linear and angular (each 3 x nv).
   void jacobian(const State& state, double* linear, double* angular) const;
+  // The DOFs that move it, its Jacobian's nonzero columns: its body's and its ancestors'.
+  std::vector<int> dofs(const mjModel* model) const;
 };
+
+// The world body's subtree centre-of-mass Jacobian (3 x nv, row-major), mj_jacSubtreeCom's for
+// body 0 in O(nv): DOF j moves the subtree of its body b rigidly, so column j is
+// (m_b / m_0) (cdof_lin + cdof_ang × (c_b − c_r)), m the subtree masses, c the subtree centres of
+// mass, r b's root (where cdof is expressed).
+void com_jacobian(const mjModel* model, const mjData* data, double* jacobian);
 
 // The translation (3) and the rotation's quaternion [w, x, y, z] (4, mju_mat2Quat's, as
 // se3.transform_and_quaternion makes it) of a 4x4 transform (16, row-major).

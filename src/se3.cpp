@@ -1,4 +1,4 @@
-// Frames and the SO(3) maths the kernels share.
+// Frames, the centre of mass's Jacobian and the SO(3) maths the kernels share.
 #include <cmath>
 
 #include "core.h"
@@ -55,6 +55,32 @@ void Frame::jacobian(const State& state, double* linear, double* angular) const 
     mj_jacSite(state.model, state.data, linear, angular, id);
   } else {
     mj_jacGeom(state.model, state.data, linear, angular, id);
+  }
+}
+
+std::vector<int> Frame::dofs(const mjModel* m) const {
+  int body = kind == mjOBJ_BODY ? id : kind == mjOBJ_SITE ? m->site_bodyid[id] : m->geom_bodyid[id];
+  while (body > 0 && m->body_dofnum[body] == 0) body = m->body_parentid[body];
+  std::vector<int> dofs;
+  if (body == 0) return dofs;
+  for (int dof = m->body_dofadr[body] + m->body_dofnum[body] - 1; dof >= 0;
+       dof = m->dof_parentid[dof]) {
+    dofs.push_back(dof);
+  }
+  return dofs;
+}
+
+void com_jacobian(const mjModel* m, const mjData* d, double* jacobian) {
+  const int nv = m->nv;
+  const double total = m->body_subtreemass[0];
+  for (int j = 0; j < nv; ++j) {
+    const int body = m->dof_bodyid[j];
+    const double* motion = d->cdof + 6 * j;  // [angular; linear]
+    double offset[3], turn[3];
+    mju_sub3(offset, d->subtree_com + 3 * body, d->subtree_com + 3 * m->body_rootid[body]);
+    mju_cross(turn, motion, offset);
+    const double share = m->body_subtreemass[body] / total;
+    for (int k = 0; k < 3; ++k) jacobian[k * nv + j] = share * (motion[3 + k] + turn[k]);
   }
 }
 

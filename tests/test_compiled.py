@@ -1004,6 +1004,55 @@ def test_the_humanoid_scenarios_strict_steps_equal_the_reference(undamped: bool)
         assert_same_strict_step(config, scenario.tasks, scenario.limits, damping, scenario.dt)
 
 
+FOREST = """
+<mujoco><worldbody>
+  <body name="pillar" pos="0 0 1"><geom size="0.2" mass="50"/><site name="fixed"/></body>
+  <body name="arm" pos="0.5 0 0"><joint axis="0 0 1"/><geom size="0.05" pos="0.1 0 0"/>
+    <body name="fore" pos="0.3 0 0"><joint axis="0 1 0"/><geom size="0.05"/>
+      <site name="elbow" pos="0.1 0.1 0"/>
+      <body pos="0.3 0 0"><joint type="ball"/><geom size="0.04" mass="2"/>
+        <site name="tip" pos="0.1 0 0"/></body></body></body>
+  <body name="crate" pos="-1 0.5 0.3"><freejoint/><geom type="box" size="0.1 0.2 0.1"/>
+    <body pos="0 0 0.2"><joint type="slide" axis="0 0 1"/><geom size="0.05"/></body></body>
+  <body name="leg" pos="0 -1 0"><joint axis="1 0 0"/><geom size="0.05" pos="0 0 -0.2"/></body>
+</worldbody></mujoco>
+"""
+
+
+def test_frame_and_centre_of_mass_rows_on_a_forest_equal_the_reference() -> None:
+    """The core's pose rows take only the DOFs that move the frame (none for one on a fixed
+    body), and its centre-of-mass rows sum each DOF's subtree: a model of several trees (a
+    fixed massive body, a chain, a free body with a child, a lone hinge) checks both against
+    Python's mj_jacSite and mj_jacSubtreeCom."""
+    model = mujoco.MjModel.from_xml_string(FOREST)
+    rng = np.random.default_rng(41)
+    config = qpik.Configuration(model)
+    for _ in range(6):
+        q = random_configuration(model, rng)
+        q[3:7] = rng.normal(size=4)
+        q[3:7] /= np.linalg.norm(q[3:7])
+        config.update(q)
+        config.integrate(rng.uniform(-0.3, 0.3, model.nv))
+        tasks: list[qpik.Task] = []
+        for frame, kind in [
+            ("tip", "site"),
+            ("elbow", "site"),
+            ("crate", "body"),
+            ("fixed", "site"),
+        ]:
+            task = qpik.PoseTask(frame, kind, rng.uniform(0.5, 2.0), rng.uniform(0.5, 2.0))  # type: ignore[arg-type]
+            task.set_target(near_pose(config, frame, kind, rng))
+            tasks.append(task)
+        com = qpik.ComTask(cost=rng.uniform(0.5, 2.0, 3))
+        com.set_target(config.data.subtree_com[0] + rng.uniform(-0.05, 0.05, 3))
+        posture = qpik.PostureTask(model, cost=1e-2, free_joints=True)
+        posture.set_target(config.q)
+        square = [[-2.0, -2.0], [2.0, -2.0], [2.0, 2.0], [-2.0, 2.0]]
+        balance = qpik.ComPolygonLimit(model, polygon=square, margin=1.9)  # rows near the edge
+        result = assert_same_step(config, [*tasks, com, posture], [balance], conditioned=True)
+        assert result.problem.inequality is not None
+
+
 def test_com_and_relative_targets_between_steps_are_seen() -> None:
     model = qpik.load_robot("humanoid")
     config = qpik.Configuration(model)

@@ -18,7 +18,7 @@ class ComPolygonLimit final : public LimitKernel {
 
   int inequality(const State& state, double* matrix, double* vector, int* labels) override {
     const int nv = state.model->nv;
-    mj_jacSubtreeCom(state.model, state.data, jacobian_.data(), 0);
+    com_jacobian(state.model, state.data, jacobian_.data());
     const double* com = state.data->subtree_com;
     const int edges = inequalities();
     for (int i = 0; i < edges; ++i) {

@@ -22,7 +22,7 @@ class ComTask final : public TaskKernel {
   }
 
   void jacobian(const State& state, const double*, double* jacobian) override {
-    mj_jacSubtreeCom(state.model, state.data, jacobian, 0);
+    com_jacobian(state.model, state.data, jacobian);
   }
 
  private:

@@ -1,4 +1,5 @@
 // PoseTask: e = [p_target − p; log(R_target Rᵀ)], J = [J_p; J_r⁻¹(e_R) J_ω].
+#include <algorithm>
 #include <cmath>
 
 #include "core.h"
@@ -8,10 +9,13 @@ namespace {
 
 class PoseTask final : public TaskKernel {
  public:
-  PoseTask(int kind, int id, std::vector<double> cost, double gain, bool has_orientation)
+  PoseTask(const mjModel* model, int kind, int id, std::vector<double> cost, double gain,
+           bool has_orientation)
       : TaskKernel(std::move(cost), gain, false),
         frame_{kind, id},
-        has_orientation_(has_orientation) {}
+        has_orientation_(has_orientation),
+        dofs_(frame_.dofs(model)),
+        angular_(3 * model->nv) {}
 
   // PoseTask.transform_target_to_world (4x4, row-major)
   void set_target(const double* values, int size) override {
@@ -31,29 +35,53 @@ class PoseTask final : public TaskKernel {
     orientation_error(quaternion_, rotation, error + 3);
   }
 
+  // J's columns off the frame's DOFs are zero: J_r⁻¹ J_ω is taken on its DOFs alone.
   void jacobian(const State& state, const double* error, double* jacobian) override {
     const int nv = state.model->nv;
     if (!has_orientation_) {
       frame_.jacobian(state, jacobian, jacobian + 3 * nv);
       return;
     }
-    angular_.resize(3 * nv);  // sized on the first step only
     frame_.jacobian(state, jacobian, angular_.data());
     double inverse[9];
     right_jacobian_inverse(error + 3, inverse);
-    mju_mulMatMat(jacobian + 3 * nv, inverse, angular_.data(), 3, 3, nv);
+    double* rotation = jacobian + 3 * nv;
+    std::fill(rotation, rotation + 3 * nv, 0.0);
+    const double* w = angular_.data();
+    for (int j : dofs_) {
+      for (int i = 0; i < 3; ++i) {
+        const double* line = inverse + 3 * i;
+        rotation[i * nv + j] = line[0] * w[j] + line[1] * w[nv + j] + line[2] * w[2 * nv + j];
+      }
+    }
+  }
+
+  // TaskKernel::residual on the frame's DOFs alone (A's other columns are zero).
+  void residual(const State& state, double* error, double* scratch, double* jacobian,
+                double* target) override {
+    const int nv = state.model->nv;
+    this->error(state, error);
+    this->jacobian(state, error, scratch);
+    std::fill(jacobian, jacobian + rows() * nv, 0.0);
+    for (int r = 0; r < rows(); ++r) {
+      const int row = kept_[r];
+      const double weight = cost_[row];
+      for (int j : dofs_) jacobian[r * nv + j] = scratch[row * nv + j] * weight;
+      target[r] = gain_ * weight * error[row];
+    }
   }
 
  private:
   Frame frame_;
   bool has_orientation_;
+  std::vector<int> dofs_;  // the frame's DOFs, J's nonzero columns
   double position_[3] = {0, 0, 0};
   double quaternion_[4] = {1, 0, 0, 0};
   std::vector<double> angular_;
 };
 
-std::unique_ptr<TaskKernel> make(const Parameters& p, const mjModel*) {
-  return std::make_unique<PoseTask>(p.integer("kind"), p.integer("id"), p.doubles("cost", 6),
+std::unique_ptr<TaskKernel> make(const Parameters& p, const mjModel* m) {
+  return std::make_unique<PoseTask>(m, p.integer("kind"), p.integer("id"), p.doubles("cost", 6),
                                     p.number("gain"), p.flag("has_orientation"));
 }
 
