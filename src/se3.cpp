@@ -75,12 +75,14 @@ void com_jacobian(const mjModel* m, const mjData* d, double* jacobian) {
   const double total = m->body_subtreemass[0];
   for (int j = 0; j < nv; ++j) {
     const int body = m->dof_bodyid[j];
-    const double* motion = d->cdof + 6 * j;  // [angular; linear]
-    double offset[3], turn[3];
-    mju_sub3(offset, d->subtree_com + 3 * body, d->subtree_com + 3 * m->body_rootid[body]);
-    mju_cross(turn, motion, offset);
+    const double* w = d->cdof + 6 * j;  // [angular; linear]
+    const double* c = d->subtree_com + 3 * body;
+    const double* root = d->subtree_com + 3 * m->body_rootid[body];
+    const double x = c[0] - root[0], y = c[1] - root[1], z = c[2] - root[2];
     const double share = m->body_subtreemass[body] / total;
-    for (int k = 0; k < 3; ++k) jacobian[k * nv + j] = share * (motion[3 + k] + turn[k]);
+    jacobian[j] = share * (w[3] + (w[1] * z - w[2] * y));
+    jacobian[nv + j] = share * (w[4] + (w[2] * x - w[0] * z));
+    jacobian[2 * nv + j] = share * (w[5] + (w[0] * y - w[1] * x));
   }
 }
 

@@ -1,5 +1,4 @@
 // PoseTask: e = [p_target − p; log(R_target Rᵀ)], J = [J_p; J_r⁻¹(e_R) J_ω].
-#include <algorithm>
 #include <cmath>
 
 #include "core.h"
@@ -46,7 +45,7 @@ class PoseTask final : public TaskKernel {
     double inverse[9];
     right_jacobian_inverse(error + 3, inverse);
     double* rotation = jacobian + 3 * nv;
-    std::fill(rotation, rotation + 3 * nv, 0.0);
+    mju_zero(rotation, 3 * nv);
     const double* w = angular_.data();
     for (int j : dofs_) {
       for (int i = 0; i < 3; ++i) {
@@ -62,7 +61,7 @@ class PoseTask final : public TaskKernel {
     const int nv = state.model->nv;
     this->error(state, error);
     this->jacobian(state, error, scratch);
-    std::fill(jacobian, jacobian + rows() * nv, 0.0);
+    mju_zero(jacobian, rows() * nv);
     for (int r = 0; r < rows(); ++r) {
       const int row = kept_[r];
       const double weight = cost_[row];
