@@ -1,4 +1,4 @@
-// Frames and the SO(3) maths the kernels share.
+// Frames, the centre of mass's Jacobian and the SO(3) maths the kernels share.
 #include <cmath>
 
 #include "core.h"
@@ -55,6 +55,34 @@ void Frame::jacobian(const State& state, double* linear, double* angular) const 
     mj_jacSite(state.model, state.data, linear, angular, id);
   } else {
     mj_jacGeom(state.model, state.data, linear, angular, id);
+  }
+}
+
+std::vector<int> Frame::dofs(const mjModel* m) const {
+  int body = kind == mjOBJ_BODY ? id : kind == mjOBJ_SITE ? m->site_bodyid[id] : m->geom_bodyid[id];
+  while (body > 0 && m->body_dofnum[body] == 0) body = m->body_parentid[body];
+  std::vector<int> dofs;
+  if (body == 0) return dofs;
+  for (int dof = m->body_dofadr[body] + m->body_dofnum[body] - 1; dof >= 0;
+       dof = m->dof_parentid[dof]) {
+    dofs.push_back(dof);
+  }
+  return dofs;
+}
+
+void com_jacobian(const mjModel* m, const mjData* d, double* jacobian) {
+  const int nv = m->nv;
+  const double total = m->body_subtreemass[0];
+  for (int j = 0; j < nv; ++j) {
+    const int body = m->dof_bodyid[j];
+    const double* w = d->cdof + 6 * j;  // [angular; linear]
+    const double* c = d->subtree_com + 3 * body;
+    const double* root = d->subtree_com + 3 * m->body_rootid[body];
+    const double x = c[0] - root[0], y = c[1] - root[1], z = c[2] - root[2];
+    const double share = m->body_subtreemass[body] / total;
+    jacobian[j] = share * (w[3] + (w[1] * z - w[2] * y));
+    jacobian[nv + j] = share * (w[4] + (w[2] * x - w[0] * z));
+    jacobian[2 * nv + j] = share * (w[5] + (w[0] * y - w[1] * x));
   }
 }
 
