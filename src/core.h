@@ -36,6 +36,10 @@ constexpr double kRankTolerance = 1e-10;        // qp.hierarchy.RANK_TOLERANCE
 constexpr double kFeasibilityTolerance = 1e-9;  // qp.verification.FEASIBILITY_TOLERANCE
 constexpr double kWellScaled[] = {1e-6, 1e6};    // qp.driver.WELL_SCALED
 constexpr double kColumnScales[] = {1e-8, 1e3};  // qp.conditioning.COLUMN_SCALES
+// The unconstrained optimum's pivots (Plan::unconstrained_optimum): qp.backends.daqp's
+// UNCONSTRAINED_PIVOT (2 DAQP's zero_tol) and UNCONSTRAINED_SPREAD (0.1 / (2 · 100 ε)).
+constexpr double kUnconstrainedPivot = 2e-11;
+constexpr double kUnconstrainedSpread = 0.1 / (2 * 100 * 2.220446049250313e-16);
 constexpr int kStallIters = 20;                 // solve.STALL_ITERS
 constexpr double kStallFactor = 2.0;            // solve.STALL_FACTOR
 
@@ -245,6 +249,10 @@ class Plan {
                     int neq, const double* inequality, const double* in_vector, int nin,
                     int n, double damping, const Tolerances& tolerances, double* x,
                     double* multipliers);
+  // The QP that solve_reduced has put into hessian_, linear_, qp_lower_, qp_upper_ and matrix_
+  // (n variables, rows inequality rows, no equality rows) solved by its unconstrained optimum
+  // into x, where that is DAQP's answer too; false where DAQP must solve it.
+  bool unconstrained_optimum(int n, int rows, double* x);
   // The bounds' multipliers that balance the gradient of the QP with task rows (jacobian,
   // target) at the record's dq and row multipliers: at every DOF, or only at the fixed ones.
   void balance_bounds(double* record, const double* jacobian, const double* target, int rows,
@@ -270,7 +278,7 @@ class Plan {
   // Scratch, sized by finish().
   std::vector<double> scratch_, hessian_, linear_, matrix_, qp_upper_, qp_lower_, lam_,
       free_jacobian_, free_target_, free_lower_, free_upper_, free_rows_, free_vectors_, x_,
-      goal_rows_, gram_, residual_, columns_, row_scales_;
+      factor_, goal_rows_, gram_, residual_, columns_, row_scales_;
   std::vector<int> sense_, free_, labels_;
   // Strict priorities: each task's level, each level's rows of the stacked A and b, and the
   // buffers of one level's QP in z.

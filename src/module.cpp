@@ -539,6 +539,8 @@ NB_MODULE(_core, module) {
   module.attr("MARGIN") = qpik::kMargin;
   module.attr("RANK_TOLERANCE") = qpik::kRankTolerance;
   module.attr("FEASIBILITY_TOLERANCE") = qpik::kFeasibilityTolerance;
+  module.attr("UNCONSTRAINED_PIVOT") = qpik::kUnconstrainedPivot;
+  module.attr("UNCONSTRAINED_SPREAD") = qpik::kUnconstrainedSpread;
   module.attr("STALL_ITERS") = qpik::kStallIters;
   module.attr("STALL_FACTOR") = qpik::kStallFactor;
   module.attr("BOUND_TOLERANCE") = qpik::kBoundTolerance;

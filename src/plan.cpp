@@ -1,5 +1,6 @@
 // Assembly of the step's QP from the kernels, and its solution by DAQP.
 #include <algorithm>
+#include <cfloat>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -52,6 +53,28 @@ double condition(int n, int rows, double* hessian, double* linear, double* matri
     upper[n + r] *= row_scales[r], lower[n + r] *= row_scales[r];
   }
   return objective;
+}
+
+// AᵀA (n x n, row-major) of a (rows x n, row-major), each row's products only over the columns
+// from its first to its last nonzero (a unit row's: one), on the lower triangle, then mirrored.
+// Each entry sums the same products in the same row order as mju_mulMatTMat, so it is the same.
+void normal_matrix(const double* a, int rows, int n, double* out) {
+  std::fill(out, out + n * n, 0.0);
+  for (int r = 0; r < rows; ++r) {
+    const double* line = a + r * n;
+    int first = 0, last = n - 1;
+    while (first < n && line[first] == 0.0) ++first;
+    while (last > first && line[last] == 0.0) --last;
+    for (int i = first; i <= last; ++i) {
+      const double value = line[i];
+      if (value == 0.0) continue;
+      double* row = out + i * n;
+      for (int j = first; j <= i; ++j) row[j] += value * line[j];
+    }
+  }
+  for (int i = 0; i < n; ++i) {
+    for (int j = i + 1; j < n; ++j) out[i * n + j] = out[j * n + i];
+  }
 }
 }  // namespace
 
@@ -174,6 +197,7 @@ void Plan::finish() {
   free_rows_.assign(std::max(1, constraints * nv), 0.0);
   free_vectors_.assign(std::max(1, constraints), 0.0);
   x_.assign(nv, 0.0);
+  factor_.assign(nv * nv, 0.0);
   free_.assign(nv, 0);
   goal_rows_.assign(std::max(1, l.rows * nv), 0.0);
   gram_.assign(std::max(1, std::max(l.rows, nv) * std::max(l.rows, nv)), 0.0);
@@ -384,7 +408,8 @@ void Plan::balance_bounds(double* record, const double* jacobian, const double* 
 }
 
 // H = AᵀA + λ²I, c = −Aᵀb; DAQP with lower ≤ x ≤ upper as simple bounds and the rows
-// [M_eq; M_in] after them, conditioned where methods._verified conditions them; x clipped into
+// [M_eq; M_in] after them, conditioned where methods._verified conditions them, or its
+// unconstrained optimum where that is DAQP's answer (unconstrained_optimum); x clipped into
 // the bounds.
 int Plan::solve_reduced(const double* jacobian, const double* target, int rows,
                         const double* lower, const double* upper, const double* equality,
@@ -393,7 +418,7 @@ int Plan::solve_reduced(const double* jacobian, const double* target, int rows,
                         const Tolerances& tolerances, double* x, double* multipliers) {
   double* hessian = hessian_.data();
   double* linear = linear_.data();
-  mju_mulMatTMat(hessian, jacobian, jacobian, rows, n, n);
+  normal_matrix(jacobian, rows, n, hessian);
   for (int j = 0; j < n; ++j) hessian[j * n + j] += damping * damping;
   mju_mulMatTVec(linear, jacobian, target, rows, n);
   for (int j = 0; j < n; ++j) linear[j] = -linear[j];
@@ -427,24 +452,30 @@ int Plan::solve_reduced(const double* jacobian, const double* target, int rows,
                           qp_lower_.data(), columns_.data(), row_scales_.data());
   }
   // min ½xᵀHx + cᵀx  s.t.  qp_lower ≤ [x; M x] ≤ qp_upper, the first n rows simple bounds
-  DAQPProblem problem{};
-  problem.n = n, problem.m = m, problem.ms = n;
-  problem.H = hessian, problem.f = linear;
-  problem.A = constraints > 0 ? matrix_.data() : nullptr;
-  problem.bupper = qp_upper_.data(), problem.blower = qp_lower_.data();
-  problem.sense = sense_.data();
-  DAQPSettings settings;
-  daqp_default_settings(&settings);
-  settings.primal_tol = tolerances.primal;
-  settings.eta_prox = tolerances.prox_stationarity;
-  DAQPResult result{x, multipliers, 0, 0, 0, 0, 0, 0, 0};
-  {
-    Arena::Scope scope(arena_);
-    daqp_quadprog(&result, &problem, &settings);
+  int exitflag = DAQP_EXIT_OPTIMAL;
+  if (neq == 0 && unconstrained_optimum(n, nin, x)) {
+    std::fill(multipliers, multipliers + m, 0.0);
+  } else {
+    DAQPProblem problem{};
+    problem.n = n, problem.m = m, problem.ms = n;
+    problem.H = hessian, problem.f = linear;
+    problem.A = constraints > 0 ? matrix_.data() : nullptr;
+    problem.bupper = qp_upper_.data(), problem.blower = qp_lower_.data();
+    problem.sense = sense_.data();
+    DAQPSettings settings;
+    daqp_default_settings(&settings);
+    settings.primal_tol = tolerances.primal;
+    settings.eta_prox = tolerances.prox_stationarity;
+    DAQPResult result{x, multipliers, 0, 0, 0, 0, 0, 0, 0};
+    {
+      Arena::Scope scope(arena_);
+      daqp_quadprog(&result, &problem, &settings);
+    }
+    exitflag = result.exitflag;
   }
-  if (result.exitflag < 1) return result.exitflag;
+  if (exitflag < 1) return exitflag;
   for (int j = 0; j < n; ++j) {
-    if (!std::isfinite(x[j])) return kNonFinite - result.exitflag;
+    if (!std::isfinite(x[j])) return kNonFinite - exitflag;
   }
   if (!well_scaled) {
     for (int j = 0; j < n; ++j) x[j] *= columns_[j], multipliers[j] *= objective / columns_[j];
@@ -465,7 +496,46 @@ int Plan::solve_reduced(const double* jacobian, const double* target, int rows,
       return kUnverified;
     }
   }
-  return result.exitflag;
+  return exitflag;
+}
+
+// DAQP's first iterate, x = −H⁻¹c, by MuJoCo's Cholesky factorisation H = LLᵀ where that is
+// DAQP's answer too, as qp.backends.daqp.unconstrained_optimum decides: H not diagonal to
+// DAQP's zero_tol, each pivot p_j = L_jj² at least kUnconstrainedPivot and above it times the
+// largest, n max p ≤ kUnconstrainedSpread min p, and x strictly inside the bounds and rows.
+bool Plan::unconstrained_optimum(int n, int rows, double* x) {
+  static_assert(kUnconstrainedPivot == 2 * DAQP_DEFAULT_ZERO_TOL);
+  static_assert(kUnconstrainedSpread ==
+                DAQP_HESSIAN_COND_EPS / (2 * DAQP_COND_DEFER_MARGIN * DBL_EPSILON));
+  const double* hessian = hessian_.data();
+  bool diagonal = true;
+  for (int i = 0; i < n && diagonal; ++i) {
+    for (int j = i + 1; j < n && diagonal; ++j) {
+      diagonal = !(std::fabs(hessian[i * n + j]) > DAQP_DEFAULT_ZERO_TOL);
+    }
+  }
+  if (diagonal) return false;
+  double* factor = factor_.data();
+  mju_copy(factor, hessian, n * n);
+  if (mju_cholFactor(factor, n, kUnconstrainedPivot) < n) return false;
+  double smallest = kInfinity, largest = 0.0;
+  for (int j = 0; j < n; ++j) {
+    const double pivot = factor[j * n + j] * factor[j * n + j];
+    smallest = std::fmin(smallest, pivot), largest = std::fmax(largest, pivot);
+  }
+  if (!(smallest > kUnconstrainedPivot * largest &&
+        n * largest <= kUnconstrainedSpread * smallest)) {
+    return false;
+  }
+  mju_cholSolve(x, factor, linear_.data(), n);
+  for (int j = 0; j < n; ++j) {
+    x[j] = -x[j];
+    if (!(qp_lower_[j] < x[j] && x[j] < qp_upper_[j])) return false;
+  }
+  for (int r = 0; r < rows; ++r) {
+    if (!(mju_dot(matrix_.data() + r * n, x, n) < qp_upper_[n + r])) return false;
+  }
+  return true;
 }
 
 // σ_min from the eigenvalues of the smaller Gram matrix (AAᵀ or AᵀA), by cyclic Jacobi.
@@ -475,7 +545,7 @@ double smallest_singular_value(const double* matrix, int k, int n, double* gram)
   if (k <= n) {
     mju_mulMatMatT(gram, matrix, matrix, k, n, k);
   } else {
-    mju_mulMatTMat(gram, matrix, matrix, k, n, n);
+    normal_matrix(matrix, k, n, gram);
   }
   for (int sweep = 0; sweep < 100; ++sweep) {
     double off = 0.0, scale = 0.0;

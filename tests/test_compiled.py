@@ -25,6 +25,7 @@ from qpik.experiments.scenario import load_scenario
 from qpik.kernels import KERNELS, RowLabels
 from qpik.qp import driver
 from qpik.qp.backends import backend
+from qpik.qp.backends import daqp as daqp_backend
 from qpik.qp.conditioning import COLUMN_SCALES
 from qpik.qp.damping import resolve_damping
 from qpik.qp.hierarchy import MARGIN, RANK_TOLERANCE
@@ -67,6 +68,8 @@ def test_the_cores_constants_are_the_python_paths() -> None:
         "MARGIN": MARGIN,
         "RANK_TOLERANCE": RANK_TOLERANCE,
         "FEASIBILITY_TOLERANCE": FEASIBILITY_TOLERANCE,
+        "UNCONSTRAINED_PIVOT": daqp_backend.UNCONSTRAINED_PIVOT,
+        "UNCONSTRAINED_SPREAD": daqp_backend.UNCONSTRAINED_SPREAD,
         "STALL_ITERS": STALL_ITERS,
         "STALL_FACTOR": STALL_FACTOR,
         "BOUND_TOLERANCE": BOUND_TOLERANCE,
@@ -416,7 +419,10 @@ def test_a_new_target_between_steps_is_seen(panda: mujoco.MjModel) -> None:
     for _ in range(5):
         task.set_target(near_pose(config, "ee", "site", rng))
         posture.set_target(random_configuration(panda, rng))
-        result = assert_same_step(config, [task, posture], [qpik.JointPositionLimit(panda)])
+        # κ(H) ~ 1.7e4 and steps ~ 0.9: H's rounding alone (numpy's AᵀA or the core's) moves
+        # daqp's answer by up to 1.5e-12 here, so the step agrees to κ(H) ε of it.
+        limits: list[qpik.Limit] = [qpik.JointPositionLimit(panda)]
+        result = assert_same_step(config, [task, posture], limits, conditioned=True)
         config.integrate(result.dq)
 
 

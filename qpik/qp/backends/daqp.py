@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 import daqp
+import mujoco
 import numpy as np
 
 from ...exceptions import NoSolutionFound
@@ -16,8 +17,17 @@ from .base import Backend, Retry
 
 def qp_daqp(problem: Problem | QuadraticProgram, **settings: Any) -> Solution:
     """Solve the QP with one direct call to daqp, bounds passed as daqp's simple bounds;
-    ``settings`` override :data:`BACKEND`'s options."""
+    ``settings`` override :data:`BACKEND`'s options. Where daqp would answer with the
+    unconstrained optimum, that is computed without it (:func:`unconstrained_optimum`)."""
     nv = problem.lower.size
+    options = {**BACKEND.options, **settings}
+    if problem.equality is None and options.get("eps_prox", -1.0) <= 0.0:
+        x = unconstrained_optimum(problem)
+        if x is not None:
+            rows = problem.inequality
+            return Solution(
+                x, "optimal", None, None if rows is None else np.zeros(len(rows.vector))
+            )
     upper, lower, sense = problem.upper, problem.lower, _SENSES.get(nv)
     if sense is None:
         sense = _SENSES[nv] = np.zeros(nv, dtype=np.intc)
@@ -43,7 +53,7 @@ def qp_daqp(problem: Problem | QuadraticProgram, **settings: Any) -> Solution:
         upper,
         lower,
         sense,
-        **{**BACKEND.options, **settings},
+        **options,
     )
     if exitflag < 1 or not np.isfinite(x).all():
         raise NoSolutionFound(problem, "daqp", _DAQP_STATUS.get(exitflag, f"exit flag {exitflag}"))
@@ -56,6 +66,52 @@ def qp_daqp(problem: Problem | QuadraticProgram, **settings: Any) -> Solution:
         None if inequality is None else multipliers[split:],
     )
 
+
+def unconstrained_optimum(problem: Problem | QuadraticProgram) -> np.ndarray | None:
+    r"""daqp's first iterate, the unconstrained optimum :math:`x = -H^{-1} c`, by MuJoCo's
+    Cholesky factorisation :math:`H = L L^\top`, where it is daqp's answer too (the compiled core
+    takes the same decision, ``src/plan.cpp``); None where daqp must solve the QP.
+
+    It is taken only where daqp would take it, with a factor 2 to spare, and the QP has no
+    equality rows (the caller's check): :math:`H` not diagonal to daqp's ``zero_tol`` (daqp's
+    own path for those drops smaller entries), each pivot :math:`p_j = L_{jj}^2` at least
+    :data:`UNCONSTRAINED_PIVOT` and above it times the largest, and
+    :math:`n \max_j p_j \le` :data:`UNCONSTRAINED_SPREAD` :math:`\min_j p_j` (daqp factors
+    :math:`H` as it is, without proximal regularization); :math:`x` strictly inside every bound
+    and inequality row, where daqp accepts it within its primal tolerance."""
+    hessian = problem.hessian
+    n = hessian.shape[0]
+    if not (np.abs(np.triu(hessian, 1)) > UNCONSTRAINED_PIVOT / 2).any():
+        return None
+    factor = np.array(hessian, dtype=float, order="C")
+    if mujoco.mju_cholFactor(factor, UNCONSTRAINED_PIVOT) < n:
+        return None
+    pivots = factor.diagonal() ** 2
+    smallest, largest = pivots.min(), pivots.max()
+    if not (
+        smallest > UNCONSTRAINED_PIVOT * largest and n * largest <= UNCONSTRAINED_SPREAD * smallest
+    ):
+        return None
+    x = np.zeros(n)
+    mujoco.mju_cholSolve(x, factor, np.asarray(problem.linear, dtype=float))
+    np.negative(x, out=x)
+    if not ((problem.lower < x).all() and (x < problem.upper).all()):
+        return None
+    rows = problem.inequality
+    if rows is not None and not (rows.matrix @ x < rows.vector).all():
+        return None
+    return x
+
+
+UNCONSTRAINED_PIVOT = 2e-11
+"""Twice daqp's default ``zero_tol`` (1e-11): the least pivot, absolute and relative to the
+largest, at which :func:`unconstrained_optimum` factors :math:`H` (daqp regularizes at
+``zero_tol``)."""
+UNCONSTRAINED_SPREAD = 0.1 / (2 * 100 * float(np.finfo(float).eps))
+r"""The largest :math:`n \max_j p_j / \min_j p_j` at which :func:`unconstrained_optimum`
+factors :math:`H`: half daqp's bound, :math:`n \varepsilon\, 100 \max_j p_j / \min_j p_j \le 0.1`
+(its DAQP_COND_DEFER_MARGIN and DAQP_HESSIAN_COND_EPS), below which it factors :math:`H` as it
+is."""
 
 _DAQP_EQUAL = 5
 """daqp's ``sense`` flag for an equality row (0 is an inequality)."""
