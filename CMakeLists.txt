@@ -128,7 +128,7 @@ find_package(nanobind CONFIG REQUIRED)
 # static library, so that their registrars are linked and run as it loads.
 file(GLOB QPIK_KERNEL_SOURCES CONFIGURE_DEPENDS
   "${CMAKE_CURRENT_SOURCE_DIR}/src/tasks/*.cpp" "${CMAKE_CURRENT_SOURCE_DIR}/src/limits/*.cpp")
-nanobind_add_module(_core NB_STATIC
+nanobind_add_module(_core NB_STATIC NOMINSIZE
   src/arena.cpp
   src/module.cpp
   src/kernels.cpp
