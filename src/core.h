@@ -249,8 +249,8 @@ class Plan {
                     int neq, const double* inequality, const double* in_vector, int nin,
                     int n, double damping, const Tolerances& tolerances, double* x,
                     double* multipliers);
-  // The QP that solve_reduced has put into hessian_, linear_, qp_lower_, qp_upper_ and matrix_
-  // (n variables, rows inequality rows, no equality rows) solved by its unconstrained optimum
+  // The QP that solve_reduced has put into hessian_ (its lower triangle), linear_, qp_lower_,
+  // qp_upper_ and matrix_ (n variables, rows inequality rows, no equality rows) solved by its unconstrained optimum
   // into x, where that is DAQP's answer too; false where DAQP must solve it.
   bool unconstrained_optimum(int n, int rows, double* x);
   // The bounds' multipliers that balance the gradient of the QP with task rows (jacobian,

@@ -55,25 +55,27 @@ double condition(int n, int rows, double* hessian, double* linear, double* matri
   return objective;
 }
 
-// AᵀA (n x n, row-major) of a (rows x n, row-major), each row's products only over the columns
-// from its first to its last nonzero (a unit row's: one), on the lower triangle, then mirrored.
-// Each entry sums the same products in the same row order as mju_mulMatTMat, so it is the same.
+// The lower triangle of AᵀA (n x n, row-major) of a (rows x n, row-major), each row's products
+// only over the columns from its first to its last nonzero (a unit row's: one): each entry sums
+// the same products in the same row order as mju_mulMatTMat, with the same mju_addToScl, so it
+// is the same.
 void normal_matrix(const double* a, int rows, int n, double* out) {
-  std::fill(out, out + n * n, 0.0);
+  mju_zero(out, n * n);
   for (int r = 0; r < rows; ++r) {
     const double* line = a + r * n;
     int first = 0, last = n - 1;
     while (first < n && line[first] == 0.0) ++first;
     while (last > first && line[last] == 0.0) --last;
     for (int i = first; i <= last; ++i) {
-      const double value = line[i];
-      if (value == 0.0) continue;
-      double* row = out + i * n;
-      for (int j = first; j <= i; ++j) row[j] += value * line[j];
+      if (line[i] != 0.0) mju_addToScl(out + i * n + first, line + first, line[i], i - first + 1);
     }
   }
+}
+
+// The upper triangle of a symmetric matrix (n x n, row-major) from its lower one.
+void mirror(double* matrix, int n) {
   for (int i = 0; i < n; ++i) {
-    for (int j = i + 1; j < n; ++j) out[i * n + j] = out[j * n + i];
+    for (int j = i + 1; j < n; ++j) matrix[i * n + j] = matrix[j * n + i];
   }
 }
 }  // namespace
@@ -448,6 +450,7 @@ int Plan::solve_reduced(const double* jacobian, const double* target, int rows,
   }
   double objective = 1.0;
   if (!well_scaled) {
+    mirror(hessian, n);
     objective = condition(n, constraints, hessian, linear, matrix_.data(), qp_upper_.data(),
                           qp_lower_.data(), columns_.data(), row_scales_.data());
   }
@@ -456,6 +459,7 @@ int Plan::solve_reduced(const double* jacobian, const double* target, int rows,
   if (neq == 0 && unconstrained_optimum(n, nin, x)) {
     std::fill(multipliers, multipliers + m, 0.0);
   } else {
+    if (well_scaled) mirror(hessian, n);  // DAQP reads both triangles
     DAQPProblem problem{};
     problem.n = n, problem.m = m, problem.ms = n;
     problem.H = hessian, problem.f = linear;
@@ -511,7 +515,7 @@ bool Plan::unconstrained_optimum(int n, int rows, double* x) {
   bool diagonal = true;
   for (int i = 0; i < n && diagonal; ++i) {
     for (int j = i + 1; j < n && diagonal; ++j) {
-      diagonal = !(std::fabs(hessian[i * n + j]) > DAQP_DEFAULT_ZERO_TOL);
+      diagonal = !(std::fabs(hessian[j * n + i]) > DAQP_DEFAULT_ZERO_TOL);
     }
   }
   if (diagonal) return false;
@@ -545,7 +549,7 @@ double smallest_singular_value(const double* matrix, int k, int n, double* gram)
   if (k <= n) {
     mju_mulMatMatT(gram, matrix, matrix, k, n, k);
   } else {
-    normal_matrix(matrix, k, n, gram);
+    mju_mulMatTMat(gram, matrix, matrix, k, n, n);
   }
   for (int sweep = 0; sweep < 100; ++sweep) {
     double off = 0.0, scale = 0.0;

@@ -24,9 +24,9 @@ def qp_daqp(problem: Problem | QuadraticProgram, **settings: Any) -> Solution:
     if problem.equality is None and options.get("eps_prox", -1.0) <= 0.0:
         x = unconstrained_optimum(problem)
         if x is not None:
-            rows = problem.inequality
+            held = problem.inequality
             return Solution(
-                x, "optimal", None, None if rows is None else np.zeros(len(rows.vector))
+                x, "optimal", None, None if held is None else np.zeros(len(held.vector))
             )
     upper, lower, sense = problem.upper, problem.lower, _SENSES.get(nv)
     if sense is None:
@@ -81,7 +81,7 @@ def unconstrained_optimum(problem: Problem | QuadraticProgram) -> np.ndarray | N
     and inequality row, where daqp accepts it within its primal tolerance."""
     hessian = problem.hessian
     n = hessian.shape[0]
-    if not (np.abs(np.triu(hessian, 1)) > UNCONSTRAINED_PIVOT / 2).any():
+    if not (np.abs(np.tril(hessian, -1)) > UNCONSTRAINED_PIVOT / 2).any():
         return None
     factor = np.array(hessian, dtype=float, order="C")
     if mujoco.mju_cholFactor(factor, UNCONSTRAINED_PIVOT) < n:
