@@ -228,7 +228,9 @@ def test_a_cone_limit_turns_the_axis_back_and_holds_it_on_the_edge() -> None:
         assert cone.angle(config) <= max(start - 0.05 * k + 1e-4, 0.3 + 1e-9)
         assert [a.label for a in result.active] == ["site ee cone"]
     assert cone.angle(config) == pytest.approx(0.3, abs=1e-9)
-    assert cone.violation(config.q, np.zeros(model.nv), 0.01) == {"cone [rad]": 0.0}
+    violation = cone.violation(config.q, np.zeros(model.nv), 0.01)
+    assert violation.keys() == {"cone [rad]"}
+    assert violation["cone [rad]"] <= 1e-15  # on the edge: its row held to roundoff
 
 
 def test_a_cone_limit_holds_against_a_pull_that_circles_outside_it() -> None:
