@@ -5,8 +5,10 @@
 
 #include "arena.h"
 
+#include <cfloat>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -39,7 +41,7 @@ constexpr double kColumnScales[] = {1e-8, 1e3};  // qp.conditioning.COLUMN_SCALE
 // The unconstrained optimum's pivots (Plan::unconstrained_optimum): qp.backends.daqp's
 // UNCONSTRAINED_PIVOT (2 DAQP's zero_tol) and UNCONSTRAINED_SPREAD (0.1 / (2 · 100 ε)).
 constexpr double kUnconstrainedPivot = 2e-11;
-constexpr double kUnconstrainedSpread = 0.1 / (2 * 100 * 2.220446049250313e-16);
+constexpr double kUnconstrainedSpread = 0.1 / (2 * 100 * DBL_EPSILON);
 constexpr int kStallIters = 20;                 // solve.STALL_ITERS
 constexpr double kStallFactor = 2.0;            // solve.STALL_FACTOR
 
@@ -124,7 +126,7 @@ class TaskKernel {
   // μ = lm_damping ‖b‖² of this task's b (rows values), added to the step's λ².
   double lm_term(const double* target) const;
 
-  // A (rows x nv) and b (rows) from e and J (scratch of size x nv).
+  // A (rows x nv) and b (rows) from e and J (scratch of size x nv), on columns_ where set.
   virtual void residual(const State& state, double* error, double* scratch, double* jacobian,
                 double* target);
   // √(Σ e_r²) over the rows r in [first, last) of nonzero cost: what solve() judges.
@@ -141,6 +143,9 @@ class TaskKernel {
   double lm_damping_ = 0.0;
   bool regularizer_;
   std::vector<int> kept_;  // rows of nonzero cost
+  // J's nonzero columns where the kernel knows them (a frame's DOFs), else all nv: residual
+  // writes A on these alone and zeroes the rest.
+  std::optional<std::vector<int>> columns_;
 };
 
 // A limit: bounds on some DOFs, equality rows M dq = v, inequality rows M dq <= v.

@@ -1,6 +1,5 @@
 // Assembly of the step's QP from the kernels, and its solution by DAQP.
 #include <algorithm>
-#include <cfloat>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -116,10 +115,17 @@ void TaskKernel::residual(const State& state, double* error, double* scratch, do
   const int nv = state.model->nv;
   this->error(state, error);
   this->jacobian(state, error, scratch);
+  if (columns_) mju_zero(jacobian, rows() * nv);
   for (int r = 0; r < rows(); ++r) {
     const int row = kept_[r];
     const double weight = cost_[row];
-    for (int j = 0; j < nv; ++j) jacobian[r * nv + j] = scratch[row * nv + j] * weight;
+    const double* in = scratch + row * nv;
+    double* out = jacobian + r * nv;
+    if (columns_) {
+      for (int j : *columns_) out[j] = in[j] * weight;
+    } else {
+      for (int j = 0; j < nv; ++j) out[j] = in[j] * weight;
+    }
     target[r] = gain_ * weight * error[row];
   }
 }

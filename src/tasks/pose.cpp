@@ -13,8 +13,9 @@ class PoseTask final : public TaskKernel {
       : TaskKernel(std::move(cost), gain, false),
         frame_{kind, id},
         has_orientation_(has_orientation),
-        dofs_(frame_.dofs(model)),
-        angular_(3 * model->nv) {}
+        angular_(3 * model->nv) {
+    columns_ = frame_.dofs(model);
+  }
 
   // PoseTask.transform_target_to_world (4x4, row-major)
   void set_target(const double* values, int size) override {
@@ -47,7 +48,7 @@ class PoseTask final : public TaskKernel {
     double* rotation = jacobian + 3 * nv;
     mju_zero(rotation, 3 * nv);
     const double* w = angular_.data();
-    for (int j : dofs_) {
+    for (int j : *columns_) {
       for (int i = 0; i < 3; ++i) {
         const double* line = inverse + 3 * i;
         rotation[i * nv + j] = line[0] * w[j] + line[1] * w[nv + j] + line[2] * w[2 * nv + j];
@@ -55,25 +56,9 @@ class PoseTask final : public TaskKernel {
     }
   }
 
-  // TaskKernel::residual on the frame's DOFs alone (A's other columns are zero).
-  void residual(const State& state, double* error, double* scratch, double* jacobian,
-                double* target) override {
-    const int nv = state.model->nv;
-    this->error(state, error);
-    this->jacobian(state, error, scratch);
-    mju_zero(jacobian, rows() * nv);
-    for (int r = 0; r < rows(); ++r) {
-      const int row = kept_[r];
-      const double weight = cost_[row];
-      for (int j : dofs_) jacobian[r * nv + j] = scratch[row * nv + j] * weight;
-      target[r] = gain_ * weight * error[row];
-    }
-  }
-
  private:
   Frame frame_;
   bool has_orientation_;
-  std::vector<int> dofs_;  // the frame's DOFs, J's nonzero columns
   double position_[3] = {0, 0, 0};
   double quaternion_[4] = {1, 0, 0, 0};
   std::vector<double> angular_;
