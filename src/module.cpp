@@ -42,14 +42,16 @@ std::vector<double> doubles(const Doubles& array) {
 
 std::vector<int> ints(const Ints& array) { return {array.data(), array.data() + array.shape(0)}; }
 
-// A fresh numpy array of shape (rows, columns), or (rows,) when columns < 0, owning its copy.
-Array fresh(const double* values, std::size_t rows, long columns = -1) {
-  const std::size_t count = rows * (columns < 0 ? 1 : static_cast<std::size_t>(columns));
-  double* data = new double[count ? count : 1];
-  std::copy(values, values + count, data);
-  nb::capsule owner(data, [](void* p) noexcept { delete[] static_cast<double*>(p); });
-  if (columns < 0) return Array(data, {rows}, owner);
-  return Array(data, {rows, static_cast<std::size_t>(columns)}, owner);
+// A numpy array of shape (rows, columns), or (rows,) when columns < 0, of the first values,
+// which it takes over without a copy (its capsule owns the vector): a result handed to Python
+// with the GIL held costs no pass over its data.
+Array fresh(std::vector<double>&& values, std::size_t rows, long columns = -1) {
+  auto* owned = new std::vector<double>(std::move(values));
+  if (owned->empty()) owned->push_back(0.0);  // a valid data pointer for an empty array
+  nb::capsule owner(owned,
+                    [](void* p) noexcept { delete static_cast<std::vector<double>*>(p); });
+  if (columns < 0) return Array(owned->data(), {rows}, owner);
+  return Array(owned->data(), {rows, static_cast<std::size_t>(columns)}, owner);
 }
 
 // Uniforms in [0, 1) from np.random.default_rng(seed), drawn without the GIL: its bit
@@ -367,20 +369,20 @@ class PyPlan {
                                 adaptive ? adaptive->data() : nullptr, max_iters, deadline,
                                 uniforms, solved));
     }
-    const qpik::Solution& s = *found;
+    qpik::Solution& s = *found;
     const mjModel* m = plan_.model();
-    const qpik::Attempt& best = s.best;
+    qpik::Attempt& best = s.best;
     const std::size_t steps = best.steps();
     nb::dict result;
     result["score"] = best.score;
     result["attempts"] = s.attempts;
     result["failed_attempts"] = s.failed_attempts;
     result["total_iterations"] = s.total_iterations;
-    result["error_history"] = fresh(best.history.data(), steps + 1, 2);
-    result["trajectory"] = fresh(best.trajectory.data(), steps + 1, m->nq);
-    result["displacements"] = fresh(best.displacements.data(), steps, m->nv);
-    result["step_times"] = fresh(best.times.data(), steps);
-    result["records"] = fresh(best.records.data(), steps, size);
+    result["error_history"] = fresh(std::move(best.history), steps + 1, 2);
+    result["trajectory"] = fresh(std::move(best.trajectory), steps + 1, m->nq);
+    result["displacements"] = fresh(std::move(best.displacements), steps, m->nv);
+    result["step_times"] = fresh(std::move(best.times), steps);
+    result["records"] = fresh(std::move(best.records), steps, size);
     return result;
   }
 
@@ -421,9 +423,9 @@ class PyPlan {
     std::copy(out.bound.begin(), out.bound.end(), bound);
     nb::capsule owner(bound, [](void* p) noexcept { delete[] static_cast<bool*>(p); });
     nb::dict result;
-    result["q"] = fresh(out.q.data(), frames, m->nq);
-    result["dq"] = fresh(out.dq.data(), frames, m->nv);
-    result["errors"] = fresh(out.errors.data(), frames, plan_.task_count());
+    result["q"] = fresh(std::move(out.q), frames, m->nq);
+    result["dq"] = fresh(std::move(out.dq), frames, m->nv);
+    result["errors"] = fresh(std::move(out.errors), frames, plan_.task_count());
     result["bound"] = nb::ndarray<nb::numpy, bool>(
         bound, {static_cast<std::size_t>(frames), static_cast<std::size_t>(limits)}, owner);
     return result;
@@ -519,11 +521,11 @@ nb::dict solve_many(std::vector<PyPlan*> plans, std::vector<nb::callable> retrie
     if (failure) std::rethrow_exception(failure);
   }
   nb::dict result;
-  result["q"] = fresh(q.data(), count, nq);
-  result["errors"] = fresh(errors.data(), count, 2);
-  result["time"] = fresh(times.data(), count);
-  result["iterations"] = fresh(iterations.data(), count);
-  result["converged"] = fresh(converged.data(), count);
+  result["q"] = fresh(std::move(q), count, nq);
+  result["errors"] = fresh(std::move(errors), count, 2);
+  result["time"] = fresh(std::move(times), count);
+  result["iterations"] = fresh(std::move(iterations), count);
+  result["converged"] = fresh(std::move(converged), count);
   return result;
 }
 
@@ -672,8 +674,7 @@ NB_MODULE(_core, module) {
       "uniforms",
       [](nb::handle seed, std::size_t count) {
         Uniforms uniforms(seed);
-        const std::vector<double> drawn = uniforms(count);
-        return fresh(drawn.data(), count);
+        return fresh(uniforms(count), count);
       },
       nb::arg("seed").none(), nb::arg("count"),
       "The first count uniforms a solve's restarts draw for seed (an int, None or a "
