@@ -26,7 +26,12 @@ pytestmark = [
 
 THREADS = 4
 DT = 0.01
-STEPS = 6000  # of a long solve, about 0.1 s
+STEPS = 6000  # of a long solve, about 0.04 s
+SCALING_STEPS = 1500
+"""Steps of each of the two solves whose threads must scale: a solve keeps every step's record
+(about 1.2 kB a Panda step), so at 6000 steps and more two solves at once are bound by memory
+traffic on a 2-core machine (their ratio 0.6-1.0 where hashing gives 0.55), at 1500 they run
+from the caches (0.57-0.61 against 0.56-0.61, ten runs in a row)."""
 
 
 @pytest.fixture
@@ -174,19 +179,30 @@ def test_two_threads_solve_two_problems_in_less_time_than_one_after_the_other(
     panda: mujoco.MjModel,
 ) -> None:
     # With the GIL held, 2 threads take as long as one after the other (a ratio >= 1); released,
-    # the ratio comes near that of work without the GIL (hashing 32 MiB), about 0.5 on 2 free
-    # cores; the test runs only where that calibration shows a second core free, and asks the
-    # solves to scale within 0.2 of it.
-    solves = [long_solve(panda), long_solve(panda)]  # each its own configuration
+    # the ratio comes near that of work without the GIL (hashing 8 MiB, as long as a solve),
+    # about 0.5 on 2 free cores; the test runs only where that calibration shows a second core
+    # free, and asks the solves to scale within 0.2 of it. A shared machine has spells of some
+    # seconds in which the solves scale worse than the hashing (0.8-0.9 against 0.58, in about
+    # one run in three): measured up to 5 times, one must scale; held, none would.
+    solves = [long_solve(panda, SCALING_STEPS), long_solve(panda, SCALING_STEPS)]  # own configs
     for solve in solves:
         solve()  # the plans built
-    data = bytes(32 << 20)
-    calibration, ratio = ratios_of_two_threads([lambda: hashlib.sha256(data).digest()] * 2, solves)
-    if calibration > 0.75:
-        pytest.skip(f"no second core free now: work without the GIL scales to {calibration:.2f}")
-    # held, the ratio would be 1 or more whatever the calibration
-    bound = min(calibration + 0.2, 0.95)
-    assert ratio < bound, f"2 threads took {ratio:.2f} of one after the other ({calibration:.2f})"
+    data = bytes(8 << 20)
+    measured = []
+    for _ in range(5):
+        calibration, ratio = ratios_of_two_threads(
+            [lambda: hashlib.sha256(data).digest()] * 2, solves
+        )
+        if calibration > 0.75:
+            continue  # no second core free now
+        measured.append((ratio, calibration))
+        # held, the ratio would be 1 or more whatever the calibration
+        if ratio < min(calibration + 0.2, 0.95):
+            return
+    if not measured:
+        pytest.skip("no second core free now: work without the GIL scaled to above 0.75")
+    shown = ", ".join(f"{ratio:.2f} ({calibration:.2f})" for ratio, calibration in measured)
+    pytest.fail(f"2 threads took of one after the other (calibration): {shown}")
 
 
 def test_one_configuration_stepped_from_two_threads_at_once_raises(
