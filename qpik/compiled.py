@@ -30,6 +30,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from . import kernels
 from ._native import AVAILABLE as AVAILABLE
 from ._native import REASON as REASON
 from ._native import core as _core
@@ -45,7 +46,6 @@ from .qp.damping import AdaptiveDamping, resolve_damping
 from .qp.methods import METHODS
 from .qp.problem import Problem, priority_levels
 from .qp.types import Solution, StepOptions, StepRecord
-from .tasks import task as task_module
 from .tasks.task import Task
 
 _warned = False
@@ -155,9 +155,9 @@ class _Plan:
         # The core holds pointers to these three: the previous displacement is written in place.
         self.model, self.data, self.previous = model, config.data, config._previous
         core = self.core = _core.Plan(model._address, config.data._address, config._previous)
-        # Read before the kernels are made, the counter first, as sync() reads them: a setter in
+        # Read before the kernels are made, the counter first, as sync() reads them: a change in
         # another thread meanwhile is then seen by the next sync().
-        self.tunings = task_module.tunings
+        self.changes = kernels.changes
         self.tuning = [task.kernel_tuning() for task in tasks]  # as the kernels hold them
         for task in tasks:
             core.add_task(KERNELS[type(task)].name, task.kernel_parameters(model))
@@ -220,14 +220,14 @@ class _Plan:
         False if the plan no longer fits (a setting or a priority changed, or the rows of
         nonzero cost) or a target is missing (the Python path then raises its error).
 
-        The tasks are looked at only when a setter ran since (:data:`qpik.tasks.task.tunings`),
-        and each tuned task is told to its kernel alone: a loop that sets a cost every step
-        pays for one task's copy."""
-        for item, settings in self.settings:
-            if item.kernel_settings() != settings:
-                return False
-        tunings = task_module.tunings  # read first: a setter writes it after its tuning
-        if tunings != self.tunings:
+        The tasks' tunings and the items' settings are looked at only when one may have changed
+        since (:data:`qpik.kernels.changes`), and each tuned task is told to its kernel alone: a
+        loop that sets a cost every step pays for one task's copy."""
+        changes = kernels.changes  # read first: a change writes it after itself
+        if changes != self.changes:
+            for item, settings in self.settings:
+                if item.kernel_settings() != settings:
+                    return False
             tuning, core = self.tuning, self.core
             for index, task in enumerate(self.tasks):
                 tuned = task._tuning  # kernel_tuning() without a call
@@ -236,7 +236,7 @@ class _Plan:
                     if priority != tuning[index][3] or not core.tune(index, cost, gain, lm_damping):
                         return False
                     tuning[index] = tuned
-            self.tunings = tunings
+            self.changes = changes
         seen, core = self.seen, self.core
         for index, task in self.targets:
             target = task.kernel_target()

@@ -10,7 +10,9 @@ is its registry entry, and the class's own methods say how its parameters reach 
   None while it has none (the Python path then raises), :data:`NO_TARGET` for a task that
   takes none;
 * ``kernel_settings()``: the settings that may be replaced between steps (frame names, wheel
-  and collision distances); when they change, the plan is rebuilt;
+  and collision distances); when they change, the plan is rebuilt. Each is a :class:`Setting`
+  or changes only where its class calls :func:`changed`, so that a plan compares them only
+  after a change (:data:`changes`);
 * a limit's ``kernel_labels()``: the binding report's labels of its rows (:class:`RowLabels`).
 
 The compiled path (:mod:`qpik.compiled`) takes a step when every task and limit is exactly a
@@ -20,8 +22,9 @@ that every task and limit module can import it.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable, Mapping, Sequence
-from typing import Any, Literal, NamedTuple, TypeVar
+from typing import TYPE_CHECKING, Any, Generic, Literal, NamedTuple, TypeVar, overload
 
 import numpy as np
 
@@ -71,6 +74,46 @@ class RowLabels(NamedTuple):
 
     equalities: tuple[str, ...] = ()
     inequalities: tuple[str, ...] = ()
+
+
+_CHANGES = itertools.count(1)
+changes = 0
+"""Changes whenever a task's cost, gain, priority or ``lm_damping`` is set (after its new
+``kernel_tuning()``) or a task's or limit's ``kernel_settings()`` may have changed: a compiled
+plan looks at its tasks' tunings and its items' settings only when this differs from what it
+saw. Each change writes a number never written before (so a change in another thread is never
+lost: any write makes it differ); a module's number, since setting a class's attribute would
+cost every class its attribute caches."""
+
+
+def changed() -> None:
+    """Count a change in :data:`changes`."""
+    global changes
+    changes = next(_CHANGES)
+
+
+Value = TypeVar("Value")
+
+
+class Setting(Generic[Value]):
+    """A class attribute that makes an instance attribute of the same name a kernel setting:
+    assigning it counts in :data:`changes`; reading it is a plain attribute's read (the
+    descriptor has no ``__get__``, so the instance's own value is found first)."""
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self._name = name
+
+    def __set__(self, instance: object, value: Value) -> None:
+        instance.__dict__[self._name] = value
+        changed()
+
+    if TYPE_CHECKING:
+
+        @overload
+        def __get__(self, instance: None, owner: type) -> Setting[Value]: ...
+        @overload
+        def __get__(self, instance: object, owner: type) -> Value: ...
+        def __get__(self, instance: object, owner: type) -> Value | Setting[Value]: ...
 
 
 NO_TARGET = read_only(np.zeros(0))

@@ -65,8 +65,8 @@ class Stepper:
         "_adaptive",
         "_compiled",
         "_damping",
+        "_dq",
         "_dt",
-        "_nv",
         "_options",
         "_plan",
         "_record",
@@ -96,7 +96,6 @@ class Stepper:
         self.config = config
         self.tasks: tuple[Task, ...] = tuple(tasks)
         self.limits: tuple[Limit, ...] = tuple(limits)
-        self._nv = config.model.nv
         damped = core_damping(self._options.damping)
         self._damping, self._adaptive = (0.0, None) if damped is None else damped
         self._compiled = (
@@ -105,7 +104,7 @@ class Stepper:
             and eligible(self.tasks, self.limits, "qp", solver)
         )
         self._plan: _Plan | None = None
-        self._record = np.empty(0)
+        self._record = self._dq = np.empty(0)  # the plan's record, and dq in it (a view)
         self._stepped: _Plan | None = None  # the plan of the step in _record, if compiled
         self._result: StepResult | None = None
 
@@ -119,6 +118,7 @@ class Stepper:
             return False
         if plan is not self._plan:
             self._plan, self._record = plan, np.empty(plan.layout.size)
+            self._dq = self._record[: self.config.model.nv]
         return True
 
     def step(self, integrate: bool = True) -> np.ndarray:
@@ -139,7 +139,7 @@ class Stepper:
                 self._dt, self._damping, self._adaptive, record, integrate
             ):
                 self._stepped, self._result = plan, None
-                return record[: self._nv].copy()
+                return self._dq.copy()
         self._stepped = None
         self._result = result = step_with(self.config, self.tasks, self.limits, self._options)
         if integrate:

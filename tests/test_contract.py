@@ -24,10 +24,10 @@ from helpers import finite_difference
 from test_compiled import assert_same_step
 
 import qpik
-from qpik import compiled
+from qpik import compiled, kernels
 from qpik._util.schema import construct
 from qpik.experiments.scenario import load_scenario
-from qpik.kernels import KERNELS
+from qpik.kernels import KERNELS, Setting
 from qpik.solve import random_configuration
 
 pytestmark = pytest.mark.filterwarnings("ignore::qpik.OutsideJointRange")  # random steps
@@ -167,6 +167,26 @@ COPIES: dict[str, Callable[[Any], Any]] = {
     "deepcopy": copy.deepcopy,
     "pickle": lambda item: pickle.loads(pickle.dumps(item)),
 }
+
+
+@pytest.mark.parametrize("cls", CLASSES, ids=ids)
+def test_a_changed_setting_is_seen(cls: type) -> None:
+    """Each kernel setting is a Setting (assigning it moves qpik.kernels.changes) or a read-only
+    property (what changes it calls changed()): a plan compares settings only after a change."""
+    model = example_model(cls)
+    item = example(cls, model, qpik.Configuration(model))
+    watched = []
+    for klass in cls.__mro__:
+        for name, attribute in vars(klass).items():
+            if isinstance(attribute, Setting):
+                before = kernels.changes
+                setattr(item, name, getattr(item, name))
+                assert kernels.changes != before, name
+                watched.append(getattr(item, name))
+            elif isinstance(attribute, property) and attribute.fset is None:
+                watched.append(getattr(item, name))
+    for value in item.kernel_settings():
+        assert any(value is other for other in watched), value
 
 
 @pytest.mark.parametrize("how", list(COPIES))

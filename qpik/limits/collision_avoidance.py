@@ -13,7 +13,7 @@ from .._util.validate import gain as validate_gain
 from .._util.validate import positive, scalar
 from ..configuration import Configuration, quiet_configuration
 from ..exceptions import InvalidFrame, InvalidParameter
-from ..kernels import Example, KernelValue, RowLabels, compiled_kernel
+from ..kernels import Example, KernelValue, RowLabels, Setting, compiled_kernel
 from .limit import Inequality, Limit, integrated
 
 GeomGroup = Sequence[str | Mapping[str, int]] | Mapping[str, int]
@@ -135,6 +135,10 @@ class CollisionAvoidanceLimit(Limit):
         "max_step": float,
         "filter_contacts": bool,
     }
+
+    minimum_distance = Setting[float]()
+    detection_distance = Setting[float]()
+    max_step = Setting[float]()
 
     def __init__(
         self,

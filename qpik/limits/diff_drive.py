@@ -13,7 +13,7 @@ from .._util.readonly import read_only
 from .._util.validate import finite_array, positive
 from ..configuration import Configuration
 from ..exceptions import MissingLimits
-from ..kernels import Example, KernelValue, RowLabels, compiled_kernel
+from ..kernels import Example, KernelValue, RowLabels, Setting, compiled_kernel
 from ..mobile.planar_base import planar_base_joints
 from .limit import Equality, Inequality, Limit
 
@@ -115,6 +115,10 @@ class DiffDriveBase(Limit):
         "track_width": float,
         "max_wheel_speed": float,
     }
+
+    wheel_radius = Setting[float | None]()
+    track_width = Setting[float | None]()
+    max_wheel_speed = Setting[float | None]()
 
     def __init__(
         self,

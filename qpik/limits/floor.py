@@ -12,7 +12,7 @@ from .._util.validate import gain as validate_gain
 from .._util.validate import positive, scalar
 from ..configuration import Configuration, quiet_configuration
 from ..exceptions import InvalidParameter
-from ..kernels import Example, KernelValue, RowLabels, compiled_kernel
+from ..kernels import Example, KernelValue, RowLabels, Setting, compiled_kernel
 from .collision_avoidance import GeomGroup, _geom_name, _group_geoms, _plane_points
 from .limit import Inequality, Limit, integrated
 
@@ -84,6 +84,11 @@ class FloorLimit(Limit):
         "gain": float,
         "max_step": float,
     }
+
+    height = Setting[float]()
+    margin = Setting[float]()
+    detection_distance = Setting[float]()
+    max_step = Setting[float]()
 
     def __init__(
         self,

@@ -15,7 +15,7 @@ from .._util.readonly import read_only
 from .._util.validate import check_frame, unit_vector
 from ..configuration import OBJECT_TYPES, Configuration, Frame, FrameKind, frame_id
 from ..exceptions import InvalidTarget
-from ..kernels import Example, KernelValue, compiled_kernel
+from ..kernels import Example, KernelValue, Setting, compiled_kernel
 from .task import Task
 
 
@@ -43,6 +43,9 @@ class AxisTask(Task):
 
     _scalar_cost = "one weight of a world vector"
 
+    frame = Setting[str]()
+    kind = Setting[FrameKind]()
+
     def __init__(
         self,
         frame: str,
@@ -55,7 +58,7 @@ class AxisTask(Task):
     ) -> None:
         check_frame(frame, kind)
         self.frame = frame
-        self.kind: FrameKind = kind
+        self.kind = kind
         self._axis = read_only(unit_vector(axis, "axis"))
         super().__init__(cost, gain, 3, priority=priority)
         self._target: np.ndarray | None = None

@@ -13,7 +13,7 @@ from .._util.validate import finite_array, positive, scalar
 from .._util.validate import gain as validate_gain
 from ..configuration import Configuration
 from ..exceptions import InvalidParameter, InvalidTarget
-from ..kernels import Example, KernelValue, compiled_kernel
+from ..kernels import Example, KernelValue, changed, compiled_kernel
 from ..mobile.planar_base import planar_base_joints
 from ..mobile.polar import PolarCoordinates, polar_coordinates
 from .task import Task
@@ -227,7 +227,9 @@ class BaseHeadingTask(Task):
     def set_goal(self, x: float, y: float, theta: float) -> None:
         """Set the goal position ``x, y`` [m] and heading ``theta`` [rad] of the base."""
         self._goal_vector = read_only(finite_array([x, y, theta], "goal", (3,)))
-        self._heading_only = False
+        if self._heading_only:  # a kernel setting
+            self._heading_only = False
+            changed()
 
     def set_heading(self, theta: float) -> None:
         r"""Set a plain heading ``theta`` [rad]: turn the base to it wherever it stands.
@@ -236,7 +238,9 @@ class BaseHeadingTask(Task):
         error :math:`\eta` alone, asked for with the gain :math:`p_2 + p_3`.
         """
         self._goal_vector = read_only(finite_array([0.0, 0.0, theta], "heading", (3,)))
-        self._heading_only = True
+        if not self._heading_only:  # a kernel setting
+            self._heading_only = True
+            changed()
 
     def kernel_parameters(self, model: mujoco.MjModel) -> dict[str, KernelValue]:
         return {

@@ -13,7 +13,7 @@ from .. import se3
 from .._util.validate import check_frame, cost_values, finite_array
 from ..configuration import OBJECT_TYPES, Configuration, Frame, FrameKind, frame_id
 from ..exceptions import InvalidParameter, InvalidTarget
-from ..kernels import Example, KernelValue, compiled_kernel
+from ..kernels import Example, KernelValue, Setting, compiled_kernel
 from .task import Residual, Task, weighed_norm
 
 
@@ -147,6 +147,9 @@ class PoseTask(PoseErrorTask):
         task.set_target(scenario_target(options, config.frame_pose(task.frame, task.kind)))
         return task
 
+    frame = Setting[str]()
+    kind = Setting[FrameKind]()
+
     def __init__(
         self,
         frame: str,
@@ -159,7 +162,7 @@ class PoseTask(PoseErrorTask):
     ) -> None:
         check_frame(frame, kind)
         self.frame = frame
-        self.kind: FrameKind = kind
+        self.kind = kind
         super().__init__(position_cost, orientation_cost, gain, priority, lm_damping)
         self._transform_target_to_world: np.ndarray | None = None
         self._target_quaternion: tuple[np.ndarray | None, np.ndarray] = (None, np.empty(4))

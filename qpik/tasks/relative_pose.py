@@ -13,7 +13,7 @@ from .. import se3
 from .._util.readonly import read_only
 from ..configuration import OBJECT_TYPES, Configuration, Frame, FrameKind, frame_id
 from ..exceptions import InvalidParameter, InvalidTarget
-from ..kernels import Example, KernelValue, compiled_kernel
+from ..kernels import Example, KernelValue, Setting, compiled_kernel
 from .pose import TARGET_KEYS, PoseErrorTask, PoseTask, scenario_target
 from .task import Residual
 
@@ -90,6 +90,11 @@ class RelativePoseTask(PoseErrorTask):
         task = cls(**arguments)
         task.set_target(scenario_target(options, task.relative_pose(config)))
         return task
+
+    frame = Setting[str]()
+    kind = Setting[FrameKind]()
+    root = Setting[str]()
+    root_kind = Setting[FrameKind]()
 
     def __init__(
         self,

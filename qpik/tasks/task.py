@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import abc
 import copy
-import itertools
 import math
 from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar, NamedTuple, cast
@@ -20,15 +19,7 @@ from .._util.validate import gain as validate_gain
 from .._util.validate import priority as validate_priority
 from ..configuration import Configuration
 from ..exceptions import InvalidParameter, InvalidShape, InvalidTarget, NonFiniteValue
-from ..kernels import NO_TARGET, KernelValue
-
-_TUNING = itertools.count(1)
-tunings = 0
-"""Changes whenever a task's cost, gain, priority or ``lm_damping`` is set, after its new
-:meth:`~Task.kernel_tuning`: a compiled plan looks for a changed task only when this differs
-from what it saw. Each setter writes a number never written before (so a setter in another
-thread is never lost: any write makes it differ); a module's number, since setting a class's
-attribute would cost every task class its attribute caches."""
+from ..kernels import NO_TARGET, KernelValue, changed
 
 
 class Residual(NamedTuple):
@@ -139,8 +130,7 @@ class Task(ReadOnlyState, ScenarioSchema, abc.ABC):
                 self._rows_changed()
         self._weighing = False
         self._tuning = (values, self._gain, self._lm_damping, self._priority)  # _retune(), inline
-        global tunings
-        tunings = next(_TUNING)
+        changed()
 
     def _fresh_weights(self) -> None:
         """Derive the weights if the cost or the gain changed since they were."""
@@ -160,10 +150,9 @@ class Task(ReadOnlyState, ScenarioSchema, abc.ABC):
         self._weighing = True
 
     def _retune(self) -> None:
-        """A new :meth:`kernel_tuning` tuple, counted in :data:`tunings`."""
+        """A new :meth:`kernel_tuning` tuple, counted in :data:`qpik.kernels.changes`."""
         self._tuning = (self._cost_values, self._gain, self._lm_damping, self._priority)
-        global tunings
-        tunings = next(_TUNING)
+        changed()
 
     def _rows_changed(self) -> None:
         """Refresh what a subclass derives from the rows of nonzero cost (:attr:`_rows`)."""
@@ -224,7 +213,7 @@ class Task(ReadOnlyState, ScenarioSchema, abc.ABC):
     def kernel_tuning(self) -> tuple[list[float], float, float, int]:
         """``(cost, gain, lm_damping, priority)`` as stored, the cost a list of floats: a new
         tuple whenever a setter runs, so a compiled plan sees a change by the tuple's identity
-        (and looks only when :data:`tunings` moved)."""
+        (and looks only when :data:`qpik.kernels.changes` moved)."""
         return self._tuning
 
     def at_priority(self, priority: int) -> Task:
