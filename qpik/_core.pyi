@@ -175,7 +175,7 @@ class Plan:
         Allocations DAQP took from the heap because the arena was too small (then grown).
         """
 
-    def step_integrate(self, dt: float, damping: float, adaptive: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)] | None, record: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu')], integrate: bool) -> bool:
+    def step_integrate(self, dt: float, damping: float, adaptive: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)] | None, record: object, integrate: bool) -> bool:
         """
         One step into record (layout.size values) and, where DAQP solved it and integrate is set, q <- q + dq as Configuration.integrate; False (nothing integrated) where DAQP did not solve it or its dq is not finite.
         """

@@ -327,20 +327,29 @@ class PyPlan {
   // One step into record (layout().size doubles, the caller's), the GIL released; where DAQP
   // solved it and integrate is set, q ← q ⊕ dq as Configuration.integrate. False where DAQP
   // did not solve it, or its dq is non-finite or beyond 1e100 (then nothing is integrated).
+  // record: a Stepper's own array, passed again each step; the last one is held (so its buffer
+  // stays valid) and found again by identity, since importing an array is as dear as a small
+  // step's Python.
   bool step_integrate(double dt, double damping, std::optional<Doubles> adaptive,
-                      Writable record, bool integrate) {
+                      nb::handle record, bool integrate) {
     const qpik::Layout& layout = plan_.layout();
-    if (static_cast<int>(record.shape(0)) != layout.size) {
-      throw std::invalid_argument("record must hold " + std::to_string(layout.size) +
-                                  " values, got " + std::to_string(record.shape(0)));
+    if (!record_.is(record)) {
+      const Writable array = nb::cast<Writable>(record);
+      if (static_cast<int>(array.shape(0)) != layout.size) {
+        throw std::invalid_argument("record must hold " + std::to_string(layout.size) +
+                                    " values, got " + std::to_string(array.shape(0)));
+      }
+      record_ = nb::borrow(record);
+      record_data_ = array.data();
     }
+    double* const values = record_data_;
     const Entered entered(plan_.data());
     nb::gil_scoped_release released;
-    if (plan_.step(dt, damping, adaptive ? adaptive->data() : nullptr, record.data()) < 1) {
+    if (plan_.step(dt, damping, adaptive ? adaptive->data() : nullptr, values) < 1) {
       return false;
     }
     if (!integrate) return true;
-    const double* dq = record.data() + layout.dq;
+    const double* dq = values + layout.dq;
     for (int i = 0; i < layout.nv; ++i) {
       if (!(std::fabs(dq[i]) <= qpik::kLargest)) return false;  // also NaN
     }
@@ -434,6 +443,8 @@ class PyPlan {
 
  private:
   qpik::Plan plan_;
+  nb::object record_;            // the last record step_integrate wrote into, held
+  double* record_data_ = nullptr;  // its values
   std::vector<std::string> task_names_;
   std::vector<double> tuned_;  // the cost tune() copies in
 };

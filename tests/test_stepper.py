@@ -175,6 +175,17 @@ def test_the_result_describes_the_last_step(panda: mujoco.MjModel) -> None:
     assert np.any(kept.dq != 0.0)
 
 
+def test_steppers_of_one_plan_keep_their_own_records(panda: mujoco.MjModel) -> None:
+    config, tasks, limits = setup("panda", "loose", "records")
+    first, second = (qpik.Stepper(config, tasks, limits, dt=DT) for _ in range(2))
+    for _ in range(3):  # alternately: the core writes each step into its own stepper's record
+        mine = first.step()
+        theirs = second.step()
+        assert first._plan is second._plan and not np.array_equal(mine, theirs)
+        np.testing.assert_array_equal(first.result.dq, mine)
+        np.testing.assert_array_equal(second.result.dq, theirs)
+
+
 @pytest.mark.parametrize(
     ("arguments", "error", "message"),
     [
