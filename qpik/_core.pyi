@@ -155,7 +155,7 @@ class Plan:
 
     def finish(self) -> Layout: ...
 
-    def set_target(self, index: int, values: Annotated[NDArray[numpy.float64], dict(order='C', device='cpu', writable=False)]) -> None:
+    def set_target(self, index: int, values: object) -> None:
         """Copies a task's target (its class's kernel_target()) into its kernel."""
 
     def tune(self, index: int, cost: list, gain: float, lm_damping: float) -> bool:

@@ -5,6 +5,8 @@
 #include <nanobind/stl/pair.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/vector.h>
+#define NPY_NO_DEPRECATED_API NPY_1_7_API_VERSION
+#include <numpy/arrayobject.h>     // the hot calls' arrays, read and made without DLPack
 #include <numpy/random/bitgen.h>  // bitgen_t: numpy's bit generators in C
 
 #include <algorithm>
@@ -32,9 +34,40 @@ namespace {
 using Doubles = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 using Ints = nb::ndarray<const int, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 using Matrix = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
-using Values = nb::ndarray<const double, nb::c_contig, nb::device::cpu>;  // any shape
 using Array = nb::ndarray<nb::numpy, double>;
 using Writable = nb::ndarray<double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+
+// The values of value where it is a float64 numpy array in C order, aligned and in native byte
+// order (size: how many), else nullptr. A step's targets come this way: nanobind's import of an
+// array (DLPack) costs more than a small step's Python around it.
+const double* numpy_doubles(nb::handle value, npy_intp& size) {
+  if (!PyArray_Check(value.ptr())) return nullptr;
+  auto* array = reinterpret_cast<PyArrayObject*>(value.ptr());
+  if (PyArray_TYPE(array) != NPY_DOUBLE || !PyArray_ISCARRAY_RO(array) ||
+      !PyArray_ISNOTSWAPPED(array)) {
+    return nullptr;
+  }
+  size = PyArray_SIZE(array);
+  return static_cast<const double*>(PyArray_DATA(array));
+}
+
+// A float64 numpy array of shape (rows, columns) holding a copy of values in an immutable bytes
+// object, as qpik._util.readonly.read_only makes one: neither it nor its writeable flag can be
+// set.
+nb::object read_only_copy(const double* values, npy_intp rows, npy_intp columns) {
+  nb::object bytes = nb::steal(PyBytes_FromStringAndSize(reinterpret_cast<const char*>(values),
+                                                         rows * columns * sizeof(double)));
+  if (!bytes) throw nb::python_error();
+  npy_intp shape[2] = {rows, columns};
+  nb::object array = nb::steal(PyArray_New(&PyArray_Type, 2, shape, NPY_DOUBLE, nullptr,
+                                           PyBytes_AS_STRING(bytes.ptr()), 0, 0, nullptr));
+  if (!array) throw nb::python_error();
+  if (PyArray_SetBaseObject(reinterpret_cast<PyArrayObject*>(array.ptr()), bytes.release().ptr()) <
+      0) {
+    throw nb::python_error();
+  }
+  return array;
+}
 
 std::vector<double> doubles(const Doubles& array) {
   return {array.data(), array.data() + array.shape(0)};
@@ -269,11 +302,18 @@ class PyPlan {
     return {limit.equalities(), limit.inequality_labels()};
   }
   // A task's target, as its class's kernel_target() holds it.
-  void set_target(int index, const Values& values) {
+  void set_target(int index, nb::handle values) {
+    npy_intp size = 0;
+    const double* data = numpy_doubles(values, size);
+    nb::object converted;  // holds numpy's C-ordered float64 copy of any other array
+    if (data == nullptr) {
+      converted = nb::module_::import_("numpy").attr("ascontiguousarray")(values, "float64");
+      data = numpy_doubles(converted, size);
+    }
     const Entered entered(plan_.data());
     qpik::TaskKernel& task = plan_.task(index);
     try {
-      task.set_target(values.data(), static_cast<int>(values.size()));
+      task.set_target(data, static_cast<int>(size));
     } catch (const std::invalid_argument& error) {
       throw std::invalid_argument("task " + std::to_string(index) + " (kernel '" +
                                   task_names_[index] + "'): " + error.what());
@@ -551,6 +591,7 @@ NB_MODULE(_core, module) {
       PyErr_SetString(type.ptr(), error.what());
     }
   });
+  if (_import_array() < 0) throw nb::python_error();  // numpy's C interface
   module.doc() = "qpik's compiled core: the step's kernels, its QP (DAQP) and the solve loop.";
   for (const auto* clashes : {&qpik::task_kernels().clashes, &qpik::limit_kernels().clashes}) {
     if (!clashes->empty()) {
@@ -584,11 +625,21 @@ NB_MODULE(_core, module) {
   module.def(
       "pose_target",
       [](nb::handle value) -> nb::object {
+        npy_intp size = 0;
+        const double* t = numpy_doubles(value, size);
         Matrix matrix;
-        if (!nb::try_cast(value, matrix, false) || matrix.shape(0) != 4 || matrix.shape(1) != 4) {
+        if (t != nullptr) {
+          if (PyArray_NDIM(reinterpret_cast<PyArrayObject*>(value.ptr())) != 2 || size != 16) {
+            return nb::none();
+          }
+          const npy_intp* shape = PyArray_DIMS(reinterpret_cast<PyArrayObject*>(value.ptr()));
+          if (shape[0] != 4) return nb::none();
+        } else if (nb::try_cast(value, matrix, false) && matrix.shape(0) == 4 &&
+                   matrix.shape(1) == 4) {
+          t = matrix.data();
+        } else {
           return nb::none();
         }
-        const double* t = matrix.data();
         for (int k = 0; k < 16; ++k) {
           if (!(std::fabs(t[k]) <= qpik::kLargest)) return nb::none();  // also NaN
         }
@@ -603,10 +654,7 @@ NB_MODULE(_core, module) {
         double largest = 0.0;
         for (double x : gram) largest = std::fmax(largest, std::fabs(x));
         if (determinant <= 0.0 || largest > qpik::kOrthonormalTolerance) return nb::none();
-        double* copy = new double[16];
-        std::copy(t, t + 16, copy);
-        nb::capsule owner(copy, [](void* p) noexcept { delete[] static_cast<double*>(p); });
-        return nb::cast(nb::ndarray<nb::numpy, const double, nb::shape<4, 4>>(copy, {4, 4}, owner));
+        return read_only_copy(t, 4, 4);
       },
       nb::arg("value").none(),
       "A read-only copy of value where it is a float64 C-ordered 4x4 array that passes "

@@ -1281,6 +1281,25 @@ def test_a_step_solved_by_the_retry_fills_its_record_as_the_core_does(levels: bo
     assert checked >= 5, "the collision rows must bind"
 
 
+def test_the_core_takes_a_target_in_any_layout(panda: mujoco.MjModel) -> None:
+    """A float64 target in C order is read in place, any other array converted."""
+    config = qpik.Configuration(panda)
+    task = qpik.PoseTask("ee")
+    task.set_target_from_configuration(config)
+    plan = compiled.plan_for(config, [task], [])
+    assert plan is not None
+    pose = near_pose(config, "ee", "site", np.random.default_rng(3), 0.1)
+    steps = []
+    strided = np.repeat(pose, 2, axis=1)[:, ::2]
+    for layout in (pose, np.asfortranarray(pose), strided, pose.tolist()):
+        plan.core.set_target(0, layout)
+        steps.append(plan.core.step(0.01, 1e-2, None))
+    for step in steps[1:]:
+        np.testing.assert_array_equal(step, steps[0])
+    task.set_target(pose)
+    np.testing.assert_array_equal(qpik.step(config, [task], 0.01).dq, steps[0][: panda.nv])
+
+
 def test_a_changed_collision_setting_rebuilds_the_plan() -> None:
     model = qpik.load_robot("humanoid")
     config = qpik.Configuration(model)
