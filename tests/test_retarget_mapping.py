@@ -198,3 +198,15 @@ def test_the_bundled_deepmimic_mapping_fits_the_humanoid_and_the_clips() -> None
     np.testing.assert_allclose(scaled.positions[:, 0, 2], home[2], atol=0.03)
     feet = [scaled.index("left_ankle"), scaled.index("right_ankle")]
     assert np.all(np.abs(scaled.positions[:, feet, 2].min(axis=1) - 0.04) < 0.03)
+
+
+def test_the_bundled_mapping_asks_no_orientation_of_a_source_body_on_a_fixed_joint() -> None:
+    # DeepMimic's wrists are fixed joints: their orientation is the forearm's, which has its own
+    # target. Asked of the robot's hand, it held the robot's wrist straight.
+    pytest.importorskip("pybullet_data")
+    kinds = qpik.retarget.deepmimic.humanoid_skeleton().kinds
+    mapping = load_mapping("deepmimic_to_humanoid")
+    fixed = {name for name, kind in kinds.items() if kind == "fixed"}
+    entries = [e for table in mapping.tables for e in table if e.human_body in fixed]
+    assert {e.robot_body for e in entries} == {"left_hand", "right_hand"}
+    assert all(e.rotation_weight == 0.0 and e.position_weight > 0.0 for e in entries)

@@ -259,3 +259,17 @@ def test_a_hand_coming_down_fast_is_caught_by_the_floor(humanoid, tmp_path) -> N
     assert robot.metrics is not None and robot.metrics.floor_penetration <= 0.01
     with pytest.raises(qpik.InvalidParameter, match="floor_speed"):
         Retargeter(humanoid, mapping, floor_speed=0.0)
+
+
+def test_a_hand_on_the_floor_bends_its_wrist_instead_of_lifting_the_arm(humanoid, mapping) -> None:
+    # getup_facedown pushes up from the floor on its hands: the robot's hand capsule reaches
+    # 0.11 m past its wrist, the source's 0.03 m. With the wrist free (the source's is fixed,
+    # the mapping asks no hand orientation) the floor costs the arms little; held straight, it
+    # cost the hands 8 and 19 mm and the forearms 14 and 25 mm.
+    clip = _clip("humanoid3d_getup_facedown")
+    floored = Retargeter(humanoid, mapping).run(clip).metrics
+    free = Retargeter(humanoid, mapping, floor=False).run(clip).metrics
+    assert floored is not None and free is not None
+    assert floored.floor_penetration < 0.01 < free.floor_penetration
+    for body in ("left_hand", "right_hand", "left_forearm", "right_forearm"):
+        assert floored.keypoint_errors[body][0] < free.keypoint_errors[body][0] + 0.005
