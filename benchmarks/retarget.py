@@ -193,18 +193,24 @@ def main() -> None:
     model, mapping, retargeter, rows = rows_of(clips, args.quick)
     starts = [later_start(model, retargeter, row[1], row[7]) for row in rows]
     hinges = {model.joint(j).name: 30.0 for j in range(1, model.njnt)}
-    fast = variant_error(model, mapping, clips, args.quick, max_velocity=hinges)
-    unfloored = variant_error(model, mapping, clips, args.quick, floor=False)
-    bare = variant_error(
-        model,
-        mapping,
-        clips,
-        args.quick,
-        floor=False,
-        contacts=False,
-        self_collision=False,
-        smoothness=0.0,
-    )
+    variants = {
+        "with the humanoid's joint speed limits raised to 30 rad/s": {"max_velocity": hinges},
+        "without the floor": {"floor": False},
+        "without contacts": {"contacts": False},
+        "with the stance held where it touched down (stance_speed=0)": {"stance_speed": 0.0},
+        "without self-collision": {"self_collision": False},
+        "without the shoulders' pull (shoulder_posture=0)": {"shoulder_posture": 0.0},
+        "without floor, contacts, self-collision and smoothness, as the mink loop runs": {
+            "floor": False,
+            "contacts": False,
+            "self_collision": False,
+            "smoothness": 0.0,
+        },
+    }
+    errors = {
+        label: variant_error(model, mapping, clips, args.quick, **options)
+        for label, options in variants.items()
+    }
     without, with_floor = floor_cost(
         model, mapping, 3 if args.quick else 15, 100 if args.quick else 500
     )
@@ -252,10 +258,9 @@ def main() -> None:
         )
         say()
         say(
-            f"The same mean keypoint error with the humanoid's joint speed limits raised to 30 "
-            f"rad/s: {fast:.1f} mm; with its own limits and no floor: {unfloored:.1f} mm; "
-            f"without floor, contacts, self-collision and smoothness, as the mink loop runs: "
-            f"{bare:.1f} mm."
+            "The same mean keypoint error, each change alone: "
+            + "; ".join(f"{label}: {error:.1f} mm" for label, error in errors.items())
+            + "."
         )
         measured = [(row[0], gap) for row, gap in zip(rows, starts, strict=True) if gap is not None]
         say()

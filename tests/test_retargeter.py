@@ -9,7 +9,9 @@ import pytest
 import qpik
 from qpik.retarget import Retargeter, quaternion
 from qpik.retarget.mapping import Entry, Mapping, load_mapping
+from qpik.retarget.metrics import shoulder_rolls
 from qpik.retarget.motion import Motion
+from qpik.retarget.retargeter import creep
 
 pytest.importorskip("pybullet_data", reason="the DeepMimic clips come with pybullet")
 
@@ -129,7 +131,8 @@ def test_substeps_keep_the_root_s_turning_speed_per_frame(humanoid, mapping) -> 
     # frame's (kick turns the root at a 4 rad/s limit given to it).
     limit = qpik.JointVelocityLimit(humanoid)
     speeds = {humanoid.joint(j).name: 12.0 for j in range(1, humanoid.njnt)}
-    robot = Retargeter(humanoid, mapping, max_velocity={**speeds, "root": (1.5, 4.0)}).run(
+    root = {**speeds, "root": (1.5, 4.0)}
+    robot = Retargeter(humanoid, mapping, max_velocity=root, step_time=1.0 / 60.0).run(
         _clip("humanoid3d_kick")
     )
     assert robot.metrics is not None and robot.metrics.speed_excess is not None
@@ -273,3 +276,53 @@ def test_a_hand_on_the_floor_bends_its_wrist_instead_of_lifting_the_arm(humanoid
     assert floored.floor_penetration < 0.01 < free.floor_penetration
     for body in ("left_hand", "right_hand", "left_forearm", "right_forearm"):
         assert floored.keypoint_errors[body][0] < free.keypoint_errors[body][0] + 0.005
+
+
+def test_a_stance_target_creeps_towards_its_source_foot_no_faster_than_its_speed() -> None:
+    rng = np.random.default_rng(3)
+    anchor = np.eye(4)
+    anchor[:3, 3] = [0.2, -0.1, 0.05]
+    targets = np.broadcast_to(np.eye(4), (30, 4, 4)).copy()
+    targets[:, :3, 3] = rng.normal(0.0, 0.05, (30, 3)).cumsum(axis=0)
+    rows = creep(anchor, targets, 0.01)
+    path = np.concatenate([anchor[None, :2, 3], rows[:, :2, 3]])
+    moves = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    assert moves.max() <= 0.01 + 1e-12
+    gaps = np.linalg.norm(path[:-1] - targets[:, :2, 3], axis=1)
+    np.testing.assert_allclose(moves, np.minimum(gaps, 0.01), atol=1e-12)  # straight at it
+    np.testing.assert_array_equal(rows[:, 2, 3], anchor[2, 3])
+    np.testing.assert_array_equal(rows[:, :3, :3], np.broadcast_to(np.eye(3), (30, 3, 3)))
+    np.testing.assert_array_equal(creep(anchor, targets, 0.0), np.broadcast_to(anchor, rows.shape))
+
+
+def test_a_creeping_stance_follows_the_source_foot_closer_and_does_not_skate(
+    humanoid, mapping, walk
+) -> None:
+    # The walk's source feet drift while in contact; a stance held at its touchdown point
+    # leaves the feet behind, one creeping at 0.1 m/s (a third of the skating speed) less so.
+    held = Retargeter(humanoid, mapping, stance_speed=0.0).run(walk).metrics
+    creeping = Retargeter(humanoid, mapping).run(walk).metrics
+    assert held is not None and creeping is not None
+    for foot in ("left_foot", "right_foot"):
+        assert creeping.keypoint_errors[foot][0] < held.keypoint_errors[foot][0]
+    assert creeping.skating_frames <= 0.02
+    with pytest.raises(qpik.InvalidParameter, match="stance_speed"):
+        Retargeter(humanoid, mapping, stance_speed=-0.1)
+
+
+def test_a_shoulder_keeps_to_the_branch_nearer_its_rest_pose(humanoid, mapping) -> None:
+    # A shoulder of three hinges reaches a rotation as (p, r, y) and (p ± π, π − r, y ± π).
+    # Pulled only by the posture's 0.3, spin's left shoulder went to r > π/2 and stayed pinned
+    # at three joint limits for most of the clip (the hand 169 mm from its targets on average);
+    # the pull on the middle hinge keeps |r| < π/2.
+    rolls = shoulder_rolls(humanoid)
+    joints = range(humanoid.njnt)
+    names = [humanoid.joint(j).name for j in joints if humanoid.jnt_dofadr[j] in rolls]
+    assert names == ["left_shoulder_roll", "right_shoulder_roll"]
+    spin = _clip("humanoid3d_spin")
+    columns = [humanoid.jnt_qposadr[humanoid.joint(name).id] for name in names]
+    for pull, keeps in ((0.0, False), (2.0, True)):
+        robot = Retargeter(humanoid, mapping, shoulder_posture=pull).run(spin)
+        assert robot.metrics is not None
+        assert bool(np.all(np.abs(robot.qpos[:, columns]) < np.pi / 2)) == keeps
+        assert (robot.metrics.keypoint_errors["left_hand"][0] < 0.1) == keeps

@@ -26,7 +26,14 @@ from ..tasks.task import Task
 from ..track import track
 from . import quaternion
 from .mapping import Mapping
-from .metrics import contacts, foot_entries, joint_speed_limit, metrics, self_collision_rules
+from .metrics import (
+    contacts,
+    foot_entries,
+    joint_speed_limit,
+    metrics,
+    self_collision_rules,
+    shoulder_rolls,
+)
 from .motion import Motion
 from .quality import CONTACT_HEIGHT, CONTACT_SPEED
 from .robot_motion import RobotMotion
@@ -34,6 +41,12 @@ from .robot_motion import RobotMotion
 FIRST_FRAME_ITERS = 30
 """Steps of the first frame's solve per attempt (the first from the root's mapped pose, then
 each restart)."""
+
+
+STEP_TIME = 1.0 / 90.0
+"""The default longest step [s] (:class:`Retargeter`): three steps a frame at 30 frames/s, two
+at 60. Over the 20 bundled clips (30 frames/s) the mean keypoint error is 36.84, 35.79 and 35.75
+mm at two, three and four steps a frame."""
 
 
 FLOOR_SPEED = 10.0
@@ -48,6 +61,18 @@ STANCE_COST = 70.0
 """The stance task's default cost per horizontal axis [1/m] (:class:`Retargeter`)."""
 
 
+SHOULDER_POSTURE = 2.0
+"""The posture's default cost on each shoulder's middle hinge [1/rad] (:class:`Retargeter`)."""
+
+
+STANCE_SPEED = 0.1
+"""The fastest [m/s] a stance target creeps towards its source foot (:class:`Retargeter`): a
+third of the skating speed (:data:`qpik.retarget.quality.SKATING_SPEED`, 0.3 m/s), which leaves
+the soft hold its own give. Over the 20 bundled clips the mean keypoint error is 38.97, 38.43,
+38.20 and 38.07 mm at 0, 0.05, 0.1 and 0.15 m/s, with up to 0, 0, 0 and 1.8 % of a clip's
+contact frames skating."""
+
+
 class Retargeter:
     r"""Retarget human motions onto a robot: per frame compiled steps of pose tasks under hard
     limits.
@@ -57,8 +82,8 @@ class Retargeter:
     costs and as target the human body's pose after :meth:`Mapping.scaled`, offset as GMR does:
     :math:`R = R_h R_o`, :math:`p = p_h + R\, o` for the entry's rotation offset :math:`R_o` and
     position offset :math:`o`. Every frame is :math:`n = \lceil 1 / (f\, t_s) \rceil` steps of
-    :math:`1 / (n f)` at the motion's rate :math:`f` and ``step_time`` :math:`t_s` (two steps a
-    frame at 30 frames/s, one at 60), from the last frame's configuration, through
+    :math:`1 / (n f)` at the motion's rate :math:`f` and ``step_time`` :math:`t_s` (three steps
+    a frame at 30 frames/s, two at 60), from the last frame's configuration, through
     :func:`qpik.track`: shorter steps lose less to the second order of the limits' first-order
     rows (:class:`qpik.FloorLimit`), under
 
@@ -157,11 +182,13 @@ class Retargeter:
         contacts: bool = True,
         smoothness: float = 1e-2,
         posture: float = 0.3,
+        shoulder_posture: float = SHOULDER_POSTURE,
         restarts: int = 0,
-        step_time: float = 1.0 / 60.0,
+        step_time: float = STEP_TIME,
         damping: float = 1e-3,
         collision_margin: float = 0.01,
         stance_cost: float | None = STANCE_COST,
+        stance_speed: float = STANCE_SPEED,
         contact_height: float = CONTACT_HEIGHT,
         contact_speed: float = CONTACT_SPEED,
         seed: int = 0,
@@ -178,6 +205,7 @@ class Retargeter:
         self.contact_height = positive(contact_height, "contact_height")
         self.contact_speed = positive(contact_speed, "contact_speed")
         self.contacts = bool(contacts)
+        self.stance_speed = positive(stance_speed, "stance_speed", allow_zero=True)
         self.seed = int(seed)
         self.entries = tuple(mapping.tables[-1])
         self.tasks = tuple(
@@ -194,7 +222,13 @@ class Retargeter:
             LowAccelerationTask(model, cost=float(smoothness), priority=1) if smoothness else None
         )
         posture = positive(posture, "posture", allow_zero=True)
-        self.posture = PostureTask(model, cost=posture, priority=1) if posture else None
+        shoulder_posture = positive(shoulder_posture, "shoulder_posture", allow_zero=True)
+        self.posture = None
+        if posture or shoulder_posture:
+            self.posture = PostureTask(model, cost=posture, priority=1)
+            costs = self.posture.cost.copy()
+            costs[shoulder_rolls(model)] = shoulder_posture
+            self.posture.cost = costs
         self.foot_entries = tuple(foot_entries(mapping))
         self.feet = tuple(robot for _, robot in self.foot_entries)
         hold, level = (1.0, 0) if stance_cost is None else (positive(stance_cost, "stance_cost"), 1)
@@ -291,6 +325,7 @@ class Retargeter:
         for foot, contact in stance.items():
             held[foot] = contact.copy()
             held[foot][1:] |= contact[:-1]
+        mapped = {task.frame: rows for task, rows in targets.items()}
         for first, stop, feet in _segments(held, scaled.frames):
             anchors = {
                 foot: anchors[foot] if foot in anchors else config.frame_pose(foot, "body")
@@ -300,7 +335,9 @@ class Retargeter:
                 task: rows[first:stop] for task, rows in targets.items()
             }
             for foot, anchor in anchors.items():
-                frames[self.stance[foot]] = np.broadcast_to(anchor, (stop - first, 4, 4))
+                rows = creep(anchor, mapped[foot][first:stop], self.stance_speed / scaled.fps)
+                frames[self.stance[foot]] = rows
+                anchors[foot] = rows[-1]
             moving = self._configurations.get(feet)
             if moving is None:
                 moving = self._configurations[feet] = Configuration(self.model, config.q)
@@ -392,6 +429,21 @@ def frame_speed_limit(
         else:
             table[name] = speed_of[first]
     return JointVelocityLimit(model, table)
+
+
+def creep(anchor: np.ndarray, targets: np.ndarray, reach: float) -> np.ndarray:
+    """A stance's targets ``(F, 4, 4)`` over ``F`` frames from ``anchor`` ``(4, 4)``: each
+    frame's moves horizontally towards the foot's mapped target ``targets[f]`` by at most
+    ``reach`` [m] (all the way where it is nearer); its height and orientation stay the
+    anchor's."""
+    rows = np.broadcast_to(anchor, (len(targets), 4, 4)).copy()
+    point = anchor[:2, 3].copy()
+    for frame, target in enumerate(targets):
+        gap = target[:2, 3] - point
+        distance = float(np.hypot(*gap))
+        point += gap if distance <= reach else gap * (reach / distance)
+        rows[frame, :2, 3] = point
+    return rows
 
 
 def _segments(stance: dict[str, np.ndarray], frames: int) -> list[tuple[int, int, tuple[str, ...]]]:
