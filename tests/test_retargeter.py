@@ -9,9 +9,9 @@ import pytest
 import qpik
 from qpik.retarget import Retargeter, quaternion
 from qpik.retarget.mapping import Entry, Mapping, load_mapping
-from qpik.retarget.metrics import shoulder_rolls
 from qpik.retarget.motion import Motion
-from qpik.retarget.retargeter import creep
+from qpik.retarget.retargeter import SHOULDER_POSTURE, creep
+from qpik.retarget.shoulders import near_angles, shoulders
 
 pytest.importorskip("pybullet_data", reason="the DeepMimic clips come with pybullet")
 
@@ -310,19 +310,71 @@ def test_a_creeping_stance_follows_the_source_foot_closer_and_does_not_skate(
         Retargeter(humanoid, mapping, stance_speed=-0.1)
 
 
-def test_a_shoulder_keeps_to_the_branch_nearer_its_rest_pose(humanoid, mapping) -> None:
-    # A shoulder of three hinges reaches a rotation as (p, r, y) and (p ± π, π − r, y ± π).
-    # Pulled only by the posture's 0.3, spin's left shoulder went to r > π/2 and stayed pinned
-    # at three joint limits for most of the clip (the hand 169 mm from its targets on average);
-    # the pull on the middle hinge keeps |r| < π/2.
-    rolls = shoulder_rolls(humanoid)
-    joints = range(humanoid.njnt)
-    names = [humanoid.joint(j).name for j in joints if humanoid.jnt_dofadr[j] in rolls]
-    assert names == ["left_shoulder_roll", "right_shoulder_roll"]
+def test_shoulder_angles_invert_the_arm_s_rotation_on_the_branch_nearer_home(humanoid) -> None:
+    # Three hinges reach each rotation as (p, r, y) and (p ± π, π − r, y ± π): near_angles
+    # gives back angles of |r| < π/2 from the arm's rotation in its parent's frame, whichever
+    # branch turned it.
+    found = shoulders(humanoid)
+    assert [(s.body, s.parent) for s in found] == [
+        ("left_upper_arm", "torso"),
+        ("right_upper_arm", "torso"),
+    ]
+    data = mujoco.MjData(humanoid)
+    rng = np.random.default_rng(5)
+    for shoulder in found:
+        angles = rng.uniform(-1.5, 1.5, (40, 3))
+        flipped = angles + np.array([np.pi, 0.0, -np.pi])
+        flipped[:, 1] = np.pi - angles[:, 1]
+        for turned in (angles, flipped):
+            rotations = []
+            for row in turned:
+                data.qpos[:] = humanoid.qpos0
+                data.qpos[shoulder.qpos] = row
+                mujoco.mj_kinematics(humanoid, data)
+                parent = data.xmat[humanoid.body(shoulder.parent).id].reshape(3, 3)
+                body = data.xmat[humanoid.body(shoulder.body).id].reshape(3, 3)
+                rotations.append(parent.T @ body)
+            np.testing.assert_allclose(
+                near_angles(shoulder, np.array(rotations)), angles, atol=1e-9
+            )
+
+
+def test_a_shoulder_follows_its_source_on_the_branch_nearer_home(humanoid, mapping) -> None:
+    # Pulled only towards home at the posture's 0.3, spin's left shoulder went to r > π/2 and
+    # sat pinned at three joint limits for most of the clip (the hand 169 mm from its targets
+    # on average); pulled towards the source arm's angles on the branch nearer home it keeps
+    # |r| < π/2 but for a few frames near the branches' meeting (|r| = π/2).
     spin = _clip("humanoid3d_spin")
-    columns = [humanoid.jnt_qposadr[humanoid.joint(name).id] for name in names]
-    for pull, keeps in ((0.0, False), (2.0, True)):
+    roll = humanoid.jnt_qposadr[humanoid.joint("left_shoulder_roll").id]
+    for pull, keeps in ((0.0, False), (SHOULDER_POSTURE, True)):
         robot = Retargeter(humanoid, mapping, shoulder_posture=pull).run(spin)
         assert robot.metrics is not None
-        assert bool(np.all(np.abs(robot.qpos[:, columns]) < np.pi / 2)) == keeps
+        assert (np.mean(np.abs(robot.qpos[:, roll]) > np.pi / 2) < 0.05) == keeps
         assert (robot.metrics.keypoint_errors["left_hand"][0] < 0.1) == keeps
+
+
+def test_a_robot_motion_swinging_its_shoulders_is_followed_to_a_millimetre(humanoid) -> None:
+    # The shoulders' pull is towards the source's own angles, not towards home: exact targets
+    # of every arm body stay exact whichever hinge of a shoulder moves (a pull on the roll
+    # towards home left an arm raised sideways 14 mm off its targets).
+    bodies = ("pelvis", "torso", "left_upper_arm", "left_forearm", "left_hand", "right_upper_arm",
+              "right_forearm", "right_hand", "left_foot", "right_foot")  # fmt: skip
+    config = qpik.Configuration(humanoid)
+    home = config.q
+    shoulder = [humanoid.jnt_qposadr[humanoid.joint(f"left_shoulder_{n}").id] for n in
+                ("pitch", "roll", "yaw")]  # fmt: skip
+    positions, orientations = [], []
+    for frame in range(40):
+        q = home.copy()
+        q[shoulder] += np.array([0.3, 0.5, 0.4]) * (1 - np.cos(frame / 8))  # roll up to 1 rad
+        config.update(q)
+        poses = [config.frame_pose(body, "body") for body in bodies]
+        positions.append([pose[:3, 3] for pose in poses])
+        orientations.append([quaternion.from_matrix(pose[:3, :3]) for pose in poses])
+    motion = Motion(bodies, np.array(positions), np.array(orientations), 30.0, "robot")
+    entries = tuple(Entry(b, b, 10.0, 1.0, np.zeros(3), np.array([1.0, 0, 0, 0])) for b in bodies)
+    mapping = Mapping("pelvis", "pelvis", 0.0, None, {}, (entries,))
+    retargeter = Retargeter(humanoid, mapping, floor_margin=0.0, contacts=False, smoothness=0.0)
+    assert len(retargeter.shoulders) == 2
+    errors = _keypoint_errors(humanoid, retargeter.run(motion), retargeter, motion)
+    assert errors.max() < 1e-3

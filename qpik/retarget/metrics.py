@@ -103,28 +103,6 @@ def self_collision_rules(model: mujoco.MjModel) -> list[PairRule]:
     return [(arms, others)]
 
 
-def shoulder_rolls(model: mujoco.MjModel) -> list[int]:
-    r"""The degrees of freedom of each shoulder's middle hinge: of every topmost body named like
-    a shoulder or upper arm whose joints are three hinges, the second.
-
-    Three hinges on orthogonal axes reach every rotation twice, as :math:`(a, b, c)` and
-    :math:`(a \pm \pi, \pi - b, c \pm \pi)`; the middle angle :math:`b` tells the two apart
-    (one branch has :math:`|b| < \pi / 2`, nearer the rest pose).
-    """
-    names = [model.body(b).name for b in range(model.nbody)]
-    hinge = int(mujoco.mjtJoint.mjJNT_HINGE)
-    dofs = []
-    for body in range(1, model.nbody):
-        parent = model.body_parentid[body]
-        if not ARM.search(names[body]) or ARM.search(names[parent]):
-            continue
-        first, number = model.body_jntadr[body], model.body_jntnum[body]
-        joints = range(first, first + number)
-        if number == 3 and all(model.jnt_type[j] == hinge for j in joints):
-            dofs.append(int(model.jnt_dofadr[first + 1]))
-    return dofs
-
-
 def metrics(
     robot_motion: RobotMotion,
     model: mujoco.MjModel,

@@ -32,11 +32,11 @@ from .metrics import (
     joint_speed_limit,
     metrics,
     self_collision_rules,
-    shoulder_rolls,
 )
 from .motion import Motion
 from .quality import CONTACT_HEIGHT, CONTACT_SPEED
 from .robot_motion import RobotMotion
+from .shoulders import near_angles, shoulders
 
 FIRST_FRAME_ITERS = 30
 """Steps of the first frame's solve per attempt (the first from the root's mapped pose, then
@@ -45,7 +45,7 @@ each restart)."""
 
 STEP_TIME = 1.0 / 90.0
 """The default longest step [s] (:class:`Retargeter`): three steps a frame at 30 frames/s, two
-at 60. Over the 20 bundled clips (30 frames/s) the mean keypoint error is 36.84, 35.79 and 35.75
+at 60. Over the 20 bundled clips (30 frames/s) the mean keypoint error is 36.56, 36.31 and 36.27
 mm at two, three and four steps a frame."""
 
 
@@ -61,15 +61,17 @@ STANCE_COST = 70.0
 """The stance task's default cost per horizontal axis [1/m] (:class:`Retargeter`)."""
 
 
-SHOULDER_POSTURE = 2.0
-"""The posture's default cost on each shoulder's middle hinge [1/rad] (:class:`Retargeter`)."""
+SHOULDER_POSTURE = 1.0
+"""The posture's default cost on a shoulder's hinges [1/rad] towards the source arm's angles
+(:class:`Retargeter`): over the 20 bundled clips the mean keypoint error is 39.60, 36.83, 36.31,
+36.30 and 38.03 mm at 0, 0.5, 1, 1.5 and 3."""
 
 
 STANCE_SPEED = 0.1
 """The fastest [m/s] a stance target creeps towards its source foot (:class:`Retargeter`): a
 third of the skating speed (:data:`qpik.retarget.quality.SKATING_SPEED`, 0.3 m/s), which leaves
-the soft hold its own give. Over the 20 bundled clips the mean keypoint error is 38.97, 38.43,
-38.20 and 38.07 mm at 0, 0.05, 0.1 and 0.15 m/s, with up to 0, 0, 0 and 1.8 % of a clip's
+the soft hold its own give. Over the 20 bundled clips the mean keypoint error is 37.09, 36.56,
+36.31 and 36.18 mm at 0, 0.05, 0.1 and 0.15 m/s, with up to 0, 0, 0 and 1.1 % of a clip's
 contact frames skating."""
 
 
@@ -106,30 +108,38 @@ class Retargeter:
       below ``contact_height`` [m] above the ground and slower than ``contact_speed`` [m/s]), its
       robot body is held where it touched down, through the frame after the contact ends (so
       that the sole is still on both sides of every contact frame, where a central difference
-      measures its speed), by a horizontal position task (costs ``(1, 1, 0)`` in the world:
+      measures its speed), its target creeping towards the foot's mapped target by at most
+      ``stance_speed`` [m/s] (:func:`creep`: the source foot drifts up to 0.4 m/s in contact;
+      the default 0.1 m/s, a third of the skating speed, follows it where it drifts slowly), by
+      a horizontal position task (costs ``(1, 1, 0)`` in the world:
       sliding is horizontal; the height is left to the foot's mapped task and the floor, so a
       heel lifts as the source's does) of cost ``stance_cost`` per axis beside the mapped
       tasks (the feet's own cost 50 in the bundled mapping): a soft hold trades a little
       sliding against the mapped targets (over the 20 bundled clips, a mean keypoint error of
-      40.4 mm at 70 against 41.2 mm strict, 40.1 mm at 50 and 39.7 mm at 30, with up to
-      0.7 %, 2.0 % and 4.1 % of a clip's contact frames skating). ``stance_cost=None`` puts
+      36.31 mm at 70 against 36.52 mm strict, 36.23 mm at 50 and 36.14 mm at 30, with up to
+      0, 0, 1.1 % and 16 % of a clip's contact frames skating). ``stance_cost=None`` puts
       it at a strict priority above every other task instead: the least-squares best the
       limits allow, so a stance the floor or a joint range cannot keep exactly is kept as
       nearly as they let it (where an equality would make the step infeasible), at a second
       QP per step;
     * ``smoothness``: a :class:`qpik.LowAccelerationTask` of that cost (0 for none);
-    * ``posture``: a :class:`qpik.PostureTask` of that cost towards the model's home keyframe
-      (the free root left out), with the mapped tasks (0 for none). The mapped tasks leave
-      solutions of equal cost (a shoulder of three hinges reaches one rotation as
-      :math:`(p, r, y)` and :math:`(p \pm \pi, \pi - r, y \pm \pi)`) and local minima pinned at
-      joint limits; without a pull the run keeps whichever it came by, so a run started at
-      another frame settles elsewhere. The weak pull makes the solution forget its history.
-      A stronger pull frees more pinned branches but moves every pose off exact targets: with
-      the bundled mapping the mean keypoint error over the 20 clips is 42.1, 40.4, 39.3, 39.1,
-      39.5 and 39.7 mm at 0.1, 0.3, 0.45, 0.6, 0.75 and 1 (at 0.3 ``spin``'s left shoulder
-      stays pinned at its pitch and roll limits for most of the clip, the hand 169 mm from its
-      targets on average against 67 mm at 0.45), while a robot's own trajectory as the source
-      is followed to 0.8, 1.6 and 2.7 mm at 0.3, 0.45 and 0.6 (the issue asks < 1 mm): 0.3.
+    * ``posture``: a :class:`qpik.PostureTask` of that cost towards the model's home keyframe (the
+      free root left out), with the mapped tasks (0 for none), but of cost ``shoulder_posture`` on
+      each shoulder of three hinges (:func:`qpik.retarget.shoulders.shoulders`) whose body and
+      parent the mapping orients, towards the source arm's own angles: those that turn the arm to
+      its mapped orientation in its parent's mapped frame, on the branch nearer home
+      (:meth:`posture_targets`). The mapped tasks leave solutions of equal cost (a shoulder of three
+      hinges reaches one rotation as :math:`(p, r, y)` and :math:`(p \pm \pi, \pi - r, y \pm \pi)`)
+      and local minima pinned at joint limits; without a pull the run keeps whichever it came by, so
+      a run started at another frame settles elsewhere. Pulled towards home alone (at 0.3),
+      ``spin``'s left shoulder went to :math:`r > \pi/2` and sat pinned at three joint limits for
+      most of the clip, the hand 169 mm from its targets on average; towards the source's angles it
+      keeps :math:`|r| < \pi/2` (64 mm). A pull towards the source's own angles leaves exact targets
+      exact whichever hinge moves, where one towards home moves every pose off them: with the
+      shoulders' pull the mean keypoint error over the 20 bundled clips is 36.3 mm at a home pull of
+      0, 0.1, 0.3 and 0.6 alike, while a robot's own trajectory as the source is followed to 0.16,
+      0.18, 0.8 and 2.7 mm (the issue asks < 1 mm): 0.1, enough that a run started at another frame
+      agrees.
 
     The first frame is solved globally: the robot's root is placed at its mapped pose (so that
     a clip that starts facing any way, or far from the robot's home, starts right), then
@@ -154,11 +164,14 @@ class Retargeter:
         floor_speed: The fastest a robot point may come down towards the floor [m/s], > 0.
         smoothness: The low-acceleration cost [1/rad], >= 0.
         posture: The posture cost [1/rad], >= 0.
+        shoulder_posture: The posture cost on a shoulder's hinges [1/rad], >= 0.
         restarts: Restarts of the first frame's solve, >= 0.
         step_time: The longest step [s]: a frame takes as many steps as its length needs.
         damping: The steps' damping :math:`\lambda`.
         collision_margin: The arms' margin to the body [m].
         stance_cost: The stance task's cost [1/m], > 0, or None for a strict priority.
+        stance_speed: The fastest a stance target creeps towards its source foot [m/s], >= 0
+            (0 holds it where the foot touched down).
         contact_height, contact_speed: The contact detector's thresholds [m], [m/s].
         seed: The first frame's restarts' seed.
 
@@ -181,7 +194,7 @@ class Retargeter:
         self_collision: bool = True,
         contacts: bool = True,
         smoothness: float = 1e-2,
-        posture: float = 0.3,
+        posture: float = 0.1,
         shoulder_posture: float = SHOULDER_POSTURE,
         restarts: int = 0,
         step_time: float = STEP_TIME,
@@ -223,12 +236,20 @@ class Retargeter:
         )
         posture = positive(posture, "posture", allow_zero=True)
         shoulder_posture = positive(shoulder_posture, "shoulder_posture", allow_zero=True)
+        oriented = {e.robot_body for e in self.entries if e.rotation_weight > 0}
+        self.shoulders = tuple(
+            shoulder
+            for shoulder in shoulders(model)
+            if {shoulder.body, shoulder.parent} <= oriented and shoulder_posture
+        )
         self.posture = None
-        if posture or shoulder_posture:
+        if posture or self.shoulders:
             self.posture = PostureTask(model, cost=posture, priority=1)
             costs = self.posture.cost.copy()
-            costs[shoulder_rolls(model)] = shoulder_posture
+            for shoulder in self.shoulders:
+                costs[shoulder.dofs] = shoulder_posture
             self.posture.cost = costs
+            self.home = self.posture.target.copy()
         self.foot_entries = tuple(foot_entries(mapping))
         self.feet = tuple(robot for _, robot in self.foot_entries)
         hold, level = (1.0, 0) if stance_cost is None else (positive(stance_cost, "stance_cost"), 1)
@@ -278,6 +299,20 @@ class Retargeter:
         poses[..., 3, 3] = 1.0
         return {task: poses[:, k] for k, task in enumerate(self.tasks)}
 
+    def posture_targets(self, targets: dict[PoseTask, np.ndarray]) -> np.ndarray:
+        """The posture's targets ``(T, nq)``: the home keyframe, each shoulder's hinges at the
+        angles that turn its body to its mapped orientation in its parent's mapped frame, on
+        the branch nearer home (:func:`qpik.retarget.shoulders.near_angles`), in their
+        ranges."""
+        rotations = {task.frame: rows[:, :3, :3] for task, rows in targets.items()}
+        frames = len(next(iter(rotations.values())))
+        rows = np.broadcast_to(self.home, (frames, self.model.nq)).copy()
+        for shoulder in self.shoulders:
+            relative = rotations[shoulder.parent].transpose(0, 2, 1) @ rotations[shoulder.body]
+            angles = near_angles(shoulder, relative)
+            rows[:, shoulder.qpos] = np.clip(angles, shoulder.low, shoulder.high)
+        return rows
+
     def in_contact(self, motion: Motion) -> dict[str, np.ndarray]:
         """Per robot foot, whether its human foot is in contact in each frame ``(T,)``, in a
         motion already scaled (:func:`qpik.retarget.contacts` at ``contact_height`` and
@@ -305,6 +340,10 @@ class Retargeter:
         scaled = self.mapping.scaled(motion)
         targets = self.targets(scaled)
         stance = self.in_contact(scaled) if self.contacts else {}
+        followed: dict[Task, np.ndarray] = {task: rows for task, rows in targets.items()}
+        if self.posture is not None:
+            followed[self.posture] = self.posture_targets(targets)
+            self.posture.set_target(followed[self.posture][0])
         start = time.perf_counter()
         config = Configuration(self.model)
         self._first_frame(config, targets)
@@ -331,9 +370,7 @@ class Retargeter:
                 foot: anchors[foot] if foot in anchors else config.frame_pose(foot, "body")
                 for foot in feet
             }
-            frames: dict[Task, np.ndarray] = {
-                task: rows[first:stop] for task, rows in targets.items()
-            }
+            frames = {task: rows[first:stop] for task, rows in followed.items()}
             for foot, anchor in anchors.items():
                 rows = creep(anchor, mapped[foot][first:stop], self.stance_speed / scaled.fps)
                 frames[self.stance[foot]] = rows
