@@ -166,18 +166,12 @@ def test_a_clip_starting_half_a_turn_off_is_retargeted_as_well(humanoid, mapping
     assert turned.max() < 0.15
 
 
-def test_a_robot_motion_as_the_source_is_followed_to_a_millimetre(humanoid) -> None:
-    # Keypoints from a known trajectory of the robot's own bodies: exact targets.
-    bodies = ("pelvis", "torso", "head", "left_foot", "right_foot", "left_hand", "right_hand",
-              "left_shin", "right_shin", "left_forearm", "right_forearm")  # fmt: skip
-    config = qpik.Configuration(humanoid)
-    home = config.q
+def _followed_own_motion(model, bodies, qpos: np.ndarray) -> tuple[Retargeter, np.ndarray]:
+    """The robot's own bodies over ``qpos`` ``(T, nq)`` as the source (exact targets): the
+    retargeter, and each frame's mean keypoint error [m]."""
+    config = qpik.Configuration(model)
     positions, orientations = [], []
-    for frame in range(40):
-        q = home.copy()
-        q[0] += 0.01 * frame
-        q[7 + 3] += 0.3 * (1 - np.cos(frame / 10))  # the left knee bends (lifting the foot)
-        q[7 + 15] += 0.4 * np.sin(frame / 8)  # a shoulder swings
+    for q in qpos:
         config.update(q)
         poses = [config.frame_pose(body, "body") for body in bodies]
         positions.append([pose[:3, 3] for pose in poses])
@@ -185,8 +179,20 @@ def test_a_robot_motion_as_the_source_is_followed_to_a_millimetre(humanoid) -> N
     motion = Motion(bodies, np.array(positions), np.array(orientations), 30.0, "robot")
     entries = tuple(Entry(b, b, 10.0, 1.0, np.zeros(3), np.array([1.0, 0, 0, 0])) for b in bodies)
     mapping = Mapping("pelvis", "pelvis", 0.0, None, {}, (entries,))
-    retargeter = Retargeter(humanoid, mapping, floor_margin=0.0, contacts=False, smoothness=0.0)
-    errors = _keypoint_errors(humanoid, retargeter.run(motion), retargeter, motion)
+    retargeter = Retargeter(model, mapping, floor_margin=0.0, contacts=False, smoothness=0.0)
+    return retargeter, _keypoint_errors(model, retargeter.run(motion), retargeter, motion)
+
+
+def test_a_robot_motion_as_the_source_is_followed_to_a_millimetre(humanoid) -> None:
+    # Keypoints from a known trajectory of the robot's own bodies: exact targets.
+    bodies = ("pelvis", "torso", "head", "left_foot", "right_foot", "left_hand", "right_hand",
+              "left_shin", "right_shin", "left_forearm", "right_forearm")  # fmt: skip
+    qpos = np.tile(qpik.Configuration(humanoid).q, (40, 1))
+    frame = np.arange(40)
+    qpos[:, 0] += 0.01 * frame
+    qpos[:, 7 + 3] += 0.3 * (1 - np.cos(frame / 10))  # the left knee bends (lifting the foot)
+    qpos[:, 7 + 15] += 0.4 * np.sin(frame / 8)  # a shoulder swings
+    _, errors = _followed_own_motion(humanoid, bodies, qpos)
     assert errors.max() < 1e-3
 
 
@@ -359,22 +365,11 @@ def test_a_robot_motion_swinging_its_shoulders_is_followed_to_a_millimetre(human
     # towards home left an arm raised sideways 14 mm off its targets).
     bodies = ("pelvis", "torso", "left_upper_arm", "left_forearm", "left_hand", "right_upper_arm",
               "right_forearm", "right_hand", "left_foot", "right_foot")  # fmt: skip
-    config = qpik.Configuration(humanoid)
-    home = config.q
     shoulder = [humanoid.jnt_qposadr[humanoid.joint(f"left_shoulder_{n}").id] for n in
                 ("pitch", "roll", "yaw")]  # fmt: skip
-    positions, orientations = [], []
-    for frame in range(40):
-        q = home.copy()
-        q[shoulder] += np.array([0.3, 0.5, 0.4]) * (1 - np.cos(frame / 8))  # roll up to 1 rad
-        config.update(q)
-        poses = [config.frame_pose(body, "body") for body in bodies]
-        positions.append([pose[:3, 3] for pose in poses])
-        orientations.append([quaternion.from_matrix(pose[:3, :3]) for pose in poses])
-    motion = Motion(bodies, np.array(positions), np.array(orientations), 30.0, "robot")
-    entries = tuple(Entry(b, b, 10.0, 1.0, np.zeros(3), np.array([1.0, 0, 0, 0])) for b in bodies)
-    mapping = Mapping("pelvis", "pelvis", 0.0, None, {}, (entries,))
-    retargeter = Retargeter(humanoid, mapping, floor_margin=0.0, contacts=False, smoothness=0.0)
+    qpos = np.tile(qpik.Configuration(humanoid).q, (40, 1))
+    swing = 1 - np.cos(np.arange(40) / 8)
+    qpos[:, shoulder] += np.outer(swing, [0.3, 0.5, 0.4])  # the roll up to 1 rad
+    retargeter, errors = _followed_own_motion(humanoid, bodies, qpos)
     assert len(retargeter.shoulders) == 2
-    errors = _keypoint_errors(humanoid, retargeter.run(motion), retargeter, motion)
     assert errors.max() < 1e-3
