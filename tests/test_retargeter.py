@@ -10,6 +10,8 @@ import qpik
 from qpik.retarget import Retargeter, quaternion
 from qpik.retarget.mapping import Entry, Mapping, load_mapping
 from qpik.retarget.motion import Motion
+from qpik.retarget.retargeter import SHOULDER_POSTURE, creep
+from qpik.retarget.shoulders import near_angles, shoulders
 
 pytest.importorskip("pybullet_data", reason="the DeepMimic clips come with pybullet")
 
@@ -129,7 +131,8 @@ def test_substeps_keep_the_root_s_turning_speed_per_frame(humanoid, mapping) -> 
     # frame's (kick turns the root at a 4 rad/s limit given to it).
     limit = qpik.JointVelocityLimit(humanoid)
     speeds = {humanoid.joint(j).name: 12.0 for j in range(1, humanoid.njnt)}
-    robot = Retargeter(humanoid, mapping, max_velocity={**speeds, "root": (1.5, 4.0)}).run(
+    root = {**speeds, "root": (1.5, 4.0)}
+    robot = Retargeter(humanoid, mapping, max_velocity=root, step_time=1.0 / 60.0).run(
         _clip("humanoid3d_kick")
     )
     assert robot.metrics is not None and robot.metrics.speed_excess is not None
@@ -163,18 +166,12 @@ def test_a_clip_starting_half_a_turn_off_is_retargeted_as_well(humanoid, mapping
     assert turned.max() < 0.15
 
 
-def test_a_robot_motion_as_the_source_is_followed_to_a_millimetre(humanoid) -> None:
-    # Keypoints from a known trajectory of the robot's own bodies: exact targets.
-    bodies = ("pelvis", "torso", "head", "left_foot", "right_foot", "left_hand", "right_hand",
-              "left_shin", "right_shin", "left_forearm", "right_forearm")  # fmt: skip
-    config = qpik.Configuration(humanoid)
-    home = config.q
+def _followed_own_motion(model, bodies, qpos: np.ndarray) -> tuple[Retargeter, np.ndarray]:
+    """The robot's own bodies over ``qpos`` ``(T, nq)`` as the source (exact targets): the
+    retargeter, and each frame's mean keypoint error [m]."""
+    config = qpik.Configuration(model)
     positions, orientations = [], []
-    for frame in range(40):
-        q = home.copy()
-        q[0] += 0.01 * frame
-        q[7 + 3] += 0.3 * (1 - np.cos(frame / 10))  # the left knee bends (lifting the foot)
-        q[7 + 15] += 0.4 * np.sin(frame / 8)  # a shoulder swings
+    for q in qpos:
         config.update(q)
         poses = [config.frame_pose(body, "body") for body in bodies]
         positions.append([pose[:3, 3] for pose in poses])
@@ -182,8 +179,20 @@ def test_a_robot_motion_as_the_source_is_followed_to_a_millimetre(humanoid) -> N
     motion = Motion(bodies, np.array(positions), np.array(orientations), 30.0, "robot")
     entries = tuple(Entry(b, b, 10.0, 1.0, np.zeros(3), np.array([1.0, 0, 0, 0])) for b in bodies)
     mapping = Mapping("pelvis", "pelvis", 0.0, None, {}, (entries,))
-    retargeter = Retargeter(humanoid, mapping, floor_margin=0.0, contacts=False, smoothness=0.0)
-    errors = _keypoint_errors(humanoid, retargeter.run(motion), retargeter, motion)
+    retargeter = Retargeter(model, mapping, floor_margin=0.0, contacts=False, smoothness=0.0)
+    return retargeter, _keypoint_errors(model, retargeter.run(motion), retargeter, motion)
+
+
+def test_a_robot_motion_as_the_source_is_followed_to_a_millimetre(humanoid) -> None:
+    # Keypoints from a known trajectory of the robot's own bodies: exact targets.
+    bodies = ("pelvis", "torso", "head", "left_foot", "right_foot", "left_hand", "right_hand",
+              "left_shin", "right_shin", "left_forearm", "right_forearm")  # fmt: skip
+    qpos = np.tile(qpik.Configuration(humanoid).q, (40, 1))
+    frame = np.arange(40)
+    qpos[:, 0] += 0.01 * frame
+    qpos[:, 7 + 3] += 0.3 * (1 - np.cos(frame / 10))  # the left knee bends (lifting the foot)
+    qpos[:, 7 + 15] += 0.4 * np.sin(frame / 8)  # a shoulder swings
+    _, errors = _followed_own_motion(humanoid, bodies, qpos)
     assert errors.max() < 1e-3
 
 
@@ -259,3 +268,108 @@ def test_a_hand_coming_down_fast_is_caught_by_the_floor(humanoid, tmp_path) -> N
     assert robot.metrics is not None and robot.metrics.floor_penetration <= 0.01
     with pytest.raises(qpik.InvalidParameter, match="floor_speed"):
         Retargeter(humanoid, mapping, floor_speed=0.0)
+
+
+def test_a_hand_on_the_floor_bends_its_wrist_instead_of_lifting_the_arm(humanoid, mapping) -> None:
+    # getup_facedown pushes up from the floor on its hands: the robot's hand capsule reaches
+    # 0.11 m past its wrist, the source's 0.03 m. With the wrist free (the source's is fixed,
+    # the mapping asks no hand orientation) the floor costs the arms little; held straight, it
+    # cost the hands 8 and 19 mm and the forearms 14 and 25 mm.
+    clip = _clip("humanoid3d_getup_facedown")
+    floored = Retargeter(humanoid, mapping).run(clip).metrics
+    free = Retargeter(humanoid, mapping, floor=False).run(clip).metrics
+    assert floored is not None and free is not None
+    assert floored.floor_penetration < 0.01 < free.floor_penetration
+    for body in ("left_hand", "right_hand", "left_forearm", "right_forearm"):
+        assert floored.keypoint_errors[body][0] < free.keypoint_errors[body][0] + 0.005
+
+
+def test_a_stance_target_creeps_towards_its_source_foot_no_faster_than_its_speed() -> None:
+    rng = np.random.default_rng(3)
+    anchor = np.eye(4)
+    anchor[:3, 3] = [0.2, -0.1, 0.05]
+    targets = np.broadcast_to(np.eye(4), (30, 4, 4)).copy()
+    targets[:, :3, 3] = rng.normal(0.0, 0.05, (30, 3)).cumsum(axis=0)
+    rows = creep(anchor, targets, 0.01)
+    path = np.concatenate([anchor[None, :2, 3], rows[:, :2, 3]])
+    moves = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    assert moves.max() <= 0.01 + 1e-12
+    gaps = np.linalg.norm(path[:-1] - targets[:, :2, 3], axis=1)
+    np.testing.assert_allclose(moves, np.minimum(gaps, 0.01), atol=1e-12)  # straight at it
+    np.testing.assert_array_equal(rows[:, 2, 3], anchor[2, 3])
+    np.testing.assert_array_equal(rows[:, :3, :3], np.broadcast_to(np.eye(3), (30, 3, 3)))
+    np.testing.assert_array_equal(creep(anchor, targets, 0.0), np.broadcast_to(anchor, rows.shape))
+
+
+def test_a_creeping_stance_follows_the_source_foot_closer_and_does_not_skate(
+    humanoid, mapping, walk
+) -> None:
+    # The walk's source feet drift while in contact; a stance held at its touchdown point
+    # leaves the feet behind, one creeping at 0.1 m/s (a third of the skating speed) less so.
+    held = Retargeter(humanoid, mapping, stance_speed=0.0).run(walk).metrics
+    creeping = Retargeter(humanoid, mapping).run(walk).metrics
+    assert held is not None and creeping is not None
+    for foot in ("left_foot", "right_foot"):
+        assert creeping.keypoint_errors[foot][0] < held.keypoint_errors[foot][0]
+    assert creeping.skating_frames <= 0.02
+    with pytest.raises(qpik.InvalidParameter, match="stance_speed"):
+        Retargeter(humanoid, mapping, stance_speed=-0.1)
+
+
+def test_shoulder_angles_invert_the_arm_s_rotation_on_the_branch_nearer_home(humanoid) -> None:
+    # Three hinges reach each rotation as (p, r, y) and (p ± π, π − r, y ± π): near_angles
+    # gives back angles of |r| < π/2 from the arm's rotation in its parent's frame, whichever
+    # branch turned it.
+    found = shoulders(humanoid)
+    assert [(s.body, s.parent) for s in found] == [
+        ("left_upper_arm", "torso"),
+        ("right_upper_arm", "torso"),
+    ]
+    data = mujoco.MjData(humanoid)
+    rng = np.random.default_rng(5)
+    for shoulder in found:
+        angles = rng.uniform(-1.5, 1.5, (40, 3))
+        flipped = angles + np.array([np.pi, 0.0, -np.pi])
+        flipped[:, 1] = np.pi - angles[:, 1]
+        for turned in (angles, flipped):
+            rotations = []
+            for row in turned:
+                data.qpos[:] = humanoid.qpos0
+                data.qpos[shoulder.qpos] = row
+                mujoco.mj_kinematics(humanoid, data)
+                parent = data.xmat[humanoid.body(shoulder.parent).id].reshape(3, 3)
+                body = data.xmat[humanoid.body(shoulder.body).id].reshape(3, 3)
+                rotations.append(parent.T @ body)
+            np.testing.assert_allclose(
+                near_angles(shoulder, np.array(rotations)), angles, atol=1e-9
+            )
+
+
+def test_a_shoulder_follows_its_source_on_the_branch_nearer_home(humanoid, mapping) -> None:
+    # Pulled only towards home at the posture's 0.3, spin's left shoulder went to r > π/2 and
+    # sat pinned at three joint limits for most of the clip (the hand 169 mm from its targets
+    # on average); pulled towards the source arm's angles on the branch nearer home it keeps
+    # |r| < π/2 but for a few frames near the branches' meeting (|r| = π/2).
+    spin = _clip("humanoid3d_spin")
+    roll = humanoid.jnt_qposadr[humanoid.joint("left_shoulder_roll").id]
+    for pull, keeps in ((0.0, False), (SHOULDER_POSTURE, True)):
+        robot = Retargeter(humanoid, mapping, shoulder_posture=pull).run(spin)
+        assert robot.metrics is not None
+        assert (np.mean(np.abs(robot.qpos[:, roll]) > np.pi / 2) < 0.05) == keeps
+        assert (robot.metrics.keypoint_errors["left_hand"][0] < 0.1) == keeps
+
+
+def test_a_robot_motion_swinging_its_shoulders_is_followed_to_a_millimetre(humanoid) -> None:
+    # The shoulders' pull is towards the source's own angles, not towards home: exact targets
+    # of every arm body stay exact whichever hinge of a shoulder moves (a pull on the roll
+    # towards home left an arm raised sideways 14 mm off its targets).
+    bodies = ("pelvis", "torso", "left_upper_arm", "left_forearm", "left_hand", "right_upper_arm",
+              "right_forearm", "right_hand", "left_foot", "right_foot")  # fmt: skip
+    shoulder = [humanoid.jnt_qposadr[humanoid.joint(f"left_shoulder_{n}").id] for n in
+                ("pitch", "roll", "yaw")]  # fmt: skip
+    qpos = np.tile(qpik.Configuration(humanoid).q, (40, 1))
+    swing = 1 - np.cos(np.arange(40) / 8)
+    qpos[:, shoulder] += np.outer(swing, [0.3, 0.5, 0.4])  # the roll up to 1 rad
+    retargeter, errors = _followed_own_motion(humanoid, bodies, qpos)
+    assert len(retargeter.shoulders) == 2
+    assert errors.max() < 1e-3
