@@ -13,19 +13,16 @@ namespace qpik {
 void mark_binding(const Plan& plan, const double* record, double* linear, unsigned char* bound) {
   const Layout& l = plan.layout();
   const int nv = l.nv;
-  const double* jacobian = record + l.jacobian;
-  const double* target = record + l.target;
-  std::fill(linear, linear + nv, 0.0);  // −c = Aᵀb, row by row
-  for (int r = 0; r < l.rows; ++r) {
-    const double* row = jacobian + r * nv;
-    for (int j = 0; j < nv; ++j) linear[j] += target[r] * row[j];
-  }
+  const double* multipliers = record + l.multipliers;
+  const int inequalities = static_cast<int>(record[l.in_count]);
+  const double* end = multipliers + nv + l.equalities + inequalities;
+  // Every test below asks |multiplier| > tol > 0: none binds where all are 0 (an interior step).
+  if (std::all_of(multipliers, end, [](double value) { return value == 0.0; })) return;
+  mju_mulMatTVec(linear, record + l.jacobian, record + l.target, l.rows, nv);  // −c = Aᵀb
   double largest = 0.0;
   for (int j = 0; j < nv; ++j) largest = std::fmax(largest, std::fabs(linear[j]));
   const double tolerance = kBoundTolerance * std::fmax(1.0, largest);
-  const double* multipliers = record + l.multipliers;
   const double* equality = multipliers + nv;
-  const int inequalities = static_cast<int>(record[l.in_count]);
   const double* inequality = equality + l.equalities;
   const double* in_labels = record + l.in_labels;
   const double* own = record + l.own_bounds;
