@@ -57,9 +57,9 @@ double condition(int n, int rows, double* hessian, double* linear, double* matri
 // The lower triangle of AᵀA (n x n, row-major) of a (rows x n, row-major), each row's products
 // only over the columns from its first to its last nonzero (a unit row's: one): each entry sums
 // the same products in the same row order as mju_mulMatTMat, with the same mju_addToScl, so it
-// is the same.
+// is the same. The upper triangle is left as it is (mirror fills it where it is read).
 void normal_matrix(const double* a, int rows, int n, double* out) {
-  mju_zero(out, n * n);
+  for (int i = 0; i < n; ++i) mju_zero(out + i * n, i + 1);
   for (int r = 0; r < rows; ++r) {
     const double* line = a + r * n;
     int first = 0, last = n - 1;
@@ -525,8 +525,8 @@ bool Plan::unconstrained_optimum(int n, int rows, double* x) {
     }
   }
   if (diagonal) return false;
-  double* factor = factor_.data();
-  mju_copy(factor, hessian, n * n);
+  double* factor = factor_.data();  // the lower triangles alone: mju_cholFactor reads no other
+  for (int i = 0; i < n; ++i) mju_copy(factor + i * n, hessian + i * n, i + 1);
   if (mju_cholFactor(factor, n, kUnconstrainedPivot) < n) return false;
   double smallest = kInfinity, largest = 0.0;
   for (int j = 0; j < n; ++j) {

@@ -4,6 +4,7 @@ qpik.qp.backends.daqp.unconstrained_optimum and the core's Plan::unconstrained_o
 from __future__ import annotations
 
 import daqp
+import mujoco
 import numpy as np
 import pytest
 from test_compiled import assert_same_step
@@ -133,3 +134,21 @@ def test_the_core_takes_the_same_steps_inside_and_against_the_bounds(robot: str)
         config, tasks, [qpik.JointVelocityLimit(model, 0.5)], conditioned=True
     )
     assert against.active
+
+
+@pytest.mark.parametrize("n", [7, 37])
+def test_mujocos_cholesky_reads_the_lower_triangle_alone(n: int) -> None:
+    """The core fills and copies H's lower triangle alone (Plan::unconstrained_optimum): MuJoCo's
+    factor and solve must not read the upper one, here NaN."""
+    rng = np.random.default_rng(n)
+    jacobian = rng.normal(size=(n + 2, n))
+    hessian = jacobian.T @ jacobian + 1e-3 * np.eye(n)
+    linear = rng.normal(size=n)
+    full, lower = hessian.copy(), np.tril(hessian) + np.triu(np.full((n, n), np.nan), 1)
+    assert mujoco.mju_cholFactor(full, 2e-11) == mujoco.mju_cholFactor(lower, 2e-11) == n
+    np.testing.assert_array_equal(np.tril(lower), np.tril(full))
+    x, y = np.zeros(n), np.zeros(n)
+    mujoco.mju_cholSolve(x, full, linear)
+    lower[np.triu_indices(n, 1)] = np.nan  # whatever the factorisation left there
+    mujoco.mju_cholSolve(y, lower, linear)
+    np.testing.assert_array_equal(y, x)
