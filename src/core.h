@@ -126,6 +126,9 @@ class TaskKernel {
   // μ = lm_damping ‖b‖² of this task's b (rows values), added to the step's λ².
   double lm_term(const double* target) const;
 
+  // The columns spans[2r] to spans[2r + 1] (rows() pairs) outside which A's row r is zero at
+  // every state: by default all nv, or those from the least to the largest of columns_.
+  virtual void spans(int nv, int* spans) const;
   // A (rows x nv) and b (rows) from e and J (scratch of size x nv), on columns_ where set.
   virtual void residual(const State& state, double* error, double* scratch, double* jacobian,
                 double* target);
@@ -253,15 +256,16 @@ class Plan {
 
  private:
   void assemble(const State& state, double damping, const double* adaptive, double* record);
-  // The record's QP with the task rows (jacobian, target) given, into the record's dq and
-  // multipliers.
-  int solve_qp(double* record, const double* jacobian, const double* target, int rows,
-               const Tolerances& tolerances);
-  int solve_reduced(const double* jacobian, const double* target, int rows, const double* lower,
-                    const double* upper, const double* equality, const double* eq_vector,
-                    int neq, const double* inequality, const double* in_vector, int nin,
-                    int n, double damping, const Tolerances& tolerances, double* x,
-                    double* multipliers);
+  // The record's QP with the task rows (jacobian, target; spans as solve_reduced's) given, into
+  // the record's dq and multipliers.
+  int solve_qp(double* record, const double* jacobian, const double* target, const int* spans,
+               int rows, const Tolerances& tolerances);
+  // spans: each task row's TaskKernel::spans (rows pairs), or nullptr to find its nonzeros.
+  int solve_reduced(const double* jacobian, const double* target, const int* spans, int rows,
+                    const double* lower, const double* upper, const double* equality,
+                    const double* eq_vector, int neq, const double* inequality,
+                    const double* in_vector, int nin, int n, double damping,
+                    const Tolerances& tolerances, double* x, double* multipliers);
   // The QP that solve_reduced has put into hessian_ (its lower triangle), linear_, qp_lower_,
   // qp_upper_ and matrix_ (n variables, rows inequality rows, no equality rows) solved by its unconstrained optimum
   // into x, where that is DAQP's answer too; false where DAQP must solve it.
@@ -292,7 +296,7 @@ class Plan {
   std::vector<double> scratch_, hessian_, linear_, matrix_, qp_upper_, qp_lower_, lam_,
       free_jacobian_, free_target_, free_lower_, free_upper_, free_rows_, free_vectors_, x_,
       factor_, goal_rows_, gram_, residual_, columns_, row_scales_;
-  std::vector<int> sense_, free_, labels_;
+  std::vector<int> sense_, free_, labels_, spans_;
   // Strict priorities: each task's level, each level's rows of the stacked A and b, and the
   // buffers of one level's QP in z.
   std::vector<int> task_levels_, upper_dofs_, lower_dofs_;

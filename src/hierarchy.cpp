@@ -31,7 +31,8 @@ int rank_above(const Eigen::VectorXd& values, double scale) {
 int Plan::solve_levels(double* record) {
   int rows = gather_levels(record, 0, 1);
   int exitflag =
-      solve_qp(record, level_jacobian_.data(), level_target_.data(), rows, kLevelTolerances);
+      solve_qp(record, level_jacobian_.data(), level_target_.data(), nullptr, rows,
+               kLevelTolerances);
   if (exitflag < 1) return exitflag;
   bool below_top = false;
   for (int k = 1; k < levels(); ++k) {
@@ -174,9 +175,9 @@ int Plan::solve_reduced_level(double* record, int level, int size) {
   std::fill(z_upper, z_upper + size, kInfinity);
   const double* equality = reduced_rows_.data();
   const int exitflag = solve_reduced(
-      jacobian, target, rows + size, z_lower, z_upper, equality, reduced_vectors_.data(), neq,
-      equality + neq * size, reduced_vectors_.data() + neq, rows_in, size, 0.0, kLevelTolerances,
-      z_.data(), lam_.data());
+      jacobian, target, nullptr, rows + size, z_lower, z_upper, equality, reduced_vectors_.data(),
+      neq, equality + neq * size, reduced_vectors_.data() + neq, rows_in, size, 0.0,
+      kLevelTolerances, z_.data(), lam_.data());
   if (exitflag < 1) return exitflag;
 
   // Δq = clip(dq + Z z); the rows' multipliers, and the bounds' from their rows' (a fixed

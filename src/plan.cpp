@@ -55,16 +55,22 @@ double condition(int n, int rows, double* hessian, double* linear, double* matri
 }
 
 // The lower triangle of AᵀA (n x n, row-major) of a (rows x n, row-major), each row's products
-// only over the columns from its first to its last nonzero (a unit row's: one): each entry sums
-// the same products in the same row order as mju_mulMatTMat, with the same mju_addToScl, so it
-// is the same. The upper triangle is left as it is (mirror fills it where it is read).
-void normal_matrix(const double* a, int rows, int n, double* out) {
+// only over the columns from its first to its last nonzero (a unit row's: one), or over its span
+// (spans, as TaskKernel::spans gives them) where given: each entry sums the same nonzero
+// products in the same row order as mju_mulMatTMat, with the same mju_addToScl, so it is the
+// same (a zero product changes no sum). The upper triangle is left as it is (mirror fills it
+// where it is read).
+void normal_matrix(const double* a, const int* spans, int rows, int n, double* out) {
   for (int i = 0; i < n; ++i) mju_zero(out + i * n, i + 1);
   for (int r = 0; r < rows; ++r) {
     const double* line = a + r * n;
     int first = 0, last = n - 1;
-    while (first < n && line[first] == 0.0) ++first;
-    while (last > first && line[last] == 0.0) --last;
+    if (spans != nullptr) {
+      first = spans[2 * r], last = spans[2 * r + 1];
+    } else {
+      while (first < n && line[first] == 0.0) ++first;
+      while (last > first && line[last] == 0.0) --last;
+    }
     for (int i = first; i <= last; ++i) {
       if (line[i] != 0.0) mju_addToScl(out + i * n + first, line + first, line[i], i - first + 1);
     }
@@ -107,6 +113,15 @@ double TaskKernel::lm_term(const double* target) const {
   double squares = 0.0;
   for (int r = 0; r < rows(); ++r) squares += target[r] * target[r];
   return lm_damping_ * squares;
+}
+
+void TaskKernel::spans(int nv, int* spans) const {
+  int first = 0, last = nv - 1;
+  if (columns_) {  // none: a frame that no DOF moves, rows of zeros
+    first = columns_->empty() ? 0 : *std::min_element(columns_->begin(), columns_->end());
+    last = columns_->empty() ? -1 : *std::max_element(columns_->begin(), columns_->end());
+  }
+  for (int r = 0; r < rows(); ++r) spans[2 * r] = first, spans[2 * r + 1] = last;
 }
 
 // A = W J, b = g W e, on the rows of nonzero cost.
@@ -207,6 +222,12 @@ void Plan::finish() {
   x_.assign(nv, 0.0);
   factor_.assign(nv * nv, 0.0);
   free_.assign(nv, 0);
+  spans_.assign(std::max(1, 2 * l.rows), 0);
+  int* spans = spans_.data();
+  for (const auto& task : tasks_) {
+    task->spans(nv, spans);
+    spans += 2 * task->rows();
+  }
   goal_rows_.assign(std::max(1, l.rows * nv), 0.0);
   gram_.assign(std::max(1, std::max(l.rows, nv) * std::max(l.rows, nv)), 0.0);
   residual_.assign(std::max(1, l.rows), 0.0);
@@ -237,7 +258,7 @@ int Plan::step(double dt, double damping, const double* adaptive, double* record
   const Layout& l = layout_;
   const int exitflag = levels() > 1 ? solve_levels(record)
                                     : solve_qp(record, record + l.jacobian, record + l.target,
-                                               l.rows, kStepTolerances);
+                                               spans_.data(), l.rows, kStepTolerances);
   record[layout_.exitflag] = exitflag;
   return exitflag;
 }
@@ -325,8 +346,8 @@ void Plan::assemble(const State& state, double damping, const double* adaptive,
 
 // Fixed DOFs (lower == upper) are eliminated: x_fixed = lower, and the rest is solved with
 // b − A_fixed x_fixed and v − M_fixed x_fixed as right-hand sides.
-int Plan::solve_qp(double* record, const double* jacobian, const double* target, int rows,
-                   const Tolerances& tolerances) {
+int Plan::solve_qp(double* record, const double* jacobian, const double* target,
+                   const int* spans, int rows, const Tolerances& tolerances) {
   const Layout& l = layout_;
   const int nv = l.nv, neq = l.equalities;
   const int nin = static_cast<int>(record[l.in_count]);
@@ -343,8 +364,9 @@ int Plan::solve_qp(double* record, const double* jacobian, const double* target,
     if (lower[j] != upper[j]) free_[n++] = j;
   }
   if (n == nv) {
-    return solve_reduced(jacobian, target, rows, lower, upper, eq, record + l.eq_vector, neq, in,
-                         record + l.in_vector, nin, nv, damping, tolerances, dq, multipliers);
+    return solve_reduced(jacobian, target, spans, rows, lower, upper, eq, record + l.eq_vector,
+                         neq, in, record + l.in_vector, nin, nv, damping, tolerances, dq,
+                         multipliers);
   }
   mju_copy(dq, lower, nv);
   mju_zero(multipliers, nv + neq + nin);
@@ -371,10 +393,11 @@ int Plan::solve_qp(double* record, const double* jacobian, const double* target,
       free_lower_[k] = lower[free_[k]];
       free_upper_[k] = upper[free_[k]];
     }
-    exitflag = solve_reduced(free_jacobian_.data(), free_target_.data(), rows, free_lower_.data(),
-                             free_upper_.data(), free_rows_.data(), free_vectors_.data(), neq,
-                             free_rows_.data() + neq * n, free_vectors_.data() + neq, nin, n,
-                             damping, tolerances, x_.data(), lam_.data());
+    exitflag = solve_reduced(free_jacobian_.data(), free_target_.data(), nullptr, rows,
+                             free_lower_.data(), free_upper_.data(), free_rows_.data(),
+                             free_vectors_.data(), neq, free_rows_.data() + neq * n,
+                             free_vectors_.data() + neq, nin, n, damping, tolerances, x_.data(),
+                             lam_.data());
     if (exitflag < 1) return exitflag;
     for (int k = 0; k < n; ++k) {
       dq[free_[k]] = x_[k];
@@ -419,14 +442,14 @@ void Plan::balance_bounds(double* record, const double* jacobian, const double* 
 // [M_eq; M_in] after them, conditioned where methods._verified conditions them, or its
 // unconstrained optimum where that is DAQP's answer (unconstrained_optimum); x clipped into
 // the bounds.
-int Plan::solve_reduced(const double* jacobian, const double* target, int rows,
-                        const double* lower, const double* upper, const double* equality,
+int Plan::solve_reduced(const double* jacobian, const double* target, const int* spans,
+                        int rows, const double* lower, const double* upper, const double* equality,
                         const double* eq_vector, int neq, const double* inequality,
                         const double* in_vector, int nin, int n, double damping,
                         const Tolerances& tolerances, double* x, double* multipliers) {
   double* hessian = hessian_.data();
   double* linear = linear_.data();
-  normal_matrix(jacobian, rows, n, hessian);
+  normal_matrix(jacobian, spans, rows, n, hessian);
   for (int j = 0; j < n; ++j) hessian[j * n + j] += damping * damping;
   mju_mulMatTVec(linear, jacobian, target, rows, n);
   for (int j = 0; j < n; ++j) linear[j] = -linear[j];

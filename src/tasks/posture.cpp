@@ -44,6 +44,17 @@ class PostureTask final : public TaskKernel {
     }
   }
 
+  // Row r's span: its DOF kept_[r], or the block of the rotation that holds it.
+  void spans(int, int* spans) const override {
+    for (int r = 0; r < rows(); ++r) {
+      int first = kept_[r], last = kept_[r];
+      for (int dof : rotations_) {
+        if (dof <= kept_[r] && kept_[r] <= dof + 2) first = dof, last = dof + 2;
+      }
+      spans[2 * r] = first, spans[2 * r + 1] = last;
+    }
+  }
+
   void jacobian(const State& state, const double* error, double* jacobian) override {
     const int nv = state.model->nv;
     mju_zero(jacobian, nv * nv);
