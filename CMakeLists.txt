@@ -1,6 +1,6 @@
 # qpik's compiled core: the extension module qpik._core (nanobind), linked against the libmujoco
 # of the installed mujoco wheel and compiled with DAQP's C sources, taken from its sdist at
-# configure time, with Eigen's headers from the cmeel-eigen wheel and numpy's bitgen.h from the
+# configure time, with Eigen's headers from the cmeel-eigen wheel and numpy's C headers from the
 # numpy wheel (no third-party source is kept in this repository).
 cmake_minimum_required(VERSION 3.18)
 project(qpik_core LANGUAGES NONE)
@@ -104,15 +104,16 @@ if(NOT QPIK_EIGEN_FOUND EQUAL 0)
 endif()
 message(STATUS "qpik: Eigen from ${QPIK_EIGEN_DIR}")
 
-# --- numpy: the bit generators' C interface (numpy/random/bitgen.h), header-only -------------
+# --- numpy: its bit generators' (numpy/random/bitgen.h) and arrays' C interface (arrayobject.h)
 execute_process(
   COMMAND "${Python_EXECUTABLE}" -c "import numpy; print(numpy.get_include())"
   OUTPUT_VARIABLE QPIK_NUMPY_DIR OUTPUT_STRIP_TRAILING_WHITESPACE
   RESULT_VARIABLE QPIK_NUMPY_FOUND ERROR_QUIET)
 if(NOT QPIK_NUMPY_FOUND EQUAL 0 OR NOT EXISTS "${QPIK_NUMPY_DIR}/numpy/random/bitgen.h")
   message(FATAL_ERROR
-    "qpik's core draws its random restarts through numpy's C interface "
-    "(numpy/random/bitgen.h), which '${Python_EXECUTABLE}' does not provide: add numpy to the "
+    "qpik's core draws its random restarts and reads its targets through numpy's C interface "
+    "(numpy/random/bitgen.h, numpy/arrayobject.h), which '${Python_EXECUTABLE}' does not "
+    "provide: add numpy to the "
     "build environment (pip does so from pyproject.toml's build-system requires).")
 endif()
 message(STATUS "qpik: numpy's headers from ${QPIK_NUMPY_DIR}")
