@@ -158,6 +158,8 @@ class _Plan:
         # Read before the kernels are made, the counter first, as sync() reads them: a change in
         # another thread meanwhile is then seen by the next sync().
         self.changes = kernels.changes
+        items: tuple[Task | Limit, ...] = (*tasks, *limits)
+        self.settings = [(item, item.kernel_settings()) for item in items if item.kernel_settings()]
         self.tuning = [task.kernel_tuning() for task in tasks]  # as the kernels hold them
         for task in tasks:
             core.add_task(KERNELS[type(task)].name, task.kernel_parameters(model))
@@ -167,14 +169,12 @@ class _Plan:
         for index, limit in enumerate(limits):
             core.add_limit(KERNELS[type(limit)].name, limit.kernel_parameters(model))
             self._add_labels(index, limit)
-        # What sync() copies and watches: the tasks that take a target, the replaceable settings.
+        # What sync() copies: the tasks that take a target.
         self.targets = [(i, t) for i, t in enumerate(tasks) if t.kernel_target() is not NO_TARGET]
         self.seen: list[object] = [_UNSET] * len(tasks)
         for index, (cost, gain, lm_damping, _) in enumerate(self.tuning):
             if lm_damping:
                 core.tune(index, cost, gain, lm_damping)
-        items: tuple[Task | Limit, ...] = (*tasks, *limits)
-        self.settings = [(item, item.kernel_settings()) for item in items if item.kernel_settings()]
         self._views: tuple[Any, ...] | None = None
         priorities = [task.priority for task in tasks]
         ranks = {priority: rank for rank, priority in enumerate(sorted(set(priorities)))}

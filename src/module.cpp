@@ -6,6 +6,7 @@
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/vector.h>
 #define NPY_NO_DEPRECATED_API NPY_1_7_API_VERSION
+#define NPY_TARGET_VERSION NPY_1_24_API_VERSION  // the oldest numpy qpik runs on
 #include <numpy/arrayobject.h>     // the hot calls' arrays, read and made without DLPack
 #include <numpy/random/bitgen.h>  // bitgen_t: numpy's bit generators in C
 
@@ -37,18 +38,19 @@ using Matrix = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::
 using Array = nb::ndarray<nb::numpy, double>;
 using Writable = nb::ndarray<double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 
-// The values of value where it is a float64 numpy array in C order, aligned and in native byte
-// order (size: how many), else nullptr. A step's targets come this way: nanobind's import of an
-// array (DLPack) costs more than a small step's Python around it.
-const double* numpy_doubles(nb::handle value, npy_intp& size) {
+// The values of value where it is a float64 numpy array in C order, aligned, in native byte
+// order and (writable) writeable (size: how many), else nullptr: read and written in place. A
+// step's targets and a Stepper's record come this way: nanobind's import of an array (DLPack)
+// costs more than a small step's Python around it.
+double* numpy_doubles(nb::handle value, npy_intp& size, bool writable = false) {
   if (!PyArray_Check(value.ptr())) return nullptr;
   auto* array = reinterpret_cast<PyArrayObject*>(value.ptr());
-  if (PyArray_TYPE(array) != NPY_DOUBLE || !PyArray_ISCARRAY_RO(array) ||
-      !PyArray_ISNOTSWAPPED(array)) {
+  if (PyArray_TYPE(array) != NPY_DOUBLE || !PyArray_ISNOTSWAPPED(array) ||
+      !(writable ? PyArray_ISCARRAY(array) : PyArray_ISCARRAY_RO(array))) {
     return nullptr;
   }
   size = PyArray_SIZE(array);
-  return static_cast<const double*>(PyArray_DATA(array));
+  return static_cast<double*>(PyArray_DATA(array));
 }
 
 // A float64 numpy array of shape (rows, columns) holding a copy of values in an immutable bytes
@@ -305,10 +307,11 @@ class PyPlan {
   void set_target(int index, nb::handle values) {
     npy_intp size = 0;
     const double* data = numpy_doubles(values, size);
-    nb::object converted;  // holds numpy's C-ordered float64 copy of any other array
+    nb::object converted;  // holds numpy's aligned C-ordered float64 copy of any other array
     if (data == nullptr) {
-      converted = nb::module_::import_("numpy").attr("ascontiguousarray")(values, "float64");
+      converted = nb::module_::import_("numpy").attr("require")(values, "float64", "CA");
       data = numpy_doubles(converted, size);
+      if (data == nullptr) throw nb::type_error("a target must be an array of floats");
     }
     const Entered entered(plan_.data());
     qpik::TaskKernel& task = plan_.task(index);
@@ -374,13 +377,15 @@ class PyPlan {
                       nb::handle record, bool integrate) {
     const qpik::Layout& layout = plan_.layout();
     if (!record_.is(record)) {
-      const Writable array = nb::cast<Writable>(record);
-      if (static_cast<int>(array.shape(0)) != layout.size) {
+      npy_intp size = 0;
+      double* data = numpy_doubles(record, size, true);  // never a converted copy: it is written
+      if (data == nullptr) throw nb::type_error("record must be a writeable float64 array in C order");
+      if (size != layout.size) {
         throw std::invalid_argument("record must hold " + std::to_string(layout.size) +
-                                    " values, got " + std::to_string(array.shape(0)));
+                                    " values, got " + std::to_string(size));
       }
       record_ = nb::borrow(record);
-      record_data_ = array.data();
+      record_data_ = data;
     }
     double* const values = record_data_;
     const Entered entered(plan_.data());

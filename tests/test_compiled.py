@@ -1281,8 +1281,9 @@ def test_a_step_solved_by_the_retry_fills_its_record_as_the_core_does(levels: bo
     assert checked >= 5, "the collision rows must bind"
 
 
-def test_the_core_takes_a_target_in_any_layout(panda: mujoco.MjModel) -> None:
-    """A float64 target in C order is read in place, any other array converted."""
+def test_the_core_reads_a_target_of_any_layout_and_writes_no_copy(panda: mujoco.MjModel) -> None:
+    """A float64 target in C order is read in place, any other array converted; a record is
+    written in place, so one that would need converting is refused."""
     config = qpik.Configuration(panda)
     task = qpik.PoseTask("ee")
     task.set_target_from_configuration(config)
@@ -1291,13 +1292,19 @@ def test_the_core_takes_a_target_in_any_layout(panda: mujoco.MjModel) -> None:
     pose = near_pose(config, "ee", "site", np.random.default_rng(3), 0.1)
     steps = []
     strided = np.repeat(pose, 2, axis=1)[:, ::2]
-    for layout in (pose, np.asfortranarray(pose), strided, pose.tolist()):
+    misaligned = np.frombuffer(b"\0" + pose.tobytes(), np.uint8)[1:].view(float).reshape(4, 4)
+    assert not misaligned.flags.aligned
+    for layout in (pose, np.asfortranarray(pose), strided, misaligned, pose.tolist()):
         plan.core.set_target(0, layout)
         steps.append(plan.core.step(0.01, 1e-2, None))
     for step in steps[1:]:
         np.testing.assert_array_equal(step, steps[0])
     task.set_target(pose)
     np.testing.assert_array_equal(qpik.step(config, [task], 0.01).dq, steps[0][: panda.nv])
+    size = plan.layout.size  # a record is written in place: never a converted copy of one
+    for record in (np.empty(size, np.float32), np.empty(2 * size)[::2], np.zeros(size)[::-1]):
+        with pytest.raises(TypeError, match="writeable float64 array in C order"):
+            plan.core.step_integrate(0.01, 1e-2, None, record, False)
 
 
 def test_a_changed_collision_setting_rebuilds_the_plan() -> None:
