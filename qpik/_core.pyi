@@ -50,7 +50,7 @@ BOUND_TOLERANCE: float = 1e-09
 
 def pose_target(value: object | None) -> object:
     """
-    A read-only copy of value where it is a float64 C-ordered 4x4 array that passes se3.transform's checks; None otherwise.
+    A read-only copy of value where it is a float64 C-ordered 4x4 numpy array that passes se3.transform's checks; None otherwise.
     """
 
 def integrate(model: int, data: int, dq: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], previous: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu')]) -> bool:

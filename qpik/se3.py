@@ -108,8 +108,8 @@ def are_transforms(values: np.ndarray) -> bool:
 
 def read_only_transform(value: npt.ArrayLike, name: str = "transform") -> np.ndarray:
     """:func:`transform`, as a :func:`~qpik._util.readonly.read_only` copy, checked and copied
-    in the compiled core for a float 4x4 C-ordered array (the same checks); anything else, and
-    any pose the core rejects, goes to :func:`transform`, which raises."""
+    in the compiled core for a float64 4x4 C-ordered numpy array (the same checks); anything
+    else, and any pose the core rejects, goes to :func:`transform`, which raises."""
     if core is not None:
         checked: np.ndarray | None = core.pose_target(value)
         if checked is not None:

@@ -631,18 +631,10 @@ NB_MODULE(_core, module) {
       "pose_target",
       [](nb::handle value) -> nb::object {
         npy_intp size = 0;
-        const double* t = numpy_doubles(value, size);
-        Matrix matrix;
-        if (t != nullptr) {
-          if (PyArray_NDIM(reinterpret_cast<PyArrayObject*>(value.ptr())) != 2 || size != 16) {
-            return nb::none();
-          }
-          const npy_intp* shape = PyArray_DIMS(reinterpret_cast<PyArrayObject*>(value.ptr()));
-          if (shape[0] != 4) return nb::none();
-        } else if (nb::try_cast(value, matrix, false) && matrix.shape(0) == 4 &&
-                   matrix.shape(1) == 4) {
-          t = matrix.data();
-        } else {
+        const double* t = numpy_doubles(value, size);  // else se3.transform checks it
+        if (t == nullptr || size != 16 ||
+            PyArray_NDIM(reinterpret_cast<PyArrayObject*>(value.ptr())) != 2 ||
+            PyArray_DIM(reinterpret_cast<PyArrayObject*>(value.ptr()), 0) != 4) {
           return nb::none();
         }
         for (int k = 0; k < 16; ++k) {
@@ -662,7 +654,7 @@ NB_MODULE(_core, module) {
         return read_only_copy(t, 4, 4);
       },
       nb::arg("value").none(),
-      "A read-only copy of value where it is a float64 C-ordered 4x4 array that passes "
+      "A read-only copy of value where it is a float64 C-ordered 4x4 numpy array that passes "
       "se3.transform's checks; None otherwise.");
   module.def(
       "integrate",
