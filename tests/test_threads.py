@@ -27,11 +27,6 @@ pytestmark = [
 THREADS = 4
 DT = 0.01
 STEPS = 6000  # of a long solve, about 0.04 s
-SCALING_STEPS = 1500
-"""Steps of each of the two solves whose threads must scale: a solve keeps every step's record
-(about 1.2 kB a Panda step), so at 6000 steps and more two solves at once are bound by memory
-traffic on a 2-core machine (their ratio 0.6-1.0 where hashing gives 0.55), at 1500 they run
-from the caches (0.57-0.61 against 0.56-0.61, ten runs in a row)."""
 
 
 @pytest.fixture
@@ -156,53 +151,39 @@ def test_python_runs_while_the_core_solves(panda: mujoco.MjModel) -> None:
     assert pause < 0.5 * took, f"the longest pause {pause:.3f} s of a {took:.3f} s solve"
 
 
-def ratios_of_two_threads(*pairs: list[Callable[[], object]]) -> list[float]:
-    """For each pair of jobs, the wall time of 2 threads each running one of them over that of
-    running them one after the other, the best of 5 of each; the pairs' rounds interleaved, so
-    that a change in the machine's load falls on all of them alike."""
-    serial: list[list[float]] = [[] for _ in pairs]
-    parallel: list[list[float]] = [[] for _ in pairs]
-    for _ in range(5):
-        for jobs, alone, together in zip(pairs, serial, parallel, strict=True):
-            begun = time.perf_counter()
-            for job in jobs:
-                job()
-            alone.append(time.perf_counter() - begun)
-            begun = time.perf_counter()
-            in_threads(jobs)
-            together.append(time.perf_counter() - begun)
-    return [min(t) / min(a) for a, t in zip(serial, parallel, strict=True)]
+def concurrency(jobs: list[Callable[[], object]]) -> float:
+    """The jobs run each in its own thread: the process's CPU time over the wall time, how many
+    of them ran at once on average. Work that holds the GIL gives 1.00 whatever the cores (two
+    pure-Python loops: 0.996-1.005); it does not depend on how fast each job ran, so neither a
+    busy machine's slow spells nor two jobs contending for caches or memory move it."""
+    wall, cpu = time.perf_counter(), time.process_time()
+    in_threads(jobs)
+    return (time.process_time() - cpu) / (time.perf_counter() - wall)
 
 
-@pytest.mark.skipif((os.cpu_count() or 1) < 2, reason="thread scaling needs 2 cores")
-def test_two_threads_solve_two_problems_in_less_time_than_one_after_the_other(
-    panda: mujoco.MjModel,
-) -> None:
-    # With the GIL held, 2 threads take as long as one after the other (a ratio >= 1); released,
-    # the ratio comes near that of work without the GIL (hashing 8 MiB, as long as a solve),
-    # about 0.5 on 2 free cores; the test runs only where that calibration shows a second core
-    # free, and asks the solves to scale within 0.2 of it. A shared machine has spells of some
-    # seconds in which the solves scale worse than the hashing (0.8-0.9 against 0.58, in about
-    # one run in three): measured up to 5 times, one must scale; held, none would.
-    solves = [long_solve(panda, SCALING_STEPS), long_solve(panda, SCALING_STEPS)]  # own configs
+@pytest.mark.skipif((os.cpu_count() or 1) < 2, reason="two threads at once need 2 cores")
+def test_two_threads_solve_two_problems_at_once(panda: mujoco.MjModel) -> None:
+    # Held through the core, the GIL would let one solve run at a time: a concurrency of 1.00.
+    # Released, the two run side by side where a second core is free (1.5-1.98 here, over 0.06 s
+    # solves). Where it is not, the solves show about 1 too; then the same measure of work that
+    # surely runs without the GIL (hashing 64 MiB) shows whether a core was free. Measured up to
+    # 5 times, the solves must once run at once; a held GIL would fail whenever a core is free.
+    solves = [long_solve(panda, 2 * STEPS), long_solve(panda, 2 * STEPS)]  # own configurations
     for solve in solves:
         solve()  # the plans built
-    data = bytes(8 << 20)
+    data = bytes(64 << 20)
     measured = []
     for _ in range(5):
-        calibration, ratio = ratios_of_two_threads(
-            [lambda: hashlib.sha256(data).digest()] * 2, solves
-        )
-        if calibration > 0.75:
-            continue  # no second core free now
-        measured.append((ratio, calibration))
-        # held, the ratio would be 1 or more whatever the calibration
-        if ratio < min(calibration + 0.2, 0.95):
+        solving = concurrency(solves)
+        if solving > 1.3:
             return
+        hashing = concurrency([lambda: hashlib.sha256(data).digest()] * 2)
+        if hashing > 1.5:  # a second core was free, and the solves did not use it
+            measured.append((solving, hashing))
     if not measured:
-        pytest.skip("no second core free now: work without the GIL scaled to above 0.75")
-    shown = ", ".join(f"{ratio:.2f} ({calibration:.2f})" for ratio, calibration in measured)
-    pytest.fail(f"2 threads took of one after the other (calibration): {shown}")
+        pytest.skip("no second core free now: work without the GIL ran at most 1.5 at once")
+    shown = ", ".join(f"{solving:.2f} ({hashing:.2f})" for solving, hashing in measured)
+    pytest.fail(f"threads running at once, solves (hashing): {shown}")
 
 
 def test_one_configuration_stepped_from_two_threads_at_once_raises(
