@@ -14,7 +14,11 @@ falls on all alike; "solved" is the share converged, over all rounds. The thread
 judged against a calibration load: SHA-256 over 64 KiB buffers (pure CPU in C, with the GIL
 released, no memory traffic beyond the cache) on 1 and 2 Python threads, in the same rounds: its
 2-thread speed-up is what this machine gives two threads of CPU work (below 2 where other
-processes share the cores), and the batch's own is given as a share of it.
+processes share the cores), and the batch's own is given as a share of it. Hashing runs from a
+few kB of registers and cache; the solves do not, and on a virtual machine two solving cores
+can give less than two hashing ones. So the rounds also run the batch in two processes of their
+own (``threads=1`` in each, alone and both at once): no GIL and nothing shared, the most two
+cores give this very work, and the 2-thread speed-up is also given as a share of theirs.
 
     python benchmarks/batch_speed.py             # 2000 targets per robot, 5 rounds
     python benchmarks/batch_speed.py --quick     # 40 targets per robot, 1 round
@@ -25,10 +29,13 @@ from __future__ import annotations
 import argparse
 import hashlib
 import itertools
+import multiprocessing
 import statistics
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from multiprocessing.connection import Connection
 
 import numpy as np
 from _common import add_out_option, machine, progress, written
@@ -115,6 +122,45 @@ def runs(
     }
 
 
+def solver(connection: Connection) -> None:
+    """A process of its own: for each (robot, budget, count) it is sent, the wall time [s] of
+    one ``solve_many`` on 1 thread of that batch (built on first use); None ends it."""
+    batches: dict[tuple[str, str, int], Callable[[], tuple[float, int]]] = {}
+    while (key := connection.recv()) is not None:
+        if key not in batches:
+            name, budget, count = key
+            batches[key] = runs(name, count, BUDGETS[budget])["solve_many, threads=1"]
+        connection.send(batches[key]()[0])
+
+
+@contextmanager
+def two_processes() -> Iterator[list[Connection]]:
+    """Two solver processes, started fresh (spawned: nothing of this one's state), each
+    reached through its end of a pipe."""
+    context = multiprocessing.get_context("spawn")
+    ends, workers = [], []
+    for _ in range(2):
+        ours, theirs = context.Pipe()
+        worker = context.Process(target=solver, args=(theirs,), daemon=True)
+        worker.start()
+        ends.append(ours)
+        workers.append(worker)
+    try:
+        yield ends
+    finally:
+        for end in ends:
+            end.send(None)
+        for worker in workers:
+            worker.join()
+
+
+def in_processes(ends: list[Connection], key: tuple[str, str, int]) -> float:
+    """The batch solved in each of the processes at once: the longest of their times [s]."""
+    for end in ends:
+        end.send(key)
+    return max(end.recv() for end in ends)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="40 targets per robot, 1 round")
@@ -122,22 +168,22 @@ def main() -> None:
     args = parser.parse_args()
     count, rounds = (40, 1) if args.quick else (2000, 5)
     hashes = 200 if args.quick else 1500
-    with written(__file__, args.out, full=not args.quick) as say:
+    with written(__file__, args.out, full=not args.quick) as say, two_processes() as ends:
         say(
             f"{count} random reachable targets per robot, tol {TOL:g}, median of {rounds} "
             f"round{'s' * (rounds > 1)}; {machine()}"
         )
         say()
         say(
-            "| robot | budget | run | solves/s | × Python loop | 2-thread speed-up "
-            "| × calibration's | solved |"
+            "| robot | budget | run | solves/s | × Python loop | 2-way speed-up "
+            "| × calibration's | × 2 processes' | solved |"
         )
-        say("|---|---|---|---:|---:|---:|---:|---:|")
+        say("|---|---|---|---:|---:|---:|---:|---:|---:|")
         for name, (budget, options) in itertools.product(ROBOTS, BUDGETS.items()):
             ways = runs(name, count, options)
             speeds: dict[str, list[float]] = {label: [] for label in ways}
             solved = dict.fromkeys(ways, 0)
-            scaling, calibrated = [], []
+            scaling, calibrated, apart, both = [], [], [], []
             for done in range(rounds):
                 times = {}
                 for label, run in ways.items():
@@ -146,9 +192,14 @@ def main() -> None:
                     solved[label] += converged
                 scaling.append(times["solve_many, threads=1"] / times["solve_many, threads=2"])
                 calibrated.append(2 * calibration(1, hashes) / calibration(2, hashes))
+                alone = in_processes(ends[:1], (name, budget, count))
+                together = in_processes(ends, (name, budget, count))
+                apart.append(2 * alone / together)
+                both.append(2 * count / together)
                 progress(f"{name}, {budget}", done + 1, rounds)
             loop = statistics.median(speeds["Python loop of qpik.solve"])
             reference = statistics.median(calibrated)
+            processes = statistics.median(apart)
             for label, values in speeds.items():
                 speed = statistics.median(values)
                 threads = label.endswith("threads=2")
@@ -157,11 +208,17 @@ def main() -> None:
                     f"| {name} | {budget} | {label} | {speed:.0f} | {speed / loop:.2f} | "
                     f"{f'{speedup:.2f}' if threads else ''} | "
                     f"{f'{speedup / reference:.2f}' if threads else ''} | "
+                    f"{f'{speedup / processes:.2f}' if threads else ''} | "
                     f"{solved[label] / (count * rounds) * 100:.2f} % |"
                 )
+            speed = statistics.median(both)
+            say(
+                f"| {name} | {budget} | threads=1 in each of 2 processes | {speed:.0f} "
+                f"| {speed / loop:.2f} | {processes:.2f} | {processes / reference:.2f} | 1.00 | |"
+            )
             say(
                 f"| {name} | {budget} | calibration: SHA-256 on 2 threads | | | {reference:.2f} "
-                "| 1.00 | |"
+                "| 1.00 | | |"
             )
 
 

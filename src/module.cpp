@@ -536,6 +536,7 @@ nb::dict solve_many(std::vector<PyPlan*> plans, std::vector<nb::callable> retrie
     };
     qpik::Solution found;  // reused by each solve of this thread
     qpik::Attempt run;
+    found.best.whole = run.whole = false;  // the answer is the last configuration
     Uniforms uniforms{nb::handle()};
     std::optional<Interrupts> interrupts;  // the calling thread's: Ctrl-C stops every thread
     if (thread == 0) interrupts.emplace();

@@ -37,19 +37,24 @@ bool attempt(Plan& plan, const Goals& goals, double dt, double damping, const do
     const int n = static_cast<int>(scores.size());
     if (may_stall && n > kStallIters && scores.back() * kStallFactor > scores[n - 1 - kStallIters])
       break;
-    const double start = now();
+    const double start = run.whole ? now() : 0.0;
     if (plan.step(dt, damping, adaptive, record.data()) < 1 && !retry(record.data())) {
       run.score = scores.back();
       return false;
     }
-    run.times.push_back(now() - start);
+    if (run.whole) run.times.push_back(now() - start);
     const double* dq = record.data() + plan.layout().dq;
     integrate(model, data, dq, plan.previous());
-    run.displacements.insert(run.displacements.end(), dq, dq + nv);
-    run.records.insert(run.records.end(), record.data(), record.data() + size);
+    ++run.taken;
+    if (run.whole) {
+      run.displacements.insert(run.displacements.end(), dq, dq + nv);
+      run.records.insert(run.records.end(), record.data(), record.data() + size);
+      run.trajectory.insert(run.trajectory.end(), data->qpos, data->qpos + nq);
+    } else {
+      std::copy(data->qpos, data->qpos + nq, run.trajectory.begin());  // the last alone
+    }
     goal_errors(plan, errors, scratch.data());
     run.history.insert(run.history.end(), errors, errors + 2);
-    run.trajectory.insert(run.trajectory.end(), data->qpos, data->qpos + nq);
     scores.push_back(score(goals, errors));
   }
   run.score = scores.back();
