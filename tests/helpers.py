@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import _thread
 import dataclasses
+import functools
 import signal
 import threading
 import time
@@ -119,11 +120,23 @@ def seconds_to_interrupt(job: Callable[[], object], delay: float = 0.2) -> float
         signal.signal(signal.SIGINT, previous)
 
 
-def longest_pause(job: Callable[[], object]) -> tuple[float, float]:
-    """Runs ``job`` in a thread while this one reads the clock as fast as it can: the longest
-    wait between two readings, and the job's wall time [s]. A job that held the GIL through a
-    core call would pause this thread for that whole call; give it a job of 0.3 s or more, so
-    that the operating system's own pauses on a busy machine stay far below half of it."""
+def longest_pause(job: Callable[[int], object], size: int) -> tuple[float, float]:
+    """Runs ``job(size)`` in a thread while this one reads the clock as fast as it can: the
+    longest wait between two readings, and the job's wall time [s]. A job that held the GIL
+    through a core call would pause this thread for that whole call. The size doubles until the
+    job takes 0.3 s or more, on a fast machine too, so that the operating system's own pauses on
+    a busy machine stay far below half of it."""
+    for _ in range(8):
+        pause, took = _pause_beside(functools.partial(job, size))
+        if took >= 0.3:
+            return pause, took
+        size *= 2
+    raise AssertionError(f"the job took {took:.3f} s at size {size // 2}: too short to tell")
+
+
+def _pause_beside(job: Callable[[], object]) -> tuple[float, float]:
+    """The longest wait between two clock readings of this thread while ``job`` runs in
+    another, and the job's wall time [s]."""
     took: list[float] = []
 
     def run() -> None:

@@ -141,17 +141,16 @@ def test_the_batch_releases_the_gil(panda: mujoco.MjModel) -> None:
     if not qpik.compiled.AVAILABLE:
         pytest.skip("the compiled core is unavailable")
     config, task, poses, limits, starts = panda_batch(panda, 480)
-    found: list[qpik.BatchSolution] = []
     long: dict[str, Any] = {"threads": 1, "tol": 1e-9, "max_iters": 300, "restarts": 0}
-    batch = {task: poses}
-    pause, _ = longest_pause(
-        lambda: found.append(
-            qpik.solve_many(config, [task], batch, limits, starts=starts, seeds=range(480), **long)
-        )
-    )
-    in_core = float(found[0].time.sum())
-    assert in_core > 0.3, "a batch long enough to tell (no restarts: no callback to Python)"
-    assert pause < 0.5 * in_core, f"the longest pause {pause:.3f} s of {in_core:.3f} s in the core"
+
+    def batch(count: int) -> object:  # no restarts: no call back into Python
+        many = {task: np.resize(poses, (count, 4, 4))}
+        begin = np.resize(starts, (count, starts.shape[1]))
+        seeds = range(count)
+        return qpik.solve_many(config, [task], many, limits, starts=begin, seeds=seeds, **long)
+
+    pause, took = longest_pause(batch, 480)
+    assert pause < 0.5 * took, f"the longest pause {pause:.3f} s of a {took:.3f} s batch"
 
 
 def test_ctrl_c_stops_every_thread_of_a_batch(panda: mujoco.MjModel) -> None:

@@ -144,10 +144,7 @@ def long_solve(model: mujoco.MjModel, steps: int = STEPS) -> Callable[[], float]
 
 def test_python_runs_while_the_core_solves(panda: mujoco.MjModel) -> None:
     # A thread holding the GIL through its solve would stop this one for the whole solve.
-    solve = long_solve(panda, 10 * STEPS)
-    solve()  # the plan built
-    pause, took = longest_pause(solve)
-    assert took > 0.3, "a solve long enough to tell"
+    pause, took = longest_pause(lambda steps: long_solve(panda, steps)(), 5 * STEPS)
     assert pause < 0.5 * took, f"the longest pause {pause:.3f} s of a {took:.3f} s solve"
 
 

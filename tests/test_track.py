@@ -270,10 +270,12 @@ def test_the_frames_run_without_the_gil() -> None:
     """While a long track runs in a thread, this thread keeps running Python: the longest pause
     it sees is a small part of the track's time (holding the GIL, it would be nearly all)."""
     config, tasks, targets, limits = panda_case()
-    frames = 60_000
-    targets = {tasks[0]: np.resize(targets[tasks[0]], (frames, 4, 4))}
-    pause, took = longest_pause(lambda: qpik.track(config, tasks, targets, limits, dt=DT))
-    assert took > 0.3, "a track long enough to tell"
+
+    def frames(count: int) -> object:
+        many = {tasks[0]: np.resize(targets[tasks[0]], (count, 4, 4))}
+        return qpik.track(config, tasks, many, limits, dt=DT)
+
+    pause, took = longest_pause(frames, 30_000)
     assert pause < 0.5 * took, f"the longest pause {pause:.3f} s of a {took:.3f} s track"
 
 
