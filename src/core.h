@@ -326,19 +326,18 @@ struct Restarts {
   int count = 0;
 };
 
-// One attempt's goal errors after each step (history, 2 a step), and where whole is set (as
-// qpik.solve answers) each configuration, displacement, step time and record; a batch, which
-// answers with the last configuration alone, keeps only that in trajectory: every step's record
-// (1.2 kB a Panda step) would stream hundreds of kB a solve through the caches.
+// One attempt's goal errors at its start and after each step (history, 2 each), and where
+// whole is set (as qpik.solve answers) each configuration, displacement, step time and record;
+// a batch, which answers with the last configuration alone, keeps only that in trajectory:
+// every step's record (1.2 kB a Panda step) would stream hundreds of kB a solve through the
+// caches.
 struct Attempt {
   double score = 0.0;
   bool whole = true;
-  int taken = 0;
   std::vector<double> history, trajectory, displacements, times, records;
-  int steps() const { return taken; }
+  int steps() const { return static_cast<int>(history.size() / 2) - 1; }
   void clear() {
     history.clear(), trajectory.clear(), displacements.clear(), times.clear(), records.clear();
-    taken = 0;
   }
 };
 

@@ -45,7 +45,6 @@ bool attempt(Plan& plan, const Goals& goals, double dt, double damping, const do
     if (run.whole) run.times.push_back(now() - start);
     const double* dq = record.data() + plan.layout().dq;
     integrate(model, data, dq, plan.previous());
-    ++run.taken;
     if (run.whole) {
       run.displacements.insert(run.displacements.end(), dq, dq + nv);
       run.records.insert(run.records.end(), record.data(), record.data() + size);
