@@ -54,14 +54,17 @@ double condition(int n, int rows, double* hessian, double* linear, double* matri
   return objective;
 }
 
-// The lower triangle of AᵀA (n x n, row-major) of a (rows x n, row-major), each row's products
-// only over the columns from its first to its last nonzero (a unit row's: one), or over its span
-// (spans, as TaskKernel::spans gives them) where given: each entry sums the same nonzero
-// products in the same row order as mju_mulMatTMat, with the same mju_addToScl, so it is the
-// same (a zero product changes no sum). The upper triangle is left as it is (mirror fills it
-// where it is read).
-void normal_matrix(const double* a, const int* spans, int rows, int n, double* out) {
+// The lower triangle of AᵀA (n x n, row-major) and Aᵀb (n) of a (rows x n, row-major) and b,
+// each row's products only over the columns from its first to its last nonzero (a unit row's:
+// one), or over its span (spans, as TaskKernel::spans gives them) where given: each entry sums the
+// same nonzero products in the same row order as mju_mulMatTMat and mju_mulMatTVec, with the same
+// mju_addToScl, so it is the same (a zero product changes no sum; a row whose b_r is 0 adds
+// nothing to Aᵀb, as mju_mulMatTVec skips it). The upper triangle is left as it is (mirror fills
+// it where it is read).
+void normal_equations(const double* a, const double* b, const int* spans, int rows, int n,
+                      double* out, double* product) {
   for (int i = 0; i < n; ++i) mju_zero(out + i * n, i + 1);
+  mju_zero(product, n);
   for (int r = 0; r < rows; ++r) {
     const double* line = a + r * n;
     int first = 0, last = n - 1;
@@ -71,9 +74,15 @@ void normal_matrix(const double* a, const int* spans, int rows, int n, double* o
       while (first < n && line[first] == 0.0) ++first;
       while (last > first && line[last] == 0.0) --last;
     }
+    if (first == last) {  // a unit row: one product in H, one in Aᵀb
+      out[first * n + first] += line[first] * line[first];
+      if (b[r] != 0.0) product[first] += line[first] * b[r];
+      continue;
+    }
     for (int i = first; i <= last; ++i) {
       if (line[i] != 0.0) mju_addToScl(out + i * n + first, line + first, line[i], i - first + 1);
     }
+    if (b[r] != 0.0) mju_addToScl(product + first, line + first, b[r], last - first + 1);
   }
 }
 
@@ -449,10 +458,8 @@ int Plan::solve_reduced(const double* jacobian, const double* target, const int*
                         const Tolerances& tolerances, double* x, double* multipliers) {
   double* hessian = hessian_.data();
   double* linear = linear_.data();
-  normal_matrix(jacobian, spans, rows, n, hessian);
-  for (int j = 0; j < n; ++j) hessian[j * n + j] += damping * damping;
-  mju_mulMatTVec(linear, jacobian, target, rows, n);
-  for (int j = 0; j < n; ++j) linear[j] = -linear[j];
+  normal_equations(jacobian, target, spans, rows, n, hessian, linear);
+  for (int j = 0; j < n; ++j) hessian[j * n + j] += damping * damping, linear[j] = -linear[j];
 
   const int constraints = neq + nin;
   const int m = n + constraints;
