@@ -27,6 +27,12 @@ struct Tolerances {
   double prox_stationarity;
 };
 
+// std::fmax and std::fmin inline, where the library's are calls (a humanoid's step makes some
+// 300): the same value wherever b is not NaN, signed zeros too (x86's maxsd and minsd, which give
+// b where the two compare equal or a is NaN).
+inline double larger(double a, double b) { return a > b ? a : b; }
+inline double smaller(double a, double b) { return a < b ? a : b; }
+
 // The constants the Python reference path has too: qpik._core exports each (module.cpp), and
 // tests/test_compiled.py holds every one equal to its Python twin.
 constexpr double kLargest = 1e100;              // _util.validate.LARGEST

@@ -317,8 +317,8 @@ void Plan::assemble(const State& state, double damping, const double* adaptive,
     const int n = limit.bounded();
     const int* dofs = limit.dofs();
     for (int i = 0; i < n; ++i) {
-      lower[dofs[i]] = std::fmax(lower[dofs[i]], box[i]);
-      upper[dofs[i]] = std::fmin(upper[dofs[i]], box[n + i]);
+      lower[dofs[i]] = larger(lower[dofs[i]], box[i]);
+      upper[dofs[i]] = smaller(upper[dofs[i]], box[n + i]);
     }
   };
   for (const auto& limit : limits_) {
@@ -521,7 +521,7 @@ int Plan::solve_reduced(const double* jacobian, const double* target, const int*
     for (int j = 0; j < n; ++j) x[j] *= columns_[j], multipliers[j] *= objective / columns_[j];
     for (int r = 0; r < constraints; ++r) multipliers[n + r] *= row_scales_[r] * objective;
   }
-  for (int j = 0; j < n; ++j) x[j] = std::fmin(std::fmax(x[j], lower[j]), upper[j]);
+  for (int j = 0; j < n; ++j) x[j] = smaller(larger(x[j], lower[j]), upper[j]);
   // Every row must hold (qpik.qp.verification's test): |m x − v| (equality), m x − v (inequality)
   // ≤ kFeasibilityTolerance max(1, |v|, Σ|m_j x_j|); else the step is unverified and Python
   // retries it.
@@ -561,7 +561,7 @@ bool Plan::unconstrained_optimum(int n, int rows, double* x) {
   double smallest = kInfinity, largest = 0.0;
   for (int j = 0; j < n; ++j) {
     const double pivot = factor[j * n + j] * factor[j * n + j];
-    smallest = std::fmin(smallest, pivot), largest = std::fmax(largest, pivot);
+    smallest = smaller(smallest, pivot), largest = larger(largest, pivot);
   }
   if (!(smallest > kUnconstrainedPivot * largest &&
         n * largest <= kUnconstrainedSpread * smallest)) {

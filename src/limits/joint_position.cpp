@@ -43,8 +43,8 @@ class JointPositionLimit final : public LimitKernel {
       // g (1 − 2⁻⁵²)(q_end − q): one or two ulps inside, so q + Δq cannot round past the end
       const double shrink = gain_ * (1.0 - 0x1p-52);
       const double below = shrink * (low_[i] - q[qpos_[i]]), above = shrink * (high_[i] - q[qpos_[i]]);
-      lower[i] = std::fmin(below, 0.0);
-      upper[i] = std::fmax(above, 0.0);
+      lower[i] = smaller(below, 0.0);
+      upper[i] = larger(above, 0.0);
     }
     for (int i = 0; i < count(); ++i) {
       const double box =
