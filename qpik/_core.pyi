@@ -55,8 +55,19 @@ def pose_target(value: object | None) -> object:
 
 def integrate(model: int, data: int, dq: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu', writable=False)], previous: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C', device='cpu')]) -> bool:
     """
-    q ← q ⊕ dq and kinematics, and previous ← dq, as Configuration.integrate; False (nothing done) for a dq or previous of the wrong size, or a dq non-finite or beyond 1e100.
+    q ← q ⊕ dq and kinematics, and previous ← dq, as Configuration.integrate; False (nothing done) for a dq or previous of the wrong size, or a dq non-finite or beyond 1e100; ConcurrentUse where another thread's call on the configuration runs.
     """
+
+class Claim:
+    """
+    A context in which this thread steps a configuration (its mjData's address) in Python: ConcurrentUse on entering where another thread's call on it runs, and for another thread's call on it until the context ends.
+    """
+
+    def __init__(self, data: int) -> None: ...
+
+    def __enter__(self) -> None: ...
+
+    def __exit__(self, type: object | None, value: object | None, traceback: object | None) -> None: ...
 
 class Layout:
     """Where the parts of a step lie in its record (src/core.h)."""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import warnings
 import weakref
@@ -299,6 +300,8 @@ class Configuration:
             InvalidShape: if ``q`` is not ``(nq,)``.
             NonFiniteValue: if ``q`` holds NaN or infinity.
             InvalidConfiguration: if a ball or free joint's quaternion is zero.
+            ConcurrentUse: while another thread's step, solve or track of this configuration
+                runs.
         """
         if q is None:
             q = self.model.qpos0
@@ -314,9 +317,10 @@ class Configuration:
                     f"{SMALLEST_QUATERNION_NORM:g}), e.g. [1, 0, 0, 0]"
                 )
             values[self._quaternions] = quaternions / norms[:, None]
-        self.data.qpos[:] = values
-        self._previous.fill(np.nan)
-        self._kinematics()
+        with self._claimed():
+            self.data.qpos[:] = values
+            self._previous.fill(np.nan)
+            self._kinematics()
 
     def sync(self) -> None:
         """Run the kinematics again after ``data.qpos`` was written directly; the same checks and
@@ -331,9 +335,16 @@ class Configuration:
         mujoco.mj_kinematics(self.model, self.data)
         mujoco.mj_comPos(self.model, self.data)
 
+    def _claimed(self) -> contextlib.AbstractContextManager[object]:
+        """A context in which this thread reads or moves :attr:`data` in Python: entering it, or
+        a compiled call on this configuration from another thread while it lasts, raises
+        :class:`qpik.exceptions.ConcurrentUse` (the compiled core's calls claim it likewise)."""
+        return contextlib.nullcontext() if core is None else core.Claim(self.data._address)
+
     def integrate(self, dq: npt.ArrayLike) -> None:
         r"""Move by the tangent displacement ``dq`` ``(nv,)``: :math:`q \gets q \oplus \Delta q`,
-        and remember ``dq`` as :attr:`previous_dq`."""
+        and remember ``dq`` as :attr:`previous_dq`; :class:`qpik.ConcurrentUse` while another
+        thread's step, solve or track of this configuration runs."""
         if (  # the compiled core checks, integrates and records a float array in one call
             core is not None
             and type(dq) is np.ndarray
@@ -344,9 +355,10 @@ class Configuration:
         ):
             return
         displacement = finite_array(dq, "dq", (self.model.nv,))
-        mujoco.mj_integratePos(self.model, self.data.qpos, displacement, 1.0)
-        self._previous[:] = displacement
-        self._kinematics()
+        with self._claimed():
+            mujoco.mj_integratePos(self.model, self.data.qpos, displacement, 1.0)
+            self._previous[:] = displacement
+            self._kinematics()
 
     def frame(self, name: str, kind: FrameKind) -> Frame:
         """A frame's index and live views of its pose, looked up once and cached.

@@ -112,8 +112,9 @@ class RenderingUnavailable(QpikError):
 
 
 class ConcurrentUse(QpikError):
-    """A compiled step, solve or track of a configuration entered while another call on the
-    same configuration runs in another thread: one configuration belongs to one thread at a
+    """A step, solve, track, integration or update of a configuration entered while another
+    such call on the same configuration runs in another thread (a compiled one, or the Python
+    path's step, ``integrate`` or ``update``): one configuration belongs to one thread at a
     time (each thread steps its own)."""
 
 

@@ -234,7 +234,8 @@ def step_with(
     """:func:`step` with its options checked already; the tasks' and limits' models are checked
     here (:func:`qpik._util.compatibility.check_same_model`, cached)."""
     check_same_model(config.model, tasks, limits)
-    problem, errors = build_problem(config, tasks, limits, options.dt, options.damping)
+    with config._claimed():
+        problem, errors = build_problem(config, tasks, limits, options.dt, options.damping)
     method = METHODS[options.method]
     relaxed_rows: tuple[tuple[str, str], ...] = ()
     try:

@@ -43,9 +43,9 @@ class Stepper:
     :func:`qpik.step` takes it.
 
     A stepper, like its configuration, belongs to one thread at a time; threads stepping their
-    own steppers run in parallel (the core releases the GIL while it steps). A compiled step of
-    a configuration while another thread's step, solve or track of it runs raises
-    :class:`ConcurrentUse`.
+    own steppers run in parallel (the core releases the GIL while it steps). A step of a
+    configuration while another thread's step, solve, track, integration or update of it runs
+    raises :class:`ConcurrentUse`.
 
     Args:
         config: The configuration stepped, in place.

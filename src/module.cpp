@@ -239,34 +239,53 @@ struct ConcurrentUse : std::runtime_error {
             "(another call on it is running): give each thread its own Configuration") {}
 };
 
-// Marks a configuration's mjData in use for its scope, ConcurrentUse where it is in use already:
-// every plan of one configuration shares its mjData, so the mark is the data's, not the plan's.
+// Marks a configuration's mjData in use by this thread for its scope, ConcurrentUse where
+// another thread has it in use: every plan of one configuration shares its mjData, so the mark is
+// the data's, not the plan's. The thread that holds it may enter again (a retry the core calls
+// back, which steps and integrates the configuration in Python, runs on the thread of the call).
 class Entered {
  public:
-  explicit Entered(const mjData* data) : data_(data) {
+  explicit Entered(const mjData* data) : data_(data), thread_(std::this_thread::get_id()) {
     const std::lock_guard<std::mutex> lock(mutex());
-    std::vector<const mjData*>& used = in_use();
-    if (std::find(used.begin(), used.end(), data) != used.end()) throw ConcurrentUse();
-    used.push_back(data);
+    std::vector<Use>& used = in_use();
+    for (const Use& use : used) {
+      if (use.first == data && use.second != thread_) throw ConcurrentUse();
+    }
+    used.emplace_back(data, thread_);
   }
   ~Entered() {
     const std::lock_guard<std::mutex> lock(mutex());
-    std::vector<const mjData*>& used = in_use();
-    used.erase(std::find(used.begin(), used.end(), data_));
+    std::vector<Use>& used = in_use();
+    used.erase(std::find(used.begin(), used.end(), Use(data_, thread_)));
   }
   Entered(const Entered&) = delete;
   Entered& operator=(const Entered&) = delete;
 
  private:
+  using Use = std::pair<const mjData*, std::thread::id>;
   static std::mutex& mutex() {
     static std::mutex shared;
     return shared;
   }
-  static std::vector<const mjData*>& in_use() {  // the data of the calls running now
-    static std::vector<const mjData*> shared;
+  static std::vector<Use>& in_use() {  // the data of the calls running now, and their threads
+    static std::vector<Use> shared;
     return shared;
   }
   const mjData* data_;
+  std::thread::id thread_;
+};
+
+// A configuration's mjData in use while Python steps it (qpik.step's Python path): a core call
+// on it from another thread meanwhile raises ConcurrentUse, as this does where one runs.
+class Claim {
+ public:
+  explicit Claim(std::uintptr_t data) : data_(reinterpret_cast<const mjData*>(data)) {}
+  void enter() { entered_.emplace(data_); }
+  void exit(nb::handle, nb::handle, nb::handle) { entered_.reset(); }
+
+ private:
+  const mjData* data_;
+  std::optional<Entered> entered_;
 };
 
 // The plan of one (configuration, tasks, limits): its kernels and buffers. The calls that
@@ -666,13 +685,23 @@ NB_MODULE(_core, module) {
         for (std::size_t i = 0; i < dq.shape(0); ++i) {
           if (!(std::fabs(dq.data()[i]) <= qpik::kLargest)) return false;  // also NaN
         }
-        qpik::integrate(m, reinterpret_cast<mjData*>(data), dq.data(), previous.data());
+        mjData* d = reinterpret_cast<mjData*>(data);
+        const Entered entered(d);
+        qpik::integrate(m, d, dq.data(), previous.data());
         return true;
       },
       nb::arg("model"), nb::arg("data"), nb::arg("dq"), nb::arg("previous"),
       "q ← q ⊕ dq and kinematics, and previous ← dq, as Configuration.integrate; False "
       "(nothing done) for a dq or previous of the wrong size, or a dq non-finite or beyond "
-      "1e100.");
+      "1e100; ConcurrentUse where another thread's call on the configuration runs.");
+  nb::class_<Claim>(module, "Claim",
+                    "A context in which this thread steps a configuration (its mjData's "
+                    "address) in Python: ConcurrentUse on entering where another thread's call "
+                    "on it runs, and for another thread's call on it until the context ends.")
+      .def(nb::init<std::uintptr_t>(), nb::arg("data"))
+      .def("__enter__", &Claim::enter)
+      .def("__exit__", &Claim::exit, nb::arg("type").none(), nb::arg("value").none(),
+           nb::arg("traceback").none());
   nb::class_<qpik::Layout> layout(module, "Layout",
                                  "Where the parts of a step lie in its record (src/core.h).");
 #define QPIK_LAYOUT_BIND(name) layout.def_ro(#name, &qpik::Layout::name);

@@ -200,22 +200,51 @@ def test_one_configuration_stepped_from_two_threads_at_once_raises(
 
     worker = threading.Thread(target=solve)
     stepper = qpik.Stepper(config, [task], limits, dt=DT)
+    still, home = np.zeros(panda.nv), panda.qpos0.copy()
+    moves: dict[str, Callable[[], object]] = {
+        "step": lambda: qpik.step(config, [task], DT, limits),
+        "Stepper": stepper.step,
+        "step in Python": lambda: qpik.step(config, [task], DT, limits, method="pinv"),
+        "integrate": lambda: config.integrate(still),
+        "integrate in Python": lambda: config.integrate([0.0] * panda.nv),
+        "update": lambda: config.update(home),
+    }
     refused: dict[str, str] = {}
     worker.start()
     began.wait()
     time.sleep(0.02)  # into the core (this thread stepping meanwhile could refuse the solve)
-    while worker.is_alive() and len(refused) < 2:
-        for name, step in (
-            ("step", lambda: qpik.step(config, [task], DT, limits)),
-            ("Stepper", stepper.step),
-        ):
+    while worker.is_alive() and len(refused) < len(moves):
+        for name, move in moves.items():
             try:
-                step()
+                move()
             except qpik.ConcurrentUse as error:
                 refused[name] = str(error)
     worker.join()
     assert found, "the solve was refused or failed in its thread"
-    assert set(refused) == {"step", "Stepper"}, "a step beside the running solve was taken"
+    assert set(refused) == set(moves), "a move beside the running solve was taken"
     assert all("two threads at once" in message for message in refused.values())
     assert found[0].iterations == 5 * STEPS and np.all(np.isfinite(found[0].q))
     assert np.all(np.isfinite(qpik.step(config, [task], DT, limits).dq))  # free again
+
+
+def test_a_configuration_read_in_python_refuses_the_cores_calls_from_another_thread(
+    panda: mujoco.MjModel,
+) -> None:
+    # The Python path holds the configuration while it reads or moves its mjData (as a step
+    # in Python does): a compiled call on it from another thread meanwhile is refused, and runs
+    # once the Python path is done. The thread that holds it may enter again (a retry that the
+    # core calls back steps and integrates in Python on the thread of the call).
+    config, task, limits = unreachable(panda)
+    qpik.step(config, [task], DT, limits)  # the step's plan built
+
+    def step() -> str:
+        try:
+            qpik.step(config, [task], DT, limits)
+        except qpik.ConcurrentUse as error:
+            return str(error)
+        return "stepped"
+
+    with config._claimed():
+        assert "two threads at once" in in_threads([step])[0]
+        config.integrate(np.zeros(panda.nv))  # this thread's own call enters again
+    assert in_threads([step]) == ["stepped"]
