@@ -300,8 +300,8 @@ class Configuration:
             InvalidShape: if ``q`` is not ``(nq,)``.
             NonFiniteValue: if ``q`` holds NaN or infinity.
             InvalidConfiguration: if a ball or free joint's quaternion is zero.
-            ConcurrentUse: while another thread's step, solve or track of this configuration
-                runs.
+            ConcurrentUse: while another thread's step, solve, track, integration or update of
+                this configuration runs.
         """
         if q is None:
             q = self.model.qpos0
@@ -344,7 +344,7 @@ class Configuration:
     def integrate(self, dq: npt.ArrayLike) -> None:
         r"""Move by the tangent displacement ``dq`` ``(nv,)``: :math:`q \gets q \oplus \Delta q`,
         and remember ``dq`` as :attr:`previous_dq`; :class:`qpik.ConcurrentUse` while another
-        thread's step, solve or track of this configuration runs."""
+        thread's step, solve, track, integration or update of this configuration runs."""
         if (  # the compiled core checks, integrates and records a float array in one call
             core is not None
             and type(dq) is np.ndarray

@@ -230,26 +230,30 @@ Factory find_kernel(const qpik::Registry<Factory>& registry, const std::string& 
                               "'; the core has " + names);
 }
 
-// A call on a plan while another runs on it (threads stepping one configuration at once): they
-// would share its mjData and buffers; raised as qpik.exceptions.ConcurrentUse.
+// A call on a configuration while another runs on it (threads stepping one configuration at
+// once): they would share its mjData and buffers; raised as qpik.exceptions.ConcurrentUse.
 struct ConcurrentUse : std::runtime_error {
   ConcurrentUse()
       : std::runtime_error(
-            "a Configuration must not be stepped, solved or tracked from two threads at once "
-            "(another call on it is running): give each thread its own Configuration") {}
+            "a Configuration must not be stepped, solved, tracked, integrated or updated from "
+            "two threads at once (another call on it is running): give each thread its own "
+            "Configuration") {}
 };
 
-// Marks a configuration's mjData in use by this thread for its scope, ConcurrentUse where
-// another thread has it in use: every plan of one configuration shares its mjData, so the mark is
-// the data's, not the plan's. The thread that holds it may enter again (a retry the core calls
-// back, which steps and integrates the configuration in Python, runs on the thread of the call).
+// Marks a configuration's mjData in use by this thread for its scope, ConcurrentUse where it is
+// in use already: every plan of one configuration shares its mjData, so the mark is the data's,
+// not the plan's. A mark made `again` (the integration, and the Python path's claims) may also
+// be made where this thread has the data in use already: a retry the core calls back steps and
+// integrates the configuration in Python on the thread of the call. A plan's own calls may not
+// (a callback on that thread would overwrite the plan's buffers under the call).
 class Entered {
  public:
-  explicit Entered(const mjData* data) : data_(data), thread_(std::this_thread::get_id()) {
+  explicit Entered(const mjData* data, bool again = false)
+      : data_(data), thread_(std::this_thread::get_id()) {
     const std::lock_guard<std::mutex> lock(mutex());
     std::vector<Use>& used = in_use();
     for (const Use& use : used) {
-      if (use.first == data && use.second != thread_) throw ConcurrentUse();
+      if (use.first == data && (!again || use.second != thread_)) throw ConcurrentUse();
     }
     used.emplace_back(data, thread_);
   }
@@ -275,12 +279,13 @@ class Entered {
   std::thread::id thread_;
 };
 
-// A configuration's mjData in use while Python steps it (qpik.step's Python path): a core call
-// on it from another thread meanwhile raises ConcurrentUse, as this does where one runs.
+// A configuration's mjData in use while Python reads or moves it (Configuration._claimed): a
+// core call on it from another thread meanwhile raises ConcurrentUse, as this does where one
+// runs.
 class Claim {
  public:
   explicit Claim(std::uintptr_t data) : data_(reinterpret_cast<const mjData*>(data)) {}
-  void enter() { entered_.emplace(data_); }
+  void enter() { entered_.emplace(data_, true); }
   void exit(nb::handle, nb::handle, nb::handle) { entered_.reset(); }
 
  private:
@@ -686,7 +691,7 @@ NB_MODULE(_core, module) {
           if (!(std::fabs(dq.data()[i]) <= qpik::kLargest)) return false;  // also NaN
         }
         mjData* d = reinterpret_cast<mjData*>(data);
-        const Entered entered(d);
+        const Entered entered(d, true);
         qpik::integrate(m, d, dq.data(), previous.data());
         return true;
       },

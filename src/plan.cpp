@@ -59,8 +59,8 @@ double condition(int n, int rows, double* hessian, double* linear, double* matri
 // one), or over its span (spans, as TaskKernel::spans gives them) where given: each entry sums the
 // same nonzero products in the same row order as mju_mulMatTMat and mju_mulMatTVec, with the same
 // mju_addToScl, so it is the same (a zero product changes no sum; a row whose b_r is 0 adds
-// nothing to Aᵀb, as mju_mulMatTVec skips it). The upper triangle is left as it is (mirror fills
-// it where it is read).
+// nothing to Aᵀb, as mju_mulMatTVec skips it; one whose b_r is not finite adds over all of it,
+// where 0 b_r is NaN). The upper triangle is left as it is (mirror fills it where it is read).
 void normal_equations(const double* a, const double* b, const int* spans, int rows, int n,
                       double* out, double* product) {
   for (int i = 0; i < n; ++i) mju_zero(out + i * n, i + 1);
@@ -74,15 +74,21 @@ void normal_equations(const double* a, const double* b, const int* spans, int ro
       while (first < n && line[first] == 0.0) ++first;
       while (last > first && line[last] == 0.0) --last;
     }
-    if (first == last) {  // a unit row: one product in H, one in Aᵀb
+    if (first == last) {  // a unit row: one product in H
       out[first * n + first] += line[first] * line[first];
-      if (b[r] != 0.0) product[first] += line[first] * b[r];
-      continue;
+    } else {
+      for (int i = first; i <= last; ++i) {
+        if (line[i] != 0.0) mju_addToScl(out + i * n + first, line + first, line[i], i - first + 1);
+      }
     }
-    for (int i = first; i <= last; ++i) {
-      if (line[i] != 0.0) mju_addToScl(out + i * n + first, line + first, line[i], i - first + 1);
+    if (b[r] == 0.0) continue;
+    if (!std::isfinite(b[r])) {
+      mju_addToScl(product, line, b[r], n);
+    } else if (first == last) {  // and one in Aᵀb
+      product[first] += line[first] * b[r];
+    } else {
+      mju_addToScl(product + first, line + first, b[r], last - first + 1);
     }
-    if (b[r] != 0.0) mju_addToScl(product + first, line + first, b[r], last - first + 1);
   }
 }
 
@@ -459,7 +465,10 @@ int Plan::solve_reduced(const double* jacobian, const double* target, const int*
   double* hessian = hessian_.data();
   double* linear = linear_.data();
   normal_equations(jacobian, target, spans, rows, n, hessian, linear);
-  for (int j = 0; j < n; ++j) hessian[j * n + j] += damping * damping, linear[j] = -linear[j];
+  for (int j = 0; j < n; ++j) {
+    hessian[j * n + j] += damping * damping;
+    linear[j] = -linear[j];
+  }
 
   const int constraints = neq + nin;
   const int m = n + constraints;

@@ -212,7 +212,14 @@ def test_one_configuration_stepped_from_two_threads_at_once_raises(
     refused: dict[str, str] = {}
     worker.start()
     began.wait()
-    time.sleep(0.02)  # into the core (this thread stepping meanwhile could refuse the solve)
+    # Into the core first: the compiled integrate holds the GIL from its claim to its release,
+    # so it cannot refuse the solve; its first refusal says the solve is in the core (a move
+    # that lets the GIL go while it holds the configuration could take it before the solve).
+    while worker.is_alive() and not refused:
+        try:
+            config.integrate(still)
+        except qpik.ConcurrentUse as error:
+            refused["integrate"] = str(error)
     while worker.is_alive() and len(refused) < len(moves):
         for name, move in moves.items():
             try:

@@ -250,6 +250,32 @@ def test_a_step_the_core_does_not_solve_is_the_retrys() -> None:
     np.testing.assert_array_equal(found["dq"], 0.0)
 
 
+def test_a_retry_integrates_the_configuration_but_cannot_reenter_its_plan() -> None:
+    """The retry runs on the thread of the track, which holds the configuration: it may
+    integrate it (as qpik.track's retry does), but a call of the plan running the track would
+    overwrite its buffers under it, and raises ConcurrentUse instead."""
+    config, home, limits = box_case()
+    task = qpik.PoseTask("ee")
+    task.set_target(home)
+    plan = compiled.plan_for(config, [task], limits)
+    assert plan is not None
+    options = step_options(DT, 1e-2, "qp", "daqp", None)
+    refused: list[str] = []
+
+    def retry(frame: int) -> list[bool]:
+        config.integrate(np.zeros(config.model.nv))
+        try:
+            plan.core.set_target(0, home.ravel())
+        except qpik.ConcurrentUse as error:
+            refused.append(str(error))
+        return [False, False]
+
+    kernel = [(0, np.array([home.ravel()] * 2))]
+    found = compiled.compiled_track(config, [task], limits, options, kernel, 2, 1, retry)
+    assert found is not None and len(refused) == 2
+    assert all("two threads at once" in message for message in refused)
+
+
 def test_the_retry_is_a_python_step() -> None:
     """qpik.track's retry of a frame: that frame's targets, then step_with and integrate."""
     config, tasks, targets, limits = panda_case()
