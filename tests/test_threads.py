@@ -8,7 +8,7 @@ import os
 import sys
 import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
 import mujoco
@@ -183,6 +183,16 @@ def test_two_threads_solve_two_problems_at_once(panda: mujoco.MjModel) -> None:
     pytest.fail(f"threads running at once, solves (hashing): {shown}")
 
 
+def refusal(move: Callable[[], object]) -> str | None:
+    """ConcurrentUse's message where ``move()`` is refused (another thread's call on its
+    configuration runs), else None: it ran."""
+    try:
+        move()
+    except qpik.ConcurrentUse as error:
+        return str(error)
+    return None
+
+
 def test_one_configuration_stepped_from_two_threads_at_once_raises(
     panda: mujoco.MjModel,
 ) -> None:
@@ -210,22 +220,22 @@ def test_one_configuration_stepped_from_two_threads_at_once_raises(
         "update": lambda: config.update(home),
     }
     refused: dict[str, str] = {}
+
+    def attempt(names: Iterable[str]) -> None:
+        for name in names:
+            message = refusal(moves[name])
+            if message is not None:
+                refused[name] = message
+
     worker.start()
     began.wait()
     # Into the core first: the compiled integrate holds the GIL from its claim to its release,
     # so it cannot refuse the solve; its first refusal says the solve is in the core (a move
     # that lets the GIL go while it holds the configuration could take it before the solve).
     while worker.is_alive() and not refused:
-        try:
-            config.integrate(still)
-        except qpik.ConcurrentUse as error:
-            refused["integrate"] = str(error)
+        attempt(["integrate"])
     while worker.is_alive() and len(refused) < len(moves):
-        for name, move in moves.items():
-            try:
-                move()
-            except qpik.ConcurrentUse as error:
-                refused[name] = str(error)
+        attempt(moves)
     worker.join()
     assert found, "the solve was refused or failed in its thread"
     assert set(refused) == set(moves), "a move beside the running solve was taken"
@@ -244,14 +254,10 @@ def test_a_configuration_read_in_python_refuses_the_cores_calls_from_another_thr
     config, task, limits = unreachable(panda)
     qpik.step(config, [task], DT, limits)  # the step's plan built
 
-    def step() -> str:
-        try:
-            qpik.step(config, [task], DT, limits)
-        except qpik.ConcurrentUse as error:
-            return str(error)
-        return "stepped"
+    def step() -> str | None:
+        return refusal(lambda: qpik.step(config, [task], DT, limits))
 
     with config._claimed():
-        assert "two threads at once" in in_threads([step])[0]
+        assert "two threads at once" in (in_threads([step])[0] or "stepped")
         config.integrate(np.zeros(panda.nv))  # this thread's own call enters again
-    assert in_threads([step]) == ["stepped"]
+    assert in_threads([step]) == [None]
