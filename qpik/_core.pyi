@@ -60,7 +60,7 @@ def integrate(model: int, data: int, dq: Annotated[NDArray[numpy.float64], dict(
 
 class Claim:
     """
-    A context in which this thread steps a configuration (its mjData's address) in Python: ConcurrentUse on entering where another thread's call on it runs, and for another thread's call on it until the context ends.
+    A context in which this thread reads or moves a configuration (its mjData's address) in Python: ConcurrentUse on entering where another thread's call on it runs, and for another thread's call on it until the context ends.
     """
 
     def __init__(self, data: int) -> None: ...

@@ -700,9 +700,10 @@ NB_MODULE(_core, module) {
       "(nothing done) for a dq or previous of the wrong size, or a dq non-finite or beyond "
       "1e100; ConcurrentUse where another thread's call on the configuration runs.");
   nb::class_<Claim>(module, "Claim",
-                    "A context in which this thread steps a configuration (its mjData's "
-                    "address) in Python: ConcurrentUse on entering where another thread's call "
-                    "on it runs, and for another thread's call on it until the context ends.")
+                    "A context in which this thread reads or moves a configuration (its "
+                    "mjData's address) in Python: ConcurrentUse on entering where another "
+                    "thread's call on it runs, and for another thread's call on it until the "
+                    "context ends.")
       .def(nb::init<std::uintptr_t>(), nb::arg("data"))
       .def("__enter__", &Claim::enter)
       .def("__exit__", &Claim::exit, nb::arg("type").none(), nb::arg("value").none(),
